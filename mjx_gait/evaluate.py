@@ -1,0 +1,137 @@
+"""genomes -> CPG targets -> physics -> objectives, in one jitted call.
+
+    >>> from mjx_gait.evaluate import evaluate
+    >>> result = evaluate(genomes)            # genomes (N, 7)
+    >>> result.objectives                      # (N, 3): vibration (g), velocity (mm/s), wsm (mm)
+    >>> result.details.fallen                  # (N,) bool, and more diagnostics
+
+Command line, for one genome (A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw in degrees and rad/s):
+
+    python -m mjx_gait.evaluate --genome 40,30,40,20,-5,10,10 [--seconds 12] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import sys
+from typing import Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mjx_gait import genome as genome_lib
+from mjx_gait import model, objectives, physics
+
+
+class EvalResult(NamedTuple):
+    """objectives (N, 3) in the order (vibration g, velocity mm/s, wsm mm); details: the rest."""
+
+    objectives: jax.Array
+    details: objectives.Objectives
+
+
+def make_evaluate_fn(sim: physics.MjxSim) -> tuple[Callable, tuple]:
+    """A pure, traceable `fn(params, genomes (N, 7)) -> EvalResult` for the MJX backend.
+
+    Returns `(fn, params)`: `params` (the MJX model and initial state) is passed as an argument
+    rather than closed over, so the model's arrays are not baked into the compiled program as
+    constants. `fn` closes over static settings only; use it inside a larger jitted function
+    (the GA's generation step) or jit it.
+    """
+    timing = sim.timing
+    slices = sim.slices
+
+    def fn(params, genomes: jax.Array) -> EvalResult:
+        mx, d0 = params
+        ctrl = physics.controls(genomes, timing)
+        data = physics.rollout_batch(mx, d0, ctrl, timing)
+        samples = model.split_sensordata(data, slices)
+        obj = objectives.compute(samples, timing.sample_period_s)
+        return EvalResult(obj.stacked(), obj)
+
+    return fn, (sim.mx, sim.d0)
+
+
+class Evaluator:
+    """Holds a compiled evaluation for one (timing, physics options) setting.
+
+    Args:
+      seconds: gait duration (s) measured by the objectives.
+      options: physics overrides (timestep, solver iterations).
+      **timing: other `physics.Timing` fields (sample_s, ramp_s, hold_s).
+    """
+
+    def __init__(self, seconds: float = 12.0, options: model.PhysicsOptions | None = None,
+                 **timing):
+        options = options or model.PhysicsOptions()
+        dt = options.timestep_s or float(model.load(options).opt.timestep)
+        self.timing = physics.Timing(seconds=seconds, timestep_s=dt, **timing)
+        self.sim = physics.make_mjx(self.timing, options)
+        fn, self._params = make_evaluate_fn(self.sim)
+        self._fn = jax.jit(fn)
+
+    def __call__(self, genomes) -> EvalResult:
+        genomes = jnp.asarray(genomes, jnp.float32)
+        if genomes.ndim != 2 or genomes.shape[-1] != genome_lib.NUM_GENES:
+            raise ValueError(f"genomes: expected shape (N, 7), got {genomes.shape}")
+        return self._fn(self._params, genomes)
+
+    @property
+    def physics_steps_per_eval(self) -> int:
+        return self.timing.num_steps
+
+
+@functools.lru_cache(maxsize=4)
+def _cached_evaluator(seconds: float, options: model.PhysicsOptions) -> Evaluator:
+    return Evaluator(seconds, options)
+
+
+def evaluate(genomes, seconds: float = 12.0,
+             options: model.PhysicsOptions | None = None) -> EvalResult:
+    """Scores a batch of genomes: (N, 7) -> EvalResult(objectives (N, 3), details).
+
+    Compiles once per (N, seconds, options); later calls with the same shapes reuse it.
+    """
+    return _cached_evaluator(float(seconds), options or model.PhysicsOptions())(genomes)
+
+
+def _main(argv=None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m mjx_gait.evaluate",
+        description="Evaluate one CPG genome on the simulated ERS-7 and print its objectives.",
+    )
+    p.add_argument("--genome", required=True,
+                   help="A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw (degrees x6, rad/s)")
+    p.add_argument("--seconds", type=float, default=12.0, help="gait duration (s), default 12")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    args = p.parse_args(argv)
+    try:
+        x = genome_lib.parse_genome(args.genome)
+        if not args.seconds > 0 or not np.isfinite(args.seconds):
+            raise ValueError(f"--seconds: must be a positive number, got {args.seconds}")
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    res = evaluate(x[None, :], seconds=args.seconds)
+    d = res.details
+    out = {
+        "vibration": float(d.vibration[0]),
+        "velocity": float(d.velocity[0]),
+        "wsm": float(d.wsm[0]),
+        "fallen": bool(d.fallen[0]),
+    }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"vibration {out['vibration']:.4f} g")
+        print(f"velocity  {out['velocity']:.2f} mm/s")
+        print(f"wsm       {out['wsm']:.2f} mm (min {float(d.wsm_min[0]):.2f} mm)")
+        print(f"fallen    {out['fallen']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_main())

@@ -1,0 +1,180 @@
+"""Rollouts of the ERS-7 under precomputed joint targets: the MJX backend.
+
+An evaluation is: ramp the servos from the nominal stand to the gait's first (phase-locked)
+target, hold it briefly so the robot settles, then play `seconds` of CPG targets. The CPG is
+open loop, so a whole batch's targets are computed before the physics runs. The rollout keeps
+only what the objectives need: the sensor data at the start of the gait and every sample period
+(30 ms) after it — never per-step physics states.
+
+Shapes are static: a `Timing` fixes every step count before tracing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+
+from mjx_gait import cpg, model
+
+CPG_DT_S = 1e-3  # the CPG is integrated at 1 ms (DESIGN §2); physics steps are multiples of it
+
+
+@dataclasses.dataclass(frozen=True)
+class Timing:
+    """Step counts of one evaluation, derived from durations (s) and the physics timestep (s).
+
+    Attributes:
+      seconds: gait duration measured by the objectives (s); the paper uses 12.
+      sample_s: sensor sample period (s); the paper's "sensorial cycle" is 30 ms.
+      ramp_s: blend from the nominal stand to the gait's first target (s), not measured.
+      hold_s: hold of that first target before the gait starts (s), not measured.
+      timestep_s: physics step (s), a multiple of 1 ms.
+    """
+
+    seconds: float = 12.0
+    sample_s: float = 0.03
+    ramp_s: float = 0.5
+    hold_s: float = 0.25
+    timestep_s: float = 0.005
+
+    def __post_init__(self):
+        for name in ("seconds", "sample_s", "timestep_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
+        for name in ("ramp_s", "hold_s"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
+        if abs(self.cpg_stride * CPG_DT_S - self.timestep_s) > 1e-9:
+            raise ValueError(f"timestep_s: must be a multiple of 1 ms, got {self.timestep_s}")
+
+    @property
+    def cpg_stride(self) -> int:
+        """CPG (1 ms) rows per physics step."""
+        return max(1, round(self.timestep_s / CPG_DT_S))
+
+    @property
+    def steps_per_sample(self) -> int:
+        """Physics steps per sample; the effective sample period is this times the timestep."""
+        return max(1, round(self.sample_s / self.timestep_s))
+
+    @property
+    def sample_period_s(self) -> float:
+        """The sample period actually used (s): 30 ms exactly when the timestep divides it."""
+        return self.steps_per_sample * self.timestep_s
+
+    @property
+    def num_samples(self) -> int:
+        """Sample periods in the gait (K); the rollout returns K + 1 samples."""
+        return max(1, round(self.seconds / self.sample_period_s))
+
+    @property
+    def num_ramp(self) -> int:
+        return round(self.ramp_s / self.timestep_s)
+
+    @property
+    def num_pre(self) -> int:
+        """Physics steps before the gait starts (ramp + hold)."""
+        return self.num_ramp + round(self.hold_s / self.timestep_s)
+
+    @property
+    def num_gait(self) -> int:
+        return self.num_samples * self.steps_per_sample
+
+    @property
+    def num_steps(self) -> int:
+        """All physics steps of one evaluation."""
+        return self.num_pre + self.num_gait
+
+
+def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = None) -> jax.Array:
+    """Servo targets for every physics step of a batch of evaluations.
+
+    Args:
+      genomes: (N, 7) feasible genomes (degrees x6, rad/s).
+      timing: step counts.
+      knee_swing_deg: knee swing flexion (degrees); None keeps cpg's default.
+
+    Returns:
+      (N, timing.num_steps, 8) joint targets in radians, in `model.ACTUATORS` order: a
+      smoothstep ramp from the nominal stand to the first gait target, a hold, then the CPG.
+    """
+    kwargs = {} if knee_swing_deg is None else {"knee_swing_deg": knee_swing_deg}
+    gait = cpg.batch_joint_targets(
+        genomes, timing.num_gait * timing.timestep_s, CPG_DT_S, timing.cpg_stride, **kwargs
+    )  # (N, num_gait, 4, 2) degrees
+    num = genomes.shape[0]
+    gait = jnp.radians(gait.reshape(num, timing.num_gait, 8))
+    stand = jnp.radians(jnp.asarray(model.stand_pose_deg().reshape(8), gait.dtype))
+    first = gait[:, :1, :]
+    s = jnp.arange(1, timing.num_ramp + 1, dtype=gait.dtype) / max(timing.num_ramp, 1)
+    s = (s * s * (3.0 - 2.0 * s))[None, :, None]
+    ramp = stand + s * (first - stand)
+    hold = jnp.broadcast_to(first, (num, timing.num_pre - timing.num_ramp, 8))
+    return jnp.concatenate([ramp, hold, gait], axis=1)
+
+
+@dataclasses.dataclass(frozen=True)
+class MjxSim:
+    """The MJX model and the common initial state (robot standing, paws on the floor)."""
+
+    mx: mjx.Model
+    d0: mjx.Data
+    slices: dict
+    timing: Timing
+
+
+def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None = None) -> MjxSim:
+    """Builds the MJX model; `options.timestep_s` defaults to the XML's (and timing's) step."""
+    options = options or model.PhysicsOptions()
+    m = model.load(options)
+    if timing is None:
+        timing = Timing(timestep_s=float(m.opt.timestep))
+    if abs(m.opt.timestep - timing.timestep_s) > 1e-12:
+        m = model.load(dataclasses.replace(options, timestep_s=timing.timestep_s))
+    d = mujoco.MjData(m)
+    d.qpos[:] = model.initial_qpos(m)
+    d.ctrl[:] = np.radians(model.stand_pose_deg().reshape(-1))
+    mujoco.mj_forward(m, d)
+    mx = mjx.put_model(m)
+    d0 = mjx.put_data(m, d)
+    return MjxSim(mx=mx, d0=d0, slices=model.sensor_slices(m), timing=timing)
+
+
+def rollout_one(mx: mjx.Model, d0: mjx.Data, ctrl: jax.Array, timing: Timing) -> jax.Array:
+    """One evaluation in MJX.
+
+    Args:
+      mx, d0: model and initial state.
+      ctrl: (timing.num_steps, 8) targets in radians.
+      timing: step counts (static).
+
+    Returns:
+      (K + 1, nsensordata) sensor data at the gait start and after every sample period.
+    """
+
+    def step(d, u):
+        return mjx.step(mx, d.replace(ctrl=u)), None
+
+    d, _ = jax.lax.scan(step, d0, ctrl[: timing.num_pre])
+    start = d.sensordata
+
+    def sample(d, u_block):
+        d, _ = jax.lax.scan(step, d, u_block)
+        return d, d.sensordata
+
+    blocks = ctrl[timing.num_pre :].reshape(timing.num_samples, timing.steps_per_sample, -1)
+    _, data = jax.lax.scan(sample, d, blocks)
+    return jnp.concatenate([start[None], data], axis=0)
+
+
+def rollout_batch(mx: mjx.Model, d0: mjx.Data, ctrl: jax.Array, timing: Timing) -> jax.Array:
+    """Vmapped MJX rollouts: ctrl (N, num_steps, 8) -> sensor data (N, K + 1, nsensordata).
+
+    Pure and traceable; jit it (or the function that calls it) with `timing` static.
+    """
+    return jax.vmap(rollout_one, in_axes=(None, None, 0, None))(mx, d0, ctrl, timing)
