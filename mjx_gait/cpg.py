@@ -1,0 +1,346 @@
+"""Hopf-oscillator Central Pattern Generator for the ERS-7 crawl gait; pure JAX, no MuJoCo.
+
+Reference: Oliveira, Santos, Costa, Rocha, Ferreira, "Multiobjective Optimization of a
+Quadruped Robot Locomotion using a Genetic Algorithm" (University of Minho). The paper does not
+print its CPG; this is the group's published Hopf-oscillator CPG (DESIGN.md §2).
+
+One normalised Hopf oscillator (mu = 1) per leg, legs ordered (LF, RF, LH, RH), integrated by
+explicit Euler at ``dt_s`` (1 ms by default)::
+
+    r^2 = x^2 + z^2
+    w   = w_st s(B z) + w_sw s(-B z),   s = logistic,   w_st = w_sw (1 - BETA) / BETA
+    dx  = ALPHA (1 - r^2) x - w z + k sum_j [R(theta_ij) u_j - u_i]_x
+    dz  = ALPHA (1 - r^2) z + w x + k sum_j [R(theta_ij) u_j - u_i]_z
+    u = (x, z),  theta_ij = 2 pi (PHASES[j] - PHASES[i]),  k = COUPLING_C w_sw
+
+Sign of theta: the oscillator turns counter-clockwise in (x, z) (dz = +w x), so a leg that lags
+by phi_i - phi_j is behind u_j in angle, and R(theta_ij) u_j = R(-2 pi (phi_i - phi_j)) u_j is
+u_j turned back by that lag; the coupling pulls u_i toward it. (Angle and time phase differ on
+this non-uniform-speed oscillator, but the network is symmetric under the leg cycle
+LF -> RH -> RF -> LH, each step adding 0.25 to phi, so the locked solution has every leg a copy
+of the one before delayed by exactly a quarter period.)
+
+``z >= 0`` is the slow half (w -> w_st): the stance phase, BETA = 0.75 of the period; ``z < 0``
+is the swing. The nominal period is pi / w_st of stance plus pi / w_sw of swing, 4 pi / w_sw.
+Lift-off (stance -> swing, z crossing 0 downward at x = -1) runs LF -> RH -> RF -> LH a quarter
+period apart (crawl; contralateral legs in antiphase).
+
+Joint targets, degrees, in Sony's joint signs (those of the Webots ERS-7 the paper used; fore
+J1 positive swings the leg forward, hind J1 positive swings it backward; J3 positive flexes the
+knee on both pairs and lifts the paw)::
+
+    fore hip = O_FL + (A_FL / 2) x        hind hip = O_HL - (A_HL / 2) x
+    knee     = K + knee_swing_deg * max(-z, 0)     (K in stance, flexed in swing)
+
+In stance x runs from +1 to -1, so the fore hip angle decreases and the hind hip angle increases:
+every paw moves backward relative to the body, which pushes the robot forward. Left and right
+legs of a pair share A, O and K.
+
+Phase-locked start: every trajectory begins on the locked network. Each oscillator is first put
+at the point of the uncoupled limit cycle (r = 1, sharp switch B -> inf: stance angles 0..pi
+covered at w_st in BETA of the period, swing pi..2 pi at w_sw) that is PHASES[i] of a period
+behind LF, LF at the start of its stance. That is close to, not exactly on, the locked state of
+the smooth, coupled network (the coupling bends the waveform a little), so the network is then
+pre-integrated for TRANSIENT_PERIODS nominal periods with explicit Euler at a step of
+(4 pi / w_sw) / TRANSIENT_STEPS_PER_PERIOD: a static step count (jit-friendly although w_sw is
+traced) that covers the same number of periods at every frequency. Measured over w_sw 1..12 the
+first output cycle then has lift-off lags within 0.0006 period and a period within 0.04 % of the
+steady ones (the raw start without transient: 0.006 and 1 %; starting on the angles
+-2 pi PHASES without transient: 0.09 period).
+
+Genome order (7,): (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw), degrees x 6 and rad/s.
+"""
+
+import functools
+import math
+import numbers
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+
+# Oscillator constants (DESIGN §2).
+ALPHA = 10.0
+"""Convergence rate to the unit limit cycle, 1/s."""
+B = 50.0
+"""Steepness of the logistic stance/swing switch on z."""
+BETA = 0.75
+"""Duty factor: the stance fraction of a period (crawl, three paws down)."""
+COUPLING_C = 0.02
+"""Coupling gain per unit swing frequency: k = COUPLING_C * w_sw, in 1/s.
+
+Measured at 1 ms over w_sw 1..12 (locked; nearly independent of w_sw): c = 0.02 gives duty
+0.744, the period 1.0 % short of 4 pi / w_sw and the hip mean 5.2 % of A/2 forward of O on every
+leg (the diffusive coupling bends the waveform); c = 0.01 halves that distortion (duty 0.746,
+mean 2.6 %) but also the locking rate; c = 0.05 gives duty 0.734 and a mean 11 % off; c = 0
+(duty 0.746, period 0.7 % short, from the sigmoid switch alone) would never correct a drift.
+0.02 keeps DESIGN's value: errors well inside the tests' tolerances, a GA absorbs the mean shift
+in O, and locking is twice as fast as with 0.01.
+"""
+PHASES = (0.0, 0.5, 0.75, 0.25)
+"""Lift-off phase of each leg (LF, RF, LH, RH), fraction of a period behind LF."""
+KNEE_SWING_DEG = 30.0
+"""Knee flexion added at mid-swing (z = -1), degrees; not a gene.
+
+DESIGN asks 20-35 deg for 2-3 cm of clearance. Back-of-envelope (shin ~0.066 m turning about a
+still knee, thigh vertical): 30 deg lifts the paw ~1.5 cm at K = 10 deg to ~3 cm at K = 45 deg.
+"""
+TRANSIENT_PERIODS = 3
+"""Nominal periods pre-integrated before the first output row (phase-locked start)."""
+TRANSIENT_STEPS_PER_PERIOD = 500
+"""Euler steps per nominal period in the pre-integrated transient."""
+
+LEGS = ("LF", "RF", "LH", "RH")
+"""Leg order of the leg axis."""
+JOINTS = ("hip", "knee")
+"""Joint order of the joint axis (J1 hip pitch, J3 knee)."""
+NUM_GENES = 7
+"""Genome length: (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw)."""
+
+# Genome indices.
+_A, _K, _O, _W = slice(0, 2), slice(2, 4), slice(4, 6), 6
+# Pair (0 fore, 1 hind) of each leg, and the sign of the oscillator term in the hip target.
+_PAIR = np.array([0, 0, 1, 1])
+_HIP_SIGN = np.array([1.0, 1.0, -1.0, -1.0], dtype=np.float32)
+
+_PHI = np.asarray(PHASES, dtype=np.float64)
+_THETA = 2.0 * np.pi * (_PHI[None, :] - _PHI[:, None])  # theta_ij, (4, 4)
+# R(theta_ij) as (i, j, 2, 2): rows act on u_j = (x_j, z_j).
+_ROT = np.stack(
+    [
+        np.stack([np.cos(_THETA), -np.sin(_THETA)], axis=-1),
+        np.stack([np.sin(_THETA), np.cos(_THETA)], axis=-1),
+    ],
+    axis=-2,
+).astype(np.float32)
+_NUM_LEGS = len(LEGS)
+
+
+def nominal_period(w_sw):
+    """Nominal gait period 4 pi / w_sw (stance pi / w_st plus swing pi / w_sw).
+
+    Args:
+      w_sw: swing frequency, rad/s, any shape.
+
+    Returns:
+      Period in seconds, same shape. The coupled network runs about 1 % faster (see
+      COUPLING_C).
+    """
+    return 4.0 * jnp.pi / w_sw
+
+
+def stance_mask(z):
+    """Stance (paw on the ground) where the oscillator's z >= 0, swing where z < 0.
+
+    Args:
+      z: oscillator z, any shape (e.g. ``oscillator_states(...)[..., 1]``, (n, 4)).
+
+    Returns:
+      Boolean array, same shape, True in stance.
+    """
+    return z >= 0
+
+
+def _uncoupled_start():
+    """Closed-form start (4, 2): each leg PHASES[i] of a period behind LF on the r = 1 cycle.
+
+    LF sits at angle 0 (start of stance). In the sharp-switch limit a leg at time-phase p (in
+    periods after the start of stance) has angle pi p / BETA in stance and
+    pi + pi (p - BETA) / (1 - BETA) in swing.
+    """
+    p = np.mod(-_PHI, 1.0)
+    angle = np.where(p < BETA, np.pi * p / BETA, np.pi + np.pi * (p - BETA) / (1.0 - BETA))
+    return np.stack([np.cos(angle), np.sin(angle)], axis=-1).astype(np.float32)
+
+
+_START = _uncoupled_start()
+
+
+def _derivative(u, w_sw):
+    """Time derivative of the network state u (4, 2) = per-leg (x, z), at swing frequency w_sw."""
+    x, z = u[:, 0], u[:, 1]
+    r2 = x * x + z * z
+    w_st = w_sw * ((1.0 - BETA) / BETA)
+    w = w_st * jax.nn.sigmoid(B * z) + w_sw * jax.nn.sigmoid(-B * z)
+    # sum_{j != i} [R(theta_ij) u_j - u_i]; the j = i term is zero, so sum over all j.
+    coupling = jnp.einsum("ijab,jb->ia", _ROT, u) - _NUM_LEGS * u
+    k = COUPLING_C * w_sw
+    radial = ALPHA * (1.0 - r2)
+    dx = radial * x - w * z + k * coupling[:, 0]
+    dz = radial * z + w * x + k * coupling[:, 1]
+    return jnp.stack([dx, dz], axis=-1)
+
+
+def _euler_step(u, w_sw, dt):
+    return u + dt * _derivative(u, w_sw)
+
+
+def locked_state(w_sw):
+    """Phase-locked network state at which every trajectory starts.
+
+    The closed-form uncoupled start (each leg PHASES[i] of a period behind LF, LF at the start
+    of its stance) pre-integrated for TRANSIENT_PERIODS nominal periods with
+    TRANSIENT_STEPS_PER_PERIOD Euler steps each (step (4 pi / w_sw) / TRANSIENT_STEPS_PER_PERIOD).
+
+    Args:
+      w_sw: scalar swing frequency, rad/s (traced is fine).
+
+    Returns:
+      (4, 2) per-leg (x, z), legs (LF, RF, LH, RH); LF is near the start of its stance.
+    """
+    w_sw = jnp.asarray(w_sw)
+    dtype = jnp.promote_types(w_sw.dtype, jnp.float32)
+    w_sw = w_sw.astype(dtype)
+    dt = nominal_period(w_sw) / TRANSIENT_STEPS_PER_PERIOD
+    u0 = jnp.asarray(_START, dtype=dtype)
+    return lax.fori_loop(
+        0,
+        TRANSIENT_PERIODS * TRANSIENT_STEPS_PER_PERIOD,
+        lambda _, u: _euler_step(u, w_sw, dt),
+        u0,
+    )
+
+
+def states_to_targets(states, genome, knee_swing_deg=KNEE_SWING_DEG):
+    """Map oscillator states to joint targets (the output map of ``joint_targets``).
+
+    Args:
+      states: (..., 4, 2) per-leg (x, z), legs (LF, RF, LH, RH).
+      genome: (7,) (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw), degrees x 6, rad/s.
+      knee_swing_deg: knee flexion at mid-swing (z = -1), degrees.
+
+    Returns:
+      (..., 4, 2) targets in degrees, Sony signs, joints (hip, knee):
+      fore hip O_FL + (A_FL/2) x, hind hip O_HL - (A_HL/2) x, knee K + knee_swing_deg max(-z, 0).
+    """
+    genome = _as_genome(genome)
+    amp = genome[_A][_PAIR].astype(states.dtype)
+    knee0 = genome[_K][_PAIR].astype(states.dtype)
+    offset = genome[_O][_PAIR].astype(states.dtype)
+    x, z = states[..., 0], states[..., 1]
+    hip = offset + _HIP_SIGN * (0.5 * amp) * x
+    knee = knee0 + knee_swing_deg * jnp.maximum(-z, 0.0)
+    return jnp.stack([hip, knee], axis=-1)
+
+
+def _as_genome(genome):
+    genome = jnp.asarray(genome)
+    if genome.shape != (NUM_GENES,):
+        raise ValueError(
+            f"genome must have shape ({NUM_GENES},) = (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw); "
+            f"got {genome.shape} (use batch_joint_targets or jax.vmap for a batch)"
+        )
+    return genome.astype(jnp.promote_types(genome.dtype, jnp.float32))
+
+
+def _num_steps(duration_s, dt_s):
+    if not (isinstance(duration_s, numbers.Real) and isinstance(dt_s, numbers.Real)):
+        raise TypeError("duration_s and dt_s must be Python numbers (static under jit)")
+    if not (dt_s > 0 and math.isfinite(dt_s)):
+        raise ValueError(f"dt_s must be a positive finite number of seconds; got {dt_s}")
+    n = round(duration_s / dt_s)
+    if n < 1:
+        raise ValueError(f"duration_s={duration_s} is shorter than one step of dt_s={dt_s}")
+    return n
+
+
+def _rollout(genome, duration_s, dt_s, stride, out_fn):
+    """Scan the network from its locked state; emit out_fn(state) every ``stride`` Euler steps.
+
+    Row m is the state after m * stride steps of dt_s (row 0: the locked state), for
+    m = 0 .. ceil(n / stride) - 1 with n = round(duration_s / dt_s), i.e. rows [::stride] of the
+    stride-1 trajectory. The stride-1 trajectory itself is never materialised.
+    """
+    if not (isinstance(stride, numbers.Integral) and not isinstance(stride, bool) and stride >= 1):
+        raise ValueError(f"stride must be a positive int; got {stride!r}")
+    genome = _as_genome(genome)
+    n = _num_steps(duration_s, dt_s)
+    num_rows = -(-n // stride)
+    w_sw = genome[_W]
+    dt = jnp.asarray(dt_s, genome.dtype)
+
+    def advance(u):
+        if stride == 1:
+            return _euler_step(u, w_sw, dt)
+        return lax.fori_loop(0, stride, lambda _, v: _euler_step(v, w_sw, dt), u)
+
+    def row(u, _):
+        return advance(u), out_fn(u)
+
+    _, rows = lax.scan(row, locked_state(w_sw), None, length=num_rows)
+    return rows
+
+
+def oscillator_states(genome, duration_s, dt_s=1e-3):
+    """Per-leg oscillator states (x, z), one row per dt, starting phase-locked.
+
+    Args:
+      genome: (7,) (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw); only w_sw (rad/s) matters.
+      duration_s: seconds, static (a Python number).
+      dt_s: Euler step, seconds, static.
+
+    Returns:
+      (n, 4, 2) float array, n = round(duration_s / dt_s); row i is the state at t = i dt_s,
+      legs (LF, RF, LH, RH), last axis (x, z), dimensionless (unit limit cycle).
+    """
+    return _rollout(genome, duration_s, dt_s, 1, lambda u: u)
+
+
+def joint_targets(genome, duration_s, dt_s=1e-3, knee_swing_deg=KNEE_SWING_DEG):
+    """Open-loop CPG joint targets of one genome, one row per dt, starting phase-locked.
+
+    Jit with ``static_argnames=("duration_s", "dt_s")``; vmappable over genomes.
+
+    Args:
+      genome: (7,) (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw), degrees x 6 and rad/s.
+      duration_s: seconds, static (a Python number).
+      dt_s: Euler step, seconds, static.
+      knee_swing_deg: knee flexion at mid-swing, degrees (may be traced).
+
+    Returns:
+      (n, 4, 2) joint angles in degrees, Sony signs, n = round(duration_s / dt_s), row i at
+      t = i dt_s; legs (LF, RF, LH, RH), joints (hip J1, knee J3). See the module docstring for
+      the map from oscillator states.
+    """
+    genome = _as_genome(genome)
+    return _rollout(
+        genome, duration_s, dt_s, 1, lambda u: states_to_targets(u, genome, knee_swing_deg)
+    )
+
+
+@functools.partial(jax.jit, static_argnames=("duration_s", "dt_s", "stride"))
+def batch_joint_targets(genomes, duration_s, dt_s=1e-3, stride=1, knee_swing_deg=KNEE_SWING_DEG):
+    """Joint targets of a batch of genomes, every ``stride``-th row of the dt_s trajectory.
+
+    The CPG runs at dt_s; only the kept rows are stored (an outer scan over output rows with
+    ``stride`` Euler steps between them), so a physics step of stride * dt_s (e.g. 4 ms from a
+    1 ms CPG, stride 4) costs no memory for the rows in between.
+
+    Args:
+      genomes: (N, 7) genomes (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw), degrees x 6, rad/s.
+      duration_s: seconds, static.
+      dt_s: CPG Euler step, seconds, static.
+      stride: keep every stride-th row, static positive int.
+      knee_swing_deg: knee flexion at mid-swing, degrees.
+
+    Returns:
+      (N, ceil(n / stride), 4, 2) degrees, Sony signs, n = round(duration_s / dt_s); equals
+      ``vmap(joint_targets)(genomes, duration_s, dt_s)[:, ::stride]``. Row m is at
+      t = m * stride * dt_s.
+    """
+    genomes = jnp.asarray(genomes)
+    if genomes.ndim != 2 or genomes.shape[-1] != NUM_GENES:
+        raise ValueError(f"genomes must have shape (N, {NUM_GENES}); got {genomes.shape}")
+
+    def one(genome):
+        genome = _as_genome(genome)
+        return _rollout(
+            genome,
+            duration_s,
+            dt_s,
+            stride,
+            lambda u: states_to_targets(u, genome, knee_swing_deg),
+        )
+
+    return jax.vmap(one)(genomes)
