@@ -7,7 +7,8 @@
 
 Command line, for one genome (A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw in degrees and rad/s):
 
-    python -m mjx_gait.evaluate --genome 40,30,40,20,-5,10,10 [--seconds 12] [--json]
+    python -m mjx_gait.evaluate --genome 40,30,40,20,-5,10,10 [--seconds 12] [--backend auto]
+                                [--json]
 """
 
 from __future__ import annotations
@@ -33,44 +34,64 @@ class EvalResult(NamedTuple):
     details: objectives.Objectives
 
 
-def make_evaluate_fn(sim: physics.MjxSim) -> tuple[Callable, tuple]:
-    """A pure, traceable `fn(params, genomes (N, 7)) -> EvalResult` for the MJX backend.
+def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
+                     options: model.PhysicsOptions | None = None) -> tuple[Callable, tuple]:
+    """A pure, traceable `fn(params, genomes (N, 7)) -> EvalResult`, and its `params`.
 
-    Returns `(fn, params)`: `params` (the MJX model and initial state) is passed as an argument
-    rather than closed over, so the model's arrays are not baked into the compiled program as
-    constants. `fn` closes over static settings only; use it inside a larger jitted function
-    (the GA's generation step) or jit it.
+    `params` (for MJX: the model and initial state) is passed as an argument rather than closed
+    over, so the model's arrays are not baked into the compiled program as constants. `fn`
+    closes over static settings only; use it inside a larger jitted function (the GA's
+    generation step) or jit it. With the `mujoco` backend the physics runs on the host through
+    `jax.pure_callback`, so `fn` is still jittable and scannable.
     """
-    timing = sim.timing
-    slices = sim.slices
+    backend = physics.resolve_backend(backend)
+    options = options or model.PhysicsOptions()
+    if backend == "mjx":
+        sim = physics.make_mjx(timing, options)
+        slices, params = sim.slices, (sim.mx, sim.d0)
+
+        def rollout(params, ctrl):
+            return physics.rollout_batch(*params, ctrl, timing)
+    else:
+        host = physics.MujocoSim(timing, options)
+        slices, params = host.slices, ()
+
+        def rollout(params, ctrl):
+            del params
+            return physics.rollout_callback(host, ctrl)
 
     def fn(params, genomes: jax.Array) -> EvalResult:
-        mx, d0 = params
         ctrl = physics.controls(genomes, timing)
-        data = physics.rollout_batch(mx, d0, ctrl, timing)
-        samples = model.split_sensordata(data, slices)
+        samples = model.split_sensordata(rollout(params, ctrl), slices)
         obj = objectives.compute(samples, timing.sample_period_s)
         return EvalResult(obj.stacked(), obj)
 
-    return fn, (sim.mx, sim.d0)
+    return fn, params
+
+
+def make_timing(seconds: float = 12.0, options: model.PhysicsOptions | None = None,
+                **timing) -> physics.Timing:
+    """Timing for `seconds` of gait at the options' (default: the model's) timestep."""
+    options = options or model.PhysicsOptions()
+    dt = options.timestep_s or float(model.load(options).opt.timestep)
+    return physics.Timing(seconds=seconds, timestep_s=dt, **timing)
 
 
 class Evaluator:
-    """Holds a compiled evaluation for one (timing, physics options) setting.
+    """A compiled evaluation for one (duration, backend, physics options) setting.
 
     Args:
       seconds: gait duration (s) measured by the objectives.
+      backend: 'auto' (MJX on GPU, MuJoCo C on CPU), 'mjx' or 'mujoco'.
       options: physics overrides (timestep, solver iterations).
       **timing: other `physics.Timing` fields (sample_s, ramp_s, hold_s).
     """
 
-    def __init__(self, seconds: float = 12.0, options: model.PhysicsOptions | None = None,
-                 **timing):
-        options = options or model.PhysicsOptions()
-        dt = options.timestep_s or float(model.load(options).opt.timestep)
-        self.timing = physics.Timing(seconds=seconds, timestep_s=dt, **timing)
-        self.sim = physics.make_mjx(self.timing, options)
-        fn, self._params = make_evaluate_fn(self.sim)
+    def __init__(self, seconds: float = 12.0, backend: str = "auto",
+                 options: model.PhysicsOptions | None = None, **timing):
+        self.backend = physics.resolve_backend(backend)
+        self.timing = make_timing(seconds, options, **timing)
+        fn, self._params = make_evaluate_fn(self.timing, self.backend, options)
         self._fn = jax.jit(fn)
 
     def __call__(self, genomes) -> EvalResult:
@@ -85,17 +106,18 @@ class Evaluator:
 
 
 @functools.lru_cache(maxsize=4)
-def _cached_evaluator(seconds: float, options: model.PhysicsOptions) -> Evaluator:
-    return Evaluator(seconds, options)
+def _cached_evaluator(seconds: float, backend: str, options: model.PhysicsOptions) -> Evaluator:
+    return Evaluator(seconds, backend, options)
 
 
-def evaluate(genomes, seconds: float = 12.0,
+def evaluate(genomes, seconds: float = 12.0, backend: str = "auto",
              options: model.PhysicsOptions | None = None) -> EvalResult:
     """Scores a batch of genomes: (N, 7) -> EvalResult(objectives (N, 3), details).
 
-    Compiles once per (N, seconds, options); later calls with the same shapes reuse it.
+    Compiles once per (N, seconds, backend, options); later calls with the same shapes reuse it.
     """
-    return _cached_evaluator(float(seconds), options or model.PhysicsOptions())(genomes)
+    backend = physics.resolve_backend(backend)
+    return _cached_evaluator(float(seconds), backend, options or model.PhysicsOptions())(genomes)
 
 
 def _main(argv=None) -> int:
@@ -106,6 +128,8 @@ def _main(argv=None) -> int:
     p.add_argument("--genome", required=True,
                    help="A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw (degrees x6, rad/s)")
     p.add_argument("--seconds", type=float, default=12.0, help="gait duration (s), default 12")
+    p.add_argument("--backend", default="auto", choices=physics.BACKENDS,
+                   help="physics: auto (MJX on GPU, MuJoCo C on CPU), mjx or mujoco")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     args = p.parse_args(argv)
     try:
@@ -115,7 +139,7 @@ def _main(argv=None) -> int:
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    res = evaluate(x[None, :], seconds=args.seconds)
+    res = evaluate(x[None, :], seconds=args.seconds, backend=args.backend)
     d = res.details
     out = {
         "vibration": float(d.vibration[0]),

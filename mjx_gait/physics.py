@@ -1,4 +1,4 @@
-"""Rollouts of the ERS-7 under precomputed joint targets: the MJX backend.
+"""Rollouts of the ERS-7 under precomputed joint targets: MJX and MuJoCo C backends.
 
 An evaluation is: ramp the servos from the nominal stand to the gait's first (phase-locked)
 target, hold it briefly so the robot settles, then play `seconds` of CPG targets. The CPG is
@@ -7,17 +7,31 @@ only what the objectives need: the sensor data at the start of the gait and ever
 (30 ms) after it — never per-step physics states.
 
 Shapes are static: a `Timing` fixes every step count before tracing.
+
+Backends, same inputs and outputs (sensor data at the same steps):
+  - `mjx`: `rollout_batch`, a vmapped `lax.scan` of `mjx.step`; pure JAX (the GPU path).
+  - `mujoco`: `MujocoSim.rollout`, MuJoCo C's threaded `mujoco.rollout` on all cores, in
+    float64; reached from jitted code through `jax.pure_callback` (`rollout_callback`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
+import os
+import threading
 
 import jax
 import jax.numpy as jnp
 import mujoco
+import mujoco.rollout
 import numpy as np
-from mujoco import mjx
+
+# mujoco.mjx prints "Failed to import warp" to stdout when the optional Warp backend is absent;
+# keep stdout clean for `--json` output.
+with contextlib.redirect_stdout(io.StringIO()):
+    from mujoco import mjx
 
 from mjx_gait import cpg, model
 
@@ -49,6 +63,8 @@ class Timing:
         for name in ("ramp_s", "hold_s"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
+        if self.num_pre < 1:
+            raise ValueError("ramp_s + hold_s: must cover at least one physics step")
         if abs(self.cpg_stride * CPG_DT_S - self.timestep_s) > 1e-9:
             raise ValueError(f"timestep_s: must be a multiple of 1 ms, got {self.timestep_s}")
 
@@ -178,3 +194,75 @@ def rollout_batch(mx: mjx.Model, d0: mjx.Data, ctrl: jax.Array, timing: Timing) 
     Pure and traceable; jit it (or the function that calls it) with `timing` static.
     """
     return jax.vmap(rollout_one, in_axes=(None, None, 0, None))(mx, d0, ctrl, timing)
+
+
+BACKENDS = ("auto", "mjx", "mujoco")
+
+
+def resolve_backend(backend: str) -> str:
+    """'auto' -> 'mjx' on a GPU/TPU, 'mujoco' (MuJoCo C, several times faster there) on a CPU."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: must be one of {BACKENDS}, got {backend!r}")
+    if backend == "auto":
+        return "mujoco" if jax.default_backend() == "cpu" else "mjx"
+    return backend
+
+
+class MujocoSim:
+    """MuJoCo C backend: threaded `mujoco.rollout` of precomputed targets.
+
+    Worlds are rolled out in groups of `group` so that the per-step state and sensor arrays that
+    `mujoco.rollout` returns stay bounded (group x num_steps x ~75 float64); only the samples are
+    kept. Each world runs its whole horizon in one call, so the solver warm start carries over
+    from step to step exactly as in MJX.
+
+    Args:
+      timing: step counts; `timing.timestep_s` overrides the model's step.
+      options: other physics overrides.
+      nthread: threads (default: all cores).
+      group: worlds per `mujoco.rollout` call.
+    """
+
+    def __init__(self, timing: Timing, options: model.PhysicsOptions | None = None,
+                 nthread: int | None = None, group: int = 128):
+        options = dataclasses.replace(options or model.PhysicsOptions(),
+                                      timestep_s=timing.timestep_s)
+        self.m = model.load(options)
+        self.timing = timing
+        self.slices = model.sensor_slices(self.m)
+        self.nthread = nthread or os.cpu_count() or 1
+        self.group = group
+        d = mujoco.MjData(self.m)
+        d.qpos[:] = model.initial_qpos(self.m)
+        d.ctrl[:] = np.radians(model.stand_pose_deg().reshape(-1))
+        mujoco.mj_forward(self.m, d)
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        self.state0 = np.empty(mujoco.mj_stateSize(self.m, spec))
+        mujoco.mj_getState(self.m, d, self.state0, spec)
+        self._datas = [mujoco.MjData(self.m) for _ in range(self.nthread)]
+        self._lock = threading.Lock()
+        t = timing
+        self.sample_index = t.num_pre - 1 + t.steps_per_sample * np.arange(t.num_samples + 1)
+
+    def rollout(self, ctrl: np.ndarray) -> np.ndarray:
+        """ctrl (N, num_steps, 8) radians -> sensor data (N, K + 1, nsensordata) float32."""
+        ctrl = np.asarray(ctrl, dtype=np.float64)
+        num = ctrl.shape[0]
+        out = np.empty((num, len(self.sample_index), self.m.nsensordata), np.float32)
+        with self._lock, mujoco.rollout.Rollout(nthread=self.nthread) as runner:
+            for a in range(0, num, self.group):
+                b = min(num, a + self.group)
+                _, sensordata = runner.rollout(
+                    self.m, self._datas, np.tile(self.state0, (b - a, 1)), ctrl[a:b])
+                out[a:b] = sensordata[:, self.sample_index]
+        return out
+
+
+def rollout_callback(sim: MujocoSim, ctrl: jax.Array) -> jax.Array:
+    """The MuJoCo C rollout as a traceable op: (N, num_steps, 8) -> (N, K + 1, nsensordata).
+
+    Usable inside `jit` (and `lax.scan`): JAX calls back to the host with the batch's targets.
+    """
+    shape = jax.ShapeDtypeStruct(
+        (ctrl.shape[0], sim.timing.num_samples + 1, sim.m.nsensordata), jnp.float32)
+    return jax.pure_callback(sim.rollout, shape, ctrl, vmap_method="sequential")
