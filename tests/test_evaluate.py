@@ -1,0 +1,144 @@
+"""genomes -> objectives in one call, both backends, and the command line.
+
+Short horizons keep this fast on a 2-core CPU; one batch shape per backend is compiled.
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import jax
+import numpy as np
+import pytest
+
+from mjx_gait import genome, model, objectives, physics
+from mjx_gait.evaluate import Evaluator
+
+SECONDS = 3.0
+#: (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw): standing, slow, medium, fast, fastest, odd ones.
+GENOMES = np.array([
+    [1, 1, 30, 30, 0, 0, 6],
+    [20, 20, 40, 20, 0, 5, 3],
+    [30, 30, 45, 15, 0, 10, 6],
+    [45, 40, 50, 5, -5, 15, 11],
+    [55, 50, 65, 10, -10, 10, 12],
+    [40, 20, 60, 30, -15, 0, 8],
+    [15, 45, 40, 5, 5, 15, 9],
+    [35, 35, 55, 25, -8, 12, 4],
+], dtype=np.float32)
+STAND, FAST = 0, 3
+
+
+@pytest.fixture(scope="module")
+def mjx_eval():
+    return Evaluator(SECONDS, backend="mjx")
+
+
+@pytest.fixture(scope="module")
+def c_eval():
+    return Evaluator(SECONDS, backend="mujoco")
+
+
+def test_genomes_are_feasible():
+    assert bool(np.all(genome.is_feasible(GENOMES)))
+
+
+def test_walks_forward_and_stands(mjx_eval):
+    r = mjx_eval(GENOMES)
+    d = r.details
+    assert r.objectives.shape == (8, 3)
+    assert not bool(np.any(d.fallen))
+    assert float(d.velocity[FAST]) > 60.0  # mm/s
+    assert float(d.wsm[STAND]) >= 45.0  # mm
+    # not a slide: paws in contact move slower than the body (a pure slide would give ~1.0;
+    # hind paws do slip at the end of stance, see the README's physics notes)
+    assert float(d.stance_slip[FAST]) < 0.75 * float(d.velocity[FAST])
+    # crawl: each paw is down most of the time
+    assert float(np.min(d.contact_fraction[FAST])) > 0.4
+
+
+def test_backends_agree(mjx_eval, c_eval):
+    """MJX (float32) against MuJoCo C (float64) from the same state, same targets."""
+    a = mjx_eval(GENOMES).details
+    b = c_eval(GENOMES).details
+    vel_a, vel_b = np.asarray(a.velocity), np.asarray(b.velocity)
+    assert np.all(np.abs(vel_a - vel_b) <= np.maximum(5.0, 0.05 * np.abs(vel_b))), (vel_a, vel_b)
+    assert np.all(np.abs(np.asarray(a.wsm) - np.asarray(b.wsm)) <= 3.0)
+    vib_a, vib_b = np.asarray(a.vibration), np.asarray(b.vibration)
+    assert np.all(np.abs(vib_a - vib_b) <= 0.15 * vib_b), (vib_a, vib_b)
+
+
+def test_com_trajectories_close_for_the_first_second(mjx_eval, c_eval):
+    timing = mjx_eval.timing
+    ctrl = physics.controls(GENOMES, timing)
+    sim = physics.make_mjx(timing)
+    k = round(1.0 / timing.sample_period_s) + 1
+    a = np.asarray(jax.jit(physics.rollout_batch, static_argnames="timing")(
+        sim.mx, sim.d0, ctrl, timing))[:, :k]
+    b = physics.MujocoSim(timing).rollout(np.asarray(ctrl))[:, :k]
+    lo, hi = sim.slices["com"]
+    assert np.max(np.abs(a[..., lo:hi] - b[..., lo:hi])) < 5e-3  # m
+
+
+def test_hundred_random_genomes_in_one_call(c_eval):
+    x = np.asarray(genome.random_feasible(jax.random.key(0), 100))
+    r = c_eval(x)
+    for name in objectives.Objectives._fields:
+        assert np.all(np.isfinite(np.asarray(getattr(r.details, name), float))), name
+    # most random gaits stay up
+    assert int(np.sum(r.details.fallen)) < 50
+
+
+def test_bad_shape_is_an_error(c_eval):
+    with pytest.raises(ValueError, match="genomes"):
+        c_eval(np.zeros((3, 6)))
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "mjx_gait.evaluate", *args],
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_cli_json_has_exactly_the_keys():
+    p = _cli("--genome", ",".join(f"{v:g}" for v in GENOMES[FAST]), "--seconds", "1",
+             "--backend", "mujoco", "--json")
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    assert set(out) == {"vibration", "velocity", "wsm", "fallen"}
+    assert out["fallen"] is False and out["velocity"] > 0
+
+
+@pytest.mark.parametrize("text,word", [
+    ("1,2,3", "7"),                       # wrong count
+    ("1,2,3,4,5,6,x", "number"),          # not a number
+    ("40,30,40,20,-5,10,10", "K_FL"),     # infeasible knee
+    ("45,40,50,5,-5,15,20", "w_sw"),      # outside the box
+])
+def test_cli_bad_genome_exits_2(text, word):
+    p = _cli("--genome", text)
+    assert p.returncode == 2
+    assert word in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+
+
+def test_package_sets_the_xla_cpu_scheduler_flag():
+    assert "--xla_cpu_enable_concurrency_optimized_scheduler=false" in os.environ["XLA_FLAGS"]
+
+
+@pytest.mark.slow
+def test_large_mjx_vmap_does_not_hang_on_cpu():
+    """DESIGN §3: a vmapped MJX scan of >= ~250 worlds deadlocked on a 2-core CPU without the
+    package's XLA flag. Run 300 worlds in a fresh process (the flag must be set before JAX
+    starts) and require it to finish."""
+    code = (
+        "import mjx_gait, numpy as np, jax\n"
+        "from mjx_gait.evaluate import Evaluator\n"
+        "x = np.asarray(mjx_gait.genome.random_feasible(jax.random.key(1), 300))\n"
+        "r = Evaluator(0.06, backend='mjx', ramp_s=0.05, hold_s=0.0)(x)\n"
+        "print(int(np.isfinite(np.asarray(r.objectives)).all()))\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=480, env=env)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.strip().endswith("1")
