@@ -1,0 +1,226 @@
+"""The gait genome: box bounds, clipping, repair and feasibility (paper eqs. 3-5).
+
+Oliveira, Santos, Costa, Rocha, Ferreira, "Multiobjective Optimization of a Quadruped Robot
+Locomotion using a Genetic Algorithm". A genome is the 7-vector
+
+    x = (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw)
+
+hip amplitude fore/hind (degrees), knee stance value fore/hind (degrees), hip offset
+fore/hind (degrees) and the shared swing frequency (rad/s). Offsets and knee values are in
+Sony's joint signs (DESIGN §2). Every array function here takes ``(..., 7)`` arrays, is pure
+``jax.numpy`` and works under ``jax.jit`` and ``jax.vmap``.
+
+Eq. 3 boxes the amplitudes, offsets and frequency. Eq. 4 couples the genes (A >= 0, so each
+``max{}`` of the paper is its ``+A/2`` branch)::
+
+    -40 + A_FL/2 <= O_FL <= 20 - A_FL/2
+    -20 + A_HL/2 <= O_HL <= 40 - A_HL/2
+    -O_FL + A_FL/2 + 20 <= K_FL <= -O_FL + A_FL/2 + 50
+    -O_HL + A_HL/2 - 5  <= K_HL <= -O_HL + A_HL/2 + 40
+
+The paper gives no box for K; ours is the hull of every value eq. 4 allows once A and O are
+feasible. Fore: K_FL >= -O_FL + A_FL/2 + 20 >= -(20 - A_FL/2) + A_FL/2 + 20 = A_FL >= 0.01 and
+K_FL <= -O_FL + A_FL/2 + 50 <= -(-40 + A_FL/2) + A_FL/2 + 50 = 90, so K_FL in [0, 90] (the
+lower edge 0 is within 0.01 of the tightest, A_FL = 0.01). Hind: K_HL >= -(40 - A_HL/2) + A_HL/2
+- 5 = A_HL - 45 >= -44.99 and K_HL <= -(-20 + A_HL/2) + A_HL/2 + 40 = 60, so K_HL in [-45, 60].
+Both upper edges are reached (at every A, with O at its lower limit), so the boxes are tight
+there. Clipping to the K box first (eq. 5) therefore never moves a point that the repair would
+keep.
+
+Constraint handling (eq. 5 then repair): clip every gene to its box, then clip O into its
+A-dependent interval, then K into its (A, O)-dependent interval. The result is feasible.
+"""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+GENES = ("A_FL", "A_HL", "K_FL", "K_HL", "O_FL", "O_HL", "w_sw")
+"""Gene names in genome order; units (deg, deg, deg, deg, deg, deg, rad/s)."""
+
+UNITS = ("deg", "deg", "deg", "deg", "deg", "deg", "rad/s")
+
+NUM_GENES = 7
+
+# Genome column indices, in the order of GENES.
+A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, W_SW = range(NUM_GENES)
+
+LOWER = np.array([0.01, 0.01, 0.0, -45.0, -40.0, -20.0, 1.0], dtype=np.float32)
+"""Lower box bounds (7,), eq. 3; the K entries are derived in the module docstring."""
+
+UPPER = np.array([60.0, 60.0, 90.0, 60.0, 20.0, 40.0, 12.0], dtype=np.float32)
+"""Upper box bounds (7,), eq. 3; the K entries are derived in the module docstring."""
+
+
+def clip(x, lower=LOWER, upper=UPPER):
+    """Clips each gene to its box (paper eq. 5).
+
+    Args:
+      x: genomes, shape (..., 7), in genome units.
+      lower: lower bounds, shape (7,); defaults to LOWER.
+      upper: upper bounds, shape (7,); defaults to UPPER.
+
+    Returns:
+      Array of the shape of ``x``, each gene in ``[lower, upper]``.
+    """
+    return jnp.clip(jnp.asarray(x), jnp.asarray(lower), jnp.asarray(upper))
+
+
+def offset_limits(x):
+    """Eq. 4 interval of the hip offsets given the amplitudes.
+
+    Args:
+      x: genomes, shape (..., 7).
+
+    Returns:
+      ``(lo, hi)``, each shape (..., 2) in degrees, columns (O_FL, O_HL).
+    """
+    x = jnp.asarray(x)
+    half_a = 0.5 * x[..., A_FL:A_HL + 1]
+    lo = jnp.array([-40.0, -20.0], x.dtype) + half_a
+    hi = jnp.array([20.0, 40.0], x.dtype) - half_a
+    return lo, hi
+
+
+def knee_limits(x):
+    """Eq. 4 interval of the knee stance values given the amplitudes and offsets.
+
+    Args:
+      x: genomes, shape (..., 7).
+
+    Returns:
+      ``(lo, hi)``, each shape (..., 2) in degrees, columns (K_FL, K_HL).
+    """
+    x = jnp.asarray(x)
+    base = 0.5 * x[..., A_FL:A_HL + 1] - x[..., O_FL:O_HL + 1]
+    lo = base + jnp.array([20.0, -5.0], x.dtype)
+    hi = base + jnp.array([50.0, 40.0], x.dtype)
+    return lo, hi
+
+
+def repair(x):
+    """Moves a box-feasible genome into the eq. 4 set: O first, then K.
+
+    O is clipped into its A-dependent interval, then K into its interval computed from A and
+    the repaired O. Genes already feasible are unchanged, so repair is idempotent. Expects a
+    point inside the box (apply :func:`clip` first); outside it the O interval may be empty.
+
+    Args:
+      x: genomes, shape (..., 7), in genome units.
+
+    Returns:
+      Repaired genomes, shape of ``x``.
+    """
+    x = jnp.asarray(x)
+    o_lo, o_hi = offset_limits(x)
+    x = x.at[..., O_FL:O_HL + 1].set(jnp.clip(x[..., O_FL:O_HL + 1], o_lo, o_hi))
+    k_lo, k_hi = knee_limits(x)
+    return x.at[..., K_FL:K_HL + 1].set(jnp.clip(x[..., K_FL:K_HL + 1], k_lo, k_hi))
+
+
+def is_feasible(x, atol=1e-4):
+    """Whether genomes satisfy the boxes (eq. 3 and the K boxes) and eq. 4.
+
+    Args:
+      x: genomes, shape (..., 7).
+      atol: slack allowed on every inequality, in the gene's units.
+
+    Returns:
+      Bool array, shape (...).
+    """
+    x = jnp.asarray(x)
+    ok = jnp.all((x >= LOWER - atol) & (x <= UPPER + atol), axis=-1)
+    o_lo, o_hi = offset_limits(x)
+    o = x[..., O_FL:O_HL + 1]
+    ok &= jnp.all((o >= o_lo - atol) & (o <= o_hi + atol), axis=-1)
+    k_lo, k_hi = knee_limits(x)
+    k = x[..., K_FL:K_HL + 1]
+    return ok & jnp.all((k >= k_lo - atol) & (k <= k_hi + atol), axis=-1)
+
+
+def random_feasible(key, n):
+    """Draws genomes uniformly in the box, then repairs them.
+
+    Args:
+      key: a ``jax.random`` key.
+      n: number of genomes (static Python int).
+
+    Returns:
+      Feasible genomes, shape (n, 7), float32.
+    """
+    x = jax.random.uniform(key, (n, NUM_GENES), jnp.float32, LOWER, UPPER)
+    return repair(x)
+
+
+def _fmt(v):
+    return f"{v:.6g}"
+
+
+def check_feasible(x, atol=1e-4):
+    """Raises if a genome is infeasible, naming the first violated bound.
+
+    The boxes are checked in gene order, then eq. 4 in the order O_FL, O_HL, K_FL, K_HL.
+
+    Args:
+      x: one genome, shape (7,), in genome units.
+      atol: slack allowed on every inequality, in the gene's units.
+
+    Raises:
+      ValueError: one line naming the gene, its value and the allowed range.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if x.shape != (NUM_GENES,):
+        raise ValueError(f"a genome has {NUM_GENES} genes, got shape {x.shape}")
+    for i, name in enumerate(GENES):
+        if not LOWER[i] - atol <= x[i] <= UPPER[i] + atol:
+            raise ValueError(
+                f"{name} = {_fmt(x[i])} is outside its box [{_fmt(LOWER[i])}, "
+                f"{_fmt(UPPER[i])}] {UNITS[i]}")
+    a_fl, a_hl, _, _, o_fl, o_hl, _ = x
+    intervals = (
+        ("O_FL", O_FL, "-40 + A_FL/2", "20 - A_FL/2", -40 + a_fl / 2, 20 - a_fl / 2),
+        ("O_HL", O_HL, "-20 + A_HL/2", "40 - A_HL/2", -20 + a_hl / 2, 40 - a_hl / 2),
+        ("K_FL", K_FL, "-O_FL + A_FL/2 + 20", "-O_FL + A_FL/2 + 50",
+         -o_fl + a_fl / 2 + 20, -o_fl + a_fl / 2 + 50),
+        ("K_HL", K_HL, "-O_HL + A_HL/2 - 5", "-O_HL + A_HL/2 + 40",
+         -o_hl + a_hl / 2 - 5, -o_hl + a_hl / 2 + 40),
+    )
+    for name, i, lo_text, hi_text, lo, hi in intervals:
+        if not lo - atol <= x[i] <= hi + atol:
+            raise ValueError(
+                f"{name} = {_fmt(x[i])} violates eq. 4: it must lie in [{lo_text}, {hi_text}]"
+                f" = [{_fmt(lo)}, {_fmt(hi)}] deg")
+
+
+def parse_genome(text):
+    """Parses ``"A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw"`` into a feasible genome.
+
+    Args:
+      text: 7 comma-separated numbers in genome units (degrees, rad/s); spaces are allowed.
+
+    Returns:
+      The genome, numpy float32 array of shape (7,).
+
+    Raises:
+      ValueError: one line naming the problem: wrong count, a field that is not a number, a
+        non-finite value, or the first violated bound (see :func:`check_feasible`).
+    """
+    fields = [f.strip() for f in text.split(",")]
+    if len(fields) != NUM_GENES:
+        raise ValueError(
+            f"a genome is {NUM_GENES} comma-separated numbers ({','.join(GENES)}), "
+            f"got {len(fields)} fields in {text!r}")
+    values = []
+    for name, field in zip(GENES, fields):
+        try:
+            v = float(field)
+        except ValueError:
+            raise ValueError(f"{name} is not a number: {field!r}") from None
+        if not math.isfinite(v):
+            raise ValueError(f"{name} is not finite: {field!r}")
+        values.append(v)
+    x = np.array(values, dtype=np.float32)
+    check_feasible(x)
+    return x
