@@ -1,0 +1,22 @@
+# The paper's settings (Oliveira et al., §4-5): 19 Tchebycheff weight vectors T1..T19,
+# population 30, 50 generations, 12 s evaluations, elitism 3, SBX 0.9, polynomial mutation 1/7.
+# eta_c / eta_m are not given by the paper: 20 (DESIGN §1).
+name: paper
+seed: 0
+seeds: 1
+ga:
+  population: 30
+  generations: 50
+  elite: 3
+  crossover_prob: 0.9
+  mutation_prob: 0.142857
+  eta_c: 20
+  eta_m: 20
+eval:
+  seconds: 12          # measured gait duration (s), after a 0.75 s settle
+physics:
+  backend: auto        # MJX on a GPU, MuJoCo C on a CPU
+  timestep_ms: null    # null: the model's timestep (assets/ers7.xml)
+scalarize:
+  weights: paper       # T1..T19
+  reference: [0, -150, -65]   # on (vibration, -velocity, -wsm): g, mm/s, mm

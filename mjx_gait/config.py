@@ -1,0 +1,254 @@
+"""Run configuration: YAML -> frozen, validated dataclasses.
+
+Every key is known: an unknown key, a wrong type or an out-of-range value is a `ConfigError`
+whose one-line message names the key (dotted path) and what is wrong. `--set key=value`
+overrides parse `value` as YAML and go through the same checks.
+
+    name: paper                # run name, used for runs/<name>-<timestamp>/
+    seed: 0                    # base PRNG seed
+    seeds: 1                   # independent GA runs per weight vector
+    ga: {population: 30, generations: 50, elite: 3, crossover_prob: 0.9,
+         mutation_prob: 0.142857, eta_c: 20, eta_m: 20}
+    eval: {seconds: 12}        # measured gait duration (s)
+    physics: {backend: auto, timestep_ms: null}   # null: the model's timestep
+    scalarize: {weights: paper, reference: [0, -150, -65]}
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from mjx_gait import scalarize
+
+
+class ConfigError(ValueError):
+    """A bad configuration; str(e) is one line naming the key."""
+
+
+@dataclasses.dataclass(frozen=True)
+class GAConfig:
+    population: int = 30
+    generations: int = 50
+    elite: int = 3
+    crossover_prob: float = 0.9
+    mutation_prob: float = 1.0 / 7.0
+    eta_c: float = 20.0
+    eta_m: float = 20.0
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalConfig:
+    seconds: float = 12.0
+
+
+@dataclasses.dataclass(frozen=True)
+class PhysicsConfig:
+    backend: str = "auto"
+    timestep_ms: float | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class ScalarizeConfig:
+    weights: Any = "paper"  # "paper" or a tuple of (w_a, w_v, w_wsm) tuples
+    reference: tuple = tuple(float(v) for v in scalarize.PAPER_REFERENCE)
+
+
+@dataclasses.dataclass(frozen=True)
+class Config:
+    name: str = "run"
+    seed: int = 0
+    seeds: int = 1
+    ga: GAConfig = GAConfig()
+    eval: EvalConfig = EvalConfig()
+    physics: PhysicsConfig = PhysicsConfig()
+    scalarize: ScalarizeConfig = ScalarizeConfig()
+
+    # Derived views -------------------------------------------------------------------------
+    def weight_matrix(self) -> np.ndarray:
+        """(W, 3) weights (w_a, w_v, w_wsm)."""
+        if self.scalarize.weights == "paper":
+            return np.asarray(scalarize.PAPER_WEIGHTS, np.float32)
+        return np.asarray(self.scalarize.weights, np.float32)
+
+    def weight_names(self) -> list[str]:
+        if self.scalarize.weights == "paper":
+            return list(scalarize.PAPER_NAMES)
+        return [f"W{i + 1}" for i in range(len(self.scalarize.weights))]
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        w = d["scalarize"]["weights"]
+        if w != "paper":
+            d["scalarize"]["weights"] = [list(r) for r in w]
+        d["scalarize"]["reference"] = list(d["scalarize"]["reference"])
+        return d
+
+
+_SECTIONS = {"ga": GAConfig, "eval": EvalConfig, "physics": PhysicsConfig,
+             "scalarize": ScalarizeConfig}
+
+
+def _type_name(t) -> str:
+    return {int: "an integer", float: "a number", str: "a string"}.get(t, str(t))
+
+
+def _scalar(key: str, value, kind):
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key}: must be an integer, got {value!r}")
+        return value
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key}: must be a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{key}: must be finite, got {value!r}")
+        return float(value)
+    if kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: must be a string, got {value!r}")
+        return value
+    raise AssertionError(kind)
+
+
+def _vector3(key: str, value) -> tuple:
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise ConfigError(f"{key}: must be a list of 3 numbers [w_a, w_v, w_wsm], got {value!r}")
+    return tuple(_scalar(f"{key}[{i}]", v, float) for i, v in enumerate(value))
+
+
+def from_dict(raw: Any) -> Config:
+    """Validates a parsed YAML mapping into a Config (defaults for missing keys)."""
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise ConfigError(f"top level: must be a mapping of keys, got {type(raw).__name__}")
+    top = {f.name: f for f in dataclasses.fields(Config)}
+    for k in raw:
+        if k not in top:
+            raise ConfigError(f"{k}: unknown key (known: {', '.join(top)})")
+    vals = {}
+    for k in ("name", "seed", "seeds"):
+        if k in raw:
+            vals[k] = _scalar(k, raw[k], {"name": str, "seed": int, "seeds": int}[k])
+    for sec, cls in _SECTIONS.items():
+        sub = raw.get(sec, {}) or {}
+        if not isinstance(sub, dict):
+            raise ConfigError(f"{sec}: must be a mapping, got {sub!r}")
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        kw = {}
+        for k, v in sub.items():
+            key = f"{sec}.{k}"
+            if k not in fields:
+                raise ConfigError(f"{key}: unknown key (known: {', '.join(fields)})")
+            if sec == "scalarize" and k == "weights":
+                if v == "paper":
+                    kw[k] = "paper"
+                elif isinstance(v, (list, tuple)) and v:
+                    kw[k] = tuple(_vector3(f"{key}[{i}]", r) for i, r in enumerate(v))
+                else:
+                    raise ConfigError(
+                        f"{key}: must be 'paper' or a non-empty list of [w_a, w_v, w_wsm]")
+            elif sec == "scalarize" and k == "reference":
+                kw[k] = _vector3(key, v)
+            elif sec == "physics" and k == "timestep_ms":
+                kw[k] = None if v is None else _scalar(key, v, float)
+            else:
+                kind = type(fields[k].default)
+                kw[k] = _scalar(key, v, kind)
+        vals[sec] = cls(**kw)
+    cfg = Config(**vals)
+    _check_ranges(cfg)
+    return cfg
+
+
+def _check_ranges(c: Config) -> None:
+    def need(ok, key, what, value):
+        if not ok:
+            raise ConfigError(f"{key}: {what}, got {value!r}")
+
+    need(re.fullmatch(r"[A-Za-z0-9._-]+", c.name) is not None, "name",
+         "must be letters, digits, '.', '_' or '-'", c.name)
+    need(c.seed >= 0, "seed", "must be >= 0", c.seed)
+    need(c.seeds >= 1, "seeds", "must be >= 1", c.seeds)
+    g = c.ga
+    need(g.population >= 2, "ga.population", "must be >= 2", g.population)
+    need(g.generations >= 1, "ga.generations", "must be >= 1", g.generations)
+    need(0 <= g.elite < g.population, "ga.elite",
+         f"must be >= 0 and < ga.population ({g.population})", g.elite)
+    for k in ("crossover_prob", "mutation_prob"):
+        v = getattr(g, k)
+        need(0.0 <= v <= 1.0, f"ga.{k}", "must be in [0, 1]", v)
+    for k in ("eta_c", "eta_m"):
+        v = getattr(g, k)
+        need(v > 0, f"ga.{k}", "must be > 0", v)
+    need(c.eval.seconds > 0, "eval.seconds", "must be > 0 (seconds)", c.eval.seconds)
+    need(c.eval.seconds <= 600, "eval.seconds", "must be <= 600 s", c.eval.seconds)
+    need(c.physics.backend in ("auto", "mjx", "mujoco"), "physics.backend",
+         "must be one of auto, mjx, mujoco", c.physics.backend)
+    dt = c.physics.timestep_ms
+    if dt is not None:
+        need(dt > 0 and abs(dt - round(dt)) < 1e-9, "physics.timestep_ms",
+             "must be a positive whole number of milliseconds", dt)
+    w = c.scalarize.weights
+    if w != "paper":
+        for i, row in enumerate(w):
+            need(min(row) >= 0, f"scalarize.weights[{i}]", "weights must be >= 0", list(row))
+            need(abs(sum(row) - 1.0) <= 1e-3, f"scalarize.weights[{i}]",
+                 "weights must sum to 1", list(row))
+
+
+def load(path: str | Path, overrides: list[str] = ()) -> Config:
+    """Reads and validates a YAML config, applying `key=value` overrides (value parsed as YAML).
+
+    Raises:
+      ConfigError: one line naming the file or key.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: config file not found")
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise ConfigError(f"{path}: malformed YAML{where}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{path}: cannot read: {e}") from None
+    return apply_overrides(raw, overrides)
+
+
+def apply_overrides(raw: Any, overrides: list[str] = ()) -> Config:
+    raw = {} if raw is None else raw
+    if not isinstance(raw, dict):
+        raise ConfigError(f"top level: must be a mapping of keys, got {type(raw).__name__}")
+    raw = {k: (dict(v) if isinstance(v, dict) else v) for k, v in raw.items()}
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"--set {item}: expected key=value")
+        key, text = item.split("=", 1)
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ConfigError(f"--set {key}: value {text!r} is not valid YAML") from None
+        parts = key.strip().split(".")
+        if len(parts) == 1:
+            raw[parts[0]] = value
+        elif len(parts) == 2:
+            sec = raw.setdefault(parts[0], {})
+            if not isinstance(sec, dict):
+                raise ConfigError(f"{parts[0]}: must be a mapping, got {sec!r}")
+            sec[parts[1]] = value
+        else:
+            raise ConfigError(f"--set {key}: keys are at most two levels deep (section.key)")
+    return from_dict(raw)
+
+
+def dump(cfg: Config) -> str:
+    return yaml.safe_dump(cfg.to_dict(), sort_keys=False)

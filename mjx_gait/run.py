@@ -1,0 +1,337 @@
+"""The optimiser's command line: the paper's GA on Tchebycheff weight vectors, one compiled call
+per generation.
+
+    python -m mjx_gait.run experiments/paper.yaml [--out DIR] [--set key=value ...]
+    python -m mjx_gait.run --resume runs/paper-20261214-120000
+
+One generation = ask (tournament, SBX, polynomial mutation, clip, repair) for every seed x weight
+vector, one flat batch of S x W x P genomes through the physics, Tchebycheff fitness per weight
+vector, tell (elitism). `generation_step(carry, key) -> (carry, metrics)` is pure and jitted
+once; this module's Python loop does progress, logging and checkpoints.
+
+Run directory: config.yaml (resolved), run.json (backend, device, versions), history.jsonl,
+checkpoint.npz (after every generation, atomic), results.csv, results_seeds.csv, results.md,
+fig2a/2b/2c/3.png, convergence.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mjx_gait import config as config_lib
+from mjx_gait import ga, genome, model, physics, scalarize
+from mjx_gait.evaluate import make_evaluate_fn, make_timing
+
+
+class Best(NamedTuple):
+    """Best individual found so far per (seed, weight vector)."""
+
+    fitness: jax.Array  # (S, W) effective fitness
+    raw: jax.Array  # (S, W) Tchebycheff value f(x)
+    genome: jax.Array  # (S, W, 7)
+    objectives: jax.Array  # (S, W, 3) vibration g, velocity mm/s, wsm mm
+
+
+class Carry(NamedTuple):
+    ga: ga.GAState  # fields with leading (S, W)
+    best: Best
+
+
+def init_carry(cfg: config_lib.Config) -> Carry:
+    """The GA state of every (seed, weight vector) run, from `cfg.seed`."""
+    num_s, num_w = cfg.seeds, len(cfg.weight_matrix())
+    keys = jax.random.split(jax.random.fold_in(jax.random.key(cfg.seed), 0), num_s * num_w)
+    state = jax.vmap(lambda k: ga.init(k, cfg.ga.population))(keys)
+    state = jax.tree.map(lambda a: a.reshape((num_s, num_w) + a.shape[1:]), state)
+    best = Best(
+        fitness=jnp.full((num_s, num_w), jnp.inf, jnp.float32),
+        raw=jnp.full((num_s, num_w), jnp.nan, jnp.float32),
+        genome=jnp.zeros((num_s, num_w, genome.NUM_GENES), jnp.float32),
+        objectives=jnp.full((num_s, num_w, 3), jnp.nan, jnp.float32),
+    )
+    return Carry(state, best)
+
+
+def generation_key(cfg: config_lib.Config, generation: int) -> jax.Array:
+    """The key of one generation: a pure function of the seed, so a resumed run is identical."""
+    return jax.random.fold_in(jax.random.key(cfg.seed), 1 + generation)
+
+
+def make_generation_step(cfg: config_lib.Config, evaluate_fn):
+    """`step(eval_params, carry, key) -> (carry, metrics)`, pure and jittable.
+
+    Args:
+      cfg: the run's configuration (static sizes, hyper-parameters, weights).
+      evaluate_fn: `fn(params, genomes (N, 7)) -> EvalResult` from `make_evaluate_fn`.
+    """
+    weights = jnp.asarray(cfg.weight_matrix())  # (W, 3)
+    reference = jnp.asarray(cfg.scalarize.reference, jnp.float32)
+    params = ga.GAParams(cfg.ga.crossover_prob, cfg.ga.mutation_prob, cfg.ga.eta_c, cfg.ga.eta_m)
+    elite = cfg.ga.elite
+    over_runs = lambda f: jax.vmap(jax.vmap(f))  # noqa: E731  maps over (S, W)
+
+    def step(eval_params, carry: Carry, key: jax.Array):
+        state, best = carry
+        num_s, num_w, num_p = state.fitness.shape
+        keys = jax.random.split(key, num_s * num_w).reshape(num_s, num_w)
+        children = over_runs(lambda k, s: ga.ask(k, s, params))(keys, state)  # (S, W, P, 7)
+        res = evaluate_fn(eval_params, children.reshape(-1, genome.NUM_GENES))
+        obj = res.objectives.reshape(num_s, num_w, num_p, 3)
+        fallen = res.details.fallen.reshape(num_s, num_w, num_p)
+        f = scalarize.tchebycheff(obj, weights[None, :, None, :], reference)  # (S, W, P)
+        state = over_runs(lambda s, c, fi, fa: ga.tell(s, c, fi, elite, fa))(
+            state, children, f, fallen)
+        eff = ga.effective_fitness(f, fallen)
+        i = jnp.argmin(eff, axis=-1)
+        pick = lambda a: jnp.take_along_axis(  # noqa: E731
+            a, i.reshape(i.shape + (1,) * (a.ndim - 2)), axis=2).squeeze(2)
+        gen_eff = jnp.min(eff, axis=-1)
+        better = gen_eff < best.fitness
+        best = Best(
+            fitness=jnp.where(better, gen_eff, best.fitness),
+            raw=jnp.where(better, pick(f[..., None])[..., 0], best.raw),
+            genome=jnp.where(better[..., None], pick(children), best.genome),
+            objectives=jnp.where(better[..., None], pick(obj), best.objectives),
+        )
+        ok = ~fallen & jnp.isfinite(f)
+        metrics = {
+            "best_f": best.raw,  # (S, W)
+            "best_objectives": best.objectives,  # (S, W, 3)
+            "mean_f": jnp.sum(jnp.where(ok, f, 0.0), -1) / jnp.maximum(jnp.sum(ok, -1), 1),
+            "fallen_share": jnp.mean(fallen, -1),
+        }
+        return Carry(state, best), metrics
+
+    return step
+
+
+# --- checkpoints -------------------------------------------------------------------------------
+
+def save_checkpoint(run_dir: Path, carry: Carry, generations_done: int) -> None:
+    """Atomic: write a temp file in the run directory, then rename over the old checkpoint."""
+    leaves = jax.tree.leaves(carry)
+    arrays = {f"a{i}": np.asarray(x) for i, x in enumerate(leaves)}
+    tmp = run_dir / "checkpoint.tmp.npz"
+    with open(tmp, "wb") as fh:
+        np.savez(fh, generations_done=generations_done, **arrays)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, run_dir / "checkpoint.npz")
+
+
+def load_checkpoint(run_dir: Path, template: Carry) -> tuple[Carry, int]:
+    with np.load(run_dir / "checkpoint.npz") as z:
+        leaves, treedef = jax.tree.flatten(template)
+        if len([k for k in z.files if k.startswith("a")]) != len(leaves):
+            raise config_lib.ConfigError(f"{run_dir}/checkpoint.npz: does not match the config")
+        new = []
+        for i, t in enumerate(leaves):
+            a = z[f"a{i}"]
+            if a.shape != t.shape:
+                raise config_lib.ConfigError(
+                    f"{run_dir}/checkpoint.npz: array {i} has shape {a.shape}, config needs "
+                    f"{t.shape}")
+            new.append(jnp.asarray(a, t.dtype))
+        return jax.tree.unflatten(treedef, new), int(z["generations_done"])
+
+
+# --- progress ----------------------------------------------------------------------------------
+
+def _fmt_time(s: float) -> str:
+    s = int(round(s))
+    return f"{s // 3600:d}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60:02d}:{s % 60:02d}"
+
+
+class Progress:
+    """A one-line progress bar on stderr: generation, elapsed, ETA, the best f of a few Ts."""
+
+    def __init__(self, total: int, done: int, names: list[str], stream=sys.stderr):
+        self.total, self.start_done, self.names, self.stream = total, done, names, stream
+        self.t0 = time.perf_counter()
+        self.tty = stream.isatty()
+        shown = [n for n in ("T1", "T2", "T3") if n in names]
+        self.shown = shown or names[:3]
+
+    def update(self, done: int, best_f: np.ndarray) -> None:
+        elapsed = time.perf_counter() - self.t0
+        rate = elapsed / max(done - self.start_done, 1)
+        eta = rate * (self.total - done)
+        width = 24
+        fill = int(width * done / self.total)
+        bests = " ".join(f"{n} {best_f[self.names.index(n)]:.4g}" for n in self.shown)
+        line = (f"gen {done:>3d}/{self.total} [{'#' * fill}{'.' * (width - fill)}] "
+                f"{_fmt_time(elapsed)} elapsed, ETA {_fmt_time(eta)} | best f: {bests}")
+        end = "" if self.tty and done < self.total else "\n"
+        self.stream.write(("\r" if self.tty else "") + line + end)
+        self.stream.flush()
+
+
+# --- the run -----------------------------------------------------------------------------------
+
+def _default_out(name: str) -> Path:
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    out = Path("runs") / f"{name}-{stamp}"
+    i = 1
+    while out.exists():
+        i += 1
+        out = Path("runs") / f"{name}-{stamp}-{i}"
+    return out
+
+
+def _physics_options(cfg: config_lib.Config) -> model.PhysicsOptions:
+    dt = cfg.physics.timestep_ms
+    return model.PhysicsOptions(timestep_s=None if dt is None else dt / 1e3)
+
+
+def best_over_seeds(carry: Carry):
+    """Per weight vector, the seed whose best individual has the lowest effective fitness."""
+    best = jax.tree.map(np.asarray, carry.best)
+    s = np.argmin(best.fitness, axis=0)  # (W,)
+    w = np.arange(best.fitness.shape[1])
+    return best.objectives[s, w], best.raw[s, w], best.genome[s, w]
+
+
+def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: Carry) -> None:
+    from mjx_gait import report
+
+    names, weights = cfg.weight_names(), cfg.weight_matrix()
+    ref = np.asarray(cfg.scalarize.reference)
+    obj, fx, gen = best_over_seeds(carry)
+    report.write_results(run_dir, names, weights, obj, fx, gen, ref)
+    best = jax.tree.map(np.asarray, carry.best)
+    report.write_seed_results(run_dir, names, weights, best.objectives, best.raw, best.genome)
+    report.plot_figures(run_dir, names, obj, best.objectives)
+    hist = [json.loads(line) for line in (run_dir / "history.jsonl").read_text().splitlines()]
+    report.plot_convergence(run_dir, hist)
+
+
+def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.stderr) -> Carry:
+    """Runs (or resumes) the GA in `run_dir`; returns the final carry."""
+    backend = physics.resolve_backend(cfg.physics.backend)
+    options = _physics_options(cfg)
+    timing = make_timing(cfg.eval.seconds, options)
+    evaluate_fn, eval_params = make_evaluate_fn(timing, backend, options)
+    step = jax.jit(make_generation_step(cfg, evaluate_fn))
+    names = cfg.weight_names()
+
+    carry = init_carry(cfg)
+    done = 0
+    if resume and (run_dir / "checkpoint.npz").exists():
+        carry, done = load_checkpoint(run_dir, carry)
+        # history lines past the checkpoint (a kill between the two writes) are dropped
+        hist_path = run_dir / "history.jsonl"
+        if hist_path.exists():
+            keep = [ln for ln in hist_path.read_text().splitlines()
+                    if ln and json.loads(ln)["generation"] < done]
+            hist_path.write_text("".join(ln + "\n" for ln in keep))
+    else:
+        (run_dir / "config.yaml").write_text(config_lib.dump(cfg))
+        info = {
+            "backend": backend,
+            "device": str(jax.devices()[0].device_kind),
+            "platform": jax.default_backend(),
+            "num_devices": jax.device_count(),
+            "timestep_s": timing.timestep_s,
+            "physics_steps_per_eval": timing.num_steps,
+            "batch": cfg.seeds * len(names) * cfg.ga.population,
+            "jax": jax.__version__,
+            "started": datetime.datetime.now().isoformat(timespec="seconds"),
+        }
+        (run_dir / "run.json").write_text(json.dumps(info, indent=2) + "\n")
+        (run_dir / "history.jsonl").write_text("")
+
+    total = cfg.ga.generations
+    print(f"{run_dir}: {len(names)} weight vectors x {cfg.seeds} seed(s) x "
+          f"{cfg.ga.population} = {cfg.seeds * len(names) * cfg.ga.population} gaits a "
+          f"generation, {total} generations, {cfg.eval.seconds:g} s each, backend {backend} on "
+          f"{jax.default_backend()}" + (f", resuming at generation {done}" if done else ""),
+          file=log)
+    progress = Progress(total, done, names, stream=log)
+    t_gen = time.perf_counter()
+    for g in range(done, total):
+        carry, metrics = step(eval_params, carry, generation_key(cfg, g))
+        m = jax.tree.map(np.asarray, metrics)
+        now = time.perf_counter()
+        s_best = np.argmin(np.asarray(carry.best.fitness), axis=0)
+        w_idx = np.arange(len(names))
+        with open(run_dir / "history.jsonl", "a") as fh:
+            for w, name in enumerate(names):
+                s = s_best[w]
+                o = m["best_objectives"][s, w]
+                fh.write(json.dumps({
+                    "generation": g, "name": name,
+                    "best_f": float(m["best_f"][s, w]),
+                    "mean_f": float(np.mean(m["mean_f"][:, w])),
+                    "vibration": float(o[0]), "velocity": float(o[1]), "wsm": float(o[2]),
+                    "fallen_share": float(np.mean(m["fallen_share"][:, w])),
+                    "seconds": round(now - t_gen, 3),
+                }) + "\n")
+        t_gen = now
+        save_checkpoint(run_dir, carry, g + 1)
+        progress.update(g + 1, m["best_f"][s_best, w_idx])
+    write_outputs(run_dir, cfg, carry)
+    print(f"{run_dir}: results.csv, results.md, plots written", file=log)
+    return carry
+
+
+def _enable_compilation_cache() -> None:
+    cache = Path(os.environ.get("MJX_GAIT_CACHE", Path.home() / ".cache" / "mjx_gait" / "jax"))
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+        jax.config.update("jax_compilation_cache_dir", str(cache))
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 2.0)
+    except OSError:
+        pass
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m mjx_gait.run",
+        description="Optimise the ERS-7 crawl gait with the paper's GA on Tchebycheff weights.")
+    p.add_argument("config", nargs="?", help="YAML config (e.g. experiments/paper.yaml)")
+    p.add_argument("--out", help="run directory (default runs/<name>-<timestamp>)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key, value parsed as YAML (e.g. ga.generations=5)")
+    p.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
+    args = p.parse_args(argv)
+    try:
+        if args.resume:
+            run_dir = Path(args.resume)
+            if args.config or args.out:
+                raise config_lib.ConfigError("--resume DIR: give no CONFIG or --out with it")
+            if not (run_dir / "config.yaml").is_file():
+                raise config_lib.ConfigError(f"{run_dir}: no config.yaml: not a run directory")
+            cfg = config_lib.load(run_dir / "config.yaml", args.overrides)
+            if args.overrides:
+                raise config_lib.ConfigError("--set: a resumed run keeps its config")
+        else:
+            if not args.config:
+                raise config_lib.ConfigError("CONFIG: a config file is required (or --resume)")
+            cfg = config_lib.load(args.config, args.overrides)
+            run_dir = Path(args.out) if args.out else _default_out(cfg.name)
+            if run_dir.exists() and (not run_dir.is_dir() or any(run_dir.iterdir())):
+                raise config_lib.ConfigError(
+                    f"--out {run_dir}: exists and is not empty (use --resume {run_dir})")
+    except config_lib.ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    run_dir.mkdir(parents=True, exist_ok=True)
+    _enable_compilation_cache()
+    run(cfg, run_dir, resume=bool(args.resume))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,177 @@
+"""The optimiser CLI: config validation, one compiled generation, run directory, resume."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import chex
+import jax
+import numpy as np
+import pytest
+
+from mjx_gait import config as config_lib
+from mjx_gait import run as run_lib
+from mjx_gait.evaluate import make_evaluate_fn, make_timing
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = [  # 3 weight vectors x population 6, 0.3 s gaits: seconds per generation on this CPU
+    "name=tiny", "ga.population=6", "ga.generations=4", "ga.elite=2", "eval.seconds=0.3",
+    "physics.backend=mujoco", "scalarize.weights=[[1,0,0],[0,1,0],[0,0,1]]",
+]
+
+
+def test_shipped_configs_are_valid():
+    paper = config_lib.load(ROOT / "experiments" / "paper.yaml")
+    assert paper.ga.population == 30 and paper.ga.generations == 50 and paper.ga.elite == 3
+    assert paper.eval.seconds == 12 and paper.scalarize.weights == "paper"
+    assert paper.scalarize.reference == (0.0, -150.0, -65.0)
+    assert abs(paper.ga.mutation_prob - 1 / 7) < 1e-5 and paper.ga.crossover_prob == 0.9
+    quick = config_lib.load(ROOT / "experiments" / "quick.yaml")
+    assert len(quick.weight_matrix()) == 19
+
+
+def test_set_overrides_reach_every_key():
+    cfg = config_lib.load(ROOT / "experiments" / "paper.yaml", [
+        "name=x", "seed=3", "ga.population=8", "ga.generations=2", "ga.elite=1",
+        "ga.crossover_prob=0.5", "ga.mutation_prob=0.2", "ga.eta_c=5", "ga.eta_m=7",
+        "eval.seconds=1.5", "scalarize.weights=[[0.5,0.5,0]]", "scalarize.reference=[0,-100,-60]",
+    ])
+    assert (cfg.name, cfg.seed, cfg.ga.population, cfg.ga.elite) == ("x", 3, 8, 1)
+    assert cfg.eval.seconds == 1.5 and cfg.weight_matrix().shape == (1, 3)
+    assert cfg.scalarize.reference == (0.0, -100.0, -60.0)
+
+
+BAD = [
+    (["ga.populaton=30"], "ga.populaton"),
+    (["bogus=1"], "bogus"),
+    (["ga.population=thirty"], "ga.population"),
+    (["ga.population=2.5"], "ga.population"),
+    (["ga.elite=30"], "ga.elite"),
+    (["scalarize.weights=[[0.5,0.6,-0.1]]"], "scalarize.weights[0]"),
+    (["scalarize.weights=[[0.5,0.4,0]]"], "scalarize.weights[0]"),
+    (["scalarize.weights=[[1,0]]"], "scalarize.weights[0]"),
+    (["eval.seconds=0"], "eval.seconds"),
+    (["eval.seconds=-3"], "eval.seconds"),
+    (["ga.crossover_prob=1.5"], "ga.crossover_prob"),
+    (["physics.backend=gpu"], "physics.backend"),
+    (["physics.timestep_ms=2.5"], "physics.timestep_ms"),
+]
+
+
+@pytest.mark.parametrize("overrides,key", BAD)
+def test_bad_config_is_one_line_exit_2_and_creates_nothing(tmp_path, capsys, overrides, key):
+    out = tmp_path / "out"
+    args = [str(ROOT / "experiments" / "quick.yaml"), "--out", str(out)]
+    for o in overrides:
+        args += ["--set", o]
+    assert run_lib.main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and key in err, err
+    assert not out.exists()
+
+
+def test_missing_and_malformed_files(tmp_path, capsys):
+    assert run_lib.main([str(tmp_path / "nope.yaml"), "--out", str(tmp_path / "o")]) == 2
+    assert "nope.yaml" in capsys.readouterr().err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("ga: {population: 30\n  generations: [\n")
+    assert run_lib.main([str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.yaml" in err and "malformed YAML" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_out_into_non_empty_directory_is_refused(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("precious")
+    assert run_lib.main([str(ROOT / "experiments" / "quick.yaml"), "--out", str(out)]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert (out / "keep.txt").read_text() == "precious" and len(list(out.iterdir())) == 1
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    cfg = config_lib.apply_overrides({}, TINY)
+    timing = make_timing(cfg.eval.seconds)
+    fn, params = make_evaluate_fn(timing, "mujoco")
+    return cfg, fn, params
+
+
+def test_generation_step_compiles_once_and_scans(tiny):
+    cfg, fn, params = tiny
+    step = run_lib.make_generation_step(cfg, fn)
+    traced = chex.assert_max_traces(step, n=1)
+    jitted = jax.jit(traced)
+    carry = run_lib.init_carry(cfg)
+    firsts = []
+    for g in range(3):
+        carry, m = jitted(params, carry, run_lib.generation_key(cfg, g))
+        firsts.append(np.asarray(m["best_f"]))
+    # elitism: the best f(x) per weight vector never gets worse
+    assert np.all(np.diff(np.stack(firsts), axis=0) <= 1e-6)
+    # the same step inside lax.scan over generations gives the same result
+    keys = jax.numpy.stack([run_lib.generation_key(cfg, g) for g in range(3)])
+    scanned, ms = jax.lax.scan(lambda c, k: run_lib.make_generation_step(cfg, fn)(params, c, k),
+                               run_lib.init_carry(cfg), keys)
+    np.testing.assert_allclose(np.asarray(ms["best_f"][-1]), firsts[-1], rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(scanned.ga.population),
+                               np.asarray(carry.ga.population), rtol=1e-5)
+
+
+def _run_cli(args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "mjx_gait.run", *args], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+def _tiny_args(out, generations):
+    args = [str(ROOT / "experiments" / "quick.yaml"), "--out", str(out)]
+    for o in TINY + [f"ga.generations={generations}"]:
+        args += ["--set", o]
+    return args
+
+
+def _rows(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path):
+    gens = 6
+    full = tmp_path / "full"
+    p = _run_cli(_tiny_args(full, gens))
+    _, err = p.communicate(timeout=600)
+    assert p.returncode == 0, err[-3000:]
+    for f in ("config.yaml", "run.json", "history.jsonl", "checkpoint.npz", "results.csv",
+              "results.md", "convergence.png"):
+        assert (full / f).is_file(), f
+    hist = [json.loads(x) for x in (full / "history.jsonl").read_text().splitlines()]
+    assert len(hist) == gens * 3 and {h["name"] for h in hist} == {"W1", "W2", "W3"}
+    rows = _rows(full / "results.csv")
+    assert list(rows[0]) == ("name,w_a,w_v,w_wsm,vibration,velocity,wsm,fx,A_FL,A_HL,K_FL,"
+                             "K_HL,O_FL,O_HL,w_sw").split(",")
+    assert len(rows) == 3
+
+    # kill a real run once it has checkpointed 2 generations, then resume it
+    part = tmp_path / "part"
+    p = _run_cli(_tiny_args(part, gens), start_new_session=True)
+    deadline = time.time() + 600
+    while time.time() < deadline:
+        h = part / "history.jsonl"
+        if h.exists() and len(h.read_text().splitlines()) >= 2 * 3:
+            break
+        time.sleep(0.2)
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+    assert not (part / "results.csv").exists()
+    p = _run_cli(["--resume", str(part)])
+    _, err = p.communicate(timeout=600)
+    assert p.returncode == 0, err[-3000:]
+    assert "resuming at generation" in err
+    assert _rows(part / "results.csv") == rows
+    assert (part / "history.jsonl").read_text().count("\n") == gens * 3
