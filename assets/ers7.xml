@@ -20,21 +20,25 @@
        those are radians. -->
   <compiler angle="degree" inertiafromgeom="true" autolimits="true"/>
 
-  <!-- timestep: chosen by benchmarks/timestep_study.py (see docs/timestep.md).
-       implicitfast integrates the servos' velocity feedback (kv) implicitly, stable at 5 ms.
+  <!-- timestep 2 ms: chosen by benchmarks/timestep_study.py (docs/timestep.md). The largest
+       step whose velocity and WSM stay within 5 % and vibration within 10 % of 1 ms on 8 varied
+       gaits; at 4-5 ms the fast gaits lose 7-9 % of their speed with any first-order
+       integrator (RK4 at 5 ms passes but costs as much per second of gait). 2 ms divides the
+       30 ms sample period (15 steps).
+       implicitfast integrates the servos' velocity feedback (kv) implicitly.
        Newton with 3 iterations / 6 line-search steps: the lean settings that keep the
        objectives within the study's tolerance (1 iteration breaks the gait, DESIGN §3). -->
-  <option timestep="0.005" integrator="implicitfast" cone="pyramidal" solver="Newton"
+  <option timestep="0.002" integrator="implicitfast" cone="pyramidal" solver="Newton"
           iterations="3" ls_iterations="6"/>
 
   <size memory="1M"/>
 
   <default>
     <!-- Joints: armature models the reflected inertia of the geared servo (keeps the light
-         shins stable at a 5 ms step); a little damping for the gearbox friction. -->
+         shins stable); a little damping for the gearbox friction. -->
     <joint type="hinge" armature="0.002" damping="0.01"/>
     <!-- Position servos. kp 8 N m/rad: stiff enough that the stance legs do not sag under the
-         1.6 kg body (kp 3 sagged on a prototype), soft enough to stay stable at 5 ms.
+         1.6 kg body (kp 3 sagged on a prototype), soft enough to stay stable at 2-5 ms.
          kv 0.15 N m s/rad: damps the servo to about critical for the leg's inertia.
          forcerange +-3 N m: below Webots' 5.45 N m cap, ~10x the static holding torque. -->
     <position kp="8" kv="0.15" forcerange="-3 3"/>

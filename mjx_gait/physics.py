@@ -54,7 +54,7 @@ class Timing:
     sample_s: float = 0.03
     ramp_s: float = 0.5
     hold_s: float = 0.25
-    timestep_s: float = 0.005
+    timestep_s: float = 0.002
 
     def __post_init__(self):
         for name in ("seconds", "sample_s", "timestep_s"):

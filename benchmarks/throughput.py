@@ -1,0 +1,236 @@
+"""Throughput: the MJX and MuJoCo C backends through `evaluate`, against plain `mujoco.rollout`.
+
+    python benchmarks/throughput.py [--n 30 570 2280] [--seconds 2] [--backends mjx mujoco baseline]
+                                    [--json FILE] [--no-csv]
+
+Rows (each measured in a fresh subprocess, so peak memory is the row's own):
+  mjx       `Evaluator(backend="mjx")`: CPG + vmapped MJX scan + objectives, one jitted call.
+  mujoco    `Evaluator(backend="mujoco")`: the same, physics by MuJoCo C through a host callback.
+  baseline  what a user would write by hand: `mujoco.rollout` on the same model with the same
+            precomputed controls, all cores, no JAX — the floor on this machine.
+Physics steps count every step of an evaluation (0.75 s settle + the measured gait). Compile
+time (first call minus a warm call) is reported apart. For `mujoco` the share of the call spent
+outside the physics (CPG, objectives, transfers) is measured by timing the host rollout inside
+the callback; `--generation` also times one full GA generation step at the largest N.
+
+Prints a table with the ratios a/c (mjx/baseline) and b/c (mujoco/baseline), writes `--json`,
+and appends one line per row to benchmarks/results.csv with the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _genomes(n: int):
+    import jax
+
+    from mjx_gait import genome
+    return genome.random_feasible(jax.random.key(0), n)
+
+
+def measure_row(backend: str, n: int, seconds: float, repeats: int) -> dict:
+    import jax
+    import numpy as np
+
+    from mjx_gait import physics
+    from mjx_gait.evaluate import Evaluator, make_timing
+
+    x = _genomes(n)
+    timing = make_timing(seconds)
+    row = {"backend": backend, "n": n, "seconds": seconds, "timestep_s": timing.timestep_s,
+           "steps_per_eval": timing.num_steps}
+    if backend == "baseline":
+        import mujoco
+        import mujoco.rollout
+
+        from mjx_gait import model
+        ctrl = np.asarray(physics.controls(x, timing), np.float64)
+        m = model.load(model.PhysicsOptions(timestep_s=timing.timestep_s))
+        d = mujoco.MjData(m)
+        d.qpos[:] = model.initial_qpos(m)
+        mujoco.mj_forward(m, d)
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        s0 = np.empty(mujoco.mj_stateSize(m, spec))
+        mujoco.mj_getState(m, d, s0, spec)
+        nthread = os.cpu_count()
+        datas = [mujoco.MjData(m) for _ in range(nthread)]
+        t0 = time.perf_counter()
+        with mujoco.rollout.Rollout(nthread=nthread) as r:
+            first = time.perf_counter() - t0
+            times = []
+            for _ in range(repeats):
+                t = time.perf_counter()
+                for a in range(0, n, 128):  # same grouping as the backend: bounded memory
+                    r.rollout(m, datas, np.tile(s0, (min(n, a + 128) - a, 1)), ctrl[a:a + 128])
+                times.append(time.perf_counter() - t)
+        run_s = min(times)
+        row["compile_s"] = round(first, 3)
+    else:
+        ev = Evaluator(seconds, backend=backend)
+        host_time = []
+        if backend == "mujoco":
+            inner = physics.MujocoSim.rollout
+
+            def timed(self, ctrl):
+                t = time.perf_counter()
+                out = inner(self, ctrl)
+                host_time.append(time.perf_counter() - t)
+                return out
+            physics.MujocoSim.rollout = timed
+        t = time.perf_counter()
+        jax.block_until_ready(ev(x))
+        first = time.perf_counter() - t
+        times = []
+        host_time.clear()
+        for _ in range(repeats):
+            t = time.perf_counter()
+            jax.block_until_ready(ev(x))
+            times.append(time.perf_counter() - t)
+        run_s = min(times)
+        row["compile_s"] = round(max(first - run_s, 0.0), 3)
+        if host_time:
+            row["outside_physics_share"] = round(1.0 - min(host_time) / run_s, 4)
+    row["run_s"] = round(run_s, 4)
+    row["evals_per_s"] = round(n / run_s, 2)
+    row["steps_per_s"] = round(n * timing.num_steps / run_s, 1)
+    row["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
+    return row
+
+
+def measure_generation(seconds: float) -> dict:
+    """One GA generation of the paper's shape (19 weights x 30) on the auto backend."""
+    import jax
+
+    from mjx_gait import config as config_lib
+    from mjx_gait import run as run_lib
+    from mjx_gait.evaluate import make_evaluate_fn, make_timing
+
+    cfg = config_lib.apply_overrides({}, [f"eval.seconds={seconds}"])
+    timing = make_timing(seconds)
+    fn, params = make_evaluate_fn(timing, cfg.physics.backend)
+    step = jax.jit(run_lib.make_generation_step(cfg, fn))
+    carry = run_lib.init_carry(cfg)
+    carry, _ = step(params, carry, run_lib.generation_key(cfg, 0))
+    jax.block_until_ready(carry)
+    t = time.perf_counter()
+    carry, _ = step(params, carry, run_lib.generation_key(cfg, 1))
+    jax.block_until_ready(carry)
+    gen_s = time.perf_counter() - t
+    x = _genomes(570)
+    from mjx_gait.evaluate import Evaluator
+    ev = Evaluator(seconds, backend=cfg.physics.backend)
+    jax.block_until_ready(ev(x))
+    t = time.perf_counter()
+    jax.block_until_ready(ev(x))
+    eval_s = time.perf_counter() - t
+    return {"generation_s": round(gen_s, 3), "evaluate_s": round(eval_s, 3),
+            "ga_share": round(max(gen_s - eval_s, 0.0) / gen_s, 4)}
+
+
+def _device_kind() -> str:
+    import jax
+    return f"{jax.default_backend()}:{jax.devices()[0].device_kind}"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description="Throughput of the physics backends vs mujoco.rollout")
+    p.add_argument("--n", type=int, nargs="+", default=[30, 570, 2280])
+    p.add_argument("--seconds", type=float, default=2.0,
+                   help="measured gait seconds per evaluation (plus the 0.75 s settle)")
+    p.add_argument("--backends", nargs="+", default=["mjx", "mujoco", "baseline"],
+                   choices=["mjx", "mujoco", "baseline"])
+    p.add_argument("--repeats", type=int, default=2)
+    p.add_argument("--json", help="write {'rows': [...]} here")
+    p.add_argument("--no-csv", action="store_true", help="do not append to benchmarks/results.csv")
+    p.add_argument("--generation", action="store_true",
+                   help="also time one GA generation (19 x 30) against evaluate alone")
+    p.add_argument("--row", nargs=2, metavar=("BACKEND", "N"), help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+
+    if args.row:  # child process: one measurement, JSON on stdout
+        print(json.dumps(measure_row(args.row[0], int(args.row[1]), args.seconds, args.repeats)))
+        return 0
+
+    rows = []
+    for n in args.n:
+        for backend in args.backends:
+            cmd = [sys.executable, __file__, "--row", backend, str(n), "--seconds",
+                   str(args.seconds), "--repeats", str(args.repeats)]
+            out = subprocess.run(cmd, capture_output=True, text=True)
+            if out.returncode != 0:
+                print(f"{backend} n={n}: failed\n{out.stderr[-2000:]}", file=sys.stderr)
+                continue
+            row = json.loads(out.stdout.strip().splitlines()[-1])
+            rows.append(row)
+            print(f"  {backend:8s} n={n:5d}: {row['steps_per_s']:>11,.0f} steps/s "
+                  f"{row['evals_per_s']:8.2f} evals/s  compile {row['compile_s']:.1f} s  "
+                  f"peak {row['peak_rss_mb']:.0f} MB", file=sys.stderr, flush=True)
+    gen = measure_generation(args.seconds) if args.generation else None
+
+    import jax
+    machine = {"cpu": _cpu_model(), "cores": os.cpu_count(), "device": _device_kind(),
+               "jax": jax.__version__}
+    base = {r["n"]: r["steps_per_s"] for r in rows if r["backend"] == "baseline"}
+    hdr = (f"Throughput, {args.seconds:g} s gaits (+0.75 s settle) at dt "
+           f"{rows[0]['timestep_s'] * 1e3:g} ms; {machine['cpu']}, {machine['cores']} cores, "
+           f"{machine['device']}")
+    lines = [hdr, "", "| backend | N | steps/s | evals/s | vs baseline | compile s | "
+             "outside physics | peak MB |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        ratio = r["steps_per_s"] / base[r["n"]] if r["n"] in base else float("nan")
+        r["ratio_vs_baseline"] = round(ratio, 3)
+        share = r.get("outside_physics_share")
+        lines.append(f"| {r['backend']} | {r['n']} | {r['steps_per_s']:,.0f} | "
+                     f"{r['evals_per_s']:.2f} | {ratio:.2f} | {r['compile_s']:.1f} | "
+                     f"{'' if share is None else f'{share:.1%}'} | {r['peak_rss_mb']:.0f} |")
+    if gen:
+        lines += ["", f"One GA generation (19 x 30 = 570 gaits): {gen['generation_s']:.2f} s, "
+                  f"evaluate alone {gen['evaluate_s']:.2f} s: GA + scalarisation share "
+                  f"{gen['ga_share']:.1%}"]
+    print("\n".join(lines))
+    if args.json:
+        Path(args.json).write_text(json.dumps({"machine": machine, "rows": rows,
+                                               "generation": gen}, indent=2) + "\n")
+    if not args.no_csv:
+        path = HERE / "results.csv"
+        new = not path.exists()
+        with open(path, "a", newline="") as fh:
+            w = csv.writer(fh)
+            if new:
+                w.writerow(["date", "cpu", "cores", "device", "backend", "n", "seconds",
+                            "timestep_s", "steps_per_s", "evals_per_s", "compile_s",
+                            "ratio_vs_baseline", "peak_rss_mb"])
+            stamp = datetime.datetime.now().isoformat(timespec="seconds")
+            for r in rows:
+                w.writerow([stamp, machine["cpu"], machine["cores"], machine["device"],
+                            r["backend"], r["n"], r["seconds"], r["timestep_s"],
+                            r["steps_per_s"], r["evals_per_s"], r["compile_s"],
+                            r["ratio_vs_baseline"], r["peak_rss_mb"]])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
