@@ -51,7 +51,7 @@ def _genomes(n: int):
     return genome.random_feasible(jax.random.key(0), n)
 
 
-def measure_row(backend: str, n: int, seconds: float, repeats: int) -> dict:
+def measure_row(backend: str, n: int, seconds: float, repeats: int, unroll: int = 1) -> dict:
     import jax
     import numpy as np
 
@@ -61,7 +61,7 @@ def measure_row(backend: str, n: int, seconds: float, repeats: int) -> dict:
     x = _genomes(n)
     timing = make_timing(seconds)
     row = {"backend": backend, "n": n, "seconds": seconds, "timestep_s": timing.timestep_s,
-           "steps_per_eval": timing.num_steps}
+           "steps_per_eval": timing.num_steps, "unroll": unroll}
     if backend == "baseline":
         import mujoco
         import mujoco.rollout
@@ -89,7 +89,7 @@ def measure_row(backend: str, n: int, seconds: float, repeats: int) -> dict:
         run_s = min(times)
         row["compile_s"] = round(first, 3)
     else:
-        ev = Evaluator(seconds, backend=backend)
+        ev = Evaluator(seconds, backend=backend, unroll=unroll)
         host_time = []
         if backend == "mujoco":
             inner = physics.MujocoSim.rollout
@@ -163,6 +163,7 @@ def main(argv=None) -> int:
     p.add_argument("--backends", nargs="+", default=["mjx", "mujoco", "baseline"],
                    choices=["mjx", "mujoco", "baseline"])
     p.add_argument("--repeats", type=int, default=2)
+    p.add_argument("--unroll", type=int, default=1, help="MJX inner-scan unroll")
     p.add_argument("--json", help="write {'rows': [...]} here")
     p.add_argument("--no-csv", action="store_true", help="do not append to benchmarks/results.csv")
     p.add_argument("--generation", action="store_true",
@@ -171,14 +172,15 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
 
     if args.row:  # child process: one measurement, JSON on stdout
-        print(json.dumps(measure_row(args.row[0], int(args.row[1]), args.seconds, args.repeats)))
+        print(json.dumps(measure_row(args.row[0], int(args.row[1]), args.seconds, args.repeats,
+                                     args.unroll)))
         return 0
 
     rows = []
     for n in args.n:
         for backend in args.backends:
             cmd = [sys.executable, __file__, "--row", backend, str(n), "--seconds",
-                   str(args.seconds), "--repeats", str(args.repeats)]
+                   str(args.seconds), "--repeats", str(args.repeats), "--unroll", str(args.unroll)]
             out = subprocess.run(cmd, capture_output=True, text=True)
             if out.returncode != 0:
                 print(f"{backend} n={n}: failed\n{out.stderr[-2000:]}", file=sys.stderr)

@@ -17,6 +17,7 @@ eval:
 physics:
   backend: auto        # MJX on a GPU, MuJoCo C on a CPU
   timestep_ms: null    # null: the model's timestep (assets/ers7.xml)
+  unroll: 1            # MJX inner-scan unroll (GPU latency knob)
 scalarize:
   weights: paper       # T1..T19
   reference: [0, -150, -65]   # on (vibration, -velocity, -wsm): g, mm/s, mm

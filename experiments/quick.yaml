@@ -16,6 +16,7 @@ eval:
 physics:
   backend: auto
   timestep_ms: null
+  unroll: 1
 scalarize:
   weights: paper
   reference: [0, -150, -65]

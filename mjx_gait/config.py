@@ -10,7 +10,7 @@ overrides parse `value` as YAML and go through the same checks.
     ga: {population: 30, generations: 50, elite: 3, crossover_prob: 0.9,
          mutation_prob: 0.142857, eta_c: 20, eta_m: 20}
     eval: {seconds: 12}        # measured gait duration (s)
-    physics: {backend: auto, timestep_ms: null}   # null: the model's timestep
+    physics: {backend: auto, timestep_ms: null, unroll: 1}   # null: the model's timestep
     scalarize: {weights: paper, reference: [0, -150, -65]}
 """
 
@@ -52,6 +52,7 @@ class EvalConfig:
 class PhysicsConfig:
     backend: str = "auto"
     timestep_ms: float | None = None
+    unroll: int = 1  # MJX: steps unrolled per scan iteration (a GPU latency knob)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -192,6 +193,7 @@ def _check_ranges(c: Config) -> None:
     need(c.eval.seconds <= 600, "eval.seconds", "must be <= 600 s", c.eval.seconds)
     need(c.physics.backend in ("auto", "mjx", "mujoco"), "physics.backend",
          "must be one of auto, mjx, mujoco", c.physics.backend)
+    need(1 <= c.physics.unroll <= 64, "physics.unroll", "must be in 1..64", c.physics.unroll)
     dt = c.physics.timestep_ms
     if dt is not None:
         need(dt > 0 and abs(dt - round(dt)) < 1e-9, "physics.timestep_ms",

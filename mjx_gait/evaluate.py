@@ -35,23 +35,25 @@ class EvalResult(NamedTuple):
 
 
 def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
-                     options: model.PhysicsOptions | None = None) -> tuple[Callable, tuple]:
+                     options: model.PhysicsOptions | None = None,
+                     unroll: int = 1) -> tuple[Callable, tuple]:
     """A pure, traceable `fn(params, genomes (N, 7)) -> EvalResult`, and its `params`.
 
     `params` (for MJX: the model and initial state) is passed as an argument rather than closed
     over, so the model's arrays are not baked into the compiled program as constants. `fn`
     closes over static settings only; use it inside a larger jitted function (the GA's
     generation step) or jit it. With the `mujoco` backend the physics runs on the host through
-    `jax.pure_callback`, so `fn` is still jittable and scannable.
+    `jax.pure_callback`, so `fn` is still jittable and scannable. `unroll` is the MJX inner
+    scan's unroll factor (a GPU latency knob; results are the same).
     """
     backend = physics.resolve_backend(backend)
     options = options or model.PhysicsOptions()
     if backend == "mjx":
         sim = physics.make_mjx(timing, options)
-        slices, params = sim.slices, (sim.mx, sim.d0)
+        slices, params = sim.slices, sim.params
 
         def rollout(params, ctrl):
-            return physics.rollout_batch(*params, ctrl, timing)
+            return physics.rollout_batch(params, ctrl, timing, unroll)
     else:
         host = physics.MujocoSim(timing, options)
         slices, params = host.slices, ()
@@ -84,14 +86,15 @@ class Evaluator:
       seconds: gait duration (s) measured by the objectives.
       backend: 'auto' (MJX on GPU, MuJoCo C on CPU), 'mjx' or 'mujoco'.
       options: physics overrides (timestep, solver iterations).
+      unroll: MJX inner-scan unroll (GPU latency knob; same results).
       **timing: other `physics.Timing` fields (sample_s, ramp_s, hold_s).
     """
 
     def __init__(self, seconds: float = 12.0, backend: str = "auto",
-                 options: model.PhysicsOptions | None = None, **timing):
+                 options: model.PhysicsOptions | None = None, unroll: int = 1, **timing):
         self.backend = physics.resolve_backend(backend)
         self.timing = make_timing(seconds, options, **timing)
-        fn, self._params = make_evaluate_fn(self.timing, self.backend, options)
+        fn, self._params = make_evaluate_fn(self.timing, self.backend, options, unroll)
         self._fn = jax.jit(fn)
 
     def __call__(self, genomes) -> EvalResult:

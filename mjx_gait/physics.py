@@ -17,6 +17,7 @@ Backends, same inputs and outputs (sensor data at the same steps):
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import io
 import os
@@ -136,16 +137,27 @@ def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = 
 
 @dataclasses.dataclass(frozen=True)
 class MjxSim:
-    """The MJX model and the common initial state (robot standing, paws on the floor)."""
+    """The MJX model and the common initial state (robot standing, paws on the floor).
+
+    `mx_fast` is the same model with sensors disabled: the rollout uses it for the steps between
+    samples and `mx` only for the last step of each sample period, so the sensors (the
+    accelerometer needs an extra inverse-dynamics pass) are computed once per 30 ms, not at
+    every step. Sensors do not feed back into the dynamics, so the trajectory is unchanged.
+    """
 
     mx: mjx.Model
+    mx_fast: mjx.Model
     d0: mjx.Data
     slices: dict
     timing: Timing
 
+    @property
+    def params(self) -> tuple:
+        return (self.mx, self.mx_fast, self.d0)
+
 
 def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None = None) -> MjxSim:
-    """Builds the MJX model; `options.timestep_s` defaults to the XML's (and timing's) step."""
+    """Builds the MJX models; `options.timestep_s` defaults to the XML's (and timing's) step."""
     options = options or model.PhysicsOptions()
     m = model.load(options)
     if timing is None:
@@ -156,44 +168,47 @@ def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None 
     d.qpos[:] = model.initial_qpos(m)
     d.ctrl[:] = np.radians(model.stand_pose_deg().reshape(-1))
     mujoco.mj_forward(m, d)
-    mx = mjx.put_model(m)
-    d0 = mjx.put_data(m, d)
-    return MjxSim(mx=mx, d0=d0, slices=model.sensor_slices(m), timing=timing)
+    fast = copy.deepcopy(m)
+    fast.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
+    return MjxSim(mx=mjx.put_model(m), mx_fast=mjx.put_model(fast), d0=mjx.put_data(m, d),
+                  slices=model.sensor_slices(m), timing=timing)
 
 
-def rollout_one(mx: mjx.Model, d0: mjx.Data, ctrl: jax.Array, timing: Timing) -> jax.Array:
+def rollout_one(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1) -> jax.Array:
     """One evaluation in MJX.
 
     Args:
-      mx, d0: model and initial state.
+      params: `MjxSim.params`: (model, model without sensors, initial state).
       ctrl: (timing.num_steps, 8) targets in radians.
       timing: step counts (static).
+      unroll: `lax.scan` unroll of the steps within a sample period (static).
 
     Returns:
       (K + 1, nsensordata) sensor data at the gait start and after every sample period.
     """
+    mx, mx_fast, d0 = params
 
-    def step(d, u):
-        return mjx.step(mx, d.replace(ctrl=u)), None
+    def fast_step(d, u):
+        return mjx.step(mx_fast, d.replace(ctrl=u)), None
 
-    d, _ = jax.lax.scan(step, d0, ctrl[: timing.num_pre])
-    start = d.sensordata
-
-    def sample(d, u_block):
-        d, _ = jax.lax.scan(step, d, u_block)
+    def block(d, u_block):
+        """Steps through one block of targets; sensors only on its last step."""
+        d, _ = jax.lax.scan(fast_step, d, u_block[:-1], unroll=unroll)
+        d = mjx.step(mx, d.replace(ctrl=u_block[-1]))
         return d, d.sensordata
 
+    d, start = block(d0, ctrl[: timing.num_pre])
     blocks = ctrl[timing.num_pre :].reshape(timing.num_samples, timing.steps_per_sample, -1)
-    _, data = jax.lax.scan(sample, d, blocks)
+    _, data = jax.lax.scan(block, d, blocks)
     return jnp.concatenate([start[None], data], axis=0)
 
 
-def rollout_batch(mx: mjx.Model, d0: mjx.Data, ctrl: jax.Array, timing: Timing) -> jax.Array:
+def rollout_batch(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1) -> jax.Array:
     """Vmapped MJX rollouts: ctrl (N, num_steps, 8) -> sensor data (N, K + 1, nsensordata).
 
     Pure and traceable; jit it (or the function that calls it) with `timing` static.
     """
-    return jax.vmap(rollout_one, in_axes=(None, None, 0, None))(mx, d0, ctrl, timing)
+    return jax.vmap(rollout_one, in_axes=(None, 0, None, None))(params, ctrl, timing, unroll)
 
 
 BACKENDS = ("auto", "mjx", "mujoco")

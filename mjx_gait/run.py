@@ -69,12 +69,31 @@ def generation_key(cfg: config_lib.Config, generation: int) -> jax.Array:
     return jax.random.fold_in(jax.random.key(cfg.seed), 1 + generation)
 
 
-def make_generation_step(cfg: config_lib.Config, evaluate_fn):
+def batch_layout(num: int, devices=None) -> tuple[jax.sharding.NamedSharding | None, int]:
+    """How the flat physics batch of `num` gaits is laid out over `devices` (default: all).
+
+    Returns (sharding, padded size): the batch axis is split over a 1-D mesh named "batch";
+    a batch not divisible by the device count is padded up to the next multiple (the padding
+    rows are copies of the first genome, evaluated and then dropped before any fitness is
+    computed, so they are never selected). One device: (None, num), nothing changes.
+    """
+    devices = jax.devices() if devices is None else devices
+    if len(devices) == 1:
+        return None, num
+    mesh = jax.sharding.Mesh(np.asarray(devices), ("batch",))
+    padded = -(-num // len(devices)) * len(devices)
+    return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("batch")), padded
+
+
+def make_generation_step(cfg: config_lib.Config, evaluate_fn, shard: bool = True):
     """`step(eval_params, carry, key) -> (carry, metrics)`, pure and jittable.
 
     Args:
       cfg: the run's configuration (static sizes, hyper-parameters, weights).
       evaluate_fn: `fn(params, genomes (N, 7)) -> EvalResult` from `make_evaluate_fn`.
+      shard: split the flat physics batch over all devices (`batch_layout`). The GA state
+        (a few kB) stays replicated: every device runs the same ask/tell on it, so only the
+        physics, which is >99 % of the work, is divided.
     """
     weights = jnp.asarray(cfg.weight_matrix())  # (W, 3)
     reference = jnp.asarray(cfg.scalarize.reference, jnp.float32)
@@ -87,7 +106,15 @@ def make_generation_step(cfg: config_lib.Config, evaluate_fn):
         num_s, num_w, num_p = state.fitness.shape
         keys = jax.random.split(key, num_s * num_w).reshape(num_s, num_w)
         children = over_runs(lambda k, s: ga.ask(k, s, params))(keys, state)  # (S, W, P, 7)
-        res = evaluate_fn(eval_params, children.reshape(-1, genome.NUM_GENES))
+        flat = children.reshape(-1, genome.NUM_GENES)
+        num = flat.shape[0]
+        sharding, padded = batch_layout(num) if shard else (None, num)
+        if padded > num:
+            flat = jnp.concatenate([flat, jnp.broadcast_to(flat[:1], (padded - num, 7))])
+        if sharding is not None:
+            flat = jax.lax.with_sharding_constraint(flat, sharding)
+        res = evaluate_fn(eval_params, flat)
+        res = jax.tree.map(lambda a: a[:num], res)
         obj = res.objectives.reshape(num_s, num_w, num_p, 3)
         fallen = res.details.fallen.reshape(num_s, num_w, num_p)
         f = scalarize.tchebycheff(obj, weights[None, :, None, :], reference)  # (S, W, P)
@@ -222,8 +249,12 @@ def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.std
     backend = physics.resolve_backend(cfg.physics.backend)
     options = _physics_options(cfg)
     timing = make_timing(cfg.eval.seconds, options)
-    evaluate_fn, eval_params = make_evaluate_fn(timing, backend, options)
-    step = jax.jit(make_generation_step(cfg, evaluate_fn))
+    evaluate_fn, eval_params = make_evaluate_fn(timing, backend, options, cfg.physics.unroll)
+    eval_params = replicate(eval_params)
+    # The mujoco backend runs on the host (all cores, threaded): splitting its batch over
+    # (CPU) devices would only add copies, so only MJX batches are sharded.
+    step = jax.jit(make_generation_step(cfg, evaluate_fn, shard=backend == "mjx"),
+                   out_shardings=_replicated())
     names = cfg.weight_names()
 
     carry = init_carry(cfg)
@@ -286,6 +317,38 @@ def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.std
     return carry
 
 
+def _replicated():
+    """Replicated outputs, so every process can read the (small) carry and metrics."""
+    if jax.device_count() == 1:
+        return None
+    mesh = jax.sharding.Mesh(np.asarray(jax.devices()), ("batch",))
+    return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
+
+
+def replicate(tree):
+    """Places a pytree (e.g. the MJX model) on every device; unchanged on one device."""
+    sharding = _replicated()
+    return tree if sharding is None else jax.device_put(tree, sharding)
+
+
+def maybe_init_distributed() -> None:
+    """Multi-host: `jax.distributed.initialize()` when the coordinator settings are present.
+
+    Set JAX_COORDINATOR_ADDRESS (host:port of process 0), JAX_NUM_PROCESSES and
+    JAX_PROCESS_ID on every host (or run under SLURM / Open MPI, which JAX detects itself when
+    JAX_COORDINATOR_ADDRESS is set).
+    """
+    addr = os.environ.get("JAX_COORDINATOR_ADDRESS")
+    if not addr:
+        return
+    kw = {"coordinator_address": addr}
+    if "JAX_NUM_PROCESSES" in os.environ:
+        kw["num_processes"] = int(os.environ["JAX_NUM_PROCESSES"])
+    if "JAX_PROCESS_ID" in os.environ:
+        kw["process_id"] = int(os.environ["JAX_PROCESS_ID"])
+    jax.distributed.initialize(**kw)
+
+
 def _enable_compilation_cache() -> None:
     cache = Path(os.environ.get("MJX_GAIT_CACHE", Path.home() / ".cache" / "mjx_gait" / "jax"))
     try:
@@ -327,6 +390,9 @@ def main(argv=None) -> int:
     except config_lib.ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    maybe_init_distributed()
+    if jax.process_index() != 0:  # one writer: other hosts compute, process 0 writes files
+        run_dir = Path(os.environ.get("TMPDIR", "/tmp")) / f"mjx_gait-{os.getpid()}"
     run_dir.mkdir(parents=True, exist_ok=True)
     _enable_compilation_cache()
     run(cfg, run_dir, resume=bool(args.resume))

@@ -75,7 +75,7 @@ def test_com_trajectories_close_for_the_first_second(mjx_eval, c_eval):
     sim = physics.make_mjx(timing)
     k = round(1.0 / timing.sample_period_s) + 1
     a = np.asarray(jax.jit(physics.rollout_batch, static_argnames="timing")(
-        sim.mx, sim.d0, ctrl, timing))[:, :k]
+        sim.params, ctrl, timing))[:, :k]
     b = physics.MujocoSim(timing).rollout(np.asarray(ctrl))[:, :k]
     lo, hi = sim.slices["com"]
     assert np.max(np.abs(a[..., lo:hi] - b[..., lo:hi])) < 5e-3  # m

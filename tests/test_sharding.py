@@ -1,0 +1,75 @@
+"""Scale-out on fake CPU devices: the physics batch is split, results match one device.
+
+Each case runs in a fresh process: the device count is fixed when JAX starts
+(XLA_FLAGS=--xla_force_host_platform_device_count=N).
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+SCRIPT = r"""
+import json, sys
+import jax, numpy as np
+import mjx_gait
+from mjx_gait import config as config_lib, run as run_lib
+from mjx_gait.evaluate import make_evaluate_fn, make_timing
+
+# 2 seeds x 3 weight vectors x population 5 = 30 gaits: not a multiple of 4, so padded to 32
+cfg = config_lib.apply_overrides({}, [
+    "ga.population=5", "ga.elite=1", "seeds=2", "eval.seconds=0.15",
+    "scalarize.weights=[[1,0,0],[0,1,0],[0,0,1]]"])
+timing = make_timing(cfg.eval.seconds, ramp_s=0.05, hold_s=0.0)
+fn, params = make_evaluate_fn(timing, "mjx")
+params = run_lib.replicate(params)
+step = jax.jit(run_lib.make_generation_step(cfg, fn), out_shardings=run_lib._replicated())
+carry = run_lib.init_carry(cfg)
+for g in range(2):
+    carry, m = step(params, carry, run_lib.generation_key(cfg, g))
+out = {"devices": jax.device_count(),
+       "best_f": np.asarray(carry.best.raw).tolist(),
+       "population": np.asarray(carry.ga.population).tolist()}
+sharding, padded = run_lib.batch_layout(30)
+out["padded"] = padded
+if sharding is not None:
+    flat = np.asarray(carry.ga.population).reshape(-1, 7)
+    x = jax.device_put(np.concatenate([flat, flat[: padded - len(flat)]]), sharding)
+    res = jax.jit(fn)(params, x)
+    out["shard_shape"] = list(res.objectives.sharding.shard_shape(res.objectives.shape))
+    out["num_shards"] = len(res.objectives.sharding.device_set)
+print(json.dumps(out))
+"""
+
+
+def _run(num_devices):
+    env = dict(os.environ)
+    env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={num_devices}"
+    p = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True,
+                       timeout=900, env=env)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+@pytest.fixture(scope="module")
+def results():
+    return _run(1), _run(4)
+
+
+def test_physics_batch_is_split_over_four_devices(results):
+    _, four = results
+    assert four["devices"] == 4 and four["padded"] == 32
+    assert four["num_shards"] == 4 and four["shard_shape"] == [8, 3]
+
+
+def test_four_devices_match_one(results):
+    """Same seed -> same GA trajectory. Not bit-exact: XLA partitions and fuses the per-world
+    computation differently per device count, so float32 results may differ in the last bits;
+    over a 0.2 s rollout that stays far below 1e-3 relative."""
+    one, four = results
+    assert one["devices"] == 1 and one["padded"] == 30
+    np.testing.assert_allclose(four["best_f"], one["best_f"], rtol=1e-3, atol=1e-4)
+    np.testing.assert_allclose(four["population"], one["population"], rtol=1e-4, atol=1e-3)
