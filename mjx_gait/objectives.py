@@ -86,11 +86,11 @@ def stability_margin(feet_xy: jax.Array, com_xy: jax.Array) -> jax.Array:
     scale = jnp.max(jnp.abs(feet_xy), axis=(-2, -1)) + 1.0
     eps = 1e-9 * scale * scale
     dists = []
-    for (i, j), (k, l) in zip(_PAIRS, _OTHERS):
+    for (i, j), (k, m) in zip(_PAIRS, _OTHERS):
         a, b = feet_xy[..., i, :], feet_xy[..., j, :]
         ck = _cross(a, b, feet_xy[..., k, :])
-        cl = _cross(a, b, feet_xy[..., l, :])
-        is_edge = (ck * cl >= -eps) | (jnp.abs(ck) <= eps) | (jnp.abs(cl) <= eps)
+        cm = _cross(a, b, feet_xy[..., m, :])
+        is_edge = (ck * cm >= -eps) | (jnp.abs(ck) <= eps) | (jnp.abs(cm) <= eps)
         d = _segment_distance(com_xy, a, b)
         dists.append(jnp.where(is_edge, d, jnp.inf))
     dist = jnp.min(jnp.stack(dists, -1), -1)

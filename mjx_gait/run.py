@@ -17,7 +17,6 @@ fig2a/2b/2c/3.png, convergence.png.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import datetime
 import json
 import os

@@ -12,7 +12,7 @@ import jax
 import numpy as np
 import pytest
 
-from mjx_gait import genome, model, objectives, physics
+from mjx_gait import genome, objectives, physics
 from mjx_gait.evaluate import Evaluator
 
 SECONDS = 3.0
