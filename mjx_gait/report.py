@@ -11,7 +11,9 @@ our run, each beside the paper's numbers:
 * :func:`write_seed_results` -> ``results_seeds.csv`` and an "Over seeds" section of
   ``results.md`` (call it after :func:`write_results`, which rewrites ``results.md``);
 * :func:`plot_figures` -> ``fig2a.png``, ``fig2b.png``, ``fig2c.png``, ``fig3.png``;
-* :func:`plot_convergence` -> ``convergence.png`` from the parsed ``history.jsonl``.
+* :func:`plot_convergence` -> ``convergence.png`` from the parsed ``history.jsonl``;
+* :func:`write_html` -> ``report.html`` (the table beside the paper's, the plots, and a clip
+  of each weight vector's best gait in ``videos/``, rendered by :mod:`mjx_gait.replay`).
 
 Objective arrays are ``(..., 3)`` with columns (vibration g, velocity mm/s, wsm mm) as
 reported (all positive), genomes ``(..., 7)`` in the order of :data:`mjx_gait.genome.GENES`
@@ -20,17 +22,25 @@ canvas: no pyplot, no global backend switch, safe in a headless run.
 """
 
 import csv
+import html
+import json
 import math
 import pathlib
 import re
+import sys
+import time
+from urllib.parse import quote
 
 import matplotlib
 import numpy as np
+from PIL import features
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from mjx_gait import config as config_lib
 from mjx_gait.genome import GENES, UNITS as GENE_UNITS
-from mjx_gait.scalarize import OBJECTIVE_UNITS, OBJECTIVES, PAPER_NAMES, PAPER_WEIGHTS, paper_table
+from mjx_gait.scalarize import (OBJECTIVE_UNITS, OBJECTIVES, PAPER_NAMES, PAPER_REFERENCE,
+                                PAPER_WEIGHTS, paper_table)
 
 RESULTS_HEADER = ("name", "w_a", "w_v", "w_wsm", *OBJECTIVES, "fx", *GENES)
 """Columns of ``results.csv``."""
@@ -65,6 +75,12 @@ _DAGGER = "†"
 def _g(v):
     """CSV number: 6 significant digits (1/3 -> 0.333333)."""
     return f"{float(v):.6g}"
+
+
+def _gene(v):
+    """CSV gene: 9 significant digits, enough to round-trip a float32 exactly, so a replay of a
+    results.csv row re-simulates the very genome that was scored."""
+    return f"{float(v):.9g}"
 
 
 def _fixed(v, digits):
@@ -174,7 +190,7 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference):
     reference = np.asarray(reference, np.float64).reshape(3)
 
     _write_csv(run_dir / "results.csv", RESULTS_HEADER, [
-        [name, *map(_g, weights[i]), *map(_g, objectives[i]), _g(fx[i]), *map(_g, genomes[i])]
+        [name, *map(_g, weights[i]), *map(_g, objectives[i]), _g(fx[i]), *map(_gene, genomes[i])]
         for i, name in enumerate(names)])
 
     inconsistent = dict(_inconsistent_rows())
@@ -262,7 +278,7 @@ def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, s
 
     _write_csv(run_dir / "results_seeds.csv", SEED_RESULTS_HEADER, [
         [name, str(seeds[s]), *map(_g, weights[i]), *map(_g, obj[s, i]), _g(fx[s, i]),
-         *map(_g, gen[s, i])]
+         *map(_gene, gen[s, i])]
         for i, name in enumerate(names) for s in range(num_s)])
 
     md_path = run_dir / "results.md"
@@ -597,3 +613,298 @@ def plot_convergence(run_dir, history):
         fig.legend(loc="outside right upper", fontsize=7, ncols=1 if len(series) <= 10 else 2,
                    title="weights", title_fontsize=7)
     return _save(fig, run_dir / "convergence.png")
+
+
+# ---------------------------------------------------------------------------------------------
+# HTML report
+
+REPORT_FIGURES = (
+    ("fig2a.png", "Fig. 2a: velocity vs vibration (W_wsm = 0)"),
+    ("fig2b.png", "Fig. 2b: vibration vs WSM (W_v = 0)"),
+    ("fig2c.png", "Fig. 2c: velocity vs WSM (W_a = 0)"),
+    ("fig3.png", "Fig. 3: three objectives (T16-T19)"),
+    ("convergence.png", "Convergence: best and mean f(x) per generation"),
+)
+"""Images the HTML report shows, when the run directory has them, with their captions."""
+
+REPORT_LINKS = ("results.md", "results.csv", "results_seeds.csv", "config.yaml", "run.json",
+                "history.jsonl")
+"""Files the HTML report links to, when present."""
+
+CLIP_SECONDS = 4.0
+"""Default length (s of gait, after the settle) of the report's clips."""
+
+_CSS = """
+body { font-family: system-ui, sans-serif; margin: 1.5em auto; max-width: 1200px;
+       padding: 0 1em; color: #222; }
+h1 { font-size: 1.5em; } h2 { font-size: 1.2em; margin-top: 1.6em; }
+table { border-collapse: collapse; font-size: 0.85em; margin: 0.5em 0; }
+th, td { border: 1px solid #ccc; padding: 0.2em 0.45em; text-align: right; }
+th { background: #f2f2f2; text-align: center; } td:first-child { text-align: left; }
+td.paper, th.paper { background: #f7f7fb; color: #555; font-style: italic; }
+.meta, .note { color: #555; font-size: 0.9em; }
+.figs, .clips { display: flex; flex-wrap: wrap; gap: 1em; }
+figure { margin: 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
+.figs figure { width: 560px; } .clips figure { width: 320px; }
+figcaption { font-size: 0.8em; color: #444; }
+"""
+
+
+def _read_results_csv(path):
+    """``results.csv`` -> list of dicts of floats (``name`` kept a string)."""
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    out = []
+    for rec in rows:
+        row = {"name": rec["name"]}
+        for key in RESULTS_HEADER[1:]:
+            try:
+                row[key] = float(rec[key])
+            except (KeyError, TypeError, ValueError):
+                row[key] = float("nan")
+        out.append(row)
+    return out
+
+
+def _clip_filename(name, suffix):
+    """A safe file name for a weight vector's clip: ``T2.gif``."""
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", name) + suffix
+
+
+def _html_results_table(rows, clips):
+    """Table 1 form: weights, ours, the paper's (where name and weights match), clip links.
+
+    Args:
+      rows: parsed ``results.csv`` rows.
+      clips: ``{name: relative path}`` of the rendered clips; no clip column if empty.
+    """
+    inconsistent = dict(_inconsistent_rows())
+    units = [f"{label} ({unit})" for label, unit in
+             zip(("vibration", "velocity", "WSM"), OBJECTIVE_UNITS)]
+    head = (
+        "<tr><th rowspan='2'>T</th><th colspan='3'>weights</th><th colspan='4'>ours</th>"
+        "<th class='paper' colspan='4'>paper (Table 1)</th>"
+        + ("<th rowspan='2'>gait</th>" if clips else "") + "</tr>\n<tr>"
+        + "".join(f"<th>{w}</th>" for w in ("w_a", "w_v", "w_wsm"))
+        + "".join(f"<th>{html.escape(u)}</th>" for u in (*units, "f(x)"))
+        + "".join(f"<th class='paper'>{html.escape(u)}</th>" for u in (*units, "f(x)"))
+        + "</tr>")
+    body = []
+    for r in rows:
+        name = r["name"]
+        weights = [r["w_a"], r["w_v"], r["w_wsm"]]
+        ours = [_MD_FORMAT[k](r[k]) for k in (*OBJECTIVES, "fx")]
+        paper = _paper_match(name, weights)
+        if paper is None:
+            theirs = [_DASH] * 4
+        else:
+            theirs = [_MD_FORMAT[k](getattr(paper, k)) for k in (*OBJECTIVES, "fx")]
+            if name in inconsistent:
+                theirs[-1] += _DAGGER
+        link = ""
+        if clips:
+            link = (f"<td><a href='#gait-{html.escape(name, quote=True)}'>clip</a></td>"
+                    if name in clips else f"<td>{_DASH}</td>")
+        body.append(
+            f"<tr><td>{html.escape(name)}</td>"
+            + "".join(f"<td>{_fmt_weight(w)}</td>" for w in weights)
+            + "".join(f"<td>{html.escape(v)}</td>" for v in ours)
+            + "".join(f"<td class='paper'>{html.escape(v)}</td>" for v in theirs)
+            + link + "</tr>")
+    return "<table>\n" + head + "\n" + "\n".join(body) + "\n</table>"
+
+
+def _html_genome_table(rows):
+    head = "<tr><th>T</th>" + "".join(
+        f"<th>{html.escape(g)} ({html.escape(u)})</th>" for g, u in zip(GENES, GENE_UNITS))
+    body = ["<tr><td>" + html.escape(r["name"]) + "</td>"
+            + "".join(f"<td>{_fixed(r[g], 2)}</td>" for g in GENES) + "</tr>" for r in rows]
+    return "<table>\n" + head + "</tr>\n" + "\n".join(body) + "\n</table>"
+
+
+def _render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
+    """Renders each row's best gait into ``run_dir/videos``; returns ({name: file}, notes)."""
+    from mjx_gait import replay  # MuJoCo rendering; imported only when videos are wanted
+
+    clips, notes = {}, []
+    try:
+        results = {r.name: r for r in replay.load_results(run_dir)}
+        if suffix == ".mp4" and replay.ffmpeg_exe() is None:
+            raise replay.ReplayError("MP4 needs ffmpeg (Debian: apt-get install ffmpeg, or "
+                                     "pip install imageio-ffmpeg); use video_format='gif'")
+        renderer = replay.FrameRenderer(width, height, fast=True)
+    except replay.ReplayError as e:
+        print(f"report: no gait videos: {e}", file=log)
+        return clips, [f"Gait videos were not rendered: {e}"]
+    videos = run_dir / "videos"
+    videos.mkdir(exist_ok=True)
+    with renderer:
+        for r in rows:
+            res = results.get(r["name"])
+            if res is None or not np.all(np.isfinite(res.genome)):
+                notes.append(f"{r['name']}: no genome, no clip")
+                continue
+            try:
+                traj = replay.simulate(res.genome, seconds, res.timestep_ms)
+                path = videos / _clip_filename(res.name, suffix)
+                replay.render_clip(
+                    traj, path, renderer, fps, start_s=traj.gait_start_s, seconds=seconds,
+                    header=replay.clip_header(res.name, res.weights, res.objectives))
+            except Exception as e:  # noqa: BLE001 - one bad clip must not lose the report
+                notes.append(f"{r['name']}: clip failed ({e})")
+                print(f"report: {r['name']}: clip failed: {e}", file=log)
+                continue
+            clips[res.name] = f"videos/{path.name}"
+    return clips, notes
+
+
+def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
+               fps: float = 15.0, width: int = 320, height: int = 240,
+               video_format: str | None = None, log=None) -> pathlib.Path:
+    """Writes ``run_dir/report.html``: the results beside the paper's, the plots and the gaits.
+
+    The page is self-contained apart from files of the run directory, which it references by
+    relative paths (so it can be moved or opened offline with the directory): the results
+    table in Table-1 form with the paper's numbers beside ours (from ``results.csv`` and
+    :func:`mjx_gait.scalarize.paper_table`), the genomes, the figures of
+    :data:`REPORT_FIGURES` that exist, links to :data:`REPORT_LINKS` that exist and, with
+    ``video``, one clip per weight vector of its best gait re-simulated with MuJoCo C
+    (:mod:`mjx_gait.replay`) in ``run_dir/videos/<name>.webp`` (or ``.gif``, ``.mp4``),
+    rewritten on every call. No JavaScript, no external resources. If no clip can be
+    rendered (e.g. no offscreen OpenGL), the page says why and is still written.
+
+    Args:
+      run_dir: a run directory with ``results.csv`` (``config.yaml`` gives the timestep).
+      video: render the clips.
+      seconds: clip length (s of gait, after the 0.75 s settle, which is simulated but not
+        shown); None: :data:`CLIP_SECONDS` (4 s).
+      fps: clip frames per second.
+      width: clip width (px).
+      height: clip height (px).
+      video_format: ``"webp"`` (animated WebP shown as an image: ~0.3 MB per 4 s clip at
+        320x240), ``"gif"`` (~0.9 MB, plays in any viewer) or ``"mp4"`` (needs ffmpeg); None:
+        webp if Pillow supports it, else gif.
+      log: text stream for progress and warnings (default ``sys.stderr``).
+
+    Returns:
+      The path of ``report.html``.
+
+    Raises:
+      FileNotFoundError: ``run_dir`` has no ``results.csv``.
+      ValueError: bad ``seconds``, ``fps`` or ``video_format``.
+    """
+    log = sys.stderr if log is None else log
+    run_dir = pathlib.Path(run_dir)
+    csv_path = run_dir / "results.csv"
+    if not csv_path.is_file():
+        raise FileNotFoundError(f"{csv_path}: no results to report")
+    seconds = CLIP_SECONDS if seconds is None else float(seconds)
+    if not (math.isfinite(seconds) and seconds > 0):
+        raise ValueError(f"seconds must be a positive number, got {seconds}")
+    if not fps > 0:
+        raise ValueError(f"fps must be > 0, got {fps}")
+    if video_format is None:
+        video_format = "webp" if features.check("webp") else "gif"
+    if video_format not in ("webp", "gif", "mp4"):
+        raise ValueError(f"video_format must be 'webp', 'gif' or 'mp4', got {video_format!r}")
+    rows = _read_results_csv(csv_path)
+
+    clips, notes = {}, []
+    if video:
+        t0 = time.perf_counter()
+        clips, notes = _render_clips(run_dir, rows, seconds, fps, width, height,
+                                     "." + video_format, log)
+        if clips:
+            print(f"report: {len(clips)} gait clips in {run_dir / 'videos'} "
+                  f"({time.perf_counter() - t0:.0f} s)", file=log)
+
+    meta = []
+    run_json = run_dir / "run.json"
+    if run_json.is_file():
+        try:
+            info = json.loads(run_json.read_text())
+            meta.append(", ".join(f"{k} {info[k]}" for k in
+                                  ("backend", "device", "timestep_s", "physics_steps_per_eval",
+                                   "started") if k in info))
+        except (ValueError, OSError):
+            pass
+    reference = PAPER_REFERENCE
+    config_path = run_dir / "config.yaml"
+    if config_path.is_file():
+        try:
+            cfg = config_lib.load(config_path)
+            meta.append(f"population {cfg.ga.population}, generations {cfg.ga.generations}, "
+                        f"seeds {cfg.seeds}, gait {cfg.eval.seconds:g} s per evaluation")
+            reference = cfg.scalarize.reference
+        except (ValueError, OSError):
+            pass
+
+    def src(rel):
+        return html.escape(quote(rel), quote=True)
+
+    title = f"mjx_gait run {run_dir.resolve().name}"
+    parts = [
+        "<!DOCTYPE html>",
+        "<html lang='en'><head><meta charset='utf-8'>",
+        f"<title>{html.escape(title)}</title>",
+        f"<style>{_CSS}</style></head><body>",
+        f"<h1>{html.escape(title)}</h1>",
+        *(f"<p class='meta'>{html.escape(m)}</p>" for m in meta),
+    ]
+    links = [name for name in REPORT_LINKS if (run_dir / name).is_file()]
+    if links:
+        parts.append("<p class='meta'>Files: " + " · ".join(
+            f"<a href='{src(n)}'>{html.escape(n)}</a>" for n in links) + "</p>")
+    ref = ", ".join(_g(v) for v in reference)
+    inconsistent = [n for n, _ in _inconsistent_rows()]
+    parts += [
+        "<h2>Best gait per weight vector, beside the paper's Table 1</h2>",
+        ("<p class='note'>Vibration in g (std of the body accelerometer per axis, summed), "
+         "velocity in mm/s, WSM (wide stability margin) in mm; f(x) = max_i w_i |F_i - m_i| "
+         f"with m = (vibration, -velocity, -WSM) and F = ({ref}). The paper's columns are "
+         "shown only where the row's name and weights are the paper's.</p>"),
+        _html_results_table(rows, clips),
+        (f"<p class='note'>{_DAGGER} The paper's f(x) for "
+         f"{html.escape(', '.join(inconsistent))} is inconsistent with its own eq. 2 applied "
+         "to its printed objectives and weights; the value shown is the one printed.</p>"),
+        "<h2>Genomes</h2>",
+        _html_genome_table(rows),
+    ]
+    figs = [(f, cap) for f, cap in REPORT_FIGURES if (run_dir / f).is_file()]
+    if figs:
+        parts.append("<h2>Figures</h2><div class='figs'>")
+        parts += [f"<figure><img src='{src(f)}' alt='{html.escape(cap, quote=True)}'>"
+                  f"<figcaption>{html.escape(cap)}</figcaption></figure>" for f, cap in figs]
+        parts.append("</div>")
+    if video:
+        parts.append("<h2>Gaits</h2>")
+        parts.append(
+            f"<p class='note'>Each weight vector's best gait re-simulated with MuJoCo C (same "
+            f"model, timestep and targets as the run): the first {seconds:g} s of the gait "
+            f"after the settle, {fps:g} frames/s, camera tracking the torso; floor squares are "
+            "0.1 m. The objectives on the frames are the run's.</p>")
+        parts += [f"<p class='note'>{html.escape(n)}</p>" for n in notes]
+        if clips:
+            parts.append("<div class='clips'>")
+            for r in rows:
+                rel = clips.get(r["name"])
+                if rel is None:
+                    continue
+                cap = (f"{r['name']}: w = ({_fmt_weight(r['w_a'])}, {_fmt_weight(r['w_v'])}, "
+                       f"{_fmt_weight(r['w_wsm'])}); vibration {_fixed(r['vibration'], 3)} g, "
+                       f"velocity {_fixed(r['velocity'], 1)} mm/s, WSM {_fixed(r['wsm'], 1)} mm")
+                if rel.endswith(".mp4"):
+                    media = (f"<video src='{src(rel)}' width='{width}' height='{height}' "
+                             "autoplay loop muted playsinline controls></video>")
+                else:
+                    media = (f"<img src='{src(rel)}' width='{width}' height='{height}' "
+                             f"alt='{html.escape(r['name'], quote=True)} gait'>")
+                parts.append(f"<figure id='gait-{html.escape(r['name'], quote=True)}'>{media}"
+                             f"<figcaption>{html.escape(cap)}</figcaption></figure>")
+            parts.append("</div>")
+    parts.append("</body></html>\n")
+    out = run_dir / "report.html"
+    tmp = run_dir / "report.html.part"
+    tmp.write_text("\n".join(parts), encoding="utf-8")
+    tmp.replace(out)
+    return out

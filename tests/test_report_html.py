@@ -1,0 +1,127 @@
+"""Tests of mjx_gait.report.write_html on synthetic run directories."""
+
+import html.parser
+import io
+import pathlib
+from urllib.parse import unquote, urlparse
+
+import numpy as np
+import pytest
+
+from mjx_gait import replay, report
+from mjx_gait.scalarize import PAPER_REFERENCE, PAPER_WEIGHTS, paper_table
+
+TABLE = paper_table()
+NAMES = [row.name for row in TABLE]
+GENOME = np.array([45, 40, 50, 5, -5, 15, 11], np.float32)
+
+
+class _Refs(html.parser.HTMLParser):
+    """Collects every src/href of <img>, <video>, <source> and <a>, and the tags seen."""
+
+    def __init__(self):
+        super().__init__()
+        self.refs, self.tags = [], set()
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.add(tag)
+        for key, value in attrs:
+            if (tag, key) in {("img", "src"), ("video", "src"), ("source", "src"),
+                              ("a", "href"), ("link", "href"), ("script", "src")}:
+                self.refs.append(value)
+
+
+def refs_of(path):
+    p = _Refs()
+    p.feed(pathlib.Path(path).read_text(encoding="utf-8"))
+    return p
+
+
+def assert_refs_exist(page):
+    """Every reference is a fragment or a relative path to an existing file beside the page."""
+    parsed = refs_of(page)
+    files = []
+    for ref in parsed.refs:
+        if ref.startswith("#"):
+            continue
+        u = urlparse(ref)
+        assert not u.scheme and not u.netloc, f"non-relative reference {ref!r}"
+        assert not u.path.startswith("/"), f"absolute path {ref!r}"
+        target = page.parent / unquote(u.path)
+        assert target.is_file(), f"{ref!r} -> {target} missing"
+        files.append(unquote(u.path))
+    assert "script" not in parsed.tags
+    return files
+
+
+def make_run(path, names=NAMES, plots=True):
+    idx = [NAMES.index(n) for n in names]
+    objectives = np.stack([TABLE[i].objectives for i in idx])
+    fx = np.array([TABLE[i].fx for i in idx])
+    report.write_results(path, names, PAPER_WEIGHTS[idx], objectives, fx,
+                         np.tile(GENOME, (len(names), 1)), PAPER_REFERENCE)
+    if plots:
+        report.plot_figures(path, names, objectives)
+        report.plot_convergence(path, [{"generation": g, "name": n, "best_f": 1.0 / (g + 1),
+                                        "mean_f": 2.0 / (g + 1)}
+                                       for g in range(3) for n in names])
+    return path
+
+
+def test_html_without_video(tmp_path):
+    run = make_run(tmp_path / "run")
+    page = report.write_html(run, video=False)
+    assert page == run / "report.html"
+    files = assert_refs_exist(page)
+    for f in ("fig2a.png", "fig2b.png", "fig2c.png", "fig3.png", "convergence.png",
+              "results.csv", "results.md"):
+        assert f in files
+    text = page.read_text()
+    for name in NAMES:
+        assert f"<td>{name}</td>" in text
+    assert "138.5" in text  # the paper's T2 velocity, mm/s, beside ours
+    assert "mm/s" in text and "(g)" in text
+    assert "videos/" not in text and not (run / "videos").exists()
+    assert "http://" not in text and "https://" not in text  # nothing online
+
+
+def test_html_skips_missing_plots(tmp_path):
+    run = make_run(tmp_path / "run", plots=False)
+    page = report.write_html(run, video=False)
+    assert "img" not in refs_of(page).tags
+    assert_refs_exist(page)
+
+
+def test_html_needs_results(tmp_path):
+    with pytest.raises(FileNotFoundError, match="results.csv"):
+        report.write_html(tmp_path, video=False)
+
+
+def test_html_with_clips(tmp_path):
+    run = make_run(tmp_path / "run", names=["T2", "T3"], plots=False)
+    page = report.write_html(run, video=True, seconds=0.3, fps=5, width=96, height=72,
+                             video_format="gif", log=io.StringIO())
+    files = assert_refs_exist(page)
+    assert "videos/T2.gif" in files and "videos/T3.gif" in files
+    assert "href='#gait-T2'" in page.read_text()
+
+
+def test_html_default_clip_format(tmp_path):
+    run = make_run(tmp_path / "run", names=["T2"], plots=False)
+    page = report.write_html(run, seconds=0.2, fps=5, width=96, height=72, log=io.StringIO())
+    files = assert_refs_exist(page)
+    assert [f for f in files if f.startswith("videos/")] in (["videos/T2.webp"],
+                                                             ["videos/T2.gif"])
+
+
+def test_html_without_gl_still_written(tmp_path, monkeypatch):
+    def no_gl(*args, **kwargs):
+        raise replay.ReplayError("no offscreen OpenGL (test)")
+
+    monkeypatch.setattr(replay, "FrameRenderer", no_gl)
+    run = make_run(tmp_path / "run", names=["T2"], plots=False)
+    log = io.StringIO()
+    page = report.write_html(run, video=True, seconds=0.3, log=log)
+    assert "no offscreen OpenGL (test)" in page.read_text()
+    assert "no gait videos" in log.getvalue()
+    assert_refs_exist(page)
