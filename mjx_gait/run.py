@@ -11,7 +11,7 @@ once; this module's Python loop does progress, logging and checkpoints.
 
 Run directory: config.yaml (resolved), run.json (backend, device, versions), history.jsonl,
 checkpoint.npz (after every generation, atomic), results.csv, results_seeds.csv, results.md,
-fig2a/2b/2c/3.png, convergence.png.
+fig2a/2b/2c/3.png, convergence.png, report.html (+ videos/ unless --no-video).
 """
 
 from __future__ import annotations
@@ -229,7 +229,8 @@ def best_over_seeds(carry: Carry):
     return best.objectives[s, w], best.raw[s, w], best.genome[s, w]
 
 
-def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: Carry) -> None:
+def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: Carry, video: bool = True,
+                  log=sys.stderr) -> None:
     from mjx_gait import report
 
     names, weights = cfg.weight_names(), cfg.weight_matrix()
@@ -241,10 +242,15 @@ def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: Carry) -> None:
     report.plot_figures(run_dir, names, obj, best.objectives)
     hist = [json.loads(line) for line in (run_dir / "history.jsonl").read_text().splitlines()]
     report.plot_convergence(run_dir, hist)
+    report.write_html(run_dir, video=video, log=log)
 
 
-def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.stderr) -> Carry:
-    """Runs (or resumes) the GA in `run_dir`; returns the final carry."""
+def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.stderr,
+        video: bool = True) -> Carry:
+    """Runs (or resumes) the GA in `run_dir`; returns the final carry.
+
+    `video`: render a short clip of every weight vector's best gait into report.html.
+    """
     backend = physics.resolve_backend(cfg.physics.backend)
     options = _physics_options(cfg)
     timing = make_timing(cfg.eval.seconds, options)
@@ -311,8 +317,8 @@ def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.std
         t_gen = now
         save_checkpoint(run_dir, carry, g + 1)
         progress.update(g + 1, m["best_f"][s_best, w_idx])
-    write_outputs(run_dir, cfg, carry)
-    print(f"{run_dir}: results.csv, results.md, plots written", file=log)
+    write_outputs(run_dir, cfg, carry, video=video, log=log)
+    print(f"{run_dir}: results.csv, results.md, plots, report.html written", file=log)
     return carry
 
 
@@ -367,6 +373,8 @@ def main(argv=None) -> int:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key, value parsed as YAML (e.g. ga.generations=5)")
     p.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
+    p.add_argument("--no-video", action="store_true",
+                   help="skip rendering the gait clips of report.html")
     args = p.parse_args(argv)
     try:
         if args.resume:
@@ -394,7 +402,7 @@ def main(argv=None) -> int:
         run_dir = Path(os.environ.get("TMPDIR", "/tmp")) / f"mjx_gait-{os.getpid()}"
     run_dir.mkdir(parents=True, exist_ok=True)
     _enable_compilation_cache()
-    run(cfg, run_dir, resume=bool(args.resume))
+    run(cfg, run_dir, resume=bool(args.resume), video=not args.no_video)
     return 0
 
 

@@ -130,7 +130,7 @@ def _run_cli(args, **kw):
 
 
 def _tiny_args(out, generations):
-    args = [str(ROOT / "experiments" / "quick.yaml"), "--out", str(out)]
+    args = [str(ROOT / "experiments" / "quick.yaml"), "--out", str(out), "--no-video"]
     for o in TINY + [f"ga.generations={generations}"]:
         args += ["--set", o]
     return args
@@ -148,7 +148,7 @@ def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path):
     _, err = p.communicate(timeout=600)
     assert p.returncode == 0, err[-3000:]
     for f in ("config.yaml", "run.json", "history.jsonl", "checkpoint.npz", "results.csv",
-              "results.md", "convergence.png"):
+              "results.md", "convergence.png", "report.html"):
         assert (full / f).is_file(), f
     hist = [json.loads(x) for x in (full / "history.jsonl").read_text().splitlines()]
     assert len(hist) == gens * 3 and {h["name"] for h in hist} == {"W1", "W2", "W3"}
@@ -156,6 +156,13 @@ def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path):
     assert list(rows[0]) == ("name,w_a,w_v,w_wsm,vibration,velocity,wsm,fx,A_FL,A_HL,K_FL,"
                              "K_HL,O_FL,O_HL,w_sw").split(",")
     assert len(rows) == 3
+    # the genomes in results.csv re-simulate to the objectives reported beside them
+    from mjx_gait.evaluate import Evaluator
+    genes = list(rows[0])[8:]
+    x = np.array([[float(r[g]) for g in genes] for r in rows], np.float32)
+    again = np.asarray(Evaluator(0.3, backend="mujoco")(x).objectives)
+    reported = np.array([[float(r[k]) for k in ("vibration", "velocity", "wsm")] for r in rows])
+    np.testing.assert_allclose(again, reported, rtol=1e-4, atol=1e-3)
 
     # kill a real run once it has checkpointed 2 generations, then resume it
     part = tmp_path / "part"
@@ -169,7 +176,7 @@ def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path):
     os.killpg(p.pid, signal.SIGKILL)
     p.wait()
     assert not (part / "results.csv").exists()
-    p = _run_cli(["--resume", str(part)])
+    p = _run_cli(["--resume", str(part), "--no-video"])
     _, err = p.communicate(timeout=600)
     assert p.returncode == 0, err[-3000:]
     assert "resuming at generation" in err
