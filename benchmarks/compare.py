@@ -1,0 +1,452 @@
+"""Four optimisers on the gait problem at equal evaluations, compared by hypervolume.
+
+    python benchmarks/compare.py [experiments/compare.yaml] [--seconds 4] [--generations 10]
+        [--population-per-weight 12] [--seeds 2] [--seed 0] [--backend auto]
+        [--algorithms tchebycheff,normalized,nsga2,pymoo] [--normalize initial] [--out DIR]
+
+Algorithms (every one evaluates G x 19 x Pw gaits per seed, the same physics and backend):
+  tchebycheff  the paper's GA: 19 weight vectors T1..T19 x Pw, eq. 2 Tchebycheff in mixed
+               units, elitism 3; the package's own step, `mjx_gait.run.make_generation_step`.
+  normalized   the same GA on the normalised Tchebycheff of `mjx_gait.normalize` (objectives
+               scaled between an ideal and a nadir point: `--normalize initial` estimates them
+               per seed from the evaluated initial population, `defaults` uses DEFAULT_IDEAL /
+               DEFAULT_NADIR); built here from ga.ask / ga.tell.
+  nsga2        our NSGA-II (`mjx_gait.nsga2`), one population of P = 19 x Pw.
+  pymoo        pymoo's NSGA-II on `mjx_gait.pymoo_problem.GaitProblem`, P = 19 x Pw, SBX 0.9 /
+               eta 20, PM 1/7 / eta 20 (as ours), duplicates eliminated (pymoo's default); one
+               seed after the other (the JAX optimisers run all seeds in one batch).
+
+Per seed the score is the exact hypervolume (`mjx_gait.hypervolume`, reference HV_REFERENCE =
+(2 g, 0 mm/s, 0 mm) on m = (f_a, -f_v, -f_wsm)) of the non-dominated set of ALL upright gaits
+the run evaluated, and of the set it returns (the 19 bests for a scalarised GA, the upright
+first front of the final population for NSGA-II). Table: mean ± std over seeds, wall time
+(and the compile share of the first generation, reported apart).
+
+Writes DIR (default runs/compare-<timestamp>/): compare.md (the table), compare.json,
+fronts.png (the non-dominated sets, 3-D and the three 2-D projections), points.npz (every
+evaluated gait of every run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+
+from mjx_gait import config as config_lib  # noqa: E402
+from mjx_gait import ga, genome, normalize, nsga2, physics, scalarize  # noqa: E402
+from mjx_gait import hypervolume as hv  # noqa: E402
+from mjx_gait import run as run_lib  # noqa: E402
+from mjx_gait.evaluate import make_evaluate_fn, make_timing  # noqa: E402
+
+ALGORITHMS = ("tchebycheff", "normalized", "nsga2", "pymoo")
+LABELS = {
+    "tchebycheff": "Tchebycheff GA (paper, 19 x Pw)",
+    "normalized": "normalised Tchebycheff GA (19 x Pw)",
+    "nsga2": "NSGA-II (ours, JAX)",
+    "pymoo": "NSGA-II (pymoo)",
+}
+DEFAULTS = {
+    "seed": 0, "seeds": 2, "seconds": 4.0, "generations": 10, "population_per_weight": 12,
+    "backend": "auto", "algorithms": list(ALGORITHMS), "normalize": "initial",
+}
+
+
+# --- recording every evaluated gait ----------------------------------------------------------
+
+class Sink:
+    """Host-side list of evaluated batches, filled from inside the jitted step."""
+
+    def __init__(self):
+        self.batches = []
+
+    def add(self, genomes, objectives, fallen):
+        self.batches.append((np.asarray(genomes), np.asarray(objectives), np.asarray(fallen)))
+
+    def per_seed(self, num_seeds):
+        """(objectives (S, n, 3), fallen (S, n)) over all batches; seeds are the leading axis
+        of every flat batch."""
+        obj = np.concatenate([o.reshape(num_seeds, -1, 3) for _, o, _ in self.batches], 1)
+        fal = np.concatenate([f.reshape(num_seeds, -1) for _, _, f in self.batches], 1)
+        return obj, fal
+
+
+def recording(evaluate_fn, sink):
+    """`evaluate_fn` that also sends every batch it evaluates to `sink` (a host callback)."""
+    def fn(params, genomes):
+        res = evaluate_fn(params, genomes)
+        jax.debug.callback(sink.add, genomes, res.objectives, res.details.fallen)
+        return res
+    return fn
+
+
+# --- the normalised Tchebycheff GA ------------------------------------------------------------
+
+class NormCarry(NamedTuple):
+    ga: ga.GAState  # fields with leading (S, W)
+    best: run_lib.Best
+    ideal: jax.Array  # (S, 3) on m
+    nadir: jax.Array  # (S, 3) on m
+
+
+def init_norm_carry(cfg):
+    base = run_lib.init_carry(cfg)
+    num_s = cfg.seeds
+    return NormCarry(base.ga, base.best,
+                     jnp.broadcast_to(jnp.asarray(normalize.DEFAULT_IDEAL), (num_s, 3)),
+                     jnp.broadcast_to(jnp.asarray(normalize.DEFAULT_NADIR), (num_s, 3)))
+
+
+def make_normalized_step(cfg, evaluate_fn, mode="initial"):
+    """`run.make_generation_step` with the normalised Tchebycheff; ideal/nadir per seed,
+    estimated from the generation-0 batch (`mode="initial"`) or the defaults."""
+    weights = jnp.asarray(cfg.weight_matrix())
+    params = ga.GAParams(cfg.ga.crossover_prob, cfg.ga.mutation_prob, cfg.ga.eta_c, cfg.ga.eta_m)
+    elite = cfg.ga.elite
+    over_runs = lambda f: jax.vmap(jax.vmap(f))  # noqa: E731
+
+    def step(eval_params, carry, key):
+        state, best, ideal, nadir = carry
+        num_s, num_w, num_p = state.fitness.shape
+        keys = jax.random.split(key, num_s * num_w).reshape(num_s, num_w)
+        children = over_runs(lambda k, s: ga.ask(k, s, params))(keys, state)
+        res = evaluate_fn(eval_params, children.reshape(-1, genome.NUM_GENES))
+        obj = res.objectives.reshape(num_s, num_w, num_p, 3)
+        fallen = res.details.fallen.reshape(num_s, num_w, num_p)
+        if mode == "initial":
+            est_i, est_n = jax.vmap(normalize.estimate_ideal_nadir)(
+                obj.reshape(num_s, -1, 3), fallen.reshape(num_s, -1))
+            first = (state.generation[:, 0] == 0)[:, None]
+            ideal = jnp.where(first, est_i, ideal)
+            nadir = jnp.where(first, est_n, nadir)
+        f = normalize.normalized_tchebycheff(obj, weights[None, :, None, :],
+                                             ideal[:, None, None, :], nadir[:, None, None, :])
+        state = over_runs(lambda s, c, fi, fa: ga.tell(s, c, fi, elite, fa))(
+            state, children, f, fallen)
+        eff = ga.effective_fitness(f, fallen)
+        i = jnp.argmin(eff, axis=-1)
+        pick = lambda a: jnp.take_along_axis(  # noqa: E731
+            a, i.reshape(i.shape + (1,) * (a.ndim - 2)), axis=2).squeeze(2)
+        gen_eff = jnp.min(eff, axis=-1)
+        better = gen_eff < best.fitness
+        best = run_lib.Best(
+            fitness=jnp.where(better, gen_eff, best.fitness),
+            raw=jnp.where(better, pick(f[..., None])[..., 0], best.raw),
+            genome=jnp.where(better[..., None], pick(children), best.genome),
+            objectives=jnp.where(better[..., None], pick(obj), best.objectives),
+        )
+        return NormCarry(state, best, ideal, nadir), {"fallen_share": jnp.mean(fallen)}
+
+    return step
+
+
+# --- running each algorithm -------------------------------------------------------------------
+
+def _cfg(s):
+    return config_lib.apply_overrides({}, [
+        "name=compare", f"seed={s['seed']}", f"seeds={s['seeds']}",
+        f"ga.population={s['population_per_weight']}", f"ga.generations={s['generations']}",
+        f"ga.elite={min(3, s['population_per_weight'] - 1)}",
+        f"eval.seconds={s['seconds']}", f"physics.backend={s['backend']}",
+    ])
+
+
+def _timed_loop(step, eval_params, carry, keys, name):
+    times = []
+    for g, k in enumerate(keys):
+        t0 = time.perf_counter()
+        carry, _ = step(eval_params, carry, k)
+        jax.block_until_ready(carry)
+        times.append(time.perf_counter() - t0)
+        print(f"  {name}: generation {g + 1}/{len(keys)} {times[-1]:.1f} s", file=sys.stderr)
+    jax.effects_barrier()  # every recording callback has run
+    return carry, times
+
+
+def _bests_upright(best):
+    """Objectives (S, W, 3) of the per-weight bests, NaN where the best fell."""
+    obj = np.asarray(best.objectives, np.float64).copy()
+    obj[np.asarray(best.fitness) >= ga.FALL_PENALTY / 2] = np.nan
+    return obj
+
+
+def run_scalarised(s, evaluate_fn, eval_params, normalized):
+    cfg = _cfg(s)
+    sink = Sink()
+    fn = recording(evaluate_fn, sink)
+    if normalized:
+        step = jax.jit(make_normalized_step(cfg, fn, s["normalize"]))
+        carry = init_norm_carry(cfg)
+    else:
+        step = jax.jit(run_lib.make_generation_step(cfg, fn, shard=False))
+        carry = run_lib.init_carry(cfg)
+    keys = [run_lib.generation_key(cfg, g) for g in range(cfg.ga.generations)]
+    t0 = time.perf_counter()
+    carry, times = _timed_loop(step, eval_params, carry, keys,
+                               "normalized" if normalized else "tchebycheff")
+    wall = time.perf_counter() - t0
+    obj, fallen = sink.per_seed(cfg.seeds)
+    out = {"objectives": obj, "fallen": fallen, "returned": _bests_upright(carry.best),
+           "wall": wall, "times": times}
+    if normalized:
+        out["ideal"], out["nadir"] = np.asarray(carry.ideal), np.asarray(carry.nadir)
+    return out
+
+
+def run_nsga2(s, evaluate_fn, eval_params):
+    num_s, num_p = s["seeds"], 19 * s["population_per_weight"]
+    sink = Sink()
+    step = jax.jit(nsga2.make_nsga2_step(recording(evaluate_fn, sink), ga.GAParams()))
+    base = jax.random.key(s["seed"])
+    carry = nsga2.init_carry(jax.random.fold_in(base, 0), num_s, num_p)
+    keys = [jax.random.fold_in(base, 1 + g) for g in range(s["generations"])]
+    t0 = time.perf_counter()
+    carry, times = _timed_loop(step, eval_params, carry, keys, "nsga2")
+    wall = time.perf_counter() - t0
+    obj, fallen = sink.per_seed(num_s)
+    m = np.asarray(carry.objectives, np.float64)
+    keep = (np.asarray(carry.rank) == 0) & ~np.asarray(carry.fallen)
+    returned = np.where(keep[..., None], m * np.array([1, -1, -1]), np.nan)  # reported form
+    return {"objectives": obj, "fallen": fallen, "returned": returned, "wall": wall,
+            "times": times}
+
+
+def run_pymoo(s):
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.operators.crossover.sbx import SBX
+    from pymoo.operators.mutation.pm import PM
+    from pymoo.optimize import minimize
+
+    from mjx_gait.evaluate import Evaluator
+    from mjx_gait.pymoo_problem import GaitProblem, GaitRepair
+
+    num_p = 19 * s["population_per_weight"]
+    evaluator = Evaluator(s["seconds"], s["backend"])
+    objs, falls, returned, times = [], [], [], []
+    t0 = time.perf_counter()
+    for i in range(s["seeds"]):
+        problem = GaitProblem(batch_size=num_p, evaluator=evaluator)
+        algorithm = NSGA2(pop_size=num_p, repair=GaitRepair(),
+                          crossover=SBX(prob=0.9, eta=20), mutation=PM(prob=1.0, prob_var=1 / 7,
+                                                                       eta=20))
+        res = minimize(problem, algorithm, ("n_gen", s["generations"]), seed=s["seed"] + i,
+                       verbose=False)
+        print(f"  pymoo: seed {i + 1}/{s['seeds']} {sum(problem.call_seconds):.1f} s in the "
+              "physics", file=sys.stderr)
+        objs.append(np.concatenate([o for _, o, _ in problem.history]))
+        falls.append(np.concatenate([f for _, _, f in problem.history]))
+        f = np.asarray(res.opt.get("F"), np.float64)
+        ok = np.all(f < nsga2.FALL_OFFSET / 2, axis=1)  # the upright part of the first front
+        rep = np.full((num_p, 3), np.nan)
+        rep[:ok.sum()] = f[ok] * np.array([1, -1, -1])
+        returned.append(rep)
+        times += problem.call_seconds
+    wall = time.perf_counter() - t0
+    n = min(len(o) for o in objs)  # equal unless pymoo dropped duplicates it could not refill
+    return {"objectives": np.stack([o[:n] for o in objs]),
+            "fallen": np.stack([f[:n] for f in falls]), "returned": np.stack(returned),
+            "wall": wall, "times": times}
+
+
+# --- scoring, table, plot ---------------------------------------------------------------------
+
+def score(result):
+    """Per-seed hypervolumes of all evaluated upright gaits and of the returned set."""
+    hv_all, hv_ret, nd_sizes = [], [], []
+    for obj, fal, ret in zip(result["objectives"], result["fallen"], result["returned"]):
+        m = hv.upright_minimised(obj, fal)
+        nd = m[hv.nondominated(m)]
+        hv_all.append(hv.hypervolume(nd))
+        nd_sizes.append(len(nd))
+        hv_ret.append(hv.gait_hypervolume(ret.reshape(-1, 3)))
+    return {
+        "hv_all": hv_all, "hv_returned": hv_ret, "nd_size": nd_sizes,
+        "evaluations_per_seed": int(result["objectives"].shape[1]),
+        "fallen_share": float(np.mean(result["fallen"])),
+        "wall_s": result["wall"],
+        "first_generation_s": result["times"][0],
+        "later_generation_s": float(np.median(result["times"][1:])) if len(result["times"]) > 1
+        else float("nan"),
+    }
+
+
+def _pm(values, digits=0):
+    v = np.asarray(values, float)
+    return f"{v.mean():.{digits}f} ± {v.std(ddof=1) if len(v) > 1 else 0.0:.{digits}f}"
+
+
+def table(scores, s):
+    lines = [
+        ("| algorithm | evaluations / seed | HV of all evaluated (g·mm/s·mm) | share of box | "
+         "HV of returned set | non-dominated gaits | fallen | wall s | 1st gen s | later gen s |"),
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, sc in scores.items():
+        share = np.asarray(sc["hv_all"]) / hv.HV_BOX
+        lines.append(
+            f"| {LABELS[name]} | {sc['evaluations_per_seed']} | {_pm(sc['hv_all'])} | "
+            f"{_pm(share, 3)} | {_pm(sc['hv_returned'])} | {_pm(sc['nd_size'])} | "
+            f"{100 * sc['fallen_share']:.0f} % | {sc['wall_s']:.0f} | "
+            f"{sc['first_generation_s']:.1f} | {sc['later_generation_s']:.1f} |")
+    return "\n".join(lines)
+
+
+def plot_fronts(results, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(13, 10))
+    ax3 = fig.add_subplot(2, 2, 1, projection="3d")
+    axes = [fig.add_subplot(2, 2, i) for i in (2, 3, 4)]
+    pairs = [(1, 0), (1, 2), (2, 0)]  # (x, y) columns: velocity-vibration, velocity-wsm, wsm-vib
+    names = scalarize.OBJECTIVES
+    units = scalarize.OBJECTIVE_UNITS
+    colors = {"tchebycheff": "tab:blue", "normalized": "tab:orange", "nsga2": "tab:green",
+              "pymoo": "tab:red"}
+    markers = {"tchebycheff": "o", "normalized": "s", "nsga2": "^", "pymoo": "x"}
+    for name, res in results.items():
+        m = hv.upright_minimised(res["objectives"].reshape(-1, 3), res["fallen"].reshape(-1))
+        f = m[hv.nondominated(m)] * np.array([1, -1, -1])  # union of seeds, reported units
+        kw = {"s": 10, "alpha": 0.6, "color": colors[name], "marker": markers[name],
+              "label": f"{LABELS[name]} ({len(f)})"}
+        ax3.scatter(f[:, 1], f[:, 2], f[:, 0], **kw)
+        for ax, (x, y) in zip(axes, pairs):
+            ax.scatter(f[:, x], f[:, y], **kw)
+    ax3.set_xlabel("velocity (mm/s)")
+    ax3.set_ylabel("wsm (mm)")
+    ax3.set_zlabel("vibration (g)")
+    for ax, (x, y) in zip(axes, pairs):
+        ax.set_xlabel(f"{names[x]} ({units[x]})")
+        ax.set_ylabel(f"{names[y]} ({units[y]})")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Non-dominated upright gaits of all evaluations (all seeds pooled)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _cpu_model():
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+# --- CLI --------------------------------------------------------------------------------------
+
+def settings_from(args):
+    s = dict(DEFAULTS)
+    if args.config:
+        raw = yaml.safe_load(Path(args.config).read_text()) or {}
+        unknown = set(raw) - set(DEFAULTS)
+        if unknown:
+            raise SystemExit(f"error: {args.config}: unknown keys {sorted(unknown)} "
+                             f"(known: {', '.join(DEFAULTS)})")
+        s.update(raw)
+    for k in ("seed", "seeds", "seconds", "generations", "population_per_weight", "backend",
+              "normalize"):
+        v = getattr(args, k)
+        if v is not None:
+            s[k] = v
+    if args.algorithms is not None:
+        s["algorithms"] = [a.strip() for a in args.algorithms.split(",") if a.strip()]
+    if isinstance(s["algorithms"], str):
+        s["algorithms"] = [a.strip() for a in s["algorithms"].split(",")]
+    bad = [a for a in s["algorithms"] if a not in ALGORITHMS]
+    if bad:
+        raise SystemExit(f"error: --algorithms: unknown {bad} (known: {', '.join(ALGORITHMS)})")
+    if s["normalize"] not in ("initial", "defaults"):
+        raise SystemExit(f"error: --normalize: initial or defaults, got {s['normalize']!r}")
+    s["backend"] = physics.resolve_backend(s["backend"])
+    return s
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    default_cfg = ROOT / "experiments" / "compare.yaml"
+    p.add_argument("config", nargs="?", default=str(default_cfg) if default_cfg.exists() else None,
+                   help="YAML settings (default experiments/compare.yaml)")
+    p.add_argument("--seconds", type=float)
+    p.add_argument("--generations", type=int)
+    p.add_argument("--population-per-weight", dest="population_per_weight", type=int)
+    p.add_argument("--seeds", type=int)
+    p.add_argument("--seed", type=int)
+    p.add_argument("--backend", choices=physics.BACKENDS)
+    p.add_argument("--algorithms", help=f"comma list of {','.join(ALGORITHMS)}")
+    p.add_argument("--normalize", choices=("initial", "defaults"))
+    p.add_argument("--out", help="output directory (default runs/compare-<timestamp>)")
+    args = p.parse_args(argv)
+    s = settings_from(args)
+    out = Path(args.out) if args.out else (
+        ROOT / "runs" / f"compare-{datetime.datetime.now():%Y%m%d-%H%M%S}")
+    out.mkdir(parents=True, exist_ok=True)
+
+    num_p = 19 * s["population_per_weight"]
+    print(f"compare: {s['seeds']} seeds x {s['generations']} generations x {num_p} gaits of "
+          f"{s['seconds']:g} s, backend {s['backend']} on {jax.default_backend()} "
+          f"({_cpu_model()}, {os.cpu_count()} cores); {', '.join(s['algorithms'])}",
+          file=sys.stderr)
+    evaluate_fn, eval_params = make_evaluate_fn(make_timing(s["seconds"]), s["backend"])
+    results = {}
+    for name in s["algorithms"]:
+        print(f"{name}:", file=sys.stderr)
+        if name == "tchebycheff":
+            results[name] = run_scalarised(s, evaluate_fn, eval_params, normalized=False)
+        elif name == "normalized":
+            results[name] = run_scalarised(s, evaluate_fn, eval_params, normalized=True)
+        elif name == "nsga2":
+            results[name] = run_nsga2(s, evaluate_fn, eval_params)
+        else:
+            results[name] = run_pymoo(s)
+    scores = {name: score(r) for name, r in results.items()}
+
+    info = {
+        "machine": f"{_cpu_model()}, {os.cpu_count()} cores",
+        "device": str(jax.devices()[0].device_kind), "platform": jax.default_backend(),
+        "jax": jax.__version__, "date": datetime.datetime.now().isoformat(timespec="seconds"),
+        "hv_reference": hv.HV_REFERENCE.tolist(), "hv_box": hv.HV_BOX,
+    }
+    text = table(scores, s)
+    header = (
+        f"{s['seeds']} seeds; per seed {s['generations']} generations x {num_p} gaits "
+        f"(19 x {s['population_per_weight']} for the scalarised GAs) of {s['seconds']:g} s; "
+        f"backend {s['backend']}; normalised Tchebycheff ideal/nadir: {s['normalize']}.\n"
+        f"Machine: {info['machine']}, JAX {info['jax']} on {info['platform']}.\n"
+        f"HV reference {tuple(hv.HV_REFERENCE.tolist())} on m = (f_a, -f_v, -f_wsm); share of the box "
+        f"from (0, -150, -65), {hv.HV_BOX:g} g·mm/s·mm. Mean ± std over seeds. 1st gen s "
+        "includes the compile; later gen s is the median of the rest (pymoo: per evaluation "
+        "call, one seed at a time).\n")
+    (out / "compare.md").write_text(header + "\n" + text + "\n")
+    (out / "compare.json").write_text(json.dumps(
+        {"settings": s, "info": info, "scores": scores}, indent=2, default=float) + "\n")
+    np.savez_compressed(out / "points.npz", **{
+        f"{n}_{k}": v for n, r in results.items() for k, v in r.items()
+        if isinstance(v, np.ndarray)})
+    plot_fronts(results, out / "fronts.png")
+    print(header + "\n" + text)
+    print(f"written: {out}/compare.md, compare.json, fronts.png, points.npz", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

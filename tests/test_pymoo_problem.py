@@ -1,0 +1,39 @@
+"""Tests of mjx_gait.pymoo_problem: pymoo's NSGA-II runs on the gait problem."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pymoo")
+
+from pymoo.algorithms.moo.nsga2 import NSGA2  # noqa: E402
+from pymoo.operators.crossover.sbx import SBX  # noqa: E402
+from pymoo.operators.mutation.pm import PM  # noqa: E402
+from pymoo.optimize import minimize  # noqa: E402
+
+from mjx_gait import genome, nsga2  # noqa: E402
+from mjx_gait.pymoo_problem import GaitProblem, GaitRepair  # noqa: E402
+
+
+def test_repair_makes_box_points_feasible():
+    rng = np.random.default_rng(0)
+    x = rng.uniform(genome.LOWER - 5, genome.UPPER + 5, (50, 7))
+    y = GaitRepair()._do(None, x)
+    assert y.dtype == np.float64 and y.shape == (50, 7)
+    assert np.all(np.asarray(genome.is_feasible(y.astype(np.float32))))
+
+
+def test_pymoo_nsga2_two_generations_of_8():
+    problem = GaitProblem(seconds=0.3, backend="mujoco", batch_size=8)
+    algorithm = NSGA2(pop_size=8, repair=GaitRepair(), crossover=SBX(prob=0.9, eta=20),
+                      mutation=PM(prob=1.0, prob_var=1 / 7, eta=20))
+    res = minimize(problem, algorithm, ("n_gen", 2), seed=0)
+    assert problem.num_evaluations == 16 and len(problem.history) == 2
+    x, obj, fallen = (np.concatenate(a) for a in zip(*problem.history))
+    assert x.shape == (16, 7) and obj.shape == (16, 3) and fallen.shape == (16,)
+    assert np.all(np.asarray(genome.is_feasible(x)))  # the repair ran on every evaluation
+    assert np.isfinite(obj).all()
+    assert res.pop.get("F").shape == (8, 3)
+    # Each survivor's F is the minimised m of an evaluated gait (fall offset if it fell).
+    m = np.asarray(nsga2.effective_objectives(nsga2.minimised(obj), fallen))
+    for f in res.pop.get("F"):
+        assert np.min(np.abs(m - f).max(axis=1)) < 1e-3
