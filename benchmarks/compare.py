@@ -432,8 +432,8 @@ def main(argv=None):
         f"(19 x {s['population_per_weight']} for the scalarised GAs) of {s['seconds']:g} s; "
         f"backend {s['backend']}; normalised Tchebycheff ideal/nadir: {s['normalize']}.\n"
         f"Machine: {info['machine']}, JAX {info['jax']} on {info['platform']}.\n"
-        f"HV reference {tuple(hv.HV_REFERENCE.tolist())} on m = (f_a, -f_v, -f_wsm); share of the box "
-        f"from (0, -150, -65), {hv.HV_BOX:g} g·mm/s·mm. Mean ± std over seeds. 1st gen s "
+        f"HV reference {tuple(hv.HV_REFERENCE.tolist())} on m = (f_a, -f_v, -f_wsm); share of "
+        f"the box from (0, -150, -65), {hv.HV_BOX:g} g·mm/s·mm. Mean ± std over seeds. 1st gen s "
         "includes the compile; later gen s is the median of the rest (pymoo: per evaluation "
         "call, one seed at a time).\n")
     (out / "compare.md").write_text(header + "\n" + text + "\n")
