@@ -28,7 +28,7 @@ sys.path.insert(0, str(HERE))
 from throughput import _cpu_model  # noqa: E402
 
 
-def measure(seeds: int, seconds: float, backend: str, repeats: int) -> dict:
+def measure(seeds: int, seconds: float, backend: str, repeats: int, population: int = 30) -> dict:
     import jax
 
     from mjx_gait import config as config_lib
@@ -37,7 +37,9 @@ def measure(seeds: int, seconds: float, backend: str, repeats: int) -> dict:
     from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
     cfg = config_lib.apply_overrides({}, [f"seeds={seeds}", f"eval.seconds={seconds}",
-                                          f"physics.backend={backend}"])
+                                          f"physics.backend={backend}",
+                                          f"ga.population={population}",
+                                          f"ga.elite={min(3, population - 1)}"])
     backend = physics.resolve_backend(backend)
     timing = make_timing(seconds)
     fn, params = make_evaluate_fn(timing, backend)
@@ -73,12 +75,15 @@ def main(argv=None) -> int:
     p.add_argument("--devices", type=int, nargs="+", default=[1],
                    help="fake CPU device counts to compare (MJX backend)")
     p.add_argument("--repeats", type=int, default=1)
+    p.add_argument("--population", type=int, default=30, help="per weight vector (paper: 30)")
+    p.add_argument("--timeout", type=float, default=900, help="seconds per measurement")
     p.add_argument("--json")
     p.add_argument("--no-csv", action="store_true")
     p.add_argument("--child", nargs=2, type=int, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.child:
-        print(json.dumps(measure(args.child[0], args.seconds, args.backend, args.repeats)))
+        print(json.dumps(measure(args.child[0], args.seconds, args.backend, args.repeats,
+                                 args.population)))
         return 0
     rows = []
     for k in args.devices:
@@ -90,8 +95,14 @@ def main(argv=None) -> int:
                                     f" --xla_force_host_platform_device_count={k}").strip()
                 backend = "mjx"
             cmd = [sys.executable, __file__, "--child", str(s), str(k), "--seconds",
-                   str(args.seconds), "--backend", backend, "--repeats", str(args.repeats)]
-            out = subprocess.run(cmd, capture_output=True, text=True, env=env)
+                   str(args.seconds), "--backend", backend, "--repeats", str(args.repeats),
+                   "--population", str(args.population)]
+            try:
+                out = subprocess.run(cmd, capture_output=True, text=True, env=env,
+                                     timeout=args.timeout)
+            except subprocess.TimeoutExpired:
+                print(f"S={s} devices={k}: no result in {args.timeout} s", file=sys.stderr)
+                continue
             if out.returncode != 0:
                 print(f"S={s} devices={k}: failed\n{out.stderr[-2000:]}", file=sys.stderr)
                 continue
