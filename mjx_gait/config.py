@@ -5,13 +5,15 @@ whose one-line message names the key (dotted path) and what is wrong. `--set key
 overrides parse `value` as YAML and go through the same checks.
 
     name: paper                # run name, used for runs/<name>-<timestamp>/
+    algorithm: tchebycheff_ga  # or nsga2 (population ga.population x W per seed)
     seed: 0                    # base PRNG seed
     seeds: 1                   # independent GA runs per weight vector
     ga: {population: 30, generations: 50, elite: 3, crossover_prob: 0.9,
          mutation_prob: 0.142857, eta_c: 20, eta_m: 20}
     eval: {seconds: 12}        # measured gait duration (s)
     physics: {backend: auto, timestep_ms: null, unroll: 1}   # null: the model's timestep
-    scalarize: {weights: paper, reference: [0, -150, -65]}
+    scalarize: {weights: paper, reference: [0, -150, -65], normalized: false,
+                ideal: [0, -150, -65], nadir: [1.5, 0, 0]}
 """
 
 from __future__ import annotations
@@ -59,11 +61,19 @@ class PhysicsConfig:
 class ScalarizeConfig:
     weights: Any = "paper"  # "paper" or a tuple of (w_a, w_v, w_wsm) tuples
     reference: tuple = tuple(float(v) for v in scalarize.PAPER_REFERENCE)
+    # normalized: max_i w_i (m_i - ideal_i) / (nadir_i - ideal_i) on the minimised vector
+    # m = (f_a, -f_v, -f_wsm), with ideal and nadir fixed here (not estimated).
+    normalized: bool = False
+    ideal: tuple = (0.0, -150.0, -65.0)  # g, -mm/s, -mm (the paper's reference point)
+    nadir: tuple = (1.5, 0.0, 0.0)  # 1.5 g, standing still, COM on the hull edge
 
 
 @dataclasses.dataclass(frozen=True)
 class Config:
     name: str = "run"
+    # tchebycheff_ga: the paper (one GA per weight vector); nsga2: one NSGA-II per seed with
+    # population ga.population x W (the same evaluations per generation).
+    algorithm: str = "tchebycheff_ga"
     seed: int = 0
     seeds: int = 1
     ga: GAConfig = GAConfig()
@@ -88,7 +98,8 @@ class Config:
         w = d["scalarize"]["weights"]
         if w != "paper":
             d["scalarize"]["weights"] = [list(r) for r in w]
-        d["scalarize"]["reference"] = list(d["scalarize"]["reference"])
+        for k in ("reference", "ideal", "nadir"):
+            d["scalarize"][k] = list(d["scalarize"][k])
         return d
 
 
@@ -135,9 +146,10 @@ def from_dict(raw: Any) -> Config:
         if k not in top:
             raise ConfigError(f"{k}: unknown key (known: {', '.join(top)})")
     vals = {}
-    for k in ("name", "seed", "seeds"):
+    for k in ("name", "seed", "seeds", "algorithm"):
         if k in raw:
-            vals[k] = _scalar(k, raw[k], {"name": str, "seed": int, "seeds": int}[k])
+            vals[k] = _scalar(k, raw[k], {"name": str, "seed": int, "seeds": int,
+                                          "algorithm": str}[k])
     for sec, cls in _SECTIONS.items():
         sub = raw.get(sec, {}) or {}
         if not isinstance(sub, dict):
@@ -156,8 +168,12 @@ def from_dict(raw: Any) -> Config:
                 else:
                     raise ConfigError(
                         f"{key}: must be 'paper' or a non-empty list of [w_a, w_v, w_wsm]")
-            elif sec == "scalarize" and k == "reference":
+            elif sec == "scalarize" and k in ("reference", "ideal", "nadir"):
                 kw[k] = _vector3(key, v)
+            elif sec == "scalarize" and k == "normalized":
+                if not isinstance(v, bool):
+                    raise ConfigError(f"{key}: must be true or false, got {v!r}")
+                kw[k] = v
             elif sec == "physics" and k == "timestep_ms":
                 kw[k] = None if v is None else _scalar(key, v, float)
             else:
@@ -178,6 +194,8 @@ def _check_ranges(c: Config) -> None:
          "must be letters, digits, '.', '_' or '-'", c.name)
     need(c.seed >= 0, "seed", "must be >= 0", c.seed)
     need(c.seeds >= 1, "seeds", "must be >= 1", c.seeds)
+    need(c.algorithm in ("tchebycheff_ga", "nsga2"), "algorithm",
+         "must be tchebycheff_ga or nsga2", c.algorithm)
     g = c.ga
     need(g.population >= 2, "ga.population", "must be >= 2", g.population)
     need(g.generations >= 1, "ga.generations", "must be >= 1", g.generations)
@@ -198,6 +216,10 @@ def _check_ranges(c: Config) -> None:
     if dt is not None:
         need(dt > 0 and abs(dt - round(dt)) < 1e-9, "physics.timestep_ms",
              "must be a positive whole number of milliseconds", dt)
+    ideal, nadir = c.scalarize.ideal, c.scalarize.nadir
+    need(all(n > i for i, n in zip(ideal, nadir)), "scalarize.nadir",
+         f"must exceed scalarize.ideal {list(ideal)} in every objective (inverted bounds)",
+         list(nadir))
     w = c.scalarize.weights
     if w != "paper":
         for i, row in enumerate(w):

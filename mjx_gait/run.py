@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait import ga, genome, model, physics, scalarize
+from mjx_gait import ga, genome, model, normalize, nsga2, physics, scalarize
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
 
@@ -48,19 +48,30 @@ class Carry(NamedTuple):
     best: Best
 
 
-def init_carry(cfg: config_lib.Config) -> Carry:
-    """The GA state of every (seed, weight vector) run, from `cfg.seed`."""
-    num_s, num_w = cfg.seeds, len(cfg.weight_matrix())
-    keys = jax.random.split(jax.random.fold_in(jax.random.key(cfg.seed), 0), num_s * num_w)
-    state = jax.vmap(lambda k: ga.init(k, cfg.ga.population))(keys)
-    state = jax.tree.map(lambda a: a.reshape((num_s, num_w) + a.shape[1:]), state)
-    best = Best(
+def _empty_best(num_s: int, num_w: int) -> Best:
+    return Best(
         fitness=jnp.full((num_s, num_w), jnp.inf, jnp.float32),
         raw=jnp.full((num_s, num_w), jnp.nan, jnp.float32),
         genome=jnp.zeros((num_s, num_w, genome.NUM_GENES), jnp.float32),
         objectives=jnp.full((num_s, num_w, 3), jnp.nan, jnp.float32),
     )
-    return Carry(state, best)
+
+
+def init_carry(cfg: config_lib.Config) -> Carry:
+    """The optimiser state of every (seed, weight vector) run, from `cfg.seed`.
+
+    For `algorithm: nsga2` the `ga` field is an `nsga2.NSGA2State` with leading axis S and
+    population ga.population x W.
+    """
+    num_s, num_w = cfg.seeds, len(cfg.weight_matrix())
+    key = jax.random.fold_in(jax.random.key(cfg.seed), 0)
+    if cfg.algorithm == "nsga2":
+        return Carry(nsga2.init_carry(key, num_s, cfg.ga.population * num_w),
+                     _empty_best(num_s, num_w))
+    keys = jax.random.split(key, num_s * num_w)
+    state = jax.vmap(lambda k: ga.init(k, cfg.ga.population))(keys)
+    state = jax.tree.map(lambda a: a.reshape((num_s, num_w) + a.shape[1:]), state)
+    return Carry(state, _empty_best(num_s, num_w))
 
 
 def generation_key(cfg: config_lib.Config, generation: int) -> jax.Array:
@@ -84,19 +95,78 @@ def batch_layout(num: int, devices=None) -> tuple[jax.sharding.NamedSharding | N
     return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("batch")), padded
 
 
+def make_fitness(cfg: config_lib.Config):
+    """`fitness(objectives (..., 3), weights (..., 3)) -> (...)`, the scalar the GA minimises.
+
+    The paper's Tchebycheff to `scalarize.reference`, or with `scalarize.normalized` the
+    normalised one on the fixed `scalarize.ideal` / `scalarize.nadir`.
+    """
+    if cfg.scalarize.normalized:
+        ideal = jnp.asarray(cfg.scalarize.ideal, jnp.float32)
+        nadir = jnp.asarray(cfg.scalarize.nadir, jnp.float32)
+        return lambda obj, w: normalize.normalized_tchebycheff(obj, w, ideal, nadir)
+    reference = jnp.asarray(cfg.scalarize.reference, jnp.float32)
+    return lambda obj, w: scalarize.tchebycheff(obj, w, reference)
+
+
+def _update_best(best: Best, f, fallen, children, obj):
+    """Keeps, per (seed, weight vector), the best of `best` and this generation's gaits.
+
+    f, fallen: (S, W, P); children: (S, W, P, 7); obj: (S, W, P, 3).
+    Returns the new Best and the generation's metrics.
+    """
+    eff = ga.effective_fitness(f, fallen)
+    i = jnp.argmin(eff, axis=-1)
+    pick = lambda a: jnp.take_along_axis(  # noqa: E731
+        a, i.reshape(i.shape + (1,) * (a.ndim - 2)), axis=2).squeeze(2)
+    gen_eff = jnp.min(eff, axis=-1)
+    better = gen_eff < best.fitness
+    best = Best(
+        fitness=jnp.where(better, gen_eff, best.fitness),
+        raw=jnp.where(better, pick(f[..., None])[..., 0], best.raw),
+        genome=jnp.where(better[..., None], pick(children), best.genome),
+        objectives=jnp.where(better[..., None], pick(obj), best.objectives),
+    )
+    ok = ~fallen & jnp.isfinite(f)
+    metrics = {
+        "best_f": best.raw,  # (S, W)
+        "best_objectives": best.objectives,  # (S, W, 3)
+        "mean_f": jnp.sum(jnp.where(ok, f, 0.0), -1) / jnp.maximum(jnp.sum(ok, -1), 1),
+        "fallen_share": jnp.mean(fallen, -1),
+    }
+    return best, metrics
+
+
+def _evaluate_flat(evaluate_fn, eval_params, flat, shard: bool):
+    """Evaluates (N, 7) genomes as one batch, split over the devices when `shard`."""
+    num = flat.shape[0]
+    sharding, padded = batch_layout(num) if shard else (None, num)
+    if padded > num:
+        flat = jnp.concatenate([flat, jnp.broadcast_to(flat[:1], (padded - num, 7))])
+    if sharding is not None:
+        flat = jax.lax.with_sharding_constraint(flat, sharding)
+    res = evaluate_fn(eval_params, flat)
+    return jax.tree.map(lambda a: a[:num], res)
+
+
 def make_generation_step(cfg: config_lib.Config, evaluate_fn, shard: bool = True):
     """`step(eval_params, carry, key) -> (carry, metrics)`, pure and jittable.
 
     Args:
-      cfg: the run's configuration (static sizes, hyper-parameters, weights).
+      cfg: the run's configuration (static sizes, hyper-parameters, weights, algorithm).
       evaluate_fn: `fn(params, genomes (N, 7)) -> EvalResult` from `make_evaluate_fn`.
       shard: split the flat physics batch over all devices (`batch_layout`). The GA state
         (a few kB) stays replicated: every device runs the same ask/tell on it, so only the
         physics, which is >99 % of the work, is divided.
+
+    Metrics: best_f, best_objectives (S, W, ...), mean_f, fallen_share (S, W), and every
+    gait evaluated this generation: evaluated_objectives (S, M, 3), evaluated_fallen (S, M).
     """
     weights = jnp.asarray(cfg.weight_matrix())  # (W, 3)
-    reference = jnp.asarray(cfg.scalarize.reference, jnp.float32)
+    fitness = make_fitness(cfg)
     params = ga.GAParams(cfg.ga.crossover_prob, cfg.ga.mutation_prob, cfg.ga.eta_c, cfg.ga.eta_m)
+    if cfg.algorithm == "nsga2":
+        return _make_nsga2_step(cfg, evaluate_fn, shard, weights, fitness, params)
     elite = cfg.ga.elite
     over_runs = lambda f: jax.vmap(jax.vmap(f))  # noqa: E731  maps over (S, W)
 
@@ -105,39 +175,37 @@ def make_generation_step(cfg: config_lib.Config, evaluate_fn, shard: bool = True
         num_s, num_w, num_p = state.fitness.shape
         keys = jax.random.split(key, num_s * num_w).reshape(num_s, num_w)
         children = over_runs(lambda k, s: ga.ask(k, s, params))(keys, state)  # (S, W, P, 7)
-        flat = children.reshape(-1, genome.NUM_GENES)
-        num = flat.shape[0]
-        sharding, padded = batch_layout(num) if shard else (None, num)
-        if padded > num:
-            flat = jnp.concatenate([flat, jnp.broadcast_to(flat[:1], (padded - num, 7))])
-        if sharding is not None:
-            flat = jax.lax.with_sharding_constraint(flat, sharding)
-        res = evaluate_fn(eval_params, flat)
-        res = jax.tree.map(lambda a: a[:num], res)
+        res = _evaluate_flat(evaluate_fn, eval_params, children.reshape(-1, genome.NUM_GENES),
+                             shard)
         obj = res.objectives.reshape(num_s, num_w, num_p, 3)
         fallen = res.details.fallen.reshape(num_s, num_w, num_p)
-        f = scalarize.tchebycheff(obj, weights[None, :, None, :], reference)  # (S, W, P)
+        f = fitness(obj, weights[None, :, None, :])  # (S, W, P)
         state = over_runs(lambda s, c, fi, fa: ga.tell(s, c, fi, elite, fa))(
             state, children, f, fallen)
-        eff = ga.effective_fitness(f, fallen)
-        i = jnp.argmin(eff, axis=-1)
-        pick = lambda a: jnp.take_along_axis(  # noqa: E731
-            a, i.reshape(i.shape + (1,) * (a.ndim - 2)), axis=2).squeeze(2)
-        gen_eff = jnp.min(eff, axis=-1)
-        better = gen_eff < best.fitness
-        best = Best(
-            fitness=jnp.where(better, gen_eff, best.fitness),
-            raw=jnp.where(better, pick(f[..., None])[..., 0], best.raw),
-            genome=jnp.where(better[..., None], pick(children), best.genome),
-            objectives=jnp.where(better[..., None], pick(obj), best.objectives),
-        )
-        ok = ~fallen & jnp.isfinite(f)
-        metrics = {
-            "best_f": best.raw,  # (S, W)
-            "best_objectives": best.objectives,  # (S, W, 3)
-            "mean_f": jnp.sum(jnp.where(ok, f, 0.0), -1) / jnp.maximum(jnp.sum(ok, -1), 1),
-            "fallen_share": jnp.mean(fallen, -1),
-        }
+        best, metrics = _update_best(best, f, fallen, children, obj)
+        metrics["evaluated_objectives"] = obj.reshape(num_s, -1, 3)
+        metrics["evaluated_fallen"] = fallen.reshape(num_s, -1)
+        return Carry(state, best), metrics
+
+    return step
+
+
+def _make_nsga2_step(cfg, evaluate_fn, shard, weights, fitness, params):
+    """NSGA-II per seed (population ga.population x W); each weight vector's best is tracked
+    over everything evaluated, so results.csv has the same rows as for the paper's GA."""
+    inner = nsga2.make_nsga2_step(evaluate_fn, params, layout=batch_layout if shard else None)
+    num_w = weights.shape[0]
+
+    def step(eval_params, carry: Carry, key: jax.Array):
+        state, best = carry
+        state, m = inner(eval_params, state, key)
+        obj, fallen = m["children_objectives"], m["children_fallen"]  # (S, P, 3), (S, P)
+        num_s, num_p = fallen.shape
+        f = fitness(obj[:, None], weights[None, :, None, :])  # (S, W, P)
+        wide = lambda a: jnp.broadcast_to(a[:, None], (num_s, num_w) + a.shape[1:])  # noqa: E731
+        best, metrics = _update_best(best, f, wide(fallen), wide(m["children"]), wide(obj))
+        metrics["evaluated_objectives"] = obj
+        metrics["evaluated_fallen"] = fallen
         return Carry(state, best), metrics
 
     return step
@@ -229,6 +297,61 @@ def best_over_seeds(carry: Carry):
     return best.objectives[s, w], best.raw[s, w], best.genome[s, w]
 
 
+def save_evaluated(run_dir: Path, objectives: list, fallen: list) -> None:
+    """Every gait evaluated so far: evaluated.npz with objectives (G, S, M, 3) and fallen
+    (G, S, M), rewritten atomically after each generation (beside the checkpoint)."""
+    tmp = run_dir / "evaluated.tmp.npz"
+    with open(tmp, "wb") as fh:
+        np.savez(fh, objectives=np.stack(objectives), fallen=np.stack(fallen))
+    os.replace(tmp, run_dir / "evaluated.npz")
+
+
+def load_evaluated(run_dir: Path, done: int) -> tuple[list, list]:
+    path = run_dir / "evaluated.npz"
+    if not path.exists() or done == 0:
+        return [], []
+    with np.load(path) as z:
+        return list(z["objectives"][:done]), list(z["fallen"][:done])
+
+
+def hypervolume_summary(cfg: config_lib.Config, carry: Carry, run_dir: Path) -> dict:
+    """Exact hypervolume (moocore) of the W bests and of every evaluated gait, in the
+    minimised space m = (f_a, -f_v, -f_wsm) against `hypervolume.HV_REFERENCE`."""
+    from mjx_gait import hypervolume
+
+    best = jax.tree.map(np.asarray, carry.best)
+    obj, _, _ = best_over_seeds(carry)
+    fell = np.min(best.fitness, axis=0) >= ga.FALL_PENALTY
+    out = {"reference": [float(v) for v in hypervolume.HV_REFERENCE],
+           "bests": hypervolume.gait_hypervolume(obj, fell)}
+    path = run_dir / "evaluated.npz"
+    if path.exists():
+        with np.load(path) as z:
+            allo, allf = z["objectives"], z["fallen"]  # (G, S, M, 3), (G, S, M)
+        per_seed = [hypervolume.gait_hypervolume(allo[:, s].reshape(-1, 3),
+                                                 allf[:, s].reshape(-1))
+                    for s in range(allo.shape[1])]
+        out["evaluated_per_seed"] = per_seed
+        out["evaluated_all"] = hypervolume.gait_hypervolume(allo.reshape(-1, 3),
+                                                            allf.reshape(-1))
+    return out
+
+
+def _append_hypervolume(run_dir: Path, hv: dict) -> None:
+    ref = ", ".join(f"{v:g}" for v in hv["reference"])
+    lines = ["", "## Hypervolume", "",
+             "Exact 3-D hypervolume (moocore) of non-dominated sets in the minimised space "
+             f"m = (vibration g, -velocity mm/s, -WSM mm), reference point ({ref}); fallen gaits "
+             "excluded.", "",
+             f"- the best gait of each weight vector: {hv['bests']:.1f}"]
+    if "evaluated_all" in hv:
+        per = np.asarray(hv["evaluated_per_seed"])
+        spread = f" (per seed {per.mean():.1f} ± {per.std(ddof=1):.1f})" if len(per) > 1 else ""
+        lines.append(f"- every gait evaluated: {hv['evaluated_all']:.1f}{spread}")
+    with open(run_dir / "results.md", "a") as fh:
+        fh.write("\n".join(lines) + "\n")
+
+
 def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: Carry, video: bool = True,
                   log=sys.stderr) -> None:
     from mjx_gait import report
@@ -242,6 +365,9 @@ def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: Carry, video: bo
     report.plot_figures(run_dir, names, obj, best.objectives)
     hist = [json.loads(line) for line in (run_dir / "history.jsonl").read_text().splitlines()]
     report.plot_convergence(run_dir, hist)
+    hv = hypervolume_summary(cfg, carry, run_dir)
+    (run_dir / "hypervolume.json").write_text(json.dumps(hv, indent=2) + "\n")
+    _append_hypervolume(run_dir, hv)
     report.write_html(run_dir, video=video, log=log)
 
 
@@ -266,6 +392,8 @@ def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.std
     done = 0
     if resume and (run_dir / "checkpoint.npz").exists():
         carry, done = load_checkpoint(run_dir, carry)
+    evaluated, evaluated_fallen = load_evaluated(run_dir, done)
+    if done:
         # history lines past the checkpoint (a kill between the two writes) are dropped
         hist_path = run_dir / "history.jsonl"
         if hist_path.exists():
@@ -275,6 +403,7 @@ def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.std
     else:
         (run_dir / "config.yaml").write_text(config_lib.dump(cfg))
         info = {
+            "algorithm": cfg.algorithm,
             "backend": backend,
             "device": str(jax.devices()[0].device_kind),
             "platform": jax.default_backend(),
@@ -289,7 +418,7 @@ def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.std
         (run_dir / "history.jsonl").write_text("")
 
     total = cfg.ga.generations
-    print(f"{run_dir}: {len(names)} weight vectors x {cfg.seeds} seed(s) x "
+    print(f"{run_dir}: {cfg.algorithm}, {len(names)} weight vectors x {cfg.seeds} seed(s) x "
           f"{cfg.ga.population} = {cfg.seeds * len(names) * cfg.ga.population} gaits a "
           f"generation, {total} generations, {cfg.eval.seconds:g} s each, backend {backend} on "
           f"{jax.default_backend()}" + (f", resuming at generation {done}" if done else ""),
@@ -315,6 +444,9 @@ def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.std
                     "seconds": round(now - t_gen, 3),
                 }) + "\n")
         t_gen = now
+        evaluated.append(m["evaluated_objectives"])
+        evaluated_fallen.append(m["evaluated_fallen"])
+        save_evaluated(run_dir, evaluated, evaluated_fallen)
         save_checkpoint(run_dir, carry, g + 1)
         progress.update(g + 1, m["best_f"][s_best, w_idx])
     write_outputs(run_dir, cfg, carry, video=video, log=log)

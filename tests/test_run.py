@@ -60,6 +60,9 @@ BAD = [
     (["ga.crossover_prob=1.5"], "ga.crossover_prob"),
     (["physics.backend=gpu"], "physics.backend"),
     (["physics.timestep_ms=2.5"], "physics.timestep_ms"),
+    (["algorithm=nsga3"], "algorithm"),
+    (["scalarize.nadir=[-1,0,0]"], "scalarize.nadir"),
+    (["scalarize.normalized=yes please"], "scalarize.normalized"),
 ]
 
 
@@ -156,6 +159,10 @@ def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path):
     assert list(rows[0]) == ("name,w_a,w_v,w_wsm,vibration,velocity,wsm,fx,A_FL,A_HL,K_FL,"
                              "K_HL,O_FL,O_HL,w_sw").split(",")
     assert len(rows) == 3
+    md = (full / "results.md").read_text()
+    assert "## Hypervolume" in md
+    hv = json.loads((full / "hypervolume.json").read_text())
+    assert hv["evaluated_all"] >= hv["bests"] > 0  # all points dominate at least the bests' HV
     # the genomes in results.csv re-simulate to the objectives reported beside them
     from mjx_gait.evaluate import Evaluator
     genes = list(rows[0])[8:]
@@ -182,3 +189,20 @@ def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path):
     assert "resuming at generation" in err
     assert _rows(part / "results.csv") == rows
     assert (part / "history.jsonl").read_text().count("\n") == gens * 3
+
+
+@pytest.mark.parametrize("extra", [["algorithm=nsga2"], ["scalarize.normalized=true"]])
+def test_other_algorithms_run_and_improve(tiny, extra):
+    _, fn, params = tiny
+    cfg = config_lib.apply_overrides({}, TINY + extra)
+    step = jax.jit(run_lib.make_generation_step(cfg, fn))
+    carry = run_lib.init_carry(cfg)
+    bests = []
+    for g in range(3):
+        carry, m = step(params, carry, run_lib.generation_key(cfg, g))
+        bests.append(np.asarray(carry.best.fitness))
+        assert m["evaluated_objectives"].shape[-1] == 3
+    assert np.all(np.isfinite(bests[-1]))
+    assert np.all(np.diff(np.stack(bests), axis=0) <= 1e-6)  # tracked bests never get worse
+    if cfg.algorithm == "nsga2":  # one population of P x W = 18 per seed
+        assert carry.ga.population.shape == (1, 18, 7)
