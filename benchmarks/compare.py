@@ -33,7 +33,6 @@ import argparse
 import datetime
 import json
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -53,6 +52,9 @@ from mjx_gait import ga, genome, normalize, nsga2, physics, scalarize  # noqa: E
 from mjx_gait import hypervolume as hv  # noqa: E402
 from mjx_gait import run as run_lib  # noqa: E402
 from mjx_gait.evaluate import make_evaluate_fn, make_timing  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from throughput import _cpu_model  # noqa: E402
 
 ALGORITHMS = ("tchebycheff", "normalized", "nsga2", "pymoo")
 LABELS = {
@@ -114,7 +116,8 @@ def init_norm_carry(cfg):
 
 def make_normalized_step(cfg, evaluate_fn, mode="initial"):
     """`run.make_generation_step` with the normalised Tchebycheff; ideal/nadir per seed,
-    estimated from the generation-0 batch (`mode="initial"`) or the defaults."""
+    estimated from the generation-0 batch (`mode="initial"`) or the defaults. (The run CLI's
+    `scalarize.normalized` uses fixed ideal/nadir from the config, i.e. `mode="defaults"`.)"""
     weights = jnp.asarray(cfg.weight_matrix())
     params = ga.GAParams(cfg.ga.crossover_prob, cfg.ga.mutation_prob, cfg.ga.eta_c, cfg.ga.eta_m)
     elite = cfg.ga.elite
@@ -138,18 +141,7 @@ def make_normalized_step(cfg, evaluate_fn, mode="initial"):
                                              ideal[:, None, None, :], nadir[:, None, None, :])
         state = over_runs(lambda s, c, fi, fa: ga.tell(s, c, fi, elite, fa))(
             state, children, f, fallen)
-        eff = ga.effective_fitness(f, fallen)
-        i = jnp.argmin(eff, axis=-1)
-        pick = lambda a: jnp.take_along_axis(  # noqa: E731
-            a, i.reshape(i.shape + (1,) * (a.ndim - 2)), axis=2).squeeze(2)
-        gen_eff = jnp.min(eff, axis=-1)
-        better = gen_eff < best.fitness
-        best = run_lib.Best(
-            fitness=jnp.where(better, gen_eff, best.fitness),
-            raw=jnp.where(better, pick(f[..., None])[..., 0], best.raw),
-            genome=jnp.where(better[..., None], pick(children), best.genome),
-            objectives=jnp.where(better[..., None], pick(obj), best.objectives),
-        )
+        best, _ = run_lib.update_best(best, f, fallen, children, obj)
         return NormCarry(state, best, ideal, nadir), {"fallen_share": jnp.mean(fallen)}
 
     return step
@@ -340,16 +332,6 @@ def plot_fronts(results, path):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def _cpu_model():
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 # --- CLI --------------------------------------------------------------------------------------

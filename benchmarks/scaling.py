@@ -14,8 +14,6 @@ not sharded). Appends rows to benchmarks/results.csv (backend "ga-generation").
 from __future__ import annotations
 
 import argparse
-import csv
-import datetime
 import json
 import os
 import subprocess
@@ -25,7 +23,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from throughput import _cpu_model  # noqa: E402
+from throughput import _cpu_model, append_results  # noqa: E402
 
 
 def measure(seeds: int, seconds: float, backend: str, repeats: int, population: int = 30) -> dict:
@@ -123,19 +121,10 @@ def main(argv=None) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps({"rows": rows}, indent=2) + "\n")
     if not args.no_csv and rows:
-        path = HERE / "results.csv"
-        new = not path.exists()
-        with open(path, "a", newline="") as fh:
-            w = csv.writer(fh)
-            if new:
-                w.writerow(["date", "cpu", "cores", "device", "backend", "n", "seconds",
-                            "timestep_s", "steps_per_s", "evals_per_s", "compile_s",
-                            "ratio_vs_baseline", "peak_rss_mb"])
-            stamp = datetime.datetime.now().isoformat(timespec="seconds")
-            for r in rows:
-                w.writerow([stamp, _cpu_model(), os.cpu_count(), f"{r['device']}x{r['devices']}",
-                            f"ga-generation-{r['backend']}-S{r['seeds']}", r["n"], r["seconds"],
-                            "", r["steps_per_s"], r["evals_per_s"], r["compile_s"], "", ""])
+        append_results([[_cpu_model(), os.cpu_count(), f"{r['device']}x{r['devices']}",
+                         f"ga-generation-{r['backend']}-S{r['seeds']}", r["n"], r["seconds"],
+                         "", r["steps_per_s"], r["evals_per_s"], r["compile_s"], "", ""]
+                        for r in rows])
     return 0
 
 

@@ -44,6 +44,23 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+CSV_HEADER = ["date", "cpu", "cores", "device", "backend", "n", "seconds", "timestep_s",
+              "steps_per_s", "evals_per_s", "compile_s", "ratio_vs_baseline", "peak_rss_mb"]
+
+
+def append_results(rows: list[list]) -> None:
+    """Appends rows (CSV_HEADER order, without the date) to benchmarks/results.csv."""
+    path = HERE / "results.csv"
+    new = not path.exists()
+    stamp = datetime.datetime.now().isoformat(timespec="seconds")
+    with open(path, "a", newline="") as fh:
+        w = csv.writer(fh)
+        if new:
+            w.writerow(CSV_HEADER)
+        for r in rows:
+            w.writerow([stamp, *r])
+
+
 def _genomes(n: int):
     import jax
 
@@ -217,20 +234,10 @@ def main(argv=None) -> int:
         Path(args.json).write_text(json.dumps({"machine": machine, "rows": rows,
                                                "generation": gen}, indent=2) + "\n")
     if not args.no_csv:
-        path = HERE / "results.csv"
-        new = not path.exists()
-        with open(path, "a", newline="") as fh:
-            w = csv.writer(fh)
-            if new:
-                w.writerow(["date", "cpu", "cores", "device", "backend", "n", "seconds",
-                            "timestep_s", "steps_per_s", "evals_per_s", "compile_s",
-                            "ratio_vs_baseline", "peak_rss_mb"])
-            stamp = datetime.datetime.now().isoformat(timespec="seconds")
-            for r in rows:
-                w.writerow([stamp, machine["cpu"], machine["cores"], machine["device"],
-                            r["backend"], r["n"], r["seconds"], r["timestep_s"],
-                            r["steps_per_s"], r["evals_per_s"], r["compile_s"],
-                            r["ratio_vs_baseline"], r["peak_rss_mb"]])
+        append_results([[machine["cpu"], machine["cores"], machine["device"], r["backend"],
+                         r["n"], r["seconds"], r["timestep_s"], r["steps_per_s"],
+                         r["evals_per_s"], r["compile_s"], r["ratio_vs_baseline"],
+                         r["peak_rss_mb"]] for r in rows])
     return 0
 
 

@@ -115,6 +115,18 @@ def _paper_match(name, weights):
     return _paper_rows()[name]
 
 
+def _paper_cells(name, weights, inconsistent):
+    """The paper's (vibration, velocity, wsm, f(x)) cells for a row, '—' where it has none;
+    a dagger marks the f(x) values eq. 2 does not reproduce."""
+    paper = _paper_match(name, weights)
+    if paper is None:
+        return [_DASH] * 4
+    cells = [_MD_FORMAT[k](getattr(paper, k)) for k in (*OBJECTIVES, "fx")]
+    if name in inconsistent:
+        cells[-1] += _DAGGER
+    return cells
+
+
 def _inconsistent_rows():
     """Names of the paper rows whose f(x) eq. 2 does not reproduce, with the value it gives."""
     out = []
@@ -197,13 +209,7 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference):
     rows = []
     for i, name in enumerate(names):
         ours = [_MD_FORMAT[k](v) for k, v in zip((*OBJECTIVES, "fx"), (*objectives[i], fx[i]))]
-        paper = _paper_match(name, weights[i])
-        if paper is None:
-            theirs = [_DASH] * 4
-        else:
-            theirs = [_MD_FORMAT[k](getattr(paper, k)) for k in (*OBJECTIVES, "fx")]
-            if name in inconsistent:
-                theirs[-1] += _DAGGER
+        theirs = _paper_cells(name, weights[i], inconsistent)
         rows.append([name, *map(_fmt_weight, weights[i]), *ours, *theirs])
     units = [f"{label} ({unit})" for label, unit in
              zip(("vibration", "velocity", "WSM"), OBJECTIVE_UNITS)]
@@ -694,13 +700,7 @@ def _html_results_table(rows, clips):
         name = r["name"]
         weights = [r["w_a"], r["w_v"], r["w_wsm"]]
         ours = [_MD_FORMAT[k](r[k]) for k in (*OBJECTIVES, "fx")]
-        paper = _paper_match(name, weights)
-        if paper is None:
-            theirs = [_DASH] * 4
-        else:
-            theirs = [_MD_FORMAT[k](getattr(paper, k)) for k in (*OBJECTIVES, "fx")]
-            if name in inconsistent:
-                theirs[-1] += _DAGGER
+        theirs = _paper_cells(name, weights, inconsistent)
         link = ""
         if clips:
             link = (f"<td><a href='#gait-{html.escape(name, quote=True)}'>clip</a></td>"

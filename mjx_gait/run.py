@@ -109,7 +109,7 @@ def make_fitness(cfg: config_lib.Config):
     return lambda obj, w: scalarize.tchebycheff(obj, w, reference)
 
 
-def _update_best(best: Best, f, fallen, children, obj):
+def update_best(best: Best, f, fallen, children, obj):
     """Keeps, per (seed, weight vector), the best of `best` and this generation's gaits.
 
     f, fallen: (S, W, P); children: (S, W, P, 7); obj: (S, W, P, 3).
@@ -182,7 +182,7 @@ def make_generation_step(cfg: config_lib.Config, evaluate_fn, shard: bool = True
         f = fitness(obj, weights[None, :, None, :])  # (S, W, P)
         state = over_runs(lambda s, c, fi, fa: ga.tell(s, c, fi, elite, fa))(
             state, children, f, fallen)
-        best, metrics = _update_best(best, f, fallen, children, obj)
+        best, metrics = update_best(best, f, fallen, children, obj)
         metrics["evaluated_objectives"] = obj.reshape(num_s, -1, 3)
         metrics["evaluated_fallen"] = fallen.reshape(num_s, -1)
         return Carry(state, best), metrics
@@ -203,7 +203,7 @@ def _make_nsga2_step(cfg, evaluate_fn, shard, weights, fitness, params):
         num_s, num_p = fallen.shape
         f = fitness(obj[:, None], weights[None, :, None, :])  # (S, W, P)
         wide = lambda a: jnp.broadcast_to(a[:, None], (num_s, num_w) + a.shape[1:])  # noqa: E731
-        best, metrics = _update_best(best, f, wide(fallen), wide(m["children"]), wide(obj))
+        best, metrics = update_best(best, f, wide(fallen), wide(m["children"]), wide(obj))
         metrics["evaluated_objectives"] = obj
         metrics["evaluated_fallen"] = fallen
         return Carry(state, best), metrics
