@@ -21,9 +21,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjx_gait import scalarize
+from mjx_gait.scalarize import minimised  # (f_a, -f_v, -f_wsm)
 
 # Turns reported (vibration, velocity, wsm) into m = (f_a, -f_v, -f_wsm).
-_SIGNS = np.array([1.0, -1.0, -1.0], dtype=np.float32)
 
 DEFAULT_IDEAL = np.asarray(scalarize.PAPER_REFERENCE, np.float32).copy()
 """z* (3,) on m: (0 g, -150 mm/s, -65 mm) = the paper's reference F: no vibration, 150 mm/s,
@@ -38,11 +38,6 @@ polygon. So the three objectives span 1.5 g, 150 mm/s and 65 mm."""
 
 MIN_SPAN = np.array([1e-2, 1.0, 1.0], dtype=np.float32)
 """Smallest ``nadir - ideal`` that :func:`estimate_ideal_nadir` returns, (g, mm/s, mm)."""
-
-
-def minimised(objectives_reported):
-    """(vibration g, velocity mm/s, wsm mm) (..., 3) -> m = (f_a, -f_v, -f_wsm) (..., 3)."""
-    return jnp.asarray(objectives_reported) * _SIGNS
 
 
 def normalized_tchebycheff(f, weights, ideal=DEFAULT_IDEAL, nadir=DEFAULT_NADIR):

@@ -42,10 +42,10 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from mjx_gait import ga, genome
 from mjx_gait.genome import LOWER, UPPER
+from mjx_gait.scalarize import minimised  # (f_a, -f_v, -f_wsm)
 
 FALL_OFFSET = 1e6
 """Added to each minimised objective of a fallen gait before sorting (see module docstring)."""
@@ -60,7 +60,6 @@ DEFAULT_POPULATION = 570
 """P: 19 weight vectors x 30, the evaluations a generation of the paper's Tchebycheff sweep."""
 
 # Turns reported (vibration, velocity, wsm) into the minimised m = (f_a, -f_v, -f_wsm).
-_SIGNS = np.array([1.0, -1.0, -1.0], dtype=np.float32)
 
 
 class NSGA2State(NamedTuple):
@@ -85,11 +84,6 @@ class NSGA2State(NamedTuple):
     rank: jax.Array
     crowding: jax.Array
     generation: jax.Array
-
-
-def minimised(objectives_reported):
-    """(vibration g, velocity mm/s, wsm mm) (..., 3) -> m = (f_a, -f_v, -f_wsm) (..., 3)."""
-    return jnp.asarray(objectives_reported) * _SIGNS
 
 
 def effective_objectives(m, fallen=None):

@@ -62,7 +62,7 @@ PAPER_WEIGHTS = np.array(
 """The paper's weight vectors (19, 3), rows T1..T19, columns (W_a, W_v, W_wsm)."""
 
 
-def _minimised(f):
+def minimised(f):
     """Maps reported objectives (vibration, velocity, wsm) to the paper's m = (f_a, -f_v, -f_wsm)."""
     return jnp.asarray(f) * _SIGNS
 
@@ -79,7 +79,7 @@ def tchebycheff(f, weights, reference=PAPER_REFERENCE):
       ``max_i w_i |reference_i - m_i|`` with ``m = (f_a, -f_v, -f_wsm)``, shape the broadcast
       of the leading axes of ``f`` and ``weights``. Mixed units, as in the paper.
     """
-    dist = jnp.abs(jnp.asarray(reference) - _minimised(f))
+    dist = jnp.abs(jnp.asarray(reference) - minimised(f))
     return jnp.max(jnp.asarray(weights) * dist, axis=-1)
 
 
@@ -96,7 +96,7 @@ def weighted_sum(f, weights, reference=PAPER_REFERENCE):
       :func:`tchebycheff`. Signed: a point better than the reference in a weighted objective
       lowers the sum.
     """
-    diff = _minimised(f) - jnp.asarray(reference)
+    diff = minimised(f) - jnp.asarray(reference)
     return jnp.sum(jnp.asarray(weights) * diff, axis=-1)
 
 
