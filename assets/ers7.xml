@@ -1,6 +1,6 @@
 <!--
-  Sony AIBO ERS-7 for mjx_gait: a crawl-gait model, built from shared/docs/ers7-facts.md
-  (Webots AiboErs7.proto + Tekkotsu ERS7Info.h geometry). Frame: x forward, y left, z up; SI units.
+  Sony AIBO ERS-7 for mjx_gait: a crawl-gait model, built from public numbers
+  (Webots AiboErs7.proto + Tekkotsu ERS7Info.h geometry; docs/design.md#the-robot-model). Frame: x forward, y left, z up; SI units.
 
   SIGN CONVENTION (Sony's joint signs, as in the Webots ERS-7 the paper used):
     J1 hip pitch  fore axis (0,-1,0): positive swings the fore leg FORWARD.
@@ -27,7 +27,7 @@
        30 ms sample period (15 steps).
        implicitfast integrates the servos' velocity feedback (kv) implicitly.
        Newton with 3 iterations / 6 line-search steps: the lean settings that keep the
-       objectives within the study's tolerance (1 iteration breaks the gait, DESIGN §3). -->
+       objectives within the study's tolerance (1 iteration breaks the gait, docs/design.md#measured-facts). -->
   <option timestep="0.002" integrator="implicitfast" cone="pyramidal" solver="Newton"
           iterations="3" ls_iterations="6"/>
 
@@ -70,7 +70,7 @@
     <geom name="floor" type="plane" size="0 0 0.05" material="grid"
           contype="1" conaffinity="0" condim="3" friction="1 0.005 0.0001"/>
 
-    <!-- Torso: body frame at the hip-axis height (ers7-facts: J1 axes at z = 0). The initial
+    <!-- Torso: body frame at the hip-axis height (docs/design.md#the-robot-model: J1 axes at z = 0). The initial
          height here is overwritten by model.initial_qpos(), which puts the paws on the floor. -->
     <body name="torso" pos="0 0 0.16">
       <freejoint name="root"/>
@@ -177,5 +177,8 @@
     <touch name="RF_touch" site="RF_paw"/>
     <touch name="LH_touch" site="LH_paw"/>
     <touch name="RH_touch" site="RH_paw"/>
+    <!-- world-frame velocity of the accelerometer point: Webots' accelerometer is the change
+         of this over each sample period (objectives.webots_accelerometer) -->
+    <framelinvel name="imu_vel" objtype="site" objname="imu"/>
   </sensor>
 </mujoco>

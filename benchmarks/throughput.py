@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import datetime
 import json
 import os
@@ -68,24 +69,37 @@ def _genomes(n: int):
     return genome.random_feasible(jax.random.key(0), n)
 
 
-def measure_row(backend: str, n: int, seconds: float, repeats: int, unroll: int = 1) -> dict:
+def _peak_device_mb() -> float | None:
+    """Peak accelerator memory in use (MB) of this process, or None on a CPU / unknown."""
+    import jax
+    stats = jax.devices()[0].memory_stats() if jax.default_backend() != "cpu" else None
+    if not stats or "peak_bytes_in_use" not in stats:
+        return None
+    return round(stats["peak_bytes_in_use"] / 2**20, 1)
+
+
+def measure_row(backend: str, n: int, seconds: float, repeats: int, unroll: int = 1,
+                iterations: int | None = None, ls_iterations: int | None = None) -> dict:
     import jax
     import numpy as np
 
-    from mjx_gait import physics
+    from mjx_gait import model, physics
     from mjx_gait.evaluate import Evaluator, make_timing
 
     x = _genomes(n)
-    timing = make_timing(seconds)
+    options = model.PhysicsOptions(iterations=iterations, ls_iterations=ls_iterations)
+    timing = make_timing(seconds, options)
+    m0 = model.load(options)
     row = {"backend": backend, "n": n, "seconds": seconds, "timestep_s": timing.timestep_s,
-           "steps_per_eval": timing.num_steps, "unroll": unroll}
+           "steps_per_eval": timing.num_steps, "unroll": unroll,
+           "iterations": int(m0.opt.iterations), "ls_iterations": int(m0.opt.ls_iterations)}
     if backend == "baseline":
         import mujoco
         import mujoco.rollout
 
         from mjx_gait import model
         ctrl = np.asarray(physics.controls(x, timing), np.float64)
-        m = model.load(model.PhysicsOptions(timestep_s=timing.timestep_s))
+        m = model.load(dataclasses.replace(options, timestep_s=timing.timestep_s))
         d = mujoco.MjData(m)
         d.qpos[:] = model.initial_qpos(m)
         mujoco.mj_forward(m, d)
@@ -106,7 +120,7 @@ def measure_row(backend: str, n: int, seconds: float, repeats: int, unroll: int 
         run_s = min(times)
         row["compile_s"] = round(first, 3)
     else:
-        ev = Evaluator(seconds, backend=backend, unroll=unroll)
+        ev = Evaluator(seconds, backend=backend, options=options, unroll=unroll)
         host_time = []
         if backend == "mujoco":
             inner = physics.MujocoSim.rollout
@@ -134,6 +148,7 @@ def measure_row(backend: str, n: int, seconds: float, repeats: int, unroll: int 
     row["evals_per_s"] = round(n / run_s, 2)
     row["steps_per_s"] = round(n * timing.num_steps / run_s, 1)
     row["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
+    row["peak_device_mb"] = _peak_device_mb()
     return row
 
 
@@ -181,6 +196,8 @@ def main(argv=None) -> int:
                    choices=["mjx", "mujoco", "baseline"])
     p.add_argument("--repeats", type=int, default=2)
     p.add_argument("--unroll", type=int, default=1, help="MJX inner-scan unroll")
+    p.add_argument("--iterations", type=int, help="solver iterations (default: the model's)")
+    p.add_argument("--ls-iterations", type=int, help="line-search iterations (default: model's)")
     p.add_argument("--json", help="write {'rows': [...]} here")
     p.add_argument("--no-csv", action="store_true", help="do not append to benchmarks/results.csv")
     p.add_argument("--generation", action="store_true",
@@ -190,7 +207,7 @@ def main(argv=None) -> int:
 
     if args.row:  # child process: one measurement, JSON on stdout
         print(json.dumps(measure_row(args.row[0], int(args.row[1]), args.seconds, args.repeats,
-                                     args.unroll)))
+                                     args.unroll, args.iterations, args.ls_iterations)))
         return 0
 
     rows = []
@@ -198,6 +215,10 @@ def main(argv=None) -> int:
         for backend in args.backends:
             cmd = [sys.executable, __file__, "--row", backend, str(n), "--seconds",
                    str(args.seconds), "--repeats", str(args.repeats), "--unroll", str(args.unroll)]
+            for flag, val in (("--iterations", args.iterations),
+                              ("--ls-iterations", args.ls_iterations)):
+                if val is not None:
+                    cmd += [flag, str(val)]
             out = subprocess.run(cmd, capture_output=True, text=True)
             if out.returncode != 0:
                 print(f"{backend} n={n}: failed\n{out.stderr[-2000:]}", file=sys.stderr)
@@ -206,7 +227,8 @@ def main(argv=None) -> int:
             rows.append(row)
             print(f"  {backend:8s} n={n:5d}: {row['steps_per_s']:>11,.0f} steps/s "
                   f"{row['evals_per_s']:8.2f} evals/s  compile {row['compile_s']:.1f} s  "
-                  f"peak {row['peak_rss_mb']:.0f} MB", file=sys.stderr, flush=True)
+                  f"peak {row['peak_rss_mb']:.0f} MB host, {row['peak_device_mb']} MB device",
+                  file=sys.stderr, flush=True)
     gen = measure_generation(args.seconds) if args.generation else None
 
     import jax
@@ -217,14 +239,16 @@ def main(argv=None) -> int:
            f"{rows[0]['timestep_s'] * 1e3:g} ms; {machine['cpu']}, {machine['cores']} cores, "
            f"{machine['device']}")
     lines = [hdr, "", "| backend | N | steps/s | evals/s | vs baseline | compile s | "
-             "outside physics | peak MB |", "|---|---|---|---|---|---|---|---|"]
+             "outside physics | peak host MB | peak device MB |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ratio = r["steps_per_s"] / base[r["n"]] if r["n"] in base else float("nan")
         r["ratio_vs_baseline"] = round(ratio, 3)
         share = r.get("outside_physics_share")
         lines.append(f"| {r['backend']} | {r['n']} | {r['steps_per_s']:,.0f} | "
                      f"{r['evals_per_s']:.2f} | {ratio:.2f} | {r['compile_s']:.1f} | "
-                     f"{'' if share is None else f'{share:.1%}'} | {r['peak_rss_mb']:.0f} |")
+                     f"{'' if share is None else f'{share:.1%}'} | {r['peak_rss_mb']:.0f} | "
+                     f"{r['peak_device_mb'] or ''} |")
     if gen:
         lines += ["", f"One GA generation (19 x 30 = 570 gaits): {gen['generation_s']:.2f} s, "
                   f"evaluate alone {gen['evaluate_s']:.2f} s: GA + scalarisation share "

@@ -4,7 +4,9 @@
 
 Picks the model timestep as the largest dt whose velocity and WSM stay within 5 % (vibration
 10 %) of the 1 ms reference on every genome. Velocity errors are relative to
-max(|v_ref|, 20 mm/s) so a gait that barely moves does not dominate; WSM relative to |wsm_ref|.
+max(|v_ref|, 20 mm/s) so a gait that barely moves does not dominate; WSM relative to
+max(|wsm_ref|, 20 mm) (the paper's WSM over the paws in contact crosses zero), vibration to
+max(|vib_ref|, 0.05 g). A last table cross-checks MJX against MuJoCo C at the chosen dt.
 The issue asked for dt = 1, 2, 4, 8 ms; 3, 5 and 6 ms are added because they divide the 30 ms
 sample period (4 and 8 ms sample every 28 / 32 ms instead). A second table varies the solver
 iterations at the chosen dt.
@@ -37,8 +39,9 @@ TOL = {"velocity": 0.05, "wsm": 0.05, "vibration": 0.10}
 
 def rel_errors(obj, ref):
     vel = np.abs(obj[:, 1] - ref[:, 1]) / np.maximum(np.abs(ref[:, 1]), 20.0)
-    wsm = np.abs(obj[:, 2] - ref[:, 2]) / np.abs(ref[:, 2])
-    vib = np.abs(obj[:, 0] - ref[:, 0]) / np.abs(ref[:, 0])
+    # floors: the paper's WSM (paws in contact) crosses 0 and a standing gait barely vibrates
+    wsm = np.abs(obj[:, 2] - ref[:, 2]) / np.maximum(np.abs(ref[:, 2]), 20.0)
+    vib = np.abs(obj[:, 0] - ref[:, 0]) / np.maximum(np.abs(ref[:, 0]), 0.05)
     return {"velocity": vel.max(), "wsm": wsm.max(), "vibration": vib.max()}
 
 
@@ -61,13 +64,16 @@ def main(argv=None):
     p.add_argument("--seconds", type=float, default=12.0)
     p.add_argument("--backend", default="mujoco", choices=("mujoco", "mjx"))
     p.add_argument("--out", default=None, help="write the tables as Markdown to this file")
+    p.add_argument("--no-crosscheck", action="store_true", help="skip the MJX cross-check")
     args = p.parse_args(argv)
     dts = [0.001, 0.002, 0.003, 0.004, 0.005, 0.006, 0.008]
     res = run(args.seconds, args.backend, dts)
     ref = res[0.001][0]
     lines = [f"# Timestep study ({args.backend} backend, {args.seconds:g} s, 8 genomes, "
              f"solver as in the XML)", "",
-             "Max error over the 8 genomes vs dt = 1 ms (velocity relative to max(|v|, 20 mm/s)).",
+             "Max error over the 8 genomes vs dt = 1 ms (velocity relative to max(|v|, 20 mm/s), "
+             "WSM to max(|WSM|, 20 mm), vibration to max(|vib|, 0.05 g)); the model's defaults "
+             "(physics, measure and cpg keys of the run config).",
              "", "| dt (ms) | velocity | wsm | vibration | fallen | within tolerance |",
              "|---|---|---|---|---|---|"]
     chosen = 0.001
@@ -93,6 +99,16 @@ def main(argv=None):
         e = rel_errors(obj, ref)
         lines.append(f"| {it} | {e['velocity']:.1%} | {e['wsm']:.1%} | {e['vibration']:.1%} | "
                      f"{int(fallen.sum())} |")
+    if args.backend == "mujoco" and not args.no_crosscheck:
+        obj_c, _, _ = res[chosen]
+        mjx = run(args.seconds, "mjx", [chosen])[chosen][0]
+        lines += ["", f"MJX (float32) against MuJoCo C (float64) at dt = {chosen * 1e3:g} ms, "
+                  "per genome (vibration g, velocity mm/s, wsm mm):", "",
+                  "| genome | MuJoCo C | MJX | velocity diff |", "|---|---|---|---|"]
+        for g, a, b in zip(GENOMES, obj_c, mjx):
+            lines.append(f"| {','.join(f'{v:g}' for v in g)} | {a[0]:.3f}, {a[1]:.1f}, "
+                         f"{a[2]:.1f} | {b[0]:.3f}, {b[1]:.1f}, {b[2]:.1f} | "
+                         f"{b[1] - a[1]:+.1f} |")
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:

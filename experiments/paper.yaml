@@ -1,6 +1,6 @@
 # The paper's settings (Oliveira et al., §4-5): 19 Tchebycheff weight vectors T1..T19,
 # population 30, 50 generations, 12 s evaluations, elitism 3, SBX 0.9, polynomial mutation 1/7.
-# eta_c / eta_m are not given by the paper: 20 (DESIGN §1).
+# eta_c / eta_m are not given by the paper: 20 (docs/design.md#the-problem).
 name: paper
 seed: 0
 seeds: 1
@@ -18,6 +18,14 @@ physics:
   backend: auto        # MJX on a GPU, MuJoCo C on a CPU
   timestep_ms: null    # null: the model's timestep (assets/ers7.xml)
   unroll: 1            # MJX inner-scan unroll (GPU latency knob)
+  paw: webots          # the Webots proto's paw and shin collision shapes (docs/fidelity.md)
+  servo: webots        # Webots' rate-limited P servo (v = 10 (target - q), <= 2.8 rad/s, 5.45 N m)
+  contact: mujoco      # MuJoCo's default contact (Webots' soft contact: contact: webots)
+measure:
+  wsm: contact         # the paper's WSM: the polygon of the paws in contact (hull: all 4 paws)
+  accelerometer: webots  # Webots' accelerometer: mean over each 30 ms (instant: MuJoCo's)
+cpg:
+  knee_lift: amplitude # knee flexion in swing = A/2 (fixed: cpg.knee_swing_deg)
 scalarize:
   weights: paper       # T1..T19
   reference: [0, -150, -65]   # on (vibration, -velocity, -wsm): g, mm/s, mm

@@ -17,6 +17,14 @@ physics:
   backend: auto
   timestep_ms: null
   unroll: 1
+  paw: webots
+  servo: webots
+  contact: mujoco
+measure:
+  wsm: contact
+  accelerometer: webots
+cpg:
+  knee_lift: amplitude
 scalarize:
   weights: paper
   reference: [0, -150, -65]

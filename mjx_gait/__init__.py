@@ -5,7 +5,7 @@ a Quadruped Robot Locomotion using a Genetic Algorithm" with whole populations s
 compiled call.
 
 Importing the package sets one XLA flag before JAX starts: on a small CPU a vmapped MJX scan
-of a few hundred worlds deadlocks in XLA's concurrency-optimised scheduler (DESIGN §3); turning
+of a few hundred worlds deadlocks in XLA's concurrency-optimised scheduler (docs/design.md#the-xla-cpu-scheduler-workaround); turning
 that scheduler off fixes it. It only touches the CPU backend.
 """
 

@@ -11,9 +11,12 @@ overrides parse `value` as YAML and go through the same checks.
     ga: {population: 30, generations: 50, elite: 3, crossover_prob: 0.9,
          mutation_prob: 0.142857, eta_c: 20, eta_m: 20}
     eval: {seconds: 12}        # measured gait duration (s)
-    physics: {backend: auto, timestep_ms: null, unroll: 1}   # null: the model's timestep
+    physics: {backend: auto, timestep_ms: null, unroll: 1,   # null: the model's timestep
+              paw: webots, servo: webots, contact: mujoco}  # the simulated robot
+    measure: {wsm: contact, accelerometer: webots}           # objective definitions
+    cpg: {knee_lift: amplitude, knee_swing_deg: 30}          # knee flexion in swing
     scalarize: {weights: paper, reference: [0, -150, -65], normalized: false,
-                ideal: [0, -150, -65], nadir: [1.5, 0, 0]}
+                ideal: [0, -150, -65], nadir: [1.5, 0, 100]}
 """
 
 from __future__ import annotations
@@ -55,6 +58,26 @@ class PhysicsConfig:
     backend: str = "auto"
     timestep_ms: float | None = None
     unroll: int = 1  # MJX: steps unrolled per scan iteration (a GPU latency knob)
+    # The simulated robot (docs/fidelity.md): paw collision "sphere" | "webots", servo law
+    # "position" | "webots", contact "mujoco" | "webots".
+    paw: str = "webots"
+    servo: str = "webots"
+    contact: str = "mujoco"
+
+
+@dataclasses.dataclass(frozen=True)
+class MeasureConfig:
+    # docs/fidelity.md: wsm "contact" (the paper's: paws in contact) | "hull" (all 4 paws);
+    # accelerometer "webots" (mean over each 30 ms, as the paper's simulator) | "instant".
+    wsm: str = "contact"
+    accelerometer: str = "webots"
+
+
+@dataclasses.dataclass(frozen=True)
+class CpgConfig:
+    # knee flexion in swing: "amplitude" (A / 2, the group's raw oscillator) | "fixed"
+    knee_lift: str = "amplitude"
+    knee_swing_deg: float = 30.0  # flexion at mid-swing (degrees) when knee_lift is "fixed"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,7 +88,7 @@ class ScalarizeConfig:
     # m = (f_a, -f_v, -f_wsm), with ideal and nadir fixed here (not estimated).
     normalized: bool = False
     ideal: tuple = (0.0, -150.0, -65.0)  # g, -mm/s, -mm (the paper's reference point)
-    nadir: tuple = (1.5, 0.0, 0.0)  # 1.5 g, standing still, COM on the hull edge
+    nadir: tuple = (1.5, 0.0, 100.0)  # 1.5 g, standing still, COM 10 cm outside its support
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,6 +102,8 @@ class Config:
     ga: GAConfig = GAConfig()
     eval: EvalConfig = EvalConfig()
     physics: PhysicsConfig = PhysicsConfig()
+    measure: MeasureConfig = MeasureConfig()
+    cpg: CpgConfig = CpgConfig()
     scalarize: ScalarizeConfig = ScalarizeConfig()
 
     # Derived views -------------------------------------------------------------------------
@@ -93,6 +118,21 @@ class Config:
             return list(scalarize.PAPER_NAMES)
         return [f"W{i + 1}" for i in range(len(self.scalarize.weights))]
 
+    def physics_options(self):
+        """The `model.PhysicsOptions` of this config (timestep, robot variants)."""
+        from mjx_gait import model
+        dt = self.physics.timestep_ms
+        return model.PhysicsOptions(timestep_s=None if dt is None else dt / 1e3,
+                                    paw=self.physics.paw, servo=self.physics.servo,
+                                    contact=self.physics.contact)
+
+    def eval_options(self):
+        """The `evaluate.EvalOptions` of this config (knee rule, objective definitions)."""
+        from mjx_gait import evaluate, objectives
+        return evaluate.EvalOptions(
+            measure=objectives.MeasureOptions(self.measure.wsm, self.measure.accelerometer),
+            knee_lift=self.cpg.knee_lift, knee_swing_deg=self.cpg.knee_swing_deg)
+
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         w = d["scalarize"]["weights"]
@@ -104,14 +144,38 @@ class Config:
 
 
 _SECTIONS = {"ga": GAConfig, "eval": EvalConfig, "physics": PhysicsConfig,
-             "scalarize": ScalarizeConfig}
+             "measure": MeasureConfig, "cpg": CpgConfig, "scalarize": ScalarizeConfig}
+#: Keys that take one of a few words.
+_CHOICES = {
+    "physics.backend": ("auto", "mjx", "mujoco"),
+    "physics.paw": ("sphere", "webots"),
+    "physics.servo": ("position", "webots"),
+    "physics.contact": ("mujoco", "webots"),
+    "measure.wsm": ("contact", "hull"),
+    "measure.accelerometer": ("webots", "instant"),
+    "cpg.knee_lift": ("amplitude", "fixed"),
+}
 
 
 def _type_name(t) -> str:
     return {int: "an integer", float: "a number", str: "a string"}.get(t, str(t))
 
 
+def _numeric_text(value):
+    """A number written as text (YAML 1.1 reads `1e9` or `1.5e-3` as a string), else `value`."""
+    if isinstance(value, str):
+        try:
+            return int(value) if re.fullmatch(r"[+-]?\d+", value.strip()) else float(value)
+        except ValueError:
+            pass
+    return value
+
+
 def _scalar(key: str, value, kind):
+    if kind in (int, float):
+        value = _numeric_text(value)
+    if kind is int and isinstance(value, float) and value.is_integer():
+        value = int(value)
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{key}: must be an integer, got {value!r}")
@@ -209,8 +273,12 @@ def _check_ranges(c: Config) -> None:
         need(v > 0, f"ga.{k}", "must be > 0", v)
     need(c.eval.seconds > 0, "eval.seconds", "must be > 0 (seconds)", c.eval.seconds)
     need(c.eval.seconds <= 600, "eval.seconds", "must be <= 600 s", c.eval.seconds)
-    need(c.physics.backend in ("auto", "mjx", "mujoco"), "physics.backend",
-         "must be one of auto, mjx, mujoco", c.physics.backend)
+    for key, allowed in _CHOICES.items():
+        sec, k = key.split(".")
+        v = getattr(getattr(c, sec), k)
+        need(v in allowed, key, f"must be one of {', '.join(allowed)}", v)
+    need(0.0 <= c.cpg.knee_swing_deg <= 90.0, "cpg.knee_swing_deg", "must be in 0..90 degrees",
+         c.cpg.knee_swing_deg)
     need(1 <= c.physics.unroll <= 64, "physics.unroll", "must be in 1..64", c.physics.unroll)
     dt = c.physics.timestep_ms
     if dt is not None:

@@ -2,7 +2,7 @@
 
 Reference: Oliveira, Santos, Costa, Rocha, Ferreira, "Multiobjective Optimization of a
 Quadruped Robot Locomotion using a Genetic Algorithm" (University of Minho). The paper does not
-print its CPG; this is the group's published Hopf-oscillator CPG (DESIGN.md §2).
+print its CPG; this is the group's published Hopf-oscillator CPG (docs/design.md#the-cpg).
 
 One normalised Hopf oscillator (mu = 1) per leg, legs ordered (LF, RF, LH, RH), integrated by
 explicit Euler at ``dt_s`` (1 ms by default)::
@@ -60,7 +60,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-# Oscillator constants (DESIGN §2).
+# Oscillator constants (docs/design.md#the-cpg).
 ALPHA = 10.0
 """Convergence rate to the unit limit cycle, 1/s."""
 B = 50.0
@@ -75,7 +75,7 @@ Measured at 1 ms over w_sw 1..12 (locked; nearly independent of w_sw): c = 0.02 
 leg (the diffusive coupling bends the waveform); c = 0.01 halves that distortion (duty 0.746,
 mean 2.6 %) but also the locking rate; c = 0.05 gives duty 0.734 and a mean 11 % off; c = 0
 (duty 0.746, period 0.7 % short, from the sigmoid switch alone) would never correct a drift.
-0.02 keeps DESIGN's value: errors well inside the tests' tolerances, a GA absorbs the mean shift
+0.02 keeps the design value: errors well inside the tests' tolerances, a GA absorbs the mean shift
 in O, and locking is twice as fast as with 0.01.
 """
 PHASES = (0.0, 0.5, 0.75, 0.25)
@@ -83,9 +83,15 @@ PHASES = (0.0, 0.5, 0.75, 0.25)
 KNEE_SWING_DEG = 30.0
 """Knee flexion added at mid-swing (z = -1), degrees; not a gene.
 
-DESIGN asks 20-35 deg for 2-3 cm of clearance. Back-of-envelope (shin ~0.066 m turning about a
+The design asks 20-35 deg for 2-3 cm of clearance. Back-of-envelope (shin ~0.066 m turning about a
 still knee, thigh vertical): 30 deg lifts the paw ~1.5 cm at K = 10 deg to ~3 cm at K = 45 deg.
 """
+KNEE_LIFTS = ("amplitude", "fixed")
+KNEE_LIFT = "amplitude"
+"""How far the knee flexes in swing: "fixed" (KNEE_SWING_DEG at mid-swing, whatever the gait)
+or "amplitude" (the pair's hip amplitude A / 2: the group's raw, un-normalised Hopf oscillator
+has amplitude sqrt(mu) = A / 2 on both of its outputs, so a knee driven by -z moves as much as
+the hip; a genome with A ~ 0 then keeps its paws down). docs/fidelity.md measures both."""
 TRANSIENT_PERIODS = 3
 """Nominal periods pre-integrated before the first output row (phase-locked start)."""
 TRANSIENT_STEPS_PER_PERIOD = 500
@@ -202,25 +208,34 @@ def locked_state(w_sw):
     )
 
 
-def states_to_targets(states, genome, knee_swing_deg=KNEE_SWING_DEG):
+def _check_knee_lift(knee_lift):
+    if knee_lift not in KNEE_LIFTS:
+        raise ValueError(f"knee_lift: must be one of {KNEE_LIFTS}, got {knee_lift!r}")
+
+
+def states_to_targets(states, genome, knee_swing_deg=KNEE_SWING_DEG, knee_lift=KNEE_LIFT):
     """Map oscillator states to joint targets (the output map of ``joint_targets``).
 
     Args:
       states: (..., 4, 2) per-leg (x, z), legs (LF, RF, LH, RH).
       genome: (7,) (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw), degrees x 6, rad/s.
-      knee_swing_deg: knee flexion at mid-swing (z = -1), degrees.
+      knee_swing_deg: knee flexion at mid-swing (z = -1), degrees, for ``knee_lift="fixed"``.
+      knee_lift: "amplitude" (flexion at mid-swing = the pair's A / 2) or "fixed"
+        (``knee_swing_deg``); see KNEE_LIFT.
 
     Returns:
       (..., 4, 2) targets in degrees, Sony signs, joints (hip, knee):
-      fore hip O_FL + (A_FL/2) x, hind hip O_HL - (A_HL/2) x, knee K + knee_swing_deg max(-z, 0).
+      fore hip O_FL + (A_FL/2) x, hind hip O_HL - (A_HL/2) x, knee K + lift max(-z, 0).
     """
+    _check_knee_lift(knee_lift)
     genome = _as_genome(genome)
     amp = genome[_A][_PAIR].astype(states.dtype)
     knee0 = genome[_K][_PAIR].astype(states.dtype)
     offset = genome[_O][_PAIR].astype(states.dtype)
     x, z = states[..., 0], states[..., 1]
     hip = offset + _HIP_SIGN * (0.5 * amp) * x
-    knee = knee0 + knee_swing_deg * jnp.maximum(-z, 0.0)
+    lift = 0.5 * amp if knee_lift == "amplitude" else knee_swing_deg
+    knee = knee0 + lift * jnp.maximum(-z, 0.0)
     return jnp.stack([hip, knee], axis=-1)
 
 
@@ -287,7 +302,8 @@ def oscillator_states(genome, duration_s, dt_s=1e-3):
     return _rollout(genome, duration_s, dt_s, 1, lambda u: u)
 
 
-def joint_targets(genome, duration_s, dt_s=1e-3, knee_swing_deg=KNEE_SWING_DEG):
+def joint_targets(genome, duration_s, dt_s=1e-3, knee_swing_deg=KNEE_SWING_DEG,
+                  knee_lift=KNEE_LIFT):
     """Open-loop CPG joint targets of one genome, one row per dt, starting phase-locked.
 
     Jit with ``static_argnames=("duration_s", "dt_s")``; vmappable over genomes.
@@ -296,7 +312,8 @@ def joint_targets(genome, duration_s, dt_s=1e-3, knee_swing_deg=KNEE_SWING_DEG):
       genome: (7,) (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw), degrees x 6 and rad/s.
       duration_s: seconds, static (a Python number).
       dt_s: Euler step, seconds, static.
-      knee_swing_deg: knee flexion at mid-swing, degrees (may be traced).
+      knee_swing_deg: knee flexion at mid-swing, degrees (may be traced), if knee_lift "fixed".
+      knee_lift: "fixed" or "amplitude" (static); see KNEE_LIFT.
 
     Returns:
       (n, 4, 2) joint angles in degrees, Sony signs, n = round(duration_s / dt_s), row i at
@@ -305,12 +322,14 @@ def joint_targets(genome, duration_s, dt_s=1e-3, knee_swing_deg=KNEE_SWING_DEG):
     """
     genome = _as_genome(genome)
     return _rollout(
-        genome, duration_s, dt_s, 1, lambda u: states_to_targets(u, genome, knee_swing_deg)
+        genome, duration_s, dt_s, 1,
+        lambda u: states_to_targets(u, genome, knee_swing_deg, knee_lift)
     )
 
 
-@functools.partial(jax.jit, static_argnames=("duration_s", "dt_s", "stride"))
-def batch_joint_targets(genomes, duration_s, dt_s=1e-3, stride=1, knee_swing_deg=KNEE_SWING_DEG):
+@functools.partial(jax.jit, static_argnames=("duration_s", "dt_s", "stride", "knee_lift"))
+def batch_joint_targets(genomes, duration_s, dt_s=1e-3, stride=1, knee_swing_deg=KNEE_SWING_DEG,
+                        knee_lift=KNEE_LIFT):
     """Joint targets of a batch of genomes, every ``stride``-th row of the dt_s trajectory.
 
     The CPG runs at dt_s; only the kept rows are stored (an outer scan over output rows with
@@ -322,7 +341,8 @@ def batch_joint_targets(genomes, duration_s, dt_s=1e-3, stride=1, knee_swing_deg
       duration_s: seconds, static.
       dt_s: CPG Euler step, seconds, static.
       stride: keep every stride-th row, static positive int.
-      knee_swing_deg: knee flexion at mid-swing, degrees.
+      knee_swing_deg: knee flexion at mid-swing, degrees, if knee_lift is "fixed".
+      knee_lift: "fixed" or "amplitude", static; see KNEE_LIFT.
 
     Returns:
       (N, ceil(n / stride), 4, 2) degrees, Sony signs, n = round(duration_s / dt_s); equals
@@ -340,7 +360,7 @@ def batch_joint_targets(genomes, duration_s, dt_s=1e-3, stride=1, knee_swing_deg
             duration_s,
             dt_s,
             stride,
-            lambda u: states_to_targets(u, genome, knee_swing_deg),
+            lambda u: states_to_targets(u, genome, knee_swing_deg, knee_lift),
         )
 
     return jax.vmap(one)(genomes)

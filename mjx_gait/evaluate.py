@@ -14,6 +14,7 @@ Command line, for one genome (A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw in degrees and 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import json
 import sys
@@ -23,8 +24,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from mjx_gait import cpg, model, objectives, physics
 from mjx_gait import genome as genome_lib
-from mjx_gait import model, objectives, physics
 
 
 class EvalResult(NamedTuple):
@@ -34,9 +35,29 @@ class EvalResult(NamedTuple):
     details: objectives.Objectives
 
 
+@dataclasses.dataclass(frozen=True)
+class EvalOptions:
+    """How a genome becomes a gait and how the gait is measured (the model is `options`).
+
+    Attributes:
+      measure: the WSM and accelerometer definitions (`objectives.MeasureOptions`).
+      knee_lift: knee flexion in swing, "amplitude" (A / 2) or "fixed" (`cpg.KNEE_LIFT`).
+      knee_swing_deg: the flexion at mid-swing (degrees) when knee_lift is "fixed".
+    """
+
+    measure: objectives.MeasureOptions = objectives.MeasureOptions()
+    knee_lift: str = cpg.KNEE_LIFT
+    knee_swing_deg: float = cpg.KNEE_SWING_DEG
+
+    def __post_init__(self):
+        if self.knee_lift not in cpg.KNEE_LIFTS:
+            raise ValueError(f"knee_lift: must be one of {cpg.KNEE_LIFTS}, got {self.knee_lift!r}")
+
+
 def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
                      options: model.PhysicsOptions | None = None,
-                     unroll: int = 1) -> tuple[Callable, tuple]:
+                     unroll: int = 1,
+                     eval_options: EvalOptions = EvalOptions()) -> tuple[Callable, tuple]:
     """A pure, traceable `fn(params, genomes (N, 7)) -> EvalResult`, and its `params`.
 
     `params` (for MJX: the model and initial state) is passed as an argument rather than closed
@@ -44,7 +65,8 @@ def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
     closes over static settings only; use it inside a larger jitted function (the GA's
     generation step) or jit it. With the `mujoco` backend the physics runs on the host through
     `jax.pure_callback`, so `fn` is still jittable and scannable. `unroll` is the MJX inner
-    scan's unroll factor (a GPU latency knob; results are the same).
+    scan's unroll factor (a GPU latency knob; results are the same). `eval_options`: the knee
+    rule and the objective definitions (defaults: the paper-faithful set, docs/fidelity.md).
     """
     backend = physics.resolve_backend(backend)
     options = options or model.PhysicsOptions()
@@ -63,12 +85,52 @@ def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
             return physics.rollout_callback(host, ctrl)
 
     def fn(params, genomes: jax.Array) -> EvalResult:
-        ctrl = physics.controls(genomes, timing)
+        eo = eval_options
+        ctrl = physics.controls(genomes, timing, eo.knee_swing_deg, eo.knee_lift, options.servo)
         samples = model.split_sensordata(rollout(params, ctrl), slices)
-        obj = objectives.compute(samples, timing.sample_period_s)
+        obj = objectives.compute(samples, timing.sample_period_s, eo.measure)
         return EvalResult(obj.stacked(), obj)
 
     return fn, params
+
+
+def batch_layout(num: int, devices=None) -> tuple[jax.sharding.NamedSharding | None, int]:
+    """How a flat batch of `num` gaits is laid out over `devices` (default: all).
+
+    Returns (sharding, padded size): the batch axis is split over a 1-D mesh named "batch";
+    a batch not divisible by the device count is padded up to the next multiple (the padding
+    rows are copies of the first genome, evaluated and then dropped, so they are never
+    selected). One device: (None, num), nothing changes.
+    """
+    devices = jax.devices() if devices is None else devices
+    if len(devices) == 1:
+        return None, num
+    mesh = jax.sharding.Mesh(np.asarray(devices), ("batch",))
+    padded = -(-num // len(devices)) * len(devices)
+    return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("batch")), padded
+
+
+def evaluate_batch(evaluate_fn: Callable, params, genomes: jax.Array,
+                   shard: bool = True) -> EvalResult:
+    """`evaluate_fn(params, genomes)` on an (N, 7) batch, split over every device when `shard`.
+
+    Traceable (use it inside the generation step). Each device runs the one-device program on
+    its slice (`jax.shard_map`; the model `params` replicated), so the compiled program is the
+    same as on one device, only narrower; the result is gathered back to (N, ...).
+    """
+    num = genomes.shape[0]
+    sharding, padded = batch_layout(num) if shard else (None, num)
+    if sharding is None:
+        return evaluate_fn(params, genomes)
+    if padded > num:
+        genomes = jnp.concatenate(
+            [genomes, jnp.broadcast_to(genomes[:1], (padded - num,) + genomes.shape[1:])])
+    spec = jax.sharding.PartitionSpec
+    # check_vma off: MJX's internal scans mix replicated (model) and per-device values
+    per_device = jax.shard_map(evaluate_fn, mesh=sharding.mesh,
+                               in_specs=(spec(), spec("batch")), out_specs=spec("batch"),
+                               check_vma=False)
+    return jax.tree.map(lambda a: a[:num], per_device(params, genomes))
 
 
 def make_timing(seconds: float = 12.0, options: model.PhysicsOptions | None = None,
@@ -87,14 +149,17 @@ class Evaluator:
       backend: 'auto' (MJX on GPU, MuJoCo C on CPU), 'mjx' or 'mujoco'.
       options: physics overrides (timestep, solver iterations).
       unroll: MJX inner-scan unroll (GPU latency knob; same results).
+      eval_options: knee rule and objective definitions (`EvalOptions`).
       **timing: other `physics.Timing` fields (sample_s, ramp_s, hold_s).
     """
 
     def __init__(self, seconds: float = 12.0, backend: str = "auto",
-                 options: model.PhysicsOptions | None = None, unroll: int = 1, **timing):
+                 options: model.PhysicsOptions | None = None, unroll: int = 1,
+                 eval_options: EvalOptions = EvalOptions(), **timing):
         self.backend = physics.resolve_backend(backend)
         self.timing = make_timing(seconds, options, **timing)
-        fn, self._params = make_evaluate_fn(self.timing, self.backend, options, unroll)
+        fn, self._params = make_evaluate_fn(self.timing, self.backend, options, unroll,
+                                            eval_options)
         self._fn = jax.jit(fn)
 
     def __call__(self, genomes) -> EvalResult:
@@ -109,18 +174,21 @@ class Evaluator:
 
 
 @functools.lru_cache(maxsize=4)
-def _cached_evaluator(seconds: float, backend: str, options: model.PhysicsOptions) -> Evaluator:
-    return Evaluator(seconds, backend, options)
+def _cached_evaluator(seconds: float, backend: str, options: model.PhysicsOptions,
+                      eval_options: EvalOptions) -> Evaluator:
+    return Evaluator(seconds, backend, options, eval_options=eval_options)
 
 
 def evaluate(genomes, seconds: float = 12.0, backend: str = "auto",
-             options: model.PhysicsOptions | None = None) -> EvalResult:
+             options: model.PhysicsOptions | None = None,
+             eval_options: EvalOptions = EvalOptions()) -> EvalResult:
     """Scores a batch of genomes: (N, 7) -> EvalResult(objectives (N, 3), details).
 
     Compiles once per (N, seconds, backend, options); later calls with the same shapes reuse it.
     """
     backend = physics.resolve_backend(backend)
-    return _cached_evaluator(float(seconds), backend, options or model.PhysicsOptions())(genomes)
+    return _cached_evaluator(float(seconds), backend, options or model.PhysicsOptions(),
+                             eval_options)(genomes)
 
 
 def _main(argv=None) -> int:

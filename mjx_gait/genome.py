@@ -7,7 +7,7 @@ Locomotion using a Genetic Algorithm". A genome is the 7-vector
 
 hip amplitude fore/hind (degrees), knee stance value fore/hind (degrees), hip offset
 fore/hind (degrees) and the shared swing frequency (rad/s). Offsets and knee values are in
-Sony's joint signs (DESIGN §2). Every array function here takes ``(..., 7)`` arrays, is pure
+Sony's joint signs (docs/design.md#sign-convention). Every array function here takes ``(..., 7)`` arrays, is pure
 ``jax.numpy`` and works under ``jax.jit`` and ``jax.vmap``.
 
 Eq. 3 boxes the amplitudes, offsets and frequency. Eq. 4 couples the genes (A >= 0, so each

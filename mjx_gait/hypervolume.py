@@ -18,17 +18,18 @@ import numpy as np
 
 from mjx_gait import normalize
 
-HV_REFERENCE = np.array([2.0, 0.0, 0.0], dtype=np.float64)
-"""Reference point (3,) on m: 2 g of vibration, 0 mm/s, 0 mm. Every upright gait that moves
-forward (f_v > 0), keeps its COM inside the support polygon on average (f_wsm > 0) and
-vibrates less than 2 g (all measured upright gaits: 0.3-1.2 g) improves on it and adds volume;
-a gait that stands still or walks backward adds nothing."""
+HV_REFERENCE = np.array([2.0, 0.0, 100.0], dtype=np.float64)
+"""Reference point (3,) on m: 2 g of vibration, 0 mm/s, a WSM of -100 mm. The paper's WSM
+(over the paws in contact) is negative whenever the COM leaves the support polygon, as on every
+fast gait (-20 to -60 mm on this model), so the reference sits below them: every upright gait
+that moves forward, vibrates less than 2 g and keeps its COM within 10 cm of its support adds
+volume; a gait that stands still or walks backward adds nothing."""
 
 HV_IDEAL = np.asarray(normalize.DEFAULT_IDEAL, np.float64)
 """(0 g, -150 mm/s, -65 mm): the paper's reference F, the ideal corner of the HV box."""
 
 HV_BOX = float(np.prod(HV_REFERENCE - HV_IDEAL))
-"""Volume of the box from :data:`HV_IDEAL` to :data:`HV_REFERENCE`: 2 x 150 x 65 = 19500
+"""Volume of the box from :data:`HV_IDEAL` to :data:`HV_REFERENCE`: 2 x 150 x 165 = 49500
 g·mm/s·mm. ``hypervolume / HV_BOX`` is a share in [0, 1] for sets inside that box (a gait
 faster than 150 mm/s or wider than 65 mm leaves the box, so the share can pass 1)."""
 

@@ -10,12 +10,28 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import importlib.resources
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-XML_PATH = Path(__file__).resolve().parent.parent / "assets" / "ers7.xml"
+
+
+def _xml_path() -> Path:
+    """`assets/ers7.xml`, shipped in the package as `mjx_gait.assets` (pyproject maps the
+    top-level folder there); a source checkout on `PYTHONPATH` without an install reads it
+    from the folder beside the package."""
+    try:
+        res = importlib.resources.files("mjx_gait.assets") / "ers7.xml"
+        if res.is_file():
+            return Path(str(res))
+    except ModuleNotFoundError:
+        pass
+    return Path(__file__).resolve().parent.parent / "assets" / "ers7.xml"
+
+
+XML_PATH = _xml_path()
 
 LEGS = ("LF", "RF", "LH", "RH")
 JOINTS = ("J1", "J3")  # hip pitch, knee
@@ -24,7 +40,7 @@ ACTUATORS = tuple(f"{leg}_{joint}" for leg in LEGS for joint in JOINTS)
 PAW_GEOMS = tuple(f"{leg}_paw" for leg in LEGS)
 PAW_RADIUS_M = 0.015
 
-#: Nominal standing pose (degrees): hips straight, knees bent 30 deg (ers7-facts: ~0.143 m).
+#: Nominal standing pose (degrees): hips straight, knees bent 30 deg (docs/design.md#the-robot-model: ~0.143 m).
 STAND_HIP_DEG = 0.0
 STAND_KNEE_DEG = 30.0
 
@@ -36,6 +52,7 @@ SENSOR_FIELDS = {
     "torso_quat": ("torso_quat",),  # (4,) w, x, y, z
     "paw_pos": tuple(f"{leg}_paw_pos" for leg in LEGS),  # (4, 3) m, paw sphere centres
     "touch": tuple(f"{leg}_touch" for leg in LEGS),  # (4,) N, normal force on each paw
+    "imu_vel": ("imu_vel",),  # (3,) m/s, the accelerometer point's velocity, world frame
 }
 FIELD_SHAPES = {
     "accelerometer": (3,),
@@ -44,22 +61,62 @@ FIELD_SHAPES = {
     "torso_quat": (4,),
     "paw_pos": (4, 3),
     "touch": (4,),
+    "imu_vel": (3,),
 }
+
+
+PAWS = ("sphere", "webots")
+SERVOS = ("position", "webots")
+CONTACTS = ("mujoco", "webots")
+
+#: Webots' position control of the ERS-7 leg motors (AiboErs7.proto, WbMotor): each step the
+#: motor is driven at v = P (target - q), clipped to maxVelocity, by a joint motor with force
+#: limit maxTorque. P is Webots' default controlPID (the proto sets none).
+WEBOTS_SERVO_P = 10.0  # 1/s
+WEBOTS_MAX_VELOCITY = {"J1": 2.8143, "J3": 2.8361}  # rad/s
+WEBOTS_MAX_TORQUE = 5.4542  # N m
+#: The stiff tracker that stands in for ODE's velocity motor (which meets v exactly while the
+#: torque stays under the cap): a position servo on the rate-limited reference.
+WEBOTS_TRACK_KP = 100.0  # N m / rad
+WEBOTS_TRACK_KV = 2.0  # N m s / rad
+#: Webots' default contact (ContactProperties softCFM 0.001, softERP 0.2) at the default
+#: basicTimeStep of 32 ms, as the spring-damper ODE makes of it: k = ERP / (CFM dt),
+#: c = (1 - ERP) / CFM; MuJoCo takes it directly as solref = (-k, -c).
+WEBOTS_CONTACT_SOLREF = (-0.2 / (1e-3 * 0.032), -0.8 / 1e-3)  # (-6250 N/m, -800 N s/m)
 
 
 @dataclasses.dataclass(frozen=True)
 class PhysicsOptions:
-    """Model options that the timestep study and the backends may override.
+    """Model options that the timestep study, the backends and the fidelity study override.
+
+    The defaults are the paper-faithful robot (docs/fidelity.md): the Webots proto's paw and
+    shin collision shapes and its rate-limited servos on the XML's model.
 
     Attributes:
       timestep_s: physics step (s); None keeps the XML's value.
       iterations: constraint-solver iterations; None keeps the XML's value.
       ls_iterations: line-search iterations; None keeps the XML's value.
+      paw: "sphere" (the XML's r 0.015 sphere, which is the Webots proto's paw TouchSensor) or
+        "webots" (plus the proto's other shin bounding objects: an r 0.017 sphere, the fore
+        claws and the lower-shin boxes, which touch the floor only when the shin tilts).
+      servo: "position" (the XML's kp 8 N m/rad, kv 0.15, +-3 N m servos) or "webots" (Webots'
+        rate-limited P control: `physics.controls` turns each target into the reference
+        q' = clip(P (target - q), +-maxVelocity), tracked by a stiff servo capped at maxTorque).
+      contact: "mujoco" (the XML's default solref/solimp) or "webots" (Webots' default soft
+        contact as a spring-damper, WEBOTS_CONTACT_SOLREF).
     """
 
     timestep_s: float | None = None
     iterations: int | None = None
     ls_iterations: int | None = None
+    paw: str = "webots"
+    servo: str = "webots"
+    contact: str = "mujoco"
+
+    def __post_init__(self):
+        for name, allowed in (("paw", PAWS), ("servo", SERVOS), ("contact", CONTACTS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name}: must be one of {allowed}, got {getattr(self, name)!r}")
 
 
 def load(options: PhysicsOptions = PhysicsOptions()) -> mujoco.MjModel:
@@ -73,9 +130,70 @@ def load(options: PhysicsOptions = PhysicsOptions()) -> mujoco.MjModel:
     return _load_cached(options)
 
 
+def _variant_spec(options: PhysicsOptions) -> mujoco.MjSpec:
+    """The XML as an MjSpec with the options' paw, servo and contact variants applied."""
+    spec = mujoco.MjSpec.from_file(str(XML_PATH))
+    if options.paw == "webots":
+        _webots_paws(spec)
+    if options.servo == "webots":
+        for name in ACTUATORS:
+            a = spec.actuator(name)
+            a.gainprm[0] = WEBOTS_TRACK_KP
+            a.biasprm[1], a.biasprm[2] = -WEBOTS_TRACK_KP, -WEBOTS_TRACK_KV
+            a.forcerange = [-WEBOTS_MAX_TORQUE, WEBOTS_MAX_TORQUE]
+    if options.contact == "webots":
+        for g in spec.geoms:
+            if g.conaffinity or g.contype:
+                g.solref = list(WEBOTS_CONTACT_SOLREF)
+    return spec
+
+
+#: The Webots proto's shin bounding objects (AiboErs7.proto), in the shin frame of this model
+#: (origin at the knee axis, x forward, z up at J3 = 0; the proto's own shin frame is the same
+#: one with its axes permuted): (type, size, pos, pitch about y in rad). The boxes are the lower
+#: shin, not flat feet: their lowest corner stays 0.8-1.2 cm above the sphere's bottom with
+#: the shin upright, so the sphere carries the robot and a box touches only at large tilts.
+WEBOTS_SHIN = {
+    "fore": (("sphere", (0.017,), (-0.0019, 0.0, -0.0600), 0.0),
+             ("cylinder", (0.009, 0.0075), (0.0090, 0.0, -0.0660), None),  # claws, axis y
+             ("box", (0.0175, 0.0185, 0.023), (-0.0040, 0.0, -0.0400), -0.2264)),
+    "hind": (("sphere", (0.017,), (0.012972, 0.0, -0.06453), 0.0),
+             ("box", (0.0175, 0.0185, 0.040), (0.0045885, 0.0, -0.0290), -0.057204)),
+}
+
+
+def _webots_paws(spec: mujoco.MjSpec) -> None:
+    """Adds the Webots proto's shin/paw collision shapes beside each paw sphere.
+
+    The XML's paw sphere (r 0.015 at the paw) is the proto's TouchSensor, a solid that collides
+    like the others and reaches 1-4 mm lower than the proto's r 0.017 paw sphere, so it stays:
+    it carries the robot on flat ground, the added shapes touch only when the shin tilts."""
+    types = {"sphere": mujoco.mjtGeom.mjGEOM_SPHERE, "box": mujoco.mjtGeom.mjGEOM_BOX,
+             "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}
+    for leg in LEGS:
+        paw = spec.geom(f"{leg}_paw")
+        shin = spec.body(f"{leg}_shin")
+        for kind, size, pos, pitch in WEBOTS_SHIN["fore" if "F" in leg else "hind"]:
+            g = shin.add_geom()
+            g.name = f"{leg}_paw_{kind}"
+            g.contype, g.conaffinity, g.group = paw.contype, paw.conaffinity, paw.group
+            g.density, g.condim, g.friction = 0.0, paw.condim, paw.friction
+            g.rgba = paw.rgba
+            g.type = types[kind]
+            g.size = list(size) + [0.0] * (3 - len(size))
+            g.pos = list(pos)
+            if pitch is None:  # cylinder axis along the shin's y
+                g.quat = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]
+            else:
+                g.quat = [np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0]
+
+
 @functools.lru_cache(maxsize=16)
 def _load_cached(options: PhysicsOptions) -> mujoco.MjModel:
-    m = mujoco.MjModel.from_xml_path(str(XML_PATH))
+    if (options.paw, options.servo, options.contact) == ("sphere", "position", "mujoco"):
+        m = mujoco.MjModel.from_xml_path(str(XML_PATH))
+    else:
+        m = _variant_spec(options).compile()
     if options.timestep_s is not None:
         m.opt.timestep = options.timestep_s
     if options.iterations is not None:
@@ -147,7 +265,7 @@ def initial_qpos(m: mujoco.MjModel, pose_deg: np.ndarray | None = None) -> np.nd
         qpos[3:7] = [np.cos(pitch_rad / 2), 0.0, np.sin(pitch_rad / 2), 0.0]
         d.qpos[:] = qpos
         mujoco.mj_kinematics(m, d)
-        return d.geom_xpos[paws, 2] - PAW_RADIUS_M
+        return d.geom_xpos[paws, 2] - m.geom_size[paws, 0]  # the paw spheres' bottoms
 
     # Pitch (about +y: positive lowers the nose) so fore and hind paws are level.
     pitch = 0.0

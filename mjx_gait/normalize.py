@@ -31,10 +31,11 @@ DEFAULT_IDEAL = np.asarray(scalarize.PAPER_REFERENCE, np.float32).copy()
 a standing gait ~51 mm); short evaluations can pass 150 mm/s (up to ~175 mm/s at 4 s), which
 only makes the scaled velocity negative: g stays monotone."""
 
-DEFAULT_NADIR = np.array([1.5, 0.0, 0.0], dtype=np.float32)
-"""z_nad (3,) on m: (1.5 g, 0 mm/s, 0 mm): vibration of 1.5 g (above the worst upright gaits
-measured, ~1.2 g), a gait that does not move forward, a COM on the edge of the support
-polygon. So the three objectives span 1.5 g, 150 mm/s and 65 mm."""
+DEFAULT_NADIR = np.array([1.5, 0.0, 100.0], dtype=np.float32)
+"""z_nad (3,) on m: (1.5 g, 0 mm/s, -100 mm of WSM): vibration of 1.5 g (above the worst upright
+gaits measured, ~1.2 g), a gait that does not move forward, a COM 10 cm outside its support
+polygon (the paper's WSM over the paws in contact is negative on fast gaits, -20 to -60 mm on
+this model). So the three objectives span 1.5 g, 150 mm/s and 165 mm."""
 
 MIN_SPAN = np.array([1e-2, 1.0, 1.0], dtype=np.float32)
 """Smallest ``nadir - ideal`` that :func:`estimate_ideal_nadir` returns, (g, mm/s, mm)."""

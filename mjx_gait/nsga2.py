@@ -44,6 +44,7 @@ import jax
 import jax.numpy as jnp
 
 from mjx_gait import ga, genome
+from mjx_gait.evaluate import evaluate_batch
 from mjx_gait.genome import LOWER, UPPER
 from mjx_gait.scalarize import minimised  # (f_a, -f_v, -f_wsm)
 
@@ -370,7 +371,7 @@ def init_carry(key, seeds, population=DEFAULT_POPULATION, lower=LOWER, upper=UPP
 
 
 def make_nsga2_step(evaluate_fn, params=DEFAULT_PARAMS, lower=LOWER, upper=UPPER,
-                    repair_fn=genome.repair, layout: Callable | None = None):
+                    repair_fn=genome.repair, shard: bool = False):
     """`step(eval_params, carry, key) -> (carry, metrics)`, pure and jittable.
 
     The calling convention of :func:`mjx_gait.run.make_generation_step`: ``carry`` is an
@@ -384,9 +385,8 @@ def make_nsga2_step(evaluate_fn, params=DEFAULT_PARAMS, lower=LOWER, upper=UPPER
       lower: lower bounds, shape (7,).
       upper: upper bounds, shape (7,).
       repair_fn: repair of box-feasible genomes.
-      layout: optional ``layout(num) -> (sharding | None, padded)`` for the flat physics batch,
-        e.g. :func:`mjx_gait.run.batch_layout` (padding rows are copies of the first genome,
-        dropped after the evaluation). None: one unsharded batch.
+      shard: split the flat physics batch over every device
+        (:func:`mjx_gait.evaluate.evaluate_batch`); False: one batch on one device.
 
     Returns:
       ``step``. Its ``metrics`` (arrays, leading axis S):
@@ -401,17 +401,10 @@ def make_nsga2_step(evaluate_fn, params=DEFAULT_PARAMS, lower=LOWER, upper=UPPER
         keys = jax.random.split(key, num_s)
         children = jax.vmap(lambda k, s: ask(k, s, params, lower, upper, repair_fn))(
             keys, carry)  # (S, P, 7)
-        flat = children.reshape(num_s * num_p, -1)
-        num = flat.shape[0]
-        sharding, padded = layout(num) if layout is not None else (None, num)
-        if padded > num:
-            flat = jnp.concatenate(
-                [flat, jnp.broadcast_to(flat[:1], (padded - num, flat.shape[1]))])
-        if sharding is not None:
-            flat = jax.lax.with_sharding_constraint(flat, sharding)
-        res = evaluate_fn(eval_params, flat)
-        obj = res.objectives[:num].reshape(num_s, num_p, -1)
-        fallen = res.details.fallen[:num].reshape(num_s, num_p)
+        res = evaluate_batch(evaluate_fn, eval_params, children.reshape(num_s * num_p, -1),
+                             shard)
+        obj = res.objectives.reshape(num_s, num_p, -1)
+        fallen = res.details.fallen.reshape(num_s, num_p)
         new = jax.vmap(tell)(carry, children, obj, fallen)
         upright_first = (new.rank == 0) & ~new.fallen & jnp.all(jnp.isfinite(new.objectives), -1)
         metrics = {

@@ -10,6 +10,7 @@ All functions are pure JAX and work on any leading batch shape.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import NamedTuple
 
 import jax
@@ -26,13 +27,40 @@ FALL_TILT_DEG = 45.0
 #: A paw with at least this normal force (N) counts as in contact.
 CONTACT_FORCE_N = 0.05
 
+WSM_DEFINITIONS = ("contact", "hull")
+ACCELEROMETERS = ("webots", "instant")
+
+
+@dataclasses.dataclass(frozen=True)
+class MeasureOptions:
+    """How two objectives are measured (docs/fidelity.md gives the sources and the effect).
+
+    Attributes:
+      wsm: "contact" (the paper's words: the polygon of the paws in contact at each sample;
+        with fewer than 3 paws down, minus the distance to their segment / point) or "hull"
+        (the hull of all 4 paws, touching or not).
+      accelerometer: "webots" (what the paper's simulator returns: -g + (v_now - v_prev) /
+        sample period at the sensor point, world frame, rotated into the sensor frame: the mean
+        acceleration over each 30 ms) or "instant" (MuJoCo's instantaneous accelerometer).
+    """
+
+    wsm: str = "contact"
+    accelerometer: str = "webots"
+
+    def __post_init__(self):
+        if self.wsm not in WSM_DEFINITIONS:
+            raise ValueError(f"wsm: must be one of {WSM_DEFINITIONS}, got {self.wsm!r}")
+        if self.accelerometer not in ACCELEROMETERS:
+            raise ValueError(
+                f"accelerometer: must be one of {ACCELEROMETERS}, got {self.accelerometer!r}")
+
 
 class Objectives(NamedTuple):
     """Per-evaluation results; every field has the batch shape (...)."""
 
     vibration: jax.Array  # g: std(a_x) + std(a_y) + std(a_z) over the samples
     velocity: jax.Array  # mm/s: forward COM displacement / duration
-    wsm: jax.Array  # mm: time mean of the signed COM-to-hull distance
+    wsm: jax.Array  # mm: time mean of the signed margin (MeasureOptions.wsm picks which)
     wsm_min: jax.Array  # mm: its minimum over the samples
     fallen: jax.Array  # bool: torso too low or too tilted at any sample
     max_tilt_deg: jax.Array  # degrees: largest torso tilt from upright
@@ -40,6 +68,14 @@ class Objectives(NamedTuple):
     lateral_mm: jax.Array  # mm: sideways COM drift (left positive) over the run
     stance_slip: jax.Array  # mm/s: mean horizontal paw speed while a paw is in contact
     contact_fraction: jax.Array  # (..., 4): share of samples each paw is in contact
+    # Both definitions of each objective, whichever one `wsm`/`vibration` carry (diagnostics):
+    wsm_contact: jax.Array  # mm: time mean margin to the hull of the paws in contact
+    wsm_hull: jax.Array  # mm: time mean margin to the hull of all 4 paws
+    vibration_webots: jax.Array  # g: from Webots' mean acceleration over each sample period
+    vibration_instant: jax.Array  # g: from MuJoCo's instantaneous accelerometer
+    support_share: jax.Array  # (..., 4): share of samples with 4, 3, 2, <= 1 paws in contact
+    roll_range_deg: jax.Array  # degrees: max - min torso roll over the samples
+    pitch_range_deg: jax.Array  # degrees: max - min torso pitch over the samples
 
     def stacked(self) -> jax.Array:
         """(..., 3) array (vibration, velocity, wsm), the order of OBJECTIVES."""
@@ -102,6 +138,53 @@ def stability_margin(feet_xy: jax.Array, com_xy: jax.Array) -> jax.Array:
     return jnp.where(inside, dist, -dist)
 
 
+def support_margin(feet_xy: jax.Array, com_xy: jax.Array, contact: jax.Array) -> jax.Array:
+    """Signed distance from the COM projection to the support polygon of the paws in contact.
+
+    The support polygon is the convex hull of the paws with `contact` true: inside it the
+    margin is the distance to its nearest edge (positive); outside it, or with fewer than 3
+    paws down (a segment or a point), minus the distance to the hull. No paw down: minus the
+    distance to the nearest paw. With all 4 in contact this equals `stability_margin`.
+
+    Args:
+      feet_xy: (..., 4, 2) paw positions on the ground plane.
+      com_xy: (..., 2) COM ground projection, same unit.
+      contact: (..., 4) bool, the paws in contact.
+
+    Returns:
+      (...) signed margin, same unit as the inputs.
+    """
+    feet_xy = jnp.asarray(feet_xy)
+    com_xy = jnp.asarray(com_xy)
+    contact = jnp.asarray(contact, bool)
+    scale = jnp.max(jnp.abs(feet_xy), axis=(-2, -1)) + 1.0
+    eps = 1e-9 * scale * scale
+    inf = jnp.inf
+    edge_d, any_d = [], []
+    for (i, j), (k, m) in zip(_PAIRS, _OTHERS):
+        a, b = feet_xy[..., i, :], feet_xy[..., j, :]
+        ck = _cross(a, b, feet_xy[..., k, :])
+        cm = _cross(a, b, feet_xy[..., m, :])
+        # an edge of the contact hull: the other paws in contact lie on one side of its line
+        opposite = (ck * cm < -eps) & (jnp.abs(ck) > eps) & (jnp.abs(cm) > eps)
+        pair = contact[..., i] & contact[..., j]
+        is_edge = pair & ~(opposite & contact[..., k] & contact[..., m])
+        d = _segment_distance(com_xy, a, b)
+        edge_d.append(jnp.where(is_edge, d, inf))
+        any_d.append(jnp.where(pair, d, inf))
+    point_d = jnp.linalg.norm(feet_xy - com_xy[..., None, :], axis=-1)  # (..., 4)
+    outside = jnp.minimum(jnp.min(jnp.stack(any_d, -1), -1),
+                          jnp.min(jnp.where(contact, point_d, inf), -1))
+    outside = jnp.where(jnp.any(contact, -1), outside, jnp.min(point_d, -1))
+    inside = jnp.zeros(outside.shape, bool)
+    for i, j, k in _TRIANGLES:
+        a, b, c = feet_xy[..., i, :], feet_xy[..., j, :], feet_xy[..., k, :]
+        c1, c2, c3 = _cross(a, b, com_xy), _cross(b, c, com_xy), _cross(c, a, com_xy)
+        tri = contact[..., i] & contact[..., j] & contact[..., k]
+        inside |= tri & (((c1 >= 0) & (c2 >= 0) & (c3 >= 0)) | ((c1 <= 0) & (c2 <= 0) & (c3 <= 0)))
+    return jnp.where(inside, jnp.min(jnp.stack(edge_d, -1), -1), -outside)
+
+
 def _rotate_to_world(quat, v):
     """Rotates body-frame vectors v (..., 3) by unit quaternions (..., 4) (w, x, y, z)."""
     w, xyz = quat[..., :1], quat[..., 1:]
@@ -109,14 +192,55 @@ def _rotate_to_world(quat, v):
     return v + w * t + jnp.cross(xyz, t)
 
 
-def compute(samples: dict, sample_period_s: float) -> Objectives:
+def _rotate_to_body(quat, v):
+    """The inverse of `_rotate_to_world`: world vectors v (..., 3) into the body frame."""
+    conj = jnp.concatenate([quat[..., :1], -quat[..., 1:]], -1)
+    return _rotate_to_world(conj, v)
+
+
+def _vibration(acc) -> jax.Array:
+    """std(a_x) + std(a_y) + std(a_z) over the samples (axis -2), in g."""
+    return jnp.sum(jnp.std(acc, axis=-2), axis=-1) / G
+
+
+def webots_accelerometer(vel_world, quat, sample_period_s: float) -> jax.Array:
+    """What Webots' accelerometer returns at each sample after the first.
+
+    `WbAccelerometer::computeValue`: -gravity + (v_now - v_prev) / elapsed, with v the sensor
+    point's world-frame velocity and elapsed the sampling period, then rotated into the
+    sensor frame: the mean acceleration over the period (plus 1 g up), not an instantaneous one.
+
+    Args:
+      vel_world: (..., K + 1, 3) sensor-point velocity (m/s), world frame.
+      quat: (..., K + 1, 4) sensor-frame orientation (w, x, y, z).
+      sample_period_s: time between samples (s).
+
+    Returns:
+      (..., K, 3) m/s^2 in the sensor frame.
+    """
+    acc = jnp.diff(vel_world, axis=-2) / sample_period_s
+    acc = acc + jnp.array([0.0, 0.0, G], acc.dtype)
+    return _rotate_to_body(quat[..., 1:, :], acc)
+
+
+def _roll_pitch_deg(quat):
+    w, x, y, z = (quat[..., i] for i in range(4))
+    roll = jnp.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = jnp.arcsin(jnp.clip(2 * (w * y - z * x), -1.0, 1.0))
+    return jnp.degrees(roll), jnp.degrees(pitch)
+
+
+def compute(samples: dict, sample_period_s: float,
+            options: MeasureOptions = MeasureOptions()) -> Objectives:
     """Objectives from rollout samples.
 
     Args:
       samples: fields of `model.FIELD_SHAPES` with shape (..., K + 1, *field_shape): the state at
         the start of the gait (sample 0) and every `sample_period_s` after it. Positions in m,
-        accelerometer in m/s^2 (torso frame), touch in N.
+        accelerometer in m/s^2 (torso frame), IMU velocity in m/s (world frame), touch in N.
       sample_period_s: time between samples (s), nominally 0.030.
+      options: which WSM and accelerometer definitions `wsm` and `vibration` carry (both are
+        always computed: the other one is in `wsm_hull` / `wsm_contact`, `vibration_*`).
 
     Returns:
       Objectives with batch shape (...).
@@ -129,7 +253,9 @@ def compute(samples: dict, sample_period_s: float) -> Objectives:
     height = samples["torso_pos"][..., 2]
     duration_s = (acc.shape[-2] - 1) * sample_period_s
 
-    vibration = jnp.sum(jnp.std(acc, axis=-2), axis=-1) / G
+    vib_instant = _vibration(acc)
+    # the IMU site has the torso's orientation (no rotation of its own in the model)
+    vib_webots = _vibration(webots_accelerometer(samples["imu_vel"], quat, sample_period_s))
 
     # Forward = the torso's +x at the start of the gait, projected on the ground.
     ex = jnp.broadcast_to(jnp.array([1.0, 0.0, 0.0], quat.dtype), quat.shape[:-2] + (3,))
@@ -140,19 +266,26 @@ def compute(samples: dict, sample_period_s: float) -> Objectives:
     velocity = 1e3 * jnp.sum(disp * heading, -1) / duration_s
     lateral = 1e3 * jnp.sum(disp * left, -1)
 
-    margin = 1e3 * stability_margin(paws[..., :2], com[..., :2])
+    contact = touch > CONTACT_FORCE_N
+    hull = 1e3 * stability_margin(paws[..., :2], com[..., :2])
+    support = 1e3 * support_margin(paws[..., :2], com[..., :2], contact)
+    margin = support if options.wsm == "contact" else hull
+
     ez = jnp.broadcast_to(jnp.array([0.0, 0.0, 1.0], quat.dtype), quat.shape[:-1] + (3,))
     up_z = _rotate_to_world(quat, ez)[..., 2]
     tilt_deg = jnp.degrees(jnp.arccos(jnp.clip(up_z, -1.0, 1.0)))
     fallen = jnp.any(height < FALL_HEIGHT_M, -1) | jnp.any(tilt_deg > FALL_TILT_DEG, -1)
+    roll, pitch = _roll_pitch_deg(quat)
 
-    contact = touch > CONTACT_FORCE_N
     both = contact[..., 1:, :] & contact[..., :-1, :]  # (..., K, 4): in contact across a period
     paw_speed = 1e3 * jnp.linalg.norm(jnp.diff(paws[..., :2], axis=-3), axis=-1) / sample_period_s
     slip = jnp.sum(paw_speed * both, (-2, -1)) / jnp.maximum(jnp.sum(both, (-2, -1)), 1)
+    down = jnp.sum(contact, -1)  # (..., K + 1) paws in contact
+    support_share = jnp.stack([jnp.mean(down == 4, -1), jnp.mean(down == 3, -1),
+                               jnp.mean(down == 2, -1), jnp.mean(down <= 1, -1)], -1)
 
     return Objectives(
-        vibration=vibration,
+        vibration=vib_webots if options.accelerometer == "webots" else vib_instant,
         velocity=velocity,
         wsm=jnp.mean(margin, -1),
         wsm_min=jnp.min(margin, -1),
@@ -162,4 +295,11 @@ def compute(samples: dict, sample_period_s: float) -> Objectives:
         lateral_mm=lateral,
         stance_slip=slip,
         contact_fraction=jnp.mean(contact, -2),
+        wsm_contact=jnp.mean(support, -1),
+        wsm_hull=jnp.mean(hull, -1),
+        vibration_webots=vib_webots,
+        vibration_instant=vib_instant,
+        support_share=support_share,
+        roll_range_deg=jnp.max(roll, -1) - jnp.min(roll, -1),
+        pitch_range_deg=jnp.max(pitch, -1) - jnp.min(pitch, -1),
     )

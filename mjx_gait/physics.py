@@ -36,7 +36,7 @@ with contextlib.redirect_stdout(io.StringIO()):
 
 from mjx_gait import cpg, model
 
-CPG_DT_S = 1e-3  # the CPG is integrated at 1 ms (DESIGN §2); physics steps are multiples of it
+CPG_DT_S = 1e-3  # the CPG is integrated at 1 ms (docs/design.md#the-cpg); physics steps are multiples of it
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,19 +108,25 @@ class Timing:
         return self.num_pre + self.num_gait
 
 
-def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = None) -> jax.Array:
+def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = None,
+             knee_lift: str | None = None, servo: str = "position") -> jax.Array:
     """Servo targets for every physics step of a batch of evaluations.
 
     Args:
       genomes: (N, 7) feasible genomes (degrees x6, rad/s).
       timing: step counts.
-      knee_swing_deg: knee swing flexion (degrees); None keeps cpg's default.
+      knee_swing_deg: knee swing flexion (degrees) for knee_lift "fixed"; None: cpg's default.
+      knee_lift: "amplitude" or "fixed" (see `cpg.KNEE_LIFT`); None: cpg's default.
+      servo: "position" (the targets go to the servos as they are) or "webots" (each servo
+        follows Webots' rate-limited P control of the target, `webots_reference`).
 
     Returns:
       (N, timing.num_steps, 8) joint targets in radians, in `model.ACTUATORS` order: a
       smoothstep ramp from the nominal stand to the first gait target, a hold, then the CPG.
     """
     kwargs = {} if knee_swing_deg is None else {"knee_swing_deg": knee_swing_deg}
+    if knee_lift is not None:
+        kwargs["knee_lift"] = knee_lift
     gait = cpg.batch_joint_targets(
         genomes, timing.num_gait * timing.timestep_s, CPG_DT_S, timing.cpg_stride, **kwargs
     )  # (N, num_gait, 4, 2) degrees
@@ -132,7 +138,38 @@ def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = 
     s = (s * s * (3.0 - 2.0 * s))[None, :, None]
     ramp = stand + s * (first - stand)
     hold = jnp.broadcast_to(first, (num, timing.num_pre - timing.num_ramp, 8))
-    return jnp.concatenate([ramp, hold, gait], axis=1)
+    ctrl = jnp.concatenate([ramp, hold, gait], axis=1)
+    if servo == "webots":
+        ctrl = webots_reference(ctrl, stand, timing.timestep_s)
+    elif servo != "position":
+        raise ValueError(f"servo: must be position or webots, got {servo!r}")
+    return ctrl
+
+
+def webots_reference(target: jax.Array, q0: jax.Array, dt: float) -> jax.Array:
+    """The joint path of Webots' position control, for a stiff servo to track.
+
+    Webots drives each motor at v = P (target - q), clipped to the motor's maxVelocity
+    (`model.WEBOTS_SERVO_P`, `model.WEBOTS_MAX_VELOCITY`): a first-order lag of 1 / P = 0.1 s
+    with a rate limit. Integrated here on the reference (open loop, as the CPG), step by step.
+
+    Args:
+      target: (N, T, 8) targets (rad), `model.ACTUATORS` order; q0: (8,) the start (rad).
+      dt: physics step (s).
+
+    Returns:
+      (N, T, 8) reference positions (rad), row t after step t.
+    """
+    vmax = jnp.asarray([model.WEBOTS_MAX_VELOCITY[a.split("_")[1]] for a in model.ACTUATORS],
+                       target.dtype)
+
+    def step(q, u):
+        q = q + jnp.clip(model.WEBOTS_SERVO_P * (u - q), -vmax, vmax) * dt
+        return q, q
+
+    q = jnp.broadcast_to(q0, target[:, 0].shape)
+    _, ref = jax.lax.scan(step, q, jnp.swapaxes(target, 0, 1))
+    return jnp.swapaxes(ref, 0, 1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -170,8 +207,10 @@ def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None 
     mujoco.mj_forward(m, d)
     fast = copy.deepcopy(m)
     fast.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
-    return MjxSim(mx=mjx.put_model(m), mx_fast=mjx.put_model(fast), d0=mjx.put_data(m, d),
-                  slices=model.sensor_slices(m), timing=timing)
+    dev = jax.local_devices()[0]  # this process's (jax.devices()[0] may be another host's)
+    return MjxSim(mx=mjx.put_model(m, device=dev), mx_fast=mjx.put_model(fast, device=dev),
+                  d0=mjx.put_data(m, d, device=dev), slices=model.sensor_slices(m),
+                  timing=timing)
 
 
 def rollout_one(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1) -> jax.Array:

@@ -211,27 +211,37 @@ class Trajectory:
         return model.split_sensordata(self.sensordata, model.sensor_slices(self.m))
 
 
-def physics_options(timestep_ms: float | None = None) -> model.PhysicsOptions:
-    """The run's physics overrides: a timestep in ms, or None for the model's own."""
-    return model.PhysicsOptions(timestep_s=None if timestep_ms is None else timestep_ms / 1e3)
+def run_config(timestep_ms: float | None = None,
+               cfg: config_lib.Config | None = None) -> config_lib.Config:
+    """The config a replay simulates with: a run's (its robot variant, knee rule, objective
+    definitions, timestep), else the defaults with an optional timestep in ms."""
+    if cfg is not None:
+        return cfg
+    return config_lib.apply_overrides({}, [] if timestep_ms is None
+                                      else [f"physics.timestep_ms={timestep_ms:g}"])
 
 
-def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None) -> Trajectory:
+def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
+             cfg: config_lib.Config | None = None) -> Trajectory:
     """Re-simulates one genome's evaluation with MuJoCo C, keeping every state.
 
     Args:
       genome: (7,) feasible genome (degrees x6, rad/s), order of :data:`mjx_gait.genome.GENES`.
       seconds: gait duration (s) after the 0.75 s settle (ramp + hold).
-      timestep_ms: physics step (ms); None keeps the model's (2 ms).
+      timestep_ms: physics step (ms) when no `cfg` is given; None keeps the model's (2 ms).
+      cfg: the run's config (robot variant, knee rule, objective definitions, timestep).
 
     Returns:
       The :class:`Trajectory`.
     """
+    cfg = run_config(timestep_ms, cfg)
+    options, eval_options = cfg.physics_options(), cfg.eval_options()
     x = np.asarray(genome, np.float32).reshape(1, genome_lib.NUM_GENES)
-    timing = make_timing(float(seconds), physics_options(timestep_ms))
+    timing = make_timing(float(seconds), options)
     # The same model, initial state and targets as the MuJoCo C backend of the run.
-    sim = physics.MujocoSim(timing, physics_options(timestep_ms), nthread=1)
-    ctrl = np.asarray(physics.controls(x, timing), np.float64)  # (1, num_steps, 8) rad
+    sim = physics.MujocoSim(timing, options, nthread=1)
+    ctrl = np.asarray(physics.controls(x, timing, eval_options.knee_swing_deg,
+                                       eval_options.knee_lift, options.servo), np.float64)
     data = mujoco.MjData(sim.m)
     states, sensordata = mujoco.rollout.rollout(sim.m, data, sim.state0[None], ctrl)
     mujoco.mj_setState(sim.m, data, sim.state0, _FULL)
@@ -241,7 +251,7 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None) ->
     # float32 samples, as the MuJoCo C backend hands them to the objectives.
     samples = model.split_sensordata(
         sensordata[sim.sample_index + 1].astype(np.float32), sim.slices)
-    obj = objectives.compute(samples, timing.sample_period_s)
+    obj = objectives.compute(samples, timing.sample_period_s, eval_options.measure)
     obj = objectives.Objectives(*(np.asarray(v) for v in obj))
     return Trajectory(m=sim.m, timing=timing, states=states, sensordata=sensordata,
                       objectives=obj)
@@ -609,6 +619,7 @@ class RunResult:
       genome: (7,) float32, degrees x6 and rad/s.
       seconds: the run's ``eval.seconds`` (s).
       timestep_ms: the run's ``physics.timestep_ms`` (None: the model's).
+      config: the run's config (None: a run directory without config.yaml: the defaults).
     """
 
     name: str
@@ -618,6 +629,7 @@ class RunResult:
     genome: np.ndarray
     seconds: float
     timestep_ms: float | None
+    config: config_lib.Config | None = None
 
 
 def load_results(run_dir) -> list[RunResult]:
@@ -634,7 +646,7 @@ def load_results(run_dir) -> list[RunResult]:
         raise ReplayError(f"{run_dir}: not a directory")
     if not csv_path.is_file():
         raise ReplayError(f"{run_dir}: not a finished run directory (no results.csv)")
-    seconds, timestep_ms = 12.0, None
+    seconds, timestep_ms, cfg = 12.0, None, None
     if (run_dir / "config.yaml").is_file():
         try:
             cfg = config_lib.load(run_dir / "config.yaml")
@@ -651,7 +663,7 @@ def load_results(run_dir) -> list[RunResult]:
                     objectives=np.array([float(rec[k]) for k in objectives.OBJECTIVES]),
                     fx=float(rec["fx"]),
                     genome=np.array([float(rec[g]) for g in genome_lib.GENES], np.float32),
-                    seconds=seconds, timestep_ms=timestep_ms))
+                    seconds=seconds, timestep_ms=timestep_ms, config=cfg))
             except (KeyError, TypeError, ValueError) as e:
                 raise ReplayError(f"{csv_path}: malformed row {rec.get('name')!r} ({e})") from None
     return rows
@@ -811,7 +823,7 @@ def _main(args) -> int:
         if args.timestep_ms is not None:
             raise ReplayError("--timestep-ms is for --genome; a run replays at its own timestep")
         row = load_result(args.run_dir, args.name)
-        genome, name, timestep_ms = row.genome, row.name, row.timestep_ms
+        genome, name, timestep_ms, cfg = row.genome, row.name, row.timestep_ms, row.config
         seconds = args.seconds or row.seconds
         header = clip_header(name, row.weights, row.objectives, row.fx)
         header[1] = "run: " + header[1]
@@ -824,6 +836,7 @@ def _main(args) -> int:
         except ValueError as e:
             raise ReplayError(str(e)) from None
         name, timestep_ms, seconds = "gait", args.timestep_ms, args.seconds or 12.0
+        cfg = None
         header, velocity = None, None
     if timestep_ms is not None and abs(timestep_ms - round(timestep_ms)) > 1e-9:
         raise ReplayError(f"timestep {timestep_ms} ms: must be a whole number of ms")
@@ -838,7 +851,7 @@ def _main(args) -> int:
             out = check_output(default_name(name, velocity, default_suffix()), args.force)
         renderer = FrameRenderer(args.width, args.height, args.fast)  # GL before physics
 
-    traj = simulate(genome, seconds, timestep_ms)
+    traj = simulate(genome, seconds, timestep_ms, cfg)
     o = traj.objectives
     replayed = objectives_line(float(o.vibration), float(o.velocity), float(o.wsm))
     if header is None:

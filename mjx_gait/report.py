@@ -494,7 +494,19 @@ def _legend(ax, with_seeds):
 
 
 def plot_figures(run_dir, names, objectives, objectives_s=None):
-    """Draws the paper's Fig. 2a-c and Fig. 3 for our run, with the paper's points.
+    """Writes :func:`figures` as PNG files into ``run_dir`` (created if missing).
+
+    Returns:
+      The paths of the PNG files written, in the order fig2a, fig2b, fig2c, fig3.
+    """
+    figs = figures(names, objectives, objectives_s)
+    run_dir = pathlib.Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return [_save(fig, run_dir / f"{stem}.png") for stem, fig in figs.items()]
+
+
+def figures(names, objectives, objectives_s=None) -> dict:
+    """The paper's Fig. 2a-c and Fig. 3 for our run, with the paper's points.
 
     Each figure shows, for its weight vectors that are in ``names``: our best point (filled,
     bold label), the paper's Table-1 point of the same name (hollow square, italic label,
@@ -504,19 +516,16 @@ def plot_figures(run_dir, names, objectives, objectives_s=None):
     3-D (T16-T19); see :data:`FIGURES`. A figure none of whose names are in ``names`` is
     skipped. The paper point is matched by name only (the weights are not checked). A
     vibration axis spanning more than a factor of 10 is drawn in log scale (our vibration is
-    about 10x the paper's, DESIGN §3). Non-finite points are left out.
+    about 10x the paper's, docs/fidelity.md). Non-finite points are left out.
 
     Args:
-      run_dir: directory to write into (created if missing).
       names: W weight-vector names.
       objectives: best objectives (W, 3), columns (vibration g, velocity mm/s, wsm mm).
       objectives_s: optional best objectives per seed (S, W, 3), same columns.
 
     Returns:
-      The paths of the PNG files written, in the order fig2a, fig2b, fig2c, fig3.
+      {stem: matplotlib Figure} in the order fig2a, fig2b, fig2c, fig3 (those drawn).
     """
-    run_dir = pathlib.Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
     names = [str(n) for n in names]
     ours = np.asarray(objectives, np.float64)
     if ours.shape != (len(names), 3):
@@ -532,7 +541,7 @@ def plot_figures(run_dir, names, objectives, objectives_s=None):
     paper = _paper_rows()
     index = {n: i for i, n in enumerate(names)}
 
-    written = []
+    written = {}
     for stem, (fig_names, yx, title) in FIGURES.items():
         present = [n for n in fig_names if n in index]
         if not present:
@@ -551,12 +560,19 @@ def plot_figures(run_dir, names, objectives, objectives_s=None):
         ax.set_title(title, fontsize=10)
         if yx is not None:
             _place_labels(ax, labels)
-        written.append(_save(fig, run_dir / f"{stem}.png"))
+        written[stem] = fig
     return written
 
 
 def plot_convergence(run_dir, history):
-    """Draws ``convergence.png``: best and mean f(x) per generation, one line per T.
+    """Writes :func:`convergence_figure` as ``run_dir/convergence.png``; returns its path."""
+    run_dir = pathlib.Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return _save(convergence_figure(history), run_dir / "convergence.png")
+
+
+def convergence_figure(history):
+    """Best and mean f(x) per generation, one line per T (a matplotlib Figure).
 
     Top panel: best f(x) per generation; bottom: population mean f(x). A panel is in log scale
     if all its finite values are positive. Non-finite values (a fallen gait's inf, NaN) are
@@ -564,16 +580,13 @@ def plot_convergence(run_dir, history):
     are merged: the minimum best f(x) and the mean of the finite mean f(x).
 
     Args:
-      run_dir: directory to write into (created if missing).
       history: the parsed ``history.jsonl``, one dict per (generation, weight vector) with at
         least ``"generation"`` (int), ``"name"`` (str), ``"best_f"`` and ``"mean_f"`` (float);
         other keys are ignored.
 
     Returns:
-      The path of ``convergence.png``.
+      The Figure: top axes best f(x), bottom axes mean f(x).
     """
-    run_dir = pathlib.Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
     series = {}  # name -> generation -> ([best_f], [mean_f])
     for rec in history:
         name = str(rec["name"])
@@ -618,7 +631,7 @@ def plot_convergence(run_dir, history):
     if series:
         fig.legend(loc="outside right upper", fontsize=7, ncols=1 if len(series) <= 10 else 2,
                    title="weights", title_fontsize=7)
-    return _save(fig, run_dir / "convergence.png")
+    return fig
 
 
 # ---------------------------------------------------------------------------------------------
@@ -745,7 +758,7 @@ def _render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
                 notes.append(f"{r['name']}: no genome, no clip")
                 continue
             try:
-                traj = replay.simulate(res.genome, seconds, res.timestep_ms)
+                traj = replay.simulate(res.genome, seconds, res.timestep_ms, res.config)
                 path = videos / _clip_filename(res.name, suffix)
                 replay.render_clip(
                     traj, path, renderer, fps, start_s=traj.gait_start_s, seconds=seconds,

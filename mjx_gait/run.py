@@ -27,11 +27,12 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait import ga, genome, model, normalize, nsga2, physics, scalarize
-from mjx_gait.evaluate import make_evaluate_fn, make_timing
+from mjx_gait import ga, genome, normalize, nsga2, physics, scalarize
+from mjx_gait.evaluate import batch_layout, evaluate_batch, make_evaluate_fn, make_timing
 
 
 class Best(NamedTuple):
@@ -79,22 +80,6 @@ def generation_key(cfg: config_lib.Config, generation: int) -> jax.Array:
     return jax.random.fold_in(jax.random.key(cfg.seed), 1 + generation)
 
 
-def batch_layout(num: int, devices=None) -> tuple[jax.sharding.NamedSharding | None, int]:
-    """How the flat physics batch of `num` gaits is laid out over `devices` (default: all).
-
-    Returns (sharding, padded size): the batch axis is split over a 1-D mesh named "batch";
-    a batch not divisible by the device count is padded up to the next multiple (the padding
-    rows are copies of the first genome, evaluated and then dropped before any fitness is
-    computed, so they are never selected). One device: (None, num), nothing changes.
-    """
-    devices = jax.devices() if devices is None else devices
-    if len(devices) == 1:
-        return None, num
-    mesh = jax.sharding.Mesh(np.asarray(devices), ("batch",))
-    padded = -(-num // len(devices)) * len(devices)
-    return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("batch")), padded
-
-
 def make_fitness(cfg: config_lib.Config):
     """`fitness(objectives (..., 3), weights (..., 3)) -> (...)`, the scalar the GA minimises.
 
@@ -137,25 +122,13 @@ def update_best(best: Best, f, fallen, children, obj):
     return best, metrics
 
 
-def _evaluate_flat(evaluate_fn, eval_params, flat, shard: bool):
-    """Evaluates (N, 7) genomes as one batch, split over the devices when `shard`."""
-    num = flat.shape[0]
-    sharding, padded = batch_layout(num) if shard else (None, num)
-    if padded > num:
-        flat = jnp.concatenate([flat, jnp.broadcast_to(flat[:1], (padded - num, 7))])
-    if sharding is not None:
-        flat = jax.lax.with_sharding_constraint(flat, sharding)
-    res = evaluate_fn(eval_params, flat)
-    return jax.tree.map(lambda a: a[:num], res)
-
-
 def make_generation_step(cfg: config_lib.Config, evaluate_fn, shard: bool = True):
     """`step(eval_params, carry, key) -> (carry, metrics)`, pure and jittable.
 
     Args:
       cfg: the run's configuration (static sizes, hyper-parameters, weights, algorithm).
       evaluate_fn: `fn(params, genomes (N, 7)) -> EvalResult` from `make_evaluate_fn`.
-      shard: split the flat physics batch over all devices (`batch_layout`). The GA state
+      shard: split the flat physics batch over all devices (`evaluate_batch`). The GA state
         (a few kB) stays replicated: every device runs the same ask/tell on it, so only the
         physics, which is >99 % of the work, is divided.
 
@@ -175,7 +148,7 @@ def make_generation_step(cfg: config_lib.Config, evaluate_fn, shard: bool = True
         num_s, num_w, num_p = state.fitness.shape
         keys = jax.random.split(key, num_s * num_w).reshape(num_s, num_w)
         children = over_runs(lambda k, s: ga.ask(k, s, params))(keys, state)  # (S, W, P, 7)
-        res = _evaluate_flat(evaluate_fn, eval_params, children.reshape(-1, genome.NUM_GENES),
+        res = evaluate_batch(evaluate_fn, eval_params, children.reshape(-1, genome.NUM_GENES),
                              shard)
         obj = res.objectives.reshape(num_s, num_w, num_p, 3)
         fallen = res.details.fallen.reshape(num_s, num_w, num_p)
@@ -193,7 +166,7 @@ def make_generation_step(cfg: config_lib.Config, evaluate_fn, shard: bool = True
 def _make_nsga2_step(cfg, evaluate_fn, shard, weights, fitness, params):
     """NSGA-II per seed (population ga.population x W); each weight vector's best is tracked
     over everything evaluated, so results.csv has the same rows as for the paper's GA."""
-    inner = nsga2.make_nsga2_step(evaluate_fn, params, layout=batch_layout if shard else None)
+    inner = nsga2.make_nsga2_step(evaluate_fn, params, shard=shard)
     num_w = weights.shape[0]
 
     def step(eval_params, carry: Carry, key: jax.Array):
@@ -282,11 +255,6 @@ def _default_out(name: str) -> Path:
         i += 1
         out = Path("runs") / f"{name}-{stamp}-{i}"
     return out
-
-
-def _physics_options(cfg: config_lib.Config) -> model.PhysicsOptions:
-    dt = cfg.physics.timestep_ms
-    return model.PhysicsOptions(timestep_s=None if dt is None else dt / 1e3)
 
 
 def best_over_seeds(carry: Carry):
@@ -378,20 +346,27 @@ def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.std
     `video`: render a short clip of every weight vector's best gait into report.html.
     """
     backend = physics.resolve_backend(cfg.physics.backend)
-    options = _physics_options(cfg)
+    options = cfg.physics_options()
     timing = make_timing(cfg.eval.seconds, options)
-    evaluate_fn, eval_params = make_evaluate_fn(timing, backend, options, cfg.physics.unroll)
-    eval_params = replicate(eval_params)
-    # The mujoco backend runs on the host (all cores, threaded): splitting its batch over
-    # (CPU) devices would only add copies, so only MJX batches are sharded.
-    step = jax.jit(make_generation_step(cfg, evaluate_fn, shard=backend == "mjx"),
-                   out_shardings=_replicated())
+    evaluate_fn, eval_params = make_evaluate_fn(timing, backend, options, cfg.physics.unroll,
+                                                cfg.eval_options())
+    # MJX: the physics batch is split over every device, the carry replicated. MuJoCo C runs
+    # on the host's threads (all cores already), so its generation step runs on one device:
+    # compiled for several, every device would call the host rollout, which serialises them
+    # and times out XLA's cross-device rendezvous.
+    shard = backend == "mjx"
+    if shard:
+        eval_params = replicate(eval_params)
+    step = jax.jit(make_generation_step(cfg, evaluate_fn, shard=shard),
+                   out_shardings=_replicated() if shard else None)
     names = cfg.weight_names()
 
     carry = init_carry(cfg)
     done = 0
     if resume and (run_dir / "checkpoint.npz").exists():
         carry, done = load_checkpoint(run_dir, carry)
+    if shard:
+        carry = replicate(carry)
     evaluated, evaluated_fallen = load_evaluated(run_dir, done)
     if done:
         # history lines past the checkpoint (a kill between the two writes) are dropped
@@ -411,6 +386,10 @@ def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.std
             "timestep_s": timing.timestep_s,
             "physics_steps_per_eval": timing.num_steps,
             "batch": cfg.seeds * len(names) * cfg.ga.population,
+            "model": {"paw": options.paw, "servo": options.servo, "contact": options.contact},
+            "measure": {"wsm": cfg.measure.wsm, "accelerometer": cfg.measure.accelerometer},
+            "cpg": {"knee_lift": cfg.cpg.knee_lift, "knee_swing_deg": cfg.cpg.knee_swing_deg},
+            "mujoco": mujoco.__version__,
             "jax": jax.__version__,
             "started": datetime.datetime.now().isoformat(timespec="seconds"),
         }
@@ -423,10 +402,17 @@ def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.std
           f"generation, {total} generations, {cfg.eval.seconds:g} s each, backend {backend} on "
           f"{jax.default_backend()}" + (f", resuming at generation {done}" if done else ""),
           file=log)
+    keys = lambda g: replicate(generation_key(cfg, g)) if shard else generation_key(cfg, g)  # noqa: E731
+    t_compile = time.perf_counter()
+    step = step.lower(eval_params, carry, keys(done)).compile()  # one shape: compile once
+    compile_s = time.perf_counter() - t_compile
+    print(f"{run_dir}: generation step compiled in {compile_s:.1f} s", file=log)
+    if jax.process_count() > 1:  # hosts compile at their own pace; run the first step together
+        _barrier("mjx_gait-compiled")
     progress = Progress(total, done, names, stream=log)
     t_gen = time.perf_counter()
     for g in range(done, total):
-        carry, metrics = step(eval_params, carry, generation_key(cfg, g))
+        carry, metrics = step(eval_params, carry, keys(g))
         m = jax.tree.map(np.asarray, metrics)
         now = time.perf_counter()
         s_best = np.argmin(np.asarray(carry.best.fitness), axis=0)
@@ -463,9 +449,28 @@ def _replicated():
 
 
 def replicate(tree):
-    """Places a pytree (e.g. the MJX model) on every device; unchanged on one device."""
+    """Places a pytree (e.g. the MJX model, the GA carry) on every device, of every process
+    (each process holds the same values); unchanged on one device."""
     sharding = _replicated()
-    return tree if sharding is None else jax.device_put(tree, sharding)
+    if sharding is None:
+        return tree
+
+    def put(a):
+        if isinstance(a, jax.Array) and jax.dtypes.issubdtype(a.dtype, jax.dtypes.prng_key):
+            return jax.random.wrap_key_data(put(jax.random.key_data(a)),
+                                            impl=jax.random.key_impl(a))
+        host = np.asarray(a)
+        return jax.make_array_from_callback(host.shape, sharding, lambda idx: host[idx])
+
+    return jax.tree.map(put, tree)
+
+
+def _barrier(name: str, timeout_s: float = 3600.0) -> None:
+    """Waits until every process reaches `name`, through the coordination service (not a
+    device collective, whose CPU rendezvous times out after 30 s while a host still compiles)."""
+    from jax._src import distributed  # the client jax.distributed.initialize() made
+
+    distributed.global_state.client.wait_at_barrier(name, int(timeout_s * 1e3))
 
 
 def maybe_init_distributed() -> None:

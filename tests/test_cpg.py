@@ -1,6 +1,6 @@
-"""Tests of mjx_gait.cpg: the Hopf CPG's crawl gait and its joint-target map (DESIGN §2).
+"""Tests of mjx_gait.cpg: the Hopf CPG's crawl gait and its joint-target map (docs/design.md#the-cpg).
 
-The gait checks run one vmapped, jitted batch of 16 random feasible genomes (DESIGN §1 eq. 4),
+The gait checks run one vmapped, jitted batch of 16 random feasible genomes (docs/design.md#the-problem, eq. 4),
 w_sw spread over 1..12 rad/s with both ends included, for 40 s at 1 ms: at least three lift-offs
 per leg at w_sw = 1 (period ~12.4 s), ~38 at w_sw = 12. Events are timed by linear
 interpolation of z between samples.
@@ -149,8 +149,10 @@ def test_targets_are_the_sony_sign_map_of_the_states(gait):
         amp, knee0, offset, sign = leg_params(genomes[k])
         x, z = states[k, :, :, 0], states[k, :, :, 1]
         np.testing.assert_allclose(targets[k, :, :, HIP], offset + sign * amp / 2 * x, atol=1e-4)
+        # the default knee rule ("amplitude"): flexion A / 2 at mid-swing
+        assert cpg.KNEE_LIFT == "amplitude"
         np.testing.assert_allclose(
-            targets[k, :, :, KNEE], knee0 + cpg.KNEE_SWING_DEG * np.maximum(-z, 0.0), atol=1e-4
+            targets[k, :, :, KNEE], knee0 + amp / 2 * np.maximum(-z, 0.0), atol=1e-4
         )
 
 
@@ -159,9 +161,17 @@ def test_output_map_golden_points():
     # x = 1, z = 0 on every leg: fore hip -5 + 40/2 = 15, hind 12 - 30/2 = -3; knees K (stance)
     out = cpg.states_to_targets(jnp.tile(jnp.array([1.0, 0.0]), (4, 1)), g)
     np.testing.assert_allclose(out, [[15, 35], [15, 35], [-3, 10], [-3, 10]], atol=1e-5)
-    # x = 0, z = -1 (mid-swing): hips at O, knees K + 30
-    out = cpg.states_to_targets(jnp.tile(jnp.array([0.0, -1.0]), (4, 1)), g)
+    # x = 0, z = -1 (mid-swing): hips at O; knees K + A / 2 (fore 40 / 2, hind 30 / 2) ...
+    mid = jnp.tile(jnp.array([0.0, -1.0]), (4, 1))
+    out = cpg.states_to_targets(mid, g)
+    np.testing.assert_allclose(out, [[-5, 55], [-5, 55], [12, 25], [12, 25]], atol=1e-5)
+    # ... or K + 30 with the fixed rule, K + 20 when asked
+    out = cpg.states_to_targets(mid, g, knee_lift="fixed")
     np.testing.assert_allclose(out, [[-5, 65], [-5, 65], [12, 40], [12, 40]], atol=1e-5)
+    out = cpg.states_to_targets(mid, g, 20.0, knee_lift="fixed")
+    np.testing.assert_allclose(out[:, KNEE], [55, 55, 30, 30], atol=1e-5)
+    with pytest.raises(ValueError, match="knee_lift"):
+        cpg.states_to_targets(mid, g, knee_lift="both")
 
 
 _map_jit = jax.jit(cpg.states_to_targets)
@@ -181,7 +191,7 @@ def test_targets_stay_in_the_genome_envelope(angle, radius, seed):
     amp, knee0, offset, _ = leg_params(genome)
     assert np.all(np.abs(out[:, HIP] - offset) <= amp / 2 + 1e-4)
     assert np.all(out[:, KNEE] >= knee0 - 1e-4)
-    assert np.all(out[:, KNEE] <= knee0 + cpg.KNEE_SWING_DEG + 1e-4)
+    assert np.all(out[:, KNEE] <= knee0 + amp / 2 + 1e-4)
 
 
 def test_hip_peak_to_peak_is_amplitude(gait):
@@ -280,7 +290,7 @@ def test_stance_moves_every_paw_backward(gait):
 def test_knee_is_k_in_stance_and_flexed_in_swing(gait):
     genomes, states, targets, _ = gait
     for k in range(NUM_GENOMES):
-        _, knee0, _, _ = leg_params(genomes[k])
+        amp, knee0, _, _ = leg_params(genomes[k])
         z = states[k, :, :, 1]
         knee = targets[k, :, :, KNEE]
         stance = cpg.stance_mask(z)
@@ -288,13 +298,14 @@ def test_knee_is_k_in_stance_and_flexed_in_swing(gait):
             k0 = np.float32(knee0[i])
             assert np.all(knee[stance[:, i], i] == k0), (k, i)
             assert np.all(knee[~stance[:, i], i] >= k0)
-            assert np.all(knee[z[:, i] < -1e-4, i] > k0)
-            # peak flexion at mid-swing, z ~ -1
-            assert abs(knee[:, i].max() - k0 - cpg.KNEE_SWING_DEG) <= 0.03 * cpg.KNEE_SWING_DEG
+            if amp[i] > 1e-3:
+                assert np.all(knee[z[:, i] < -1e-4, i] > k0)
+            # peak flexion at mid-swing, z ~ -1: A / 2
+            assert abs(knee[:, i].max() - k0 - amp[i] / 2) <= 0.03 * amp[i] / 2 + 1e-4
 
 
 def numpy_reference(w_sw, num_steps, dt_s=DT_S):
-    """Independent float64 Euler of DESIGN §2's network, same start and transient; (n, 4, 2)."""
+    """Independent float64 Euler of the network of docs/design.md#the-cpg, same start and transient; (n, 4, 2)."""
     phi = np.asarray(cpg.PHASES)
     p = np.mod(-phi, 1.0)  # time-phase after LF's start of stance, sharp-switch limit
     angle = np.where(p < 0.75, np.pi * p / 0.75, np.pi + np.pi * (p - 0.75) / 0.25)

@@ -10,7 +10,7 @@ from hypothesis.extra import numpy as hnp
 
 from mjx_gait import hypervolume as hv
 
-REF = np.array([2.0, 0.0, 0.0])
+REF = np.array([2.0, 0.0, 0.0])  # a reference of our own (not HV_REFERENCE)
 
 
 def inclusion_exclusion(points, ref):
@@ -70,5 +70,9 @@ def test_nondominated_mask():
 def test_gait_hypervolume_flips_signs_and_drops_fallen():
     # reported (vibration, velocity, wsm) = (1, 100, 50) -> m = (1, -100, -50): 5000
     obj = np.array([[1.0, 100.0, 50.0], [0.1, 140.0, 60.0]])
-    assert hv.gait_hypervolume(obj, [False, True]) == pytest.approx(5000.0)
-    assert hv.HV_BOX == pytest.approx(2 * 150 * 65)
+    assert hv.gait_hypervolume(obj, [False, True], REF) == pytest.approx(5000.0)
+    # against the default reference (2 g, 0 mm/s, -100 mm of WSM): 1 x 100 x 150
+    assert hv.gait_hypervolume(obj, [False, True]) == pytest.approx(15000.0)
+    # a gait with a negative margin still counts: (1, 100, -40) -> 1 x 100 x 60
+    assert hv.gait_hypervolume([[1.0, 100.0, -40.0]]) == pytest.approx(6000.0)
+    assert hv.HV_BOX == pytest.approx(2 * 150 * 165)

@@ -12,7 +12,7 @@ def test_actuator_order_and_sensor_layout():
     assert tuple(names) == model.ACTUATORS
     sl = model.sensor_slices(m)
     assert sum(b - a for a, b in sl.values()) == m.nsensordata
-    # total mass of ers7-facts.md: 0.613 torso + 0.225 head + 4 x 0.196 legs
+    # total mass (docs/design.md#the-robot-model): 0.613 torso + 0.225 head + 4 x 0.196 legs
     assert abs(m.body_subtreemass[1] - 1.622) < 1e-6
 
 
@@ -43,7 +43,7 @@ def test_stands_five_seconds_in_nominal_pose():
     s = model.split_sensordata(d.sensordata.copy(), sl)
     assert np.all(s["touch"] > 0.5), s["touch"]  # all four paws carry weight
     assert abs(d.qpos[2] - nominal) < 0.01
-    assert 0.13 < d.qpos[2] < 0.155  # ~0.14 m (ers7-facts: 0.143 with knees at 30 deg)
+    assert 0.13 < d.qpos[2] < 0.155  # ~0.14 m (Webots proto: 0.143 with knees at 30 deg)
     w, x, y, z = d.qpos[3:7]
     roll = np.degrees(np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)))
     pitch = np.degrees(np.arcsin(np.clip(2 * (w * y - z * x), -1, 1)))

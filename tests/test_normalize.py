@@ -10,7 +10,7 @@ from mjx_gait import normalize, scalarize
 
 def test_defaults_are_documented_points():
     np.testing.assert_array_equal(normalize.DEFAULT_IDEAL, scalarize.PAPER_REFERENCE)
-    np.testing.assert_array_equal(normalize.DEFAULT_NADIR, [1.5, 0.0, 0.0])
+    np.testing.assert_array_equal(normalize.DEFAULT_NADIR, [1.5, 0.0, 100.0])
 
 
 def test_golden_value():

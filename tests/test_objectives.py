@@ -61,6 +61,7 @@ def _samples(k=401, period=0.03, speed_mm_s=50.0, heading_deg=0.0, height=0.146)
         "accelerometer": jnp.asarray(acc), "com": jnp.asarray(com),
         "torso_pos": jnp.asarray(torso), "torso_quat": jnp.asarray(quat),
         "paw_pos": jnp.asarray(paws), "touch": jnp.ones((k, 4)),
+        "imu_vel": jnp.asarray(np.gradient(com, period, axis=0)),
     }
 
 
@@ -70,7 +71,10 @@ def test_velocity_along_initial_heading(heading):
     assert float(o.velocity) == pytest.approx(50.0, rel=1e-3)
     assert abs(float(o.lateral_mm)) < 1e-3
     assert float(o.wsm) == pytest.approx(60.0, rel=1e-3)  # 0.06 m half-width square, in mm
-    assert float(o.vibration) == pytest.approx(0.05, rel=1e-2)
+    # the instantaneous accelerometer sees the +-0.05 g square wave; Webots' mean acceleration
+    # over each period is that of the (constant) velocity: none
+    assert float(o.vibration_instant) == pytest.approx(0.05, rel=1e-2)
+    assert float(o.vibration) == float(o.vibration_webots) == pytest.approx(0.0, abs=1e-4)
     assert not bool(o.fallen)
     assert float(o.stance_slip) == pytest.approx(50.0, rel=1e-2)  # paws carried along: slip
 
@@ -87,3 +91,62 @@ def test_fallen_when_low_or_tilted():
 
 def test_field_shapes_match_model():
     assert set(model.FIELD_SHAPES) == set(_samples())
+
+
+def test_support_margin_with_all_paws_down_is_the_hull_margin():
+    rng = np.random.default_rng(0)
+    feet = rng.normal(size=(200, 4, 2))
+    com = rng.normal(size=(200, 2)) * 0.5
+    np.testing.assert_allclose(
+        objectives.support_margin(feet, com, np.ones((200, 4), bool)),
+        stability_margin(feet, com), atol=1e-6)
+
+
+def test_support_margin_over_the_paws_in_contact():
+    up = lambda *i: np.array([k not in i for k in range(4)])  # noqa: E731  paws i lifted
+    sm = lambda p, c: float(objectives.support_margin(SQUARE, np.array(p), c))  # noqa: E731
+    # RH (-1, -1) lifted: triangle LF RF LH, whose hypotenuse runs through the centre
+    assert sm([0.0, 0.0], up(3)) == pytest.approx(0.0, abs=1e-6)
+    assert sm([0.5, 0.5], up(3)) == pytest.approx(0.5)  # 0.5 from the edges x = 1 and y = 1
+    assert sm([-0.5, -0.5], up(3)) == pytest.approx(-np.sqrt(0.5))  # behind the hypotenuse
+    # two paws down (the diagonal LF-RH): minus the distance to the segment, even on it
+    assert sm([0.0, 0.0], up(1, 2)) == pytest.approx(0.0, abs=1e-6)
+    assert sm([1.0, -1.0], up(1, 2)) == pytest.approx(-np.sqrt(2.0))
+    # one paw down: minus the distance to it; none down: minus the distance to the nearest
+    assert sm([0.0, 0.0], up(1, 2, 3)) == pytest.approx(-np.sqrt(2.0))
+    assert sm([0.9, 0.9], up(0, 1, 2, 3)) == pytest.approx(-np.sqrt(0.02))
+
+
+def test_walking_on_three_paws_loses_margin():
+    s = _samples()
+    touch = np.ones((401, 4))
+    touch[::2, 3] = 0.0  # RH lifted every other sample: the triangle's margin there is 0
+    s["touch"] = jnp.asarray(touch)
+    o = objectives.compute(s, 0.03)
+    assert float(o.wsm_hull) == pytest.approx(60.0, rel=1e-3)
+    assert float(o.wsm) == float(o.wsm_contact) == pytest.approx(30.0, rel=2e-2)
+    assert float(o.wsm_min) == pytest.approx(0.0, abs=1e-3)
+    hull = objectives.compute(s, 0.03, objectives.MeasureOptions(wsm="hull"))
+    assert float(hull.wsm) == pytest.approx(60.0, rel=1e-3)
+    np.testing.assert_allclose(o.support_share, [0.5, 0.5, 0.0, 0.0], atol=3e-3)
+
+
+def test_webots_accelerometer_is_the_mean_over_the_period():
+    """A vertical bounce at 4 Hz seen at 30 ms: the mean over each period is the velocity
+    change / period (exact), smaller than the instantaneous peak; at rest it reads +1 g up."""
+    period, k = 0.03, 401
+    t = np.arange(k) * period
+    w = 2 * np.pi * 4.0
+    vel = np.zeros((k, 3))
+    vel[:, 2] = 0.01 * w * np.cos(w * t)  # z = 0.01 sin(w t)
+    quat = np.tile([1.0, 0, 0, 0], (k, 1))
+    acc = objectives.webots_accelerometer(jnp.asarray(vel), jnp.asarray(quat), period)
+    expected = np.diff(vel[:, 2]) / period + 9.81
+    np.testing.assert_allclose(acc[:, 2], expected, rtol=1e-5)
+    np.testing.assert_allclose(acc[:, :2], 0.0, atol=1e-6)
+    assert np.std(expected) < 0.01 * w * w / np.sqrt(2)  # below the instantaneous std
+    # body pitched 90 deg nose down (about +y): gravity's reaction (+z world) is along body -x
+    q = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0])
+    still = objectives.webots_accelerometer(jnp.zeros((2, 3)), jnp.asarray(np.tile(q, (2, 1))),
+                                            period)
+    np.testing.assert_allclose(still[0], [-9.81, 0.0, 0.0], atol=1e-5)

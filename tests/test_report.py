@@ -180,6 +180,40 @@ def test_plot_figures_all(tmp_path):
         assert_png(p)
 
 
+def _texts(fig):
+    return [t.get_text().strip() for ax in fig.axes for t in ax.texts]
+
+
+def test_figures_draw_our_points_and_the_papers():
+    _, objectives, _, _ = synthetic()
+    ours = objectives * np.array([5.0, 0.8, 0.9])
+    figs = report.figures(NAMES, ours)
+    ax = figs["fig2c"].axes[0]  # velocity (y) vs WSM (x): T2, T3, T8-T11
+    assert ax.get_xlabel().startswith("WSM") and ax.get_ylabel().startswith("velocity")
+    # each T once as ours (bold) and once as the paper's (italic)
+    labels = [t.get_text().strip() for t in ax.texts]
+    for name in ("T2", "T3", "T8", "T9", "T10", "T11"):
+        assert labels.count(name) == 2, (name, labels)
+    points = np.concatenate([c.get_offsets() for c in ax.collections])
+    i = NAMES.index("T2")
+    paper_t2 = [r for r in TABLE if r.name == "T2"][0]
+    # our T2 at (x = WSM, y = velocity), and the paper's
+    assert np.any(np.all(np.isclose(points, [ours[i, 2], ours[i, 1]]), axis=1))
+    assert np.any(np.all(np.isclose(points, [paper_t2.wsm, paper_t2.velocity]), axis=1))
+    assert "T16" in _texts(figs["fig3"]) and "T2" not in _texts(figs["fig3"])
+
+
+def test_convergence_figure_has_a_line_per_t():
+    fig = report.convergence_figure(history())
+    best_ax, mean_ax = fig.axes[:2]
+    lines = {ln.get_label(): ln for ln in best_ax.get_lines()}
+    assert set(lines) == {row.name for row in TABLE}
+    t1 = [row for row in TABLE if row.name == "T1"][0]
+    np.testing.assert_allclose(lines["T1"].get_ydata(),
+                               [t1.fx * (1 + 2.0 / (g + 1)) for g in range(6)], rtol=1e-6)
+    assert best_ax.get_yscale() == "log" and "best" in best_ax.get_ylabel()
+
+
 def test_plot_figures_subset(tmp_path):
     # fig2a shows T1, T2; fig2b T1; fig2c T2; fig3 neither.
     _, objectives, _, _ = synthetic()

@@ -63,7 +63,24 @@ BAD = [
     (["algorithm=nsga3"], "algorithm"),
     (["scalarize.nadir=[-1,0,0]"], "scalarize.nadir"),
     (["scalarize.normalized=yes please"], "scalarize.normalized"),
+    (["physics.paw=boots"], "physics.paw"),
+    (["physics.servo=stepper"], "physics.servo"),
+    (["measure.wsm=all"], "measure.wsm"),
+    (["measure.accelerometer=gyro"], "measure.accelerometer"),
+    (["cpg.knee_lift=high"], "cpg.knee_lift"),
+    (["cpg.knee_swing_deg=120"], "cpg.knee_swing_deg"),
+    (["eval.seconds=1e9"], "eval.seconds"),
 ]
+
+
+def test_numbers_written_as_text_are_numbers():
+    """YAML 1.1 reads 1e2 as a string; numeric keys accept it as the number it spells."""
+    cfg = config_lib.apply_overrides({}, ["eval.seconds=1e2", "ga.population=3e1"])
+    assert cfg.eval.seconds == 100.0 and cfg.ga.population == 30
+    with pytest.raises(config_lib.ConfigError, match="eval.seconds: must be <= 600"):
+        config_lib.apply_overrides({}, ["eval.seconds=1e9"])
+    with pytest.raises(config_lib.ConfigError, match="ga.population: must be an integer"):
+        config_lib.apply_overrides({}, ["ga.population=2.5e0"])
 
 
 @pytest.mark.parametrize("overrides,key", BAD)
@@ -204,5 +221,8 @@ def test_other_algorithms_run_and_improve(tiny, extra):
         assert m["evaluated_objectives"].shape[-1] == 3
     assert np.all(np.isfinite(bests[-1]))
     assert np.all(np.diff(np.stack(bests), axis=0) <= 1e-6)  # tracked bests never get worse
+    # real improvement: the best after 3 generations beats the best of the random start on
+    # most weight vectors (not guaranteed by the bookkeeping: it needs selection to work)
+    assert np.sum(bests[-1] < bests[0] - 1e-6) >= 2, (bests[0], bests[-1])
     if cfg.algorithm == "nsga2":  # one population of P x W = 18 per seed
         assert carry.ga.population.shape == (1, 18, 7)

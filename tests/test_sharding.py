@@ -16,15 +16,16 @@ SCRIPT = r"""
 import json, sys
 import jax, numpy as np
 import mjx_gait
-from mjx_gait import config as config_lib, run as run_lib
-from mjx_gait.evaluate import make_evaluate_fn, make_timing
+from mjx_gait import config as config_lib, model, run as run_lib
+from mjx_gait.evaluate import evaluate_batch, make_evaluate_fn, make_timing
 
 # 2 seeds x 3 weight vectors x population 5 = 30 gaits: not a multiple of 4, so padded to 32
 cfg = config_lib.apply_overrides({}, [
     "ga.population=5", "ga.elite=1", "seeds=2", "eval.seconds=0.15",
     "scalarize.weights=[[1,0,0],[0,1,0],[0,0,1]]"])
 timing = make_timing(cfg.eval.seconds, ramp_s=0.05, hold_s=0.0)
-fn, params = make_evaluate_fn(timing, "mjx")
+# the XML's paw spheres: the fewest contacts, the fastest MJX compile; sharding is model-blind
+fn, params = make_evaluate_fn(timing, "mjx", model.PhysicsOptions(paw="sphere"))
 params = run_lib.replicate(params)
 step = jax.jit(run_lib.make_generation_step(cfg, fn), out_shardings=run_lib._replicated())
 carry = run_lib.init_carry(cfg)
@@ -37,8 +38,8 @@ sharding, padded = run_lib.batch_layout(30)
 out["padded"] = padded
 if sharding is not None:
     flat = np.asarray(carry.ga.population).reshape(-1, 7)
-    x = jax.device_put(np.concatenate([flat, flat[: padded - len(flat)]]), sharding)
-    res = jax.jit(fn)(params, x)
+    x = np.concatenate([flat, flat[: padded - len(flat)]])  # 32 rows: no padding inside
+    res = jax.jit(lambda p, x: evaluate_batch(fn, p, x))(params, x)
     out["shard_shape"] = list(res.objectives.sharding.shard_shape(res.objectives.shape))
     out["num_shards"] = len(res.objectives.sharding.device_set)
 print(json.dumps(out))
