@@ -115,6 +115,49 @@ def table(rows: list[tuple[str, dict]], n: int, seconds: float) -> str:
     return "\n".join(lines) + "\n"
 
 
+def diagnose(genome_text: str, seconds: float = 6.0) -> str:
+    """Where one gait's paws touch the floor against the CPG's stance, at every physics step
+    (MuJoCo C, the default model): contact duty, P(contact | stance), P(contact | swing),
+    paws-down shares, roll / pitch ranges, per-axis instantaneous acceleration std."""
+    import mujoco
+    import mujoco.rollout
+
+    from mjx_gait import cpg, physics
+    from mjx_gait.evaluate import make_timing
+
+    g = genome.parse_genome(genome_text)
+    opts = model.PhysicsOptions()
+    timing = make_timing(seconds, opts)
+    sim = physics.MujocoSim(timing, opts, nthread=1)
+    ctrl = np.asarray(physics.controls(g[None], timing, servo=opts.servo), np.float64)
+    _, sens = mujoco.rollout.rollout(sim.m, mujoco.MjData(sim.m), sim.state0[None], ctrl)
+    f = model.split_sensordata(sens[0][timing.num_pre:], sim.slices)
+    touch = f["touch"] > objectives.CONTACT_FORCE_N
+    z = np.asarray(cpg.oscillator_states(g, timing.num_gait * timing.timestep_s, 1e-3))
+    stance = z[::timing.cpg_stride, :, 1] >= 0
+    roll, pitch = (np.asarray(a) for a in objectives._roll_pitch_deg(f["torso_quat"]))
+    down = touch.sum(1)
+    com = f["com"]
+    lines = [
+        f"genome {genome_text}, {seconds:g} s, every {timing.timestep_s * 1e3:g} ms step",
+        f"velocity {1e3 * (com[-1, 0] - com[0, 0]) / seconds:.0f} mm/s",
+        "contact duty (LF RF LH RH) " + " ".join(f"{v:.2f}" for v in touch.mean(0)),
+        "CPG stance duty " + " ".join(f"{v:.2f}" for v in stance.mean(0)),
+        "P(contact | stance) " + " ".join(
+            f"{v:.2f}" for v in (touch & stance).sum(0) / stance.sum(0)),
+        "P(contact | swing) " + " ".join(
+            f"{v:.2f}" for v in (touch & ~stance).sum(0) / (~stance).sum(0)),
+        "paws down 4/3/2/<=1 " + " ".join(
+            f"{v:.2f}" for v in ((down == 4).mean(), (down == 3).mean(), (down == 2).mean(),
+                                 (down <= 1).mean())),
+        f"roll range {np.ptp(roll):.1f} deg, pitch range {np.ptp(pitch):.1f} deg, torso height "
+        f"range {1e3 * np.ptp(f['torso_pos'][:, 2]):.0f} mm",
+        "instantaneous acceleration std (g) " + " ".join(
+            f"{v:.3f}" for v in f["accelerometer"].std(0) / objectives.G),
+    ]
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n", type=int, default=200, help="random feasible genomes")
@@ -122,7 +165,11 @@ def main(argv=None) -> int:
     p.add_argument("--only", choices=["paper", "ladder"], help="just the defaults / the ladder")
     p.add_argument("--md", help="write the table here (Markdown)")
     p.add_argument("--json", help="write the rows here")
+    p.add_argument("--diagnose", metavar="GENOME", help="contact vs CPG phase of one genome")
     args = p.parse_args(argv)
+    if args.diagnose:
+        print(diagnose(args.diagnose, args.seconds if args.seconds != 12.0 else 6.0))
+        return 0
     rows_in = {"paper": [LADDER[-1]], "ladder": LADDER}.get(args.only, LADDER + ALTERNATIVES)
     x = genome.random_feasible(jax.random.key(0), args.n)
     rows = []

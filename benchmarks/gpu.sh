@@ -9,6 +9,7 @@
 #   bash benchmarks/gpu.sh paper-cpu    # the same sweep, MuJoCo C backend on the host's cores
 #   bash benchmarks/gpu.sh all          # < 10 min: the sweep with the C backend on the host's
 #                                       # cores (CPU_S), then on the GPU (MJX, PAPER_S), timed out
+#   bash benchmarks/gpu.sh short        # < 5 min: the sweep's generation times, GPU then CPU
 # Results go to $OUT (the device tool's return folder) or ./runs/gpu.
 set -euo pipefail
 OUT=${OUT:-runs/gpu}; mkdir -p "$OUT"
@@ -41,6 +42,14 @@ case "${1:-throughput}" in
         --no-video --set physics.backend=mjx 2>&1 | tee "$OUT/paper_gpu_stderr.txt" ) || true
     cp runs/paper-gpu/history.jsonl "$OUT/paper_gpu_history.jsonl" 2>/dev/null || true
     nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader || true ;;
+  short)  # < 5 min: generation times of the sweep on the GPU (MJX), then on the host's cores
+    ( timeout "${PAPER_S:-150}" python3 -m mjx_gait.run experiments/paper.yaml --out runs/paper-gpu \
+        --no-video --set physics.backend=mjx 2>&1 | tee "$OUT/paper_gpu_stderr.txt" ) || true
+    cp runs/paper-gpu/history.jsonl "$OUT/paper_gpu_history.jsonl" 2>/dev/null || true
+    nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader || true
+    ( timeout "${CPU_S:-90}" python3 -m mjx_gait.run experiments/paper.yaml --out runs/paper-cpu \
+        --no-video --set physics.backend=mujoco 2>&1 | tee "$OUT/paper_cpu_stderr.txt" ) || true
+    cp runs/paper-cpu/history.jsonl "$OUT/paper_cpu_history.jsonl" 2>/dev/null || true ;;
   paper-cpu)
     mkdir -p "$OUT/cpu"
     time python3 -m mjx_gait.run experiments/paper.yaml --out runs/paper-cpu \

@@ -234,6 +234,7 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference):
         f"eq. 2 applied to its printed objectives and weights (eq. 2 gives {gave}); the value "
         "shown is the one printed.",
         "",
+        *_agreement_lines(names, objectives),
         "## Genomes",
         "",
         _md_table(["T", *(f"{g} ({u})" for g, u in zip(GENES, GENE_UNITS))],
@@ -241,6 +242,63 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference):
         "",
     ]
     (run_dir / "results.md").write_text("\n".join(lines))
+
+
+def _ranks(a: np.ndarray) -> np.ndarray:
+    """Ranks 0..n-1 of a 1-D array, ties given their mean rank."""
+    order = np.argsort(a, kind="stable")
+    ranks = np.empty(len(a))
+    ranks[order] = np.arange(len(a))
+    for v in np.unique(a):
+        tie = a == v
+        ranks[tie] = ranks[tie].mean()
+    return ranks
+
+
+def spearman(a, b) -> float:
+    """Spearman rank correlation of two 1-D arrays (NaN pairs dropped; NaN if < 3 left)."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    ok = np.isfinite(a) & np.isfinite(b)
+    if ok.sum() < 3:
+        return float("nan")
+    ra, rb = _ranks(a[ok]), _ranks(b[ok])
+    if ra.std() == 0 or rb.std() == 0:
+        return float("nan")
+    return float(np.corrcoef(ra, rb)[0, 1])
+
+
+def agreement(names, objectives) -> dict:
+    """How a run's best objectives follow the paper's Table 1 over the rows both have.
+
+    Returns {objective: {"spearman": rho over the rows, "median_ratio": median of ours /
+    paper}} for vibration, velocity and WSM, and "rows": how many rows were compared (rows
+    whose name is a paper name T1..T19).
+    """
+    paper = _paper_rows()
+    idx = [i for i, n in enumerate(names) if n in paper]
+    ours = np.asarray(objectives, np.float64)[idx]
+    theirs = np.array([paper[names[i]].objectives for i in idx], np.float64).reshape(-1, 3)
+    out = {"rows": len(idx)}
+    for k, name in enumerate(OBJECTIVES):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = ours[:, k] / theirs[:, k]
+        ratio = ratio[np.isfinite(ratio)]
+        out[name] = {"spearman": spearman(ours[:, k], theirs[:, k]),
+                     "median_ratio": float(np.median(ratio)) if len(ratio) else float("nan")}
+    return out
+
+
+def _agreement_lines(names, objectives) -> list[str]:
+    a = agreement(names, objectives)
+    if a["rows"] < 3:
+        return []
+    rows = [[k, _fixed(a[k]["spearman"], 2), _fixed(a[k]["median_ratio"], 2)]
+            for k in OBJECTIVES]
+    return ["## Agreement with the paper", "",
+            f"Over the {a['rows']} rows that are the paper's: Spearman rank correlation of our "
+            "best objectives with Table 1's (1: the same order of the rows) and the median of "
+            "ours / paper (1: the same scale).", "",
+            _md_table(["objective", "Spearman rho", "median ours / paper"], rows), ""]
 
 
 def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, seeds=None):

@@ -67,7 +67,11 @@ def test_backends_agree(mjx_eval, c_eval):
     # 5 mm/s or 6 %: float32 against float64 over 3 s of contact-rich gait; the fastest
     # genome, whose shins touch the floor (Webots shapes), drifts most (5.2 % measured)
     assert np.all(np.abs(vel_a - vel_b) <= np.maximum(5.0, 0.06 * np.abs(vel_b))), (vel_a, vel_b)
-    assert np.all(np.abs(np.asarray(a.wsm) - np.asarray(b.wsm)) <= 3.0)
+    # the 4-paw hull margin is continuous: 3 mm; the paper's margin over the paws in contact
+    # jumps when a paw's touch crosses 0.05 N at a sample, which float32 and float64 time a
+    # step apart on the fastest gaits: 5 mm (4.1 mm measured)
+    assert np.all(np.abs(np.asarray(a.wsm_hull) - np.asarray(b.wsm_hull)) <= 3.0)
+    assert np.all(np.abs(np.asarray(a.wsm) - np.asarray(b.wsm)) <= 5.0)
     vib_a, vib_b = np.asarray(a.vibration), np.asarray(b.vibration)
     assert np.all(np.abs(vib_a - vib_b) <= 0.15 * vib_b), (vib_a, vib_b)
 

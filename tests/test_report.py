@@ -257,3 +257,20 @@ def test_plot_convergence_all_mean_nan_and_empty(tmp_path):
         r["mean_f"] = math.nan
     assert_png(report.plot_convergence(tmp_path, recs))
     assert report.plot_convergence(tmp_path / "empty", []).exists()
+
+
+def test_agreement_with_the_paper(tmp_path):
+    weights, objectives, fx, genomes = synthetic()
+    paper = np.array([row.objectives for row in TABLE])
+    same = report.agreement(NAMES, paper)
+    assert same["rows"] == 19
+    assert all(same[k]["spearman"] == pytest.approx(1.0) for k in ("vibration", "velocity", "wsm"))
+    scaled = report.agreement(NAMES, paper * np.array([5.0, 1.0, 0.5]))
+    assert scaled["vibration"]["median_ratio"] == pytest.approx(5.0)
+    assert scaled["wsm"]["median_ratio"] == pytest.approx(0.5)
+    flipped = report.agreement(NAMES, -paper)  # every order reversed
+    assert flipped["velocity"]["spearman"] == pytest.approx(-1.0)
+    assert report.spearman([1, 2, 2, 3], [10, 20, 20, 30]) == pytest.approx(1.0)  # ties
+    assert np.isnan(report.spearman([1, 2], [1, 2]))
+    report.write_results(tmp_path, NAMES, weights, paper, fx, genomes, PAPER_REFERENCE)
+    assert "## Agreement with the paper" in (tmp_path / "results.md").read_text()
