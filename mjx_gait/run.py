@@ -400,7 +400,9 @@ def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.std
     print(f"{run_dir}: {cfg.algorithm}, {len(names)} weight vectors x {cfg.seeds} seed(s) x "
           f"{cfg.ga.population} = {cfg.seeds * len(names) * cfg.ga.population} gaits a "
           f"generation, {total} generations, {cfg.eval.seconds:g} s each, backend {backend} on "
-          f"{jax.default_backend()}" + (f", resuming at generation {done}" if done else ""),
+          f"{jax.device_count()} {jax.default_backend()} device(s)"
+          + (f" in {jax.process_count()} processes" if jax.process_count() > 1 else "")
+          + (f", resuming at generation {done}" if done else ""),
           file=log)
     keys = lambda g: replicate(generation_key(cfg, g)) if shard else generation_key(cfg, g)  # noqa: E731
     t_compile = time.perf_counter()

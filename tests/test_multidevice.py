@@ -90,7 +90,7 @@ def test_two_processes_equal_one(tmp_path):
             p.kill()
     for p, (_, err) in zip(procs, outs):
         assert p.returncode == 0, err[-3000:]
-    assert "4 device" in outs[0][1], outs[0][1][-2000:]
+    assert "4 cpu device(s) in 2 processes" in outs[0][1], outs[0][1][-2000:]
     multi = _results(tmp_path / "multi")
     single = _run(tmp_path / "single", "mjx", 1)
     # The batch is split 4 ways instead of run whole: float32 results may differ in the
