@@ -14,7 +14,7 @@ import pytest
 
 SCRIPT = r"""
 import json, sys
-import jax, numpy as np
+import jax, jax.numpy as jnp, numpy as np
 import mjx_gait
 from mjx_gait import config as config_lib, model, run as run_lib
 from mjx_gait.evaluate import evaluate_batch, make_evaluate_fn, make_timing
@@ -38,10 +38,15 @@ sharding, padded = run_lib.batch_layout(30)
 out["padded"] = padded
 if sharding is not None:
     flat = np.asarray(carry.ga.population).reshape(-1, 7)
+    # how evaluate_batch splits a batch, seen through a cheap stand-in for the physics: each
+    # device gets 8 of the 32 rows (and reports how many it got)
     x = np.concatenate([flat, flat[: padded - len(flat)]])  # 32 rows: no padding inside
-    res = jax.jit(lambda p, x: evaluate_batch(fn, p, x))(params, x)
-    out["shard_shape"] = list(res.objectives.sharding.shard_shape(res.objectives.shape))
-    out["num_shards"] = len(res.objectives.sharding.device_set)
+    toy = lambda p, g: (2.0 * g, jnp.full(g.shape[:1], g.shape[0]))  # noqa: E731
+    doubled, rows = jax.jit(lambda g: evaluate_batch(toy, (), g))(x)
+    out["shard_shape"] = list(doubled.sharding.shard_shape(doubled.shape))
+    out["num_shards"] = len(doubled.sharding.device_set)
+    out["rows_per_device"] = np.asarray(rows).tolist()
+    out["doubled_ok"] = bool(np.allclose(np.asarray(doubled), 2.0 * x))
 print(json.dumps(out))
 """
 
@@ -63,7 +68,8 @@ def results():
 def test_physics_batch_is_split_over_four_devices(results):
     _, four = results
     assert four["devices"] == 4 and four["padded"] == 32
-    assert four["num_shards"] == 4 and four["shard_shape"] == [8, 3]
+    assert four["num_shards"] == 4 and four["shard_shape"] == [8, 7]
+    assert four["rows_per_device"] == [8] * 32 and four["doubled_ok"]
 
 
 def test_four_devices_match_one(results):
