@@ -24,8 +24,9 @@ from pathlib import Path
 import jax
 import numpy as np
 
+from mjx_gait import config as config_lib
 from mjx_gait import genome, model, objectives
-from mjx_gait.evaluate import EvalOptions, Evaluator
+from mjx_gait.evaluate import Evaluator
 
 BEFORE = dict(paw="sphere", servo="position", contact="mujoco", wsm="hull",
               accelerometer="instant", knee_lift="fixed")
@@ -52,13 +53,14 @@ ALTERNATIVES = [
 FAST_MM_S = 80.0
 
 
+_SECTION = {"paw": "physics", "servo": "physics", "contact": "physics", "wsm": "measure",
+            "accelerometer": "measure", "knee_lift": "cpg"}
+
+
 def evaluator(settings: dict, seconds: float) -> Evaluator:
-    options = model.PhysicsOptions(paw=settings["paw"], servo=settings["servo"],
-                                   contact=settings["contact"])
-    eo = EvalOptions(measure=objectives.MeasureOptions(settings["wsm"],
-                                                       settings["accelerometer"]),
-                     knee_lift=settings["knee_lift"])
-    return Evaluator(seconds, "mujoco", options, eval_options=eo)
+    """The MuJoCo C evaluator of the run config with these settings (config key -> value)."""
+    cfg = config_lib.apply_overrides({}, [f"{_SECTION[k]}.{k}={v}" for k, v in settings.items()])
+    return Evaluator(seconds, "mujoco", cfg.physics_options(), eval_options=cfg.eval_options())
 
 
 def _median(a) -> float:

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mjx_gait import scalarize
+from mjx_gait import cpg, model, objectives, scalarize
 
 
 class ConfigError(ValueError):
@@ -120,7 +120,6 @@ class Config:
 
     def physics_options(self):
         """The `model.PhysicsOptions` of this config (timestep, robot variants)."""
-        from mjx_gait import model
         dt = self.physics.timestep_ms
         return model.PhysicsOptions(timestep_s=None if dt is None else dt / 1e3,
                                     paw=self.physics.paw, servo=self.physics.servo,
@@ -128,7 +127,7 @@ class Config:
 
     def eval_options(self):
         """The `evaluate.EvalOptions` of this config (knee rule, objective definitions)."""
-        from mjx_gait import evaluate, objectives
+        from mjx_gait import evaluate  # evaluate imports the physics backends
         return evaluate.EvalOptions(
             measure=objectives.MeasureOptions(self.measure.wsm, self.measure.accelerometer),
             knee_lift=self.cpg.knee_lift, knee_swing_deg=self.cpg.knee_swing_deg)
@@ -148,12 +147,12 @@ _SECTIONS = {"ga": GAConfig, "eval": EvalConfig, "physics": PhysicsConfig,
 #: Keys that take one of a few words.
 _CHOICES = {
     "physics.backend": ("auto", "mjx", "mujoco"),
-    "physics.paw": ("sphere", "webots"),
-    "physics.servo": ("position", "webots"),
-    "physics.contact": ("mujoco", "webots"),
-    "measure.wsm": ("contact", "hull"),
-    "measure.accelerometer": ("webots", "instant"),
-    "cpg.knee_lift": ("amplitude", "fixed"),
+    "physics.paw": model.PAWS,
+    "physics.servo": model.SERVOS,
+    "physics.contact": model.CONTACTS,
+    "measure.wsm": objectives.WSM_DEFINITIONS,
+    "measure.accelerometer": objectives.ACCELEROMETERS,
+    "cpg.knee_lift": cpg.KNEE_LIFTS,
 }
 
 

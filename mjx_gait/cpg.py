@@ -208,7 +208,8 @@ def locked_state(w_sw):
     )
 
 
-def _check_knee_lift(knee_lift):
+def check_knee_lift(knee_lift):
+    """Raises ValueError unless `knee_lift` is one of KNEE_LIFTS."""
     if knee_lift not in KNEE_LIFTS:
         raise ValueError(f"knee_lift: must be one of {KNEE_LIFTS}, got {knee_lift!r}")
 
@@ -227,7 +228,7 @@ def states_to_targets(states, genome, knee_swing_deg=KNEE_SWING_DEG, knee_lift=K
       (..., 4, 2) targets in degrees, Sony signs, joints (hip, knee):
       fore hip O_FL + (A_FL/2) x, hind hip O_HL - (A_HL/2) x, knee K + lift max(-z, 0).
     """
-    _check_knee_lift(knee_lift)
+    check_knee_lift(knee_lift)
     genome = _as_genome(genome)
     amp = genome[_A][_PAIR].astype(states.dtype)
     knee0 = genome[_K][_PAIR].astype(states.dtype)

@@ -50,8 +50,7 @@ class EvalOptions:
     knee_swing_deg: float = cpg.KNEE_SWING_DEG
 
     def __post_init__(self):
-        if self.knee_lift not in cpg.KNEE_LIFTS:
-            raise ValueError(f"knee_lift: must be one of {cpg.KNEE_LIFTS}, got {self.knee_lift!r}")
+        cpg.check_knee_lift(self.knee_lift)
 
 
 def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",

@@ -17,7 +17,6 @@ import mujoco
 import numpy as np
 
 
-
 def _xml_path() -> Path:
     """`assets/ers7.xml`, shipped in the package as `mjx_gait.assets` (pyproject maps the
     top-level folder there); a source checkout on `PYTHONPATH` without an install reads it
@@ -38,7 +37,6 @@ JOINTS = ("J1", "J3")  # hip pitch, knee
 #: Actuator names in control order: index = 2 * leg + joint, matching cpg's (n, 4, 2) targets.
 ACTUATORS = tuple(f"{leg}_{joint}" for leg in LEGS for joint in JOINTS)
 PAW_GEOMS = tuple(f"{leg}_paw" for leg in LEGS)
-PAW_RADIUS_M = 0.015
 
 #: Nominal standing pose (degrees): hips straight, knees bent 30 deg (docs/design.md#the-robot-model: ~0.143 m).
 STAND_HIP_DEG = 0.0
@@ -131,7 +129,8 @@ def load(options: PhysicsOptions = PhysicsOptions()) -> mujoco.MjModel:
 
 
 def _variant_spec(options: PhysicsOptions) -> mujoco.MjSpec:
-    """The XML as an MjSpec with the options' paw, servo and contact variants applied."""
+    """The XML as an MjSpec with the options' paw, servo and contact variants applied (none
+    for sphere / position / mujoco: the XML as written)."""
     spec = mujoco.MjSpec.from_file(str(XML_PATH))
     if options.paw == "webots":
         _webots_paws(spec)
@@ -190,10 +189,7 @@ def _webots_paws(spec: mujoco.MjSpec) -> None:
 
 @functools.lru_cache(maxsize=16)
 def _load_cached(options: PhysicsOptions) -> mujoco.MjModel:
-    if (options.paw, options.servo, options.contact) == ("sphere", "position", "mujoco"):
-        m = mujoco.MjModel.from_xml_path(str(XML_PATH))
-    else:
-        m = _variant_spec(options).compile()
+    m = _variant_spec(options).compile()
     if options.timestep_s is not None:
         m.opt.timestep = options.timestep_s
     if options.iterations is not None:

@@ -141,8 +141,8 @@ def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = 
     ctrl = jnp.concatenate([ramp, hold, gait], axis=1)
     if servo == "webots":
         ctrl = webots_reference(ctrl, stand, timing.timestep_s)
-    elif servo != "position":
-        raise ValueError(f"servo: must be position or webots, got {servo!r}")
+    elif servo not in model.SERVOS:
+        raise ValueError(f"servo: must be one of {model.SERVOS}, got {servo!r}")
     return ctrl
 
 
