@@ -6,7 +6,7 @@
 
 Algorithms (every one evaluates G x 19 x Pw gaits per seed, the same physics and backend):
   tchebycheff  the paper's GA: 19 weight vectors T1..T19 x Pw, eq. 2 Tchebycheff in mixed
-               units, elitism 3; the package's own step, `mjx_gait.run.make_generation_step`.
+               units, elitism 3; the package's own step, `mjx_gait.optimizer.make_generation_step`.
   normalized   the same GA on the normalised Tchebycheff of `mjx_gait.normalize` (objectives
                scaled between an ideal and a nadir point: `--normalize initial` estimates them
                per seed from the evaluated initial population, `defaults` uses DEFAULT_IDEAL /
@@ -50,7 +50,7 @@ import jax.numpy as jnp  # noqa: E402
 from mjx_gait import config as config_lib  # noqa: E402
 from mjx_gait import ga, genome, normalize, nsga2, physics, scalarize  # noqa: E402
 from mjx_gait import hypervolume as hv  # noqa: E402
-from mjx_gait import run as run_lib  # noqa: E402
+from mjx_gait import optimizer  # noqa: E402
 from mjx_gait.evaluate import make_evaluate_fn, make_timing  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -101,21 +101,21 @@ def recording(evaluate_fn, sink):
 
 class NormCarry(NamedTuple):
     ga: ga.GAState  # fields with leading (S, W)
-    best: run_lib.Best
+    best: optimizer.Best
     ideal: jax.Array  # (S, 3) on m
     nadir: jax.Array  # (S, 3) on m
 
 
 def init_norm_carry(cfg):
-    base = run_lib.init_carry(cfg)
+    base = optimizer.init_carry(cfg)
     num_s = cfg.seeds
-    return NormCarry(base.ga, base.best,
+    return NormCarry(base.state, base.best,
                      jnp.broadcast_to(jnp.asarray(normalize.DEFAULT_IDEAL), (num_s, 3)),
                      jnp.broadcast_to(jnp.asarray(normalize.DEFAULT_NADIR), (num_s, 3)))
 
 
 def make_normalized_step(cfg, evaluate_fn, mode="initial"):
-    """`run.make_generation_step` with the normalised Tchebycheff; ideal/nadir per seed,
+    """`optimizer.make_generation_step` with the normalised Tchebycheff; ideal/nadir per seed,
     estimated from the generation-0 batch (`mode="initial"`) or the defaults. (The run CLI's
     `scalarize.normalized` uses fixed ideal/nadir from the config, i.e. `mode="defaults"`.)"""
     weights = jnp.asarray(cfg.weight_matrix())
@@ -141,7 +141,7 @@ def make_normalized_step(cfg, evaluate_fn, mode="initial"):
                                              ideal[:, None, None, :], nadir[:, None, None, :])
         state = over_runs(lambda s, c, fi, fa: ga.tell(s, c, fi, elite, fa))(
             state, children, f, fallen)
-        best, _ = run_lib.update_best(best, f, fallen, children, obj)
+        best, _ = optimizer.update_best(best, f, fallen, children, obj)
         return NormCarry(state, best, ideal, nadir), {"fallen_share": jnp.mean(fallen)}
 
     return step
@@ -185,9 +185,9 @@ def run_scalarised(s, evaluate_fn, eval_params, normalized):
         step = jax.jit(make_normalized_step(cfg, fn, s["normalize"]))
         carry = init_norm_carry(cfg)
     else:
-        step = jax.jit(run_lib.make_generation_step(cfg, fn, shard=False))
-        carry = run_lib.init_carry(cfg)
-    keys = [run_lib.generation_key(cfg, g) for g in range(cfg.ga.generations)]
+        step = jax.jit(optimizer.make_generation_step(cfg, fn, shard=False))
+        carry = optimizer.init_carry(cfg)
+    keys = [optimizer.generation_key(cfg, g) for g in range(cfg.ga.generations)]
     t0 = time.perf_counter()
     carry, times = _timed_loop(step, eval_params, carry, keys,
                                "normalized" if normalized else "tchebycheff")
@@ -205,7 +205,7 @@ def run_nsga2(s, evaluate_fn, eval_params):
     sink = Sink()
     step = jax.jit(nsga2.make_nsga2_step(recording(evaluate_fn, sink), ga.GAParams()))
     base = jax.random.key(s["seed"])
-    carry = nsga2.init_carry(jax.random.fold_in(base, 0), num_s, num_p)
+    carry = nsga2.init_batch(jax.random.fold_in(base, 0), num_s, num_p)
     keys = [jax.random.fold_in(base, 1 + g) for g in range(s["generations"])]
     t0 = time.perf_counter()
     carry, times = _timed_loop(step, eval_params, carry, keys, "nsga2")
@@ -213,7 +213,7 @@ def run_nsga2(s, evaluate_fn, eval_params):
     obj, fallen = sink.per_seed(num_s)
     m = np.asarray(carry.objectives, np.float64)
     keep = (np.asarray(carry.rank) == 0) & ~np.asarray(carry.fallen)
-    returned = np.where(keep[..., None], m * np.array([1, -1, -1]), np.nan)  # reported form
+    returned = np.where(keep[..., None], m * scalarize.SIGNS, np.nan)  # reported form
     return {"objectives": obj, "fallen": fallen, "returned": returned, "wall": wall,
             "times": times}
 
@@ -245,7 +245,7 @@ def run_pymoo(s):
         f = np.asarray(res.opt.get("F"), np.float64)
         ok = np.all(f < nsga2.FALL_OFFSET / 2, axis=1)  # the upright part of the first front
         rep = np.full((num_p, 3), np.nan)
-        rep[:ok.sum()] = f[ok] * np.array([1, -1, -1])
+        rep[:ok.sum()] = f[ok] * scalarize.SIGNS
         returned.append(rep)
         times += problem.call_seconds
     wall = time.perf_counter() - t0
@@ -314,7 +314,7 @@ def plot_fronts(results, path):
     markers = {"tchebycheff": "o", "normalized": "s", "nsga2": "^", "pymoo": "x"}
     for name, res in results.items():
         m = hv.upright_minimised(res["objectives"].reshape(-1, 3), res["fallen"].reshape(-1))
-        f = m[hv.nondominated(m)] * np.array([1, -1, -1])  # union of seeds, reported units
+        f = m[hv.nondominated(m)] * scalarize.SIGNS  # union of seeds, reported units
         kw = {"s": 10, "alpha": 0.6, "color": colors[name], "marker": markers[name],
               "label": f"{LABELS[name]} ({len(f)})"}
         ax3.scatter(f[:, 1], f[:, 2], f[:, 0], **kw)

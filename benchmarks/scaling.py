@@ -31,7 +31,7 @@ def measure(seeds: int, seconds: float, backend: str, repeats: int, population: 
 
     from mjx_gait import config as config_lib
     from mjx_gait import physics
-    from mjx_gait import run as run_lib
+    from mjx_gait import optimizer, parallel
     from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
     cfg = config_lib.apply_overrides({}, [f"seeds={seeds}", f"eval.seconds={seconds}",
@@ -41,18 +41,18 @@ def measure(seeds: int, seconds: float, backend: str, repeats: int, population: 
     backend = physics.resolve_backend(backend)
     timing = make_timing(seconds)
     fn, params = make_evaluate_fn(timing, backend)
-    params = run_lib.replicate(params)
-    step = jax.jit(run_lib.make_generation_step(cfg, fn, shard=backend == "mjx"),
-                   out_shardings=run_lib._replicated())
-    carry = run_lib.init_carry(cfg)
+    params = parallel.replicate(params)
+    step = jax.jit(optimizer.make_generation_step(cfg, fn, shard=backend == "mjx"),
+                   out_shardings=parallel.replicated_sharding())
+    carry = optimizer.init_carry(cfg)
     t = time.perf_counter()
-    carry, _ = step(params, carry, run_lib.generation_key(cfg, 0))
+    carry, _ = step(params, carry, optimizer.generation_key(cfg, 0))
     jax.block_until_ready(carry)
     first = time.perf_counter() - t
     times = []
     for g in range(repeats):
         t = time.perf_counter()
-        carry, _ = step(params, carry, run_lib.generation_key(cfg, 1 + g))
+        carry, _ = step(params, carry, optimizer.generation_key(cfg, 1 + g))
         jax.block_until_ready(carry)
         times.append(time.perf_counter() - t)
     gen_s = min(times)

@@ -157,18 +157,18 @@ def measure_generation(seconds: float) -> dict:
     import jax
 
     from mjx_gait import config as config_lib
-    from mjx_gait import run as run_lib
+    from mjx_gait import optimizer
     from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
     cfg = config_lib.apply_overrides({}, [f"eval.seconds={seconds}"])
     timing = make_timing(seconds)
     fn, params = make_evaluate_fn(timing, cfg.physics.backend)
-    step = jax.jit(run_lib.make_generation_step(cfg, fn))
-    carry = run_lib.init_carry(cfg)
-    carry, _ = step(params, carry, run_lib.generation_key(cfg, 0))
+    step = jax.jit(optimizer.make_generation_step(cfg, fn))
+    carry = optimizer.init_carry(cfg)
+    carry, _ = step(params, carry, optimizer.generation_key(cfg, 0))
     jax.block_until_ready(carry)
     t = time.perf_counter()
-    carry, _ = step(params, carry, run_lib.generation_key(cfg, 1))
+    carry, _ = step(params, carry, optimizer.generation_key(cfg, 1))
     jax.block_until_ready(carry)
     gen_s = time.perf_counter() - t
     x = _genomes(570)

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mjx_gait import cpg, model, objectives, scalarize
+from mjx_gait import cpg, model, normalize, objectives, scalarize
 
 
 class ConfigError(ValueError):
@@ -87,8 +87,8 @@ class ScalarizeConfig:
     # normalized: max_i w_i (m_i - ideal_i) / (nadir_i - ideal_i) on the minimised vector
     # m = (f_a, -f_v, -f_wsm), with ideal and nadir fixed here (not estimated).
     normalized: bool = False
-    ideal: tuple = (0.0, -150.0, -65.0)  # g, -mm/s, -mm (the paper's reference point)
-    nadir: tuple = (1.5, 0.0, 100.0)  # 1.5 g, standing still, COM 10 cm outside its support
+    ideal: tuple = tuple(float(v) for v in normalize.DEFAULT_IDEAL)  # the paper's F
+    nadir: tuple = tuple(float(v) for v in normalize.DEFAULT_NADIR)  # g, -mm/s, -mm
 
 
 @dataclasses.dataclass(frozen=True)
@@ -154,10 +154,6 @@ _CHOICES = {
     "measure.accelerometer": objectives.ACCELEROMETERS,
     "cpg.knee_lift": cpg.KNEE_LIFTS,
 }
-
-
-def _type_name(t) -> str:
-    return {int: "an integer", float: "a number", str: "a string"}.get(t, str(t))
 
 
 def _numeric_text(value):

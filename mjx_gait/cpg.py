@@ -60,6 +60,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
+from mjx_gait.genome import A_FL, A_HL, K_FL, K_HL, NUM_GENES, O_FL, O_HL, W_SW
+
 # Oscillator constants (docs/design.md#the-cpg).
 ALPHA = 10.0
 """Convergence rate to the unit limit cycle, 1/s."""
@@ -101,11 +103,8 @@ LEGS = ("LF", "RF", "LH", "RH")
 """Leg order of the leg axis."""
 JOINTS = ("hip", "knee")
 """Joint order of the joint axis (J1 hip pitch, J3 knee)."""
-NUM_GENES = 7
-"""Genome length: (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw)."""
-
-# Genome indices.
-_A, _K, _O, _W = slice(0, 2), slice(2, 4), slice(4, 6), 6
+# Genome indices (fore, hind pairs).
+_A, _K, _O, _W = (slice(A_FL, A_HL + 1), slice(K_FL, K_HL + 1), slice(O_FL, O_HL + 1), W_SW)
 # Pair (0 fore, 1 hind) of each leg, and the sign of the oscillator term in the hip target.
 _PAIR = np.array([0, 0, 1, 1])
 _HIP_SIGN = np.array([1.0, 1.0, -1.0, -1.0], dtype=np.float32)

@@ -32,7 +32,7 @@ class EvalResult(NamedTuple):
     """objectives (N, 3) in the order (vibration g, velocity mm/s, wsm mm); details: the rest."""
 
     objectives: jax.Array
-    details: objectives.Objectives
+    details: objectives.Measures
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,45 +93,6 @@ def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
     return fn, params
 
 
-def batch_layout(num: int, devices=None) -> tuple[jax.sharding.NamedSharding | None, int]:
-    """How a flat batch of `num` gaits is laid out over `devices` (default: all).
-
-    Returns (sharding, padded size): the batch axis is split over a 1-D mesh named "batch";
-    a batch not divisible by the device count is padded up to the next multiple (the padding
-    rows are copies of the first genome, evaluated and then dropped, so they are never
-    selected). One device: (None, num), nothing changes.
-    """
-    devices = jax.devices() if devices is None else devices
-    if len(devices) == 1:
-        return None, num
-    mesh = jax.sharding.Mesh(np.asarray(devices), ("batch",))
-    padded = -(-num // len(devices)) * len(devices)
-    return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("batch")), padded
-
-
-def evaluate_batch(evaluate_fn: Callable, params, genomes: jax.Array,
-                   shard: bool = True) -> EvalResult:
-    """`evaluate_fn(params, genomes)` on an (N, 7) batch, split over every device when `shard`.
-
-    Traceable (use it inside the generation step). Each device runs the one-device program on
-    its slice (`jax.shard_map`; the model `params` replicated), so the compiled program is the
-    same as on one device, only narrower; the result is gathered back to (N, ...).
-    """
-    num = genomes.shape[0]
-    sharding, padded = batch_layout(num) if shard else (None, num)
-    if sharding is None:
-        return evaluate_fn(params, genomes)
-    if padded > num:
-        genomes = jnp.concatenate(
-            [genomes, jnp.broadcast_to(genomes[:1], (padded - num,) + genomes.shape[1:])])
-    spec = jax.sharding.PartitionSpec
-    # check_vma off: MJX's internal scans mix replicated (model) and per-device values
-    per_device = jax.shard_map(evaluate_fn, mesh=sharding.mesh,
-                               in_specs=(spec(), spec("batch")), out_specs=spec("batch"),
-                               check_vma=False)
-    return jax.tree.map(lambda a: a[:num], per_device(params, genomes))
-
-
 def make_timing(seconds: float = 12.0, options: model.PhysicsOptions | None = None,
                 **timing) -> physics.Timing:
     """Timing for `seconds` of gait at the options' (default: the model's) timestep."""
@@ -166,10 +127,6 @@ class Evaluator:
         if genomes.ndim != 2 or genomes.shape[-1] != genome_lib.NUM_GENES:
             raise ValueError(f"genomes: expected shape (N, 7), got {genomes.shape}")
         return self._fn(self._params, genomes)
-
-    @property
-    def physics_steps_per_eval(self) -> int:
-        return self.timing.num_steps
 
 
 @functools.lru_cache(maxsize=4)

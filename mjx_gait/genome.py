@@ -47,6 +47,12 @@ NUM_GENES = 7
 # Genome column indices, in the order of GENES.
 A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, W_SW = range(NUM_GENES)
 
+OFFSET_BOUNDS = ((-40.0, 20.0), (-20.0, 40.0))
+"""Eq. 4 (fore, hind): c_lo + A/2 <= O <= c_hi - A/2, degrees."""
+
+KNEE_BOUNDS = ((20.0, 50.0), (-5.0, 40.0))
+"""Eq. 4 (fore, hind): -O + A/2 + c_lo <= K <= -O + A/2 + c_hi, degrees."""
+
 LOWER = np.array([0.01, 0.01, 0.0, -45.0, -40.0, -20.0, 1.0], dtype=np.float32)
 """Lower box bounds (7,), eq. 3; the K entries are derived in the module docstring."""
 
@@ -79,8 +85,8 @@ def offset_limits(x):
     """
     x = jnp.asarray(x)
     half_a = 0.5 * x[..., A_FL:A_HL + 1]
-    lo = jnp.array([-40.0, -20.0], x.dtype) + half_a
-    hi = jnp.array([20.0, 40.0], x.dtype) - half_a
+    lo = jnp.array([b[0] for b in OFFSET_BOUNDS], x.dtype) + half_a
+    hi = jnp.array([b[1] for b in OFFSET_BOUNDS], x.dtype) - half_a
     return lo, hi
 
 
@@ -95,8 +101,8 @@ def knee_limits(x):
     """
     x = jnp.asarray(x)
     base = 0.5 * x[..., A_FL:A_HL + 1] - x[..., O_FL:O_HL + 1]
-    lo = base + jnp.array([20.0, -5.0], x.dtype)
-    hi = base + jnp.array([50.0, 40.0], x.dtype)
+    lo = base + jnp.array([b[0] for b in KNEE_BOUNDS], x.dtype)
+    hi = base + jnp.array([b[1] for b in KNEE_BOUNDS], x.dtype)
     return lo, hi
 
 
@@ -158,6 +164,10 @@ def _fmt(v):
     return f"{v:.6g}"
 
 
+def _signed(c):
+    return f"{'+' if c >= 0 else '-'} {abs(c):g}"
+
+
 def check_feasible(x, atol=1e-4):
     """Raises if a genome is infeasible, naming the first violated bound.
 
@@ -178,15 +188,16 @@ def check_feasible(x, atol=1e-4):
             raise ValueError(
                 f"{name} = {_fmt(x[i])} is outside its box [{_fmt(LOWER[i])}, "
                 f"{_fmt(UPPER[i])}] {UNITS[i]}")
-    a_fl, a_hl, _, _, o_fl, o_hl, _ = x
-    intervals = (
-        ("O_FL", O_FL, "-40 + A_FL/2", "20 - A_FL/2", -40 + a_fl / 2, 20 - a_fl / 2),
-        ("O_HL", O_HL, "-20 + A_HL/2", "40 - A_HL/2", -20 + a_hl / 2, 40 - a_hl / 2),
-        ("K_FL", K_FL, "-O_FL + A_FL/2 + 20", "-O_FL + A_FL/2 + 50",
-         -o_fl + a_fl / 2 + 20, -o_fl + a_fl / 2 + 50),
-        ("K_HL", K_HL, "-O_HL + A_HL/2 - 5", "-O_HL + A_HL/2 + 40",
-         -o_hl + a_hl / 2 - 5, -o_hl + a_hl / 2 + 40),
-    )
+    intervals = []
+    for pair, leg in enumerate(("FL", "HL")):
+        a, o = x[A_FL + pair], x[O_FL + pair]
+        (o_lo, o_hi), (k_lo, k_hi) = OFFSET_BOUNDS[pair], KNEE_BOUNDS[pair]
+        intervals.append((f"O_{leg}", O_FL + pair, f"{o_lo:g} + A_{leg}/2", f"{o_hi:g} - A_{leg}/2",
+                          o_lo + a / 2, o_hi - a / 2))
+        knee = f"-O_{leg} + A_{leg}/2 "
+        intervals.append((f"K_{leg}", K_FL + pair, knee + _signed(k_lo), knee + _signed(k_hi),
+                          -o + a / 2 + k_lo, -o + a / 2 + k_hi))
+    intervals = [intervals[i] for i in (0, 2, 1, 3)]  # O_FL, O_HL, K_FL, K_HL
     for name, i, lo_text, hi_text, lo, hi in intervals:
         if not lo - atol <= x[i] <= hi + atol:
             raise ValueError(

@@ -16,7 +16,7 @@ from __future__ import annotations
 import moocore
 import numpy as np
 
-from mjx_gait import normalize
+from mjx_gait import normalize, scalarize
 
 HV_REFERENCE = np.array([2.0, 0.0, 100.0], dtype=np.float64)
 """Reference point (3,) on m: 2 g of vibration, 0 mm/s, a WSM of -100 mm. The paper's WSM
@@ -96,7 +96,7 @@ def upright_minimised(objectives_reported, fallen=None):
       numpy float64 (K, 3) on m = (f_a, -f_v, -f_wsm), K <= N.
     """
     f = np.asarray(objectives_reported, dtype=np.float64).reshape(-1, 3)
-    m = f * np.array([1.0, -1.0, -1.0])
+    m = f * scalarize.SIGNS.astype(np.float64)
     ok = np.all(np.isfinite(m), axis=1)
     if fallen is not None:
         ok &= ~np.asarray(fallen, bool).reshape(-1)
@@ -115,3 +115,27 @@ def gait_hypervolume(objectives_reported, fallen=None, reference=HV_REFERENCE):
       The hypervolume in g·mm/s·mm, a float.
     """
     return hypervolume(upright_minimised(objectives_reported, fallen), reference)
+
+
+def summary(bests, bests_fallen, evaluated=None, evaluated_fallen=None) -> dict:
+    """The hypervolumes a run reports (``hypervolume.json``), against :data:`HV_REFERENCE`.
+
+    Args:
+      bests: (W, 3) reported objectives of each weight vector's best gait.
+      bests_fallen: (W,) bool, True where even the best gait fell.
+      evaluated: optional (G, S, M, 3): every gait evaluated (``evaluated.npz``).
+      evaluated_fallen: (G, S, M) bool, with `evaluated`.
+
+    Returns:
+      {"reference", "bests"} and, with `evaluated`, "evaluated_per_seed" (S,) and
+      "evaluated_all" (every seed's gaits together).
+    """
+    out = {"reference": [float(v) for v in HV_REFERENCE],
+           "bests": gait_hypervolume(bests, bests_fallen)}
+    if evaluated is not None:
+        allo, allf = np.asarray(evaluated), np.asarray(evaluated_fallen)
+        out["evaluated_per_seed"] = [gait_hypervolume(allo[:, s].reshape(-1, 3),
+                                                      allf[:, s].reshape(-1))
+                                     for s in range(allo.shape[1])]
+        out["evaluated_all"] = gait_hypervolume(allo.reshape(-1, 3), allf.reshape(-1))
+    return out

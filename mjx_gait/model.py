@@ -229,11 +229,6 @@ def split_sensordata(sensordata, slices: dict[str, tuple[int, int]]) -> dict:
     }
 
 
-def actuator_limits_rad(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
-    """Control range of the 8 servos (radians), in ACTUATORS order."""
-    return m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
-
-
 def joint_qpos_adr(m: mujoco.MjModel) -> np.ndarray:
     """qpos address of each actuated joint, in ACTUATORS order."""
     return np.array([m.jnt_qposadr[m.actuator_trnid[i, 0]] for i in range(m.nu)])
@@ -272,6 +267,16 @@ def initial_qpos(m: mujoco.MjModel, pose_deg: np.ndarray | None = None) -> np.nd
     z = paw_z(pitch, 0.3)
     paw_z(pitch, 0.3 - z.min() + 5e-4)
     return qpos.copy()
+
+
+def initial_data(m: mujoco.MjModel) -> mujoco.MjData:
+    """The state every evaluation starts from: nominal stand (:func:`initial_qpos`), servo
+    targets at the stand pose, forward dynamics done."""
+    d = mujoco.MjData(m)
+    d.qpos[:] = initial_qpos(m)
+    d.ctrl[:] = np.radians(stand_pose_deg().reshape(-1))
+    mujoco.mj_forward(m, d)
+    return d
 
 
 def nominal_torso_height(m: mujoco.MjModel) -> float:

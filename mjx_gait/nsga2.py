@@ -37,14 +37,12 @@ coordinate.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 
-from mjx_gait import ga, genome
-from mjx_gait.evaluate import evaluate_batch
+from mjx_gait import ga, genome, parallel
 from mjx_gait.genome import LOWER, UPPER
 from mjx_gait.scalarize import minimised  # (f_a, -f_v, -f_wsm)
 
@@ -354,7 +352,7 @@ def tell(state, children, objectives_reported, fallen=None, minimise=True):
 
 # --- the generation step over S seeds ---------------------------------------------------------
 
-def init_carry(key, seeds, population=DEFAULT_POPULATION, lower=LOWER, upper=UPPER,
+def init_batch(key, seeds, population=DEFAULT_POPULATION, lower=LOWER, upper=UPPER,
                repair_fn=genome.repair):
     """S independent NSGA-II states, leading axis S.
 
@@ -374,8 +372,8 @@ def make_nsga2_step(evaluate_fn, params=DEFAULT_PARAMS, lower=LOWER, upper=UPPER
                     repair_fn=genome.repair, shard: bool = False):
     """`step(eval_params, carry, key) -> (carry, metrics)`, pure and jittable.
 
-    The calling convention of :func:`mjx_gait.run.make_generation_step`: ``carry`` is an
-    :class:`NSGA2State` with leading axis S (:func:`init_carry`); sizes come from its shapes.
+    The calling convention of :func:`mjx_gait.optimizer.make_generation_step`: ``carry`` is an
+    :class:`NSGA2State` with leading axis S (:func:`init_batch`); sizes come from its shapes.
     One call asks S x P children, evaluates them as one flat batch, and tells each seed.
 
     Args:
@@ -386,7 +384,7 @@ def make_nsga2_step(evaluate_fn, params=DEFAULT_PARAMS, lower=LOWER, upper=UPPER
       upper: upper bounds, shape (7,).
       repair_fn: repair of box-feasible genomes.
       shard: split the flat physics batch over every device
-        (:func:`mjx_gait.evaluate.evaluate_batch`); False: one batch on one device.
+        (:func:`mjx_gait.parallel.evaluate_batch`); False: one batch on one device.
 
     Returns:
       ``step``. Its ``metrics`` (arrays, leading axis S):
@@ -401,8 +399,8 @@ def make_nsga2_step(evaluate_fn, params=DEFAULT_PARAMS, lower=LOWER, upper=UPPER
         keys = jax.random.split(key, num_s)
         children = jax.vmap(lambda k, s: ask(k, s, params, lower, upper, repair_fn))(
             keys, carry)  # (S, P, 7)
-        res = evaluate_batch(evaluate_fn, eval_params, children.reshape(num_s * num_p, -1),
-                             shard)
+        res = parallel.evaluate_batch(evaluate_fn, eval_params,
+                                      children.reshape(num_s * num_p, -1), shard)
         obj = res.objectives.reshape(num_s, num_p, -1)
         fallen = res.details.fallen.reshape(num_s, num_p)
         new = jax.vmap(tell)(carry, children, obj, fallen)

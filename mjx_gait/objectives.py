@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 OBJECTIVES = ("vibration", "velocity", "wsm")
 G = 9.81  # m/s^2 per g
@@ -55,8 +56,9 @@ class MeasureOptions:
                 f"accelerometer: must be one of {ACCELEROMETERS}, got {self.accelerometer!r}")
 
 
-class Objectives(NamedTuple):
-    """Per-evaluation results; every field has the batch shape (...)."""
+class Measures(NamedTuple):
+    """What one evaluation measures: the three objectives (`stacked()`: vibration, velocity,
+    wsm) and diagnostics; every field has the batch shape (...)."""
 
     vibration: jax.Array  # g: std(a_x) + std(a_y) + std(a_z) over the samples
     velocity: jax.Array  # mm/s: forward COM displacement / duration
@@ -80,6 +82,10 @@ class Objectives(NamedTuple):
     def stacked(self) -> jax.Array:
         """(..., 3) array (vibration, velocity, wsm), the order of OBJECTIVES."""
         return jnp.stack([self.vibration, self.velocity, self.wsm], axis=-1)
+
+
+Objectives = Measures
+"""The former name of :class:`Measures` (kept for existing code)."""
 
 
 def _cross(o, a, b):
@@ -185,17 +191,23 @@ def support_margin(feet_xy: jax.Array, com_xy: jax.Array, contact: jax.Array) ->
     return jnp.where(inside, jnp.min(jnp.stack(edge_d, -1), -1), -outside)
 
 
-def _rotate_to_world(quat, v):
+def _xp(a):
+    """numpy for numpy arrays (a replay's float64 states), else jax.numpy (traced code)."""
+    return np if isinstance(a, np.ndarray) else jnp
+
+
+def rotate_to_world(quat, v):
     """Rotates body-frame vectors v (..., 3) by unit quaternions (..., 4) (w, x, y, z)."""
+    xp = _xp(quat)
     w, xyz = quat[..., :1], quat[..., 1:]
-    t = 2.0 * jnp.cross(xyz, v)
-    return v + w * t + jnp.cross(xyz, t)
+    t = 2.0 * xp.cross(xyz, v)
+    return v + w * t + xp.cross(xyz, t)
 
 
-def _rotate_to_body(quat, v):
-    """The inverse of `_rotate_to_world`: world vectors v (..., 3) into the body frame."""
-    conj = jnp.concatenate([quat[..., :1], -quat[..., 1:]], -1)
-    return _rotate_to_world(conj, v)
+def rotate_to_body(quat, v):
+    """The inverse of `rotate_to_world`: world vectors v (..., 3) into the body frame."""
+    conj = _xp(quat).concatenate([quat[..., :1], -quat[..., 1:]], -1)
+    return rotate_to_world(conj, v)
 
 
 def _vibration(acc) -> jax.Array:
@@ -220,19 +232,21 @@ def webots_accelerometer(vel_world, quat, sample_period_s: float) -> jax.Array:
     """
     acc = jnp.diff(vel_world, axis=-2) / sample_period_s
     acc = acc + jnp.array([0.0, 0.0, G], acc.dtype)
-    return _rotate_to_body(quat[..., 1:, :], acc)
+    return rotate_to_body(quat[..., 1:, :], acc)
 
 
-def _roll_pitch_deg(quat):
+def roll_pitch_deg(quat):
+    """Roll and pitch (degrees) of unit quaternions (..., 4) (w, x, y, z), Z-Y-X Euler angles."""
+    xp = _xp(quat)
     w, x, y, z = (quat[..., i] for i in range(4))
-    roll = jnp.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = jnp.arcsin(jnp.clip(2 * (w * y - z * x), -1.0, 1.0))
-    return jnp.degrees(roll), jnp.degrees(pitch)
+    roll = xp.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = xp.arcsin(xp.clip(2 * (w * y - z * x), -1.0, 1.0))
+    return xp.degrees(roll), xp.degrees(pitch)
 
 
 def compute(samples: dict, sample_period_s: float,
-            options: MeasureOptions = MeasureOptions()) -> Objectives:
-    """Objectives from rollout samples.
+            options: MeasureOptions = MeasureOptions()) -> Measures:
+    """The measures (objectives and diagnostics) of rollout samples.
 
     Args:
       samples: fields of `model.FIELD_SHAPES` with shape (..., K + 1, *field_shape): the state at
@@ -243,8 +257,9 @@ def compute(samples: dict, sample_period_s: float,
         always computed: the other one is in `wsm_hull` / `wsm_contact`, `vibration_*`).
 
     Returns:
-      Objectives with batch shape (...).
+      Measures with batch shape (...).
     """
+    samples = {k: jnp.asarray(v) for k, v in samples.items()}  # numpy in (a replay): jnp math
     acc = samples["accelerometer"]
     com = samples["com"]
     quat = samples["torso_quat"]
@@ -259,7 +274,7 @@ def compute(samples: dict, sample_period_s: float,
 
     # Forward = the torso's +x at the start of the gait, projected on the ground.
     ex = jnp.broadcast_to(jnp.array([1.0, 0.0, 0.0], quat.dtype), quat.shape[:-2] + (3,))
-    heading = _rotate_to_world(quat[..., 0, :], ex)[..., :2]
+    heading = rotate_to_world(quat[..., 0, :], ex)[..., :2]
     heading = heading / jnp.maximum(jnp.linalg.norm(heading, axis=-1, keepdims=True), 1e-9)
     left = jnp.stack([-heading[..., 1], heading[..., 0]], -1)
     disp = com[..., -1, :2] - com[..., 0, :2]
@@ -272,10 +287,10 @@ def compute(samples: dict, sample_period_s: float,
     margin = support if options.wsm == "contact" else hull
 
     ez = jnp.broadcast_to(jnp.array([0.0, 0.0, 1.0], quat.dtype), quat.shape[:-1] + (3,))
-    up_z = _rotate_to_world(quat, ez)[..., 2]
+    up_z = rotate_to_world(quat, ez)[..., 2]
     tilt_deg = jnp.degrees(jnp.arccos(jnp.clip(up_z, -1.0, 1.0)))
     fallen = jnp.any(height < FALL_HEIGHT_M, -1) | jnp.any(tilt_deg > FALL_TILT_DEG, -1)
-    roll, pitch = _roll_pitch_deg(quat)
+    roll, pitch = roll_pitch_deg(quat)
 
     both = contact[..., 1:, :] & contact[..., :-1, :]  # (..., K, 4): in contact across a period
     paw_speed = 1e3 * jnp.linalg.norm(jnp.diff(paws[..., :2], axis=-3), axis=-1) / sample_period_s
@@ -284,7 +299,7 @@ def compute(samples: dict, sample_period_s: float,
     support_share = jnp.stack([jnp.mean(down == 4, -1), jnp.mean(down == 3, -1),
                                jnp.mean(down == 2, -1), jnp.mean(down <= 1, -1)], -1)
 
-    return Objectives(
+    return Measures(
         vibration=vib_webots if options.accelerometer == "webots" else vib_instant,
         velocity=velocity,
         wsm=jnp.mean(margin, -1),

@@ -201,10 +201,7 @@ def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None 
         timing = Timing(timestep_s=float(m.opt.timestep))
     if abs(m.opt.timestep - timing.timestep_s) > 1e-12:
         m = model.load(dataclasses.replace(options, timestep_s=timing.timestep_s))
-    d = mujoco.MjData(m)
-    d.qpos[:] = model.initial_qpos(m)
-    d.ctrl[:] = np.radians(model.stand_pose_deg().reshape(-1))
-    mujoco.mj_forward(m, d)
+    d = model.initial_data(m)
     fast = copy.deepcopy(m)
     fast.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
     dev = jax.local_devices()[0]  # this process's (jax.devices()[0] may be another host's)
@@ -286,10 +283,7 @@ class MujocoSim:
         self.slices = model.sensor_slices(self.m)
         self.nthread = nthread or os.cpu_count() or 1
         self.group = group
-        d = mujoco.MjData(self.m)
-        d.qpos[:] = model.initial_qpos(self.m)
-        d.ctrl[:] = np.radians(model.stand_pose_deg().reshape(-1))
-        mujoco.mj_forward(self.m, d)
+        d = model.initial_data(self.m)
         spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         self.state0 = np.empty(mujoco.mj_stateSize(self.m, spec))
         mujoco.mj_getState(self.m, d, self.state0, spec)

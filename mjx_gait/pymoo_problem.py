@@ -29,7 +29,7 @@ import numpy as np
 from pymoo.core.problem import Problem
 from pymoo.core.repair import Repair
 
-from mjx_gait import genome, nsga2
+from mjx_gait import genome, nsga2, parallel
 from mjx_gait.evaluate import Evaluator
 
 
@@ -85,7 +85,7 @@ class GaitProblem(Problem):
         x = np.asarray(x, dtype=np.float32).reshape(-1, genome.NUM_GENES)
         num = x.shape[0]
         padded = num if self.batch_size is None else -(-num // self.batch_size) * self.batch_size
-        batch = np.concatenate([x, np.repeat(x[:1], padded - num, axis=0)]) if padded > num else x
+        batch = parallel.pad_rows(x, padded)
         t0 = time.perf_counter()
         res = self.evaluator(batch)
         obj = np.asarray(res.objectives)[:num]

@@ -1,27 +1,23 @@
-"""Results tables and the paper's figures for a finished run.
+"""Results tables and the HTML report of a finished run, beside the paper's Table 1.
 
 Oliveira, Santos, Costa, Rocha, Ferreira, "Multiobjective Optimization of a Quadruped Robot
 Locomotion using a Genetic Algorithm". The paper reports, per weight vector T1..T19, the
-objectives of the best gait and its Tchebycheff value f(x) (Table 1), and plots the best
-points of the bi-objective weight vectors two objectives at a time (Fig. 2a-c) and those of
-the three-objective ones in 3-D (Fig. 3). This module writes the same table and figures for
-our run, each beside the paper's numbers:
+objectives of the best gait and its Tchebycheff value f(x) (Table 1). This module writes the
+same table for our run, beside the paper's numbers:
 
-* :func:`write_results` -> ``results.csv``, ``results.md`` (Table 1 form and the genomes);
+* :func:`write_results` -> ``results.csv`` (through :mod:`mjx_gait.rundir`), ``results.md``
+  (Table 1 form, agreement with the paper, the genomes);
 * :func:`write_seed_results` -> ``results_seeds.csv`` and an "Over seeds" section of
   ``results.md`` (call it after :func:`write_results`, which rewrites ``results.md``);
-* :func:`plot_figures` -> ``fig2a.png``, ``fig2b.png``, ``fig2c.png``, ``fig3.png``;
-* :func:`plot_convergence` -> ``convergence.png`` from the parsed ``history.jsonl``;
-* :func:`write_html` -> ``report.html`` (the table beside the paper's, the plots, and a clip
-  of each weight vector's best gait in ``videos/``, rendered by :mod:`mjx_gait.replay`).
+* :func:`append_hypervolume` -> a "Hypervolume" section of ``results.md``;
+* :func:`write_html` -> ``report.html`` (the table beside the paper's, the figures of
+  :mod:`mjx_gait.figures`, and a clip of each weight vector's best gait in ``videos/``).
 
 Objective arrays are ``(..., 3)`` with columns (vibration g, velocity mm/s, wsm mm) as
 reported (all positive), genomes ``(..., 7)`` in the order of :data:`mjx_gait.genome.GENES`
-(degrees, rad/s). Plots are drawn on a bare :class:`matplotlib.figure.Figure` with the Agg
-canvas: no pyplot, no global backend switch, safe in a headless run.
+(degrees, rad/s).
 """
 
-import csv
 import html
 import json
 import math
@@ -31,56 +27,24 @@ import sys
 import time
 from urllib.parse import quote
 
-import matplotlib
 import numpy as np
 from PIL import features
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from mjx_gait import config as config_lib
+from mjx_gait import figures as figures_lib
+from mjx_gait import rundir
 from mjx_gait.genome import GENES, UNITS as GENE_UNITS
-from mjx_gait.scalarize import (OBJECTIVE_UNITS, OBJECTIVES, PAPER_NAMES, PAPER_REFERENCE,
-                                PAPER_WEIGHTS, paper_table)
+from mjx_gait.rundir import RESULTS_HEADER
+from mjx_gait.scalarize import (OBJECTIVE_LABELS, OBJECTIVES, PAPER_NAMES, PAPER_REFERENCE,
+                                PAPER_WEIGHTS, paper_rows, paper_table)
 
-RESULTS_HEADER = ("name", "w_a", "w_v", "w_wsm", *OBJECTIVES, "fx", *GENES)
-"""Columns of ``results.csv``."""
-
-SEED_RESULTS_HEADER = ("name", "seed", "w_a", "w_v", "w_wsm", *OBJECTIVES, "fx", *GENES)
-"""Columns of ``results_seeds.csv``."""
-
-FIGURES = {
-    # file stem: (weight vectors shown, (y objective, x objective) or None for 3-D, title)
-    "fig2a": (("T1", "T2", "T4", "T5", "T6", "T7"), ("velocity", "vibration"),
-              "Fig. 2a: velocity vs vibration (W_wsm = 0)"),
-    "fig2b": (("T1", "T3", "T12", "T13", "T14", "T15"), ("vibration", "wsm"),
-              "Fig. 2b: vibration vs WSM (W_v = 0)"),
-    "fig2c": (("T2", "T3", "T8", "T9", "T10", "T11"), ("velocity", "wsm"),
-              "Fig. 2c: velocity vs WSM (W_a = 0)"),
-    "fig3": (("T16", "T17", "T18", "T19"), None,
-             "Fig. 3: three objectives (T16-T19)"),
-}
-"""The paper's figures: which weight vectors each shows and on which axes."""
+_UNIT_LABELS = list(OBJECTIVE_LABELS.values())
 
 # Tolerance for "these are the paper's weights": accepts the paper's printed 0.3333 for 1/3.
 _WEIGHT_ATOL = 1e-4
-_AXIS_LABELS = {
-    name: f"{label} ({unit})"
-    for name, label, unit in zip(OBJECTIVES, ("vibration", "velocity", "WSM"), OBJECTIVE_UNITS)
-}
 _SEEDS_HEADING = "## Over seeds"
 _DASH = "—"
 _DAGGER = "†"
-
-
-def _g(v):
-    """CSV number: 6 significant digits (1/3 -> 0.333333)."""
-    return f"{float(v):.6g}"
-
-
-def _gene(v):
-    """CSV gene: 9 significant digits, enough to round-trip a float32 exactly, so a replay of a
-    results.csv row re-simulates the very genome that was scored."""
-    return f"{float(v):.9g}"
 
 
 def _fixed(v, digits):
@@ -101,10 +65,6 @@ _MD_FORMAT = {
 }
 
 
-def _paper_rows():
-    return {row.name: row for row in paper_table()}
-
-
 def _paper_match(name, weights):
     """The paper's Table-1 row if ``name`` is a paper name and ``weights`` (3,) are its weights."""
     if name not in PAPER_NAMES:
@@ -112,7 +72,7 @@ def _paper_match(name, weights):
     paper_w = PAPER_WEIGHTS[PAPER_NAMES.index(name)].astype(np.float64)
     if not np.allclose(np.asarray(weights, np.float64), paper_w, rtol=0, atol=_WEIGHT_ATOL):
         return None
-    return _paper_rows()[name]
+    return paper_rows()[name]
 
 
 def _paper_cells(name, weights, inconsistent):
@@ -125,6 +85,25 @@ def _paper_cells(name, weights, inconsistent):
     if name in inconsistent:
         cells[-1] += _DAGGER
     return cells
+
+
+def _fx_note(reference) -> str:
+    """What the table's numbers are: units and the f(x) definition with its reference point."""
+    ref = ", ".join(f"{float(v):.6g}" for v in np.asarray(reference, np.float64).reshape(3))
+    return ("Units: vibration in g (std of the body accelerometer per axis, summed), velocity in "
+            "mm/s, WSM (wide stability margin) in mm. f(x) = max_i w_i |F_i - m_i| with m = "
+            f"(vibration, -velocity, -WSM) and the reference point F = ({ref}) in (g, mm/s, mm). "
+            "The paper columns are its Table 1, shown only where the row's name and weights are "
+            "the paper's (else '—').")
+
+
+def _inconsistent_note() -> str:
+    """The note on the paper rows whose f(x) its own eq. 2 does not reproduce."""
+    rows = _inconsistent_rows()
+    gave = ", ".join(f"{n}: {v}" for n, v in rows if v is not None)
+    return (f"{_DAGGER} The paper's f(x) for {', '.join(n for n, _ in rows)} is inconsistent with "
+            f"its own eq. 2 applied to its printed objectives and weights (eq. 2 gives {gave}); "
+            "the value shown is the one printed.")
 
 
 def _inconsistent_rows():
@@ -155,13 +134,6 @@ def _check(names, arrays):
     return out
 
 
-def _write_csv(path, header, rows):
-    with open(path, "w", newline="") as fh:
-        writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(header)
-        writer.writerows(rows)
-
-
 def _md_table(header, rows):
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
@@ -171,7 +143,7 @@ def _md_table(header, rows):
 def write_results(run_dir, names, weights, objectives, fx, genomes, reference):
     """Writes ``results.csv`` and ``results.md``: the best gait per weight vector.
 
-    ``results.csv`` has the header :data:`RESULTS_HEADER` and one row per weight vector,
+    ``results.csv`` has the header :data:`mjx_gait.rundir.RESULTS_HEADER` and one row per weight vector,
     numbers with 6 significant digits. ``results.md`` holds the table in the form of the
     paper's Table 1 (ours beside the paper's numbers where the row's name is a paper name
     T1..T19 *and* its weights are the paper's, else '—'), a note on the paper rows whose
@@ -201,9 +173,7 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference):
     weights, objectives, fx, genomes = a["weights"], a["objectives"], a["fx"], a["genomes"]
     reference = np.asarray(reference, np.float64).reshape(3)
 
-    _write_csv(run_dir / "results.csv", RESULTS_HEADER, [
-        [name, *map(_g, weights[i]), *map(_g, objectives[i]), _g(fx[i]), *map(_gene, genomes[i])]
-        for i, name in enumerate(names)])
+    rundir.write_results_csv(run_dir, names, weights, objectives, fx, genomes)
 
     inconsistent = dict(_inconsistent_rows())
     rows = []
@@ -211,28 +181,19 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference):
         ours = [_MD_FORMAT[k](v) for k, v in zip((*OBJECTIVES, "fx"), (*objectives[i], fx[i]))]
         theirs = _paper_cells(name, weights[i], inconsistent)
         rows.append([name, *map(_fmt_weight, weights[i]), *ours, *theirs])
-    units = [f"{label} ({unit})" for label, unit in
-             zip(("vibration", "velocity", "WSM"), OBJECTIVE_UNITS)]
+    units = _UNIT_LABELS
     header = ["T", "w_a", "w_v", "w_wsm", *units, "f(x)",
               *(f"paper {u}" for u in units), "paper f(x)"]
 
-    ref = ", ".join(_g(v) for v in reference)
-    gave = ", ".join(f"{n}: {v}" for n, v in inconsistent.items() if v is not None)
     lines = [
         "# Results",
         "",
-        "Best gait per weight vector, in the form of Table 1 of Oliveira et al. Units: "
-        "vibration in g (std of the body accelerometer per axis, summed), velocity in mm/s, "
-        "WSM (wide stability margin) in mm. "
-        f"f(x) = max_i w_i |F_i - m_i| with m = (vibration, -velocity, -WSM) and the reference "
-        f"point F = ({ref}) in (g, mm/s, mm). The paper columns are its Table 1, shown only "
-        "where the row's name and weights are the paper's (else '—').",
+        "Best gait per weight vector, in the form of Table 1 of Oliveira et al. "
+        + _fx_note(reference),
         "",
         _md_table(header, rows),
         "",
-        f"{_DAGGER} The paper's f(x) for {', '.join(inconsistent)} is inconsistent with its own "
-        f"eq. 2 applied to its printed objectives and weights (eq. 2 gives {gave}); the value "
-        "shown is the one printed.",
+        _inconsistent_note(),
         "",
         *_agreement_lines(names, objectives),
         "## Genomes",
@@ -274,7 +235,7 @@ def agreement(names, objectives) -> dict:
     paper}} for vibration, velocity and WSM, and "rows": how many rows were compared (rows
     whose name is a paper name T1..T19).
     """
-    paper = _paper_rows()
+    paper = paper_rows()
     idx = [i for i, n in enumerate(names) if n in paper]
     ours = np.asarray(objectives, np.float64)[idx]
     theirs = np.array([paper[names[i]].objectives for i in idx], np.float64).reshape(-1, 3)
@@ -304,7 +265,7 @@ def _agreement_lines(names, objectives) -> list[str]:
 def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, seeds=None):
     """Writes ``results_seeds.csv`` and the "Over seeds" section of ``results.md``.
 
-    ``results_seeds.csv`` has the header :data:`SEED_RESULTS_HEADER`, one row per (weight
+    ``results_seeds.csv`` has the header :data:`mjx_gait.rundir.SEED_RESULTS_HEADER`, one row per (weight
     vector, seed), weight-vector major. If S > 1 the section "Over seeds" (mean ± sample std,
     ddof = 1, of each objective and f(x) per weight vector, non-finite seeds left out) is
     appended to ``results.md``, replacing one written before; with S == 1 only the csv is
@@ -340,10 +301,7 @@ def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, s
     if len(seeds) != num_s:
         raise ValueError(f"seeds has {len(seeds)} labels for S = {num_s}")
 
-    _write_csv(run_dir / "results_seeds.csv", SEED_RESULTS_HEADER, [
-        [name, str(seeds[s]), *map(_g, weights[i]), *map(_g, obj[s, i]), _g(fx[s, i]),
-         *map(_gene, gen[s, i])]
-        for i, name in enumerate(names) for s in range(num_s)])
+    rundir.write_seed_results_csv(run_dir, names, weights, obj, fx, gen, seeds)
 
     md_path = run_dir / "results.md"
     text = md_path.read_text() if md_path.exists() else "# Results\n"
@@ -368,8 +326,7 @@ def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, s
             cells.append(f"{_MD_FORMAT[key](v[:, k].mean())} ± {_MD_FORMAT[key](std)}")
         best = _MD_FORMAT["fx"](v[:, 3].min()) if len(v) else _DASH
         rows.append([name, *map(_fmt_weight, weights[i]), *cells, best, f"{len(v)}/{num_s}"])
-    units = [f"{label} ({unit})" for label, unit in
-             zip(("vibration", "velocity", "WSM"), OBJECTIVE_UNITS)]
+    units = _UNIT_LABELS
     section = [
         _SEEDS_HEADING,
         "",
@@ -384,323 +341,28 @@ def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, s
     md_path.write_text(text + ("\n" if not text.endswith("\n\n") else "") + "\n".join(section))
 
 
-# ---------------------------------------------------------------------------------------------
-# Figures
-
-
-def _colours(n):
-    cmap = matplotlib.colormaps["tab10" if n <= 10 else "tab20"]
-    return [cmap(i % cmap.N) for i in range(n)]
-
-
-def _save(fig, path):
-    FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=150)
-    return path
-
-
-def _use_log(values):
-    """Log scale for an axis whose finite positive values span more than a factor of 10."""
-    v = np.asarray(values, np.float64)
-    v = v[np.isfinite(v)]
-    return len(v) > 1 and np.all(v > 0) and v.max() / v.min() > 10
-
-
-def _label_offsets():
-    """Label offsets to try, in points from the point (text above-right of it first).
-
-    ``dx >= 0`` puts the text's left edge at ``dx``, ``dx < 0`` its right edge; ``dy`` is the
-    text's baseline. Rings of growing distance: above/below on either side, then beside.
-    """
-    out = [(4, 3), (4, -12), (-4, 3), (-4, -12)]
-    for k in range(1, 5):
-        out += [(4, 3 + 10 * k), (4, -12 - 10 * k), (-4, 3 + 10 * k), (-4, -12 - 10 * k),
-                (8 + 8 * k, -4), (-8 - 8 * k, -4)]
-    return out
-
-
-_LABEL_OFFSETS = _label_offsets()
-
-
-def _place_labels(ax, labels):
-    """Annotates points, moving each label off earlier labels and the markers.
-
-    Greedy, in points on the drawn figure: each label takes the first offset of
-    ``_LABEL_OFFSETS`` whose box overlaps no marker and no label placed before, else the
-    least overlapping one; a label moved far from its point gets a thin leader line.
-
-    Args:
-      ax: the axes, with all points drawn and limits final.
-      labels: ``[(x, y, text, colour, kwargs)]`` in data coordinates.
-    """
-    fig = ax.figure
-    fig.draw_without_rendering()  # fixes the layout and the limits
-    to_pt = 72.0 / fig.dpi
-    anchors = [ax.transData.transform((x, y)) * to_pt for x, y, *_ in labels]
-    boxes = [(u - 4, v - 4, u + 4, v + 4) for u, v in anchors]  # the markers, ~8 pt wide
-
-    def overlap(b):
-        return sum(max(0.0, min(b[2], c[2]) - max(b[0], c[0])) *
-                   max(0.0, min(b[3], c[3]) - max(b[1], c[1])) for c in boxes)
-
-    for (x, y, text, colour, kwargs), (px, py) in zip(labels, anchors):
-        size = kwargs.get("fontsize", 8)
-        width, height = 0.62 * size * len(text), 1.0 * size
-        best = None
-        for dx, dy in _LABEL_OFFSETS:
-            left = px + dx if dx >= 0 else px + dx - width
-            box = (left, py + dy, left + width, py + dy + height)
-            cost = overlap(box)
-            if best is None or cost < best[0]:
-                best = (cost, dx, dy, box)
-            if cost == 0:
-                break
-        _, dx, dy, box = best
-        boxes.append(box)
-        far = abs(dy) > 12 or abs(dx) > 6
-        ax.annotate(text, (x, y), xytext=(dx, dy), textcoords="offset points", color=colour,
-                    ha="left" if dx >= 0 else "right", va="bottom", zorder=5,
-                    arrowprops=dict(arrowstyle="-", color=colour, lw=0.5, alpha=0.6,
-                                    shrinkA=0, shrinkB=3) if far else None,
-                    **kwargs)
-
-
-def _plot_2d(ax, shown, yx, ours, paper, seeds):
-    """Draws one bi-objective panel. ``shown``: [(name, colour, index into ours)]."""
-    iy, ix = (OBJECTIVES.index(k) for k in yx)
-    all_x, all_y, labels = [], [], []
-    ours_style = dict(fontsize=8, fontweight="bold")
-    paper_style = dict(fontsize=7, fontstyle="italic")
-    for name, colour, i in shown:
-        p = paper.get(name)
-        if seeds is not None:
-            sx, sy = seeds[:, i, ix], seeds[:, i, iy]
-            ok = np.isfinite(sx) & np.isfinite(sy)
-            ax.scatter(sx[ok], sy[ok], s=14, color=colour, alpha=0.3, linewidths=0, zorder=2)
-            all_x += list(sx[ok])
-            all_y += list(sy[ok])
-        x, y = ours[i, ix], ours[i, iy]
-        have_ours = np.isfinite(x) and np.isfinite(y)
-        if have_ours:
-            ax.scatter([x], [y], s=40, color=colour, edgecolors="black", linewidths=0.5,
-                       zorder=4)
-            labels.append((x, y, name, colour, ours_style))
-            all_x.append(x)
-            all_y.append(y)
-        if p is not None:
-            px, py = p.objectives[ix], p.objectives[iy]
-            ax.scatter([px], [py], s=46, marker="s", facecolors="none", edgecolors=colour,
-                       linewidths=1.3, zorder=3)
-            labels.append((px, py, name, colour, paper_style))
-            all_x.append(px)
-            all_y.append(py)
-            if have_ours:
-                ax.plot([x, px], [y, py], color=colour, lw=0.7, ls=":", alpha=0.7, zorder=1)
-    if yx[1] == "vibration" and _use_log(all_x):
-        ax.set_xscale("log")
-    if yx[0] == "vibration" and _use_log(all_y):
-        ax.set_yscale("log")
-    ax.set_xlabel(_AXIS_LABELS[yx[1]] + (" [log]" if ax.get_xscale() == "log" else ""))
-    ax.set_ylabel(_AXIS_LABELS[yx[0]] + (" [log]" if ax.get_yscale() == "log" else ""))
-    ax.grid(True, alpha=0.3, which="both")
-    ax.margins(0.12)
-    return labels
-
-
-def _plot_3d(ax, shown, ours, paper, seeds):
-    """Draws the three-objective panel (x vibration, y velocity, z WSM)."""
-    for name, colour, i in shown:
-        p = paper.get(name)
-        if seeds is not None:
-            s = seeds[:, i]
-            s = s[np.all(np.isfinite(s), axis=-1)]
-            ax.scatter(s[:, 0], s[:, 1], s[:, 2], s=16, color=colour, alpha=0.45, linewidths=0,
-                       depthshade=False)
-        o = ours[i]
-        have_ours = bool(np.all(np.isfinite(o)))
-        if have_ours:
-            ax.scatter([o[0]], [o[1]], [o[2]], s=40, color=colour, edgecolors="black",
-                       linewidths=0.5, depthshade=False)
-            ax.text(o[0], o[1], o[2], "  " + name, fontsize=8, color=colour, fontweight="bold")
-        if p is not None:
-            q = p.objectives
-            ax.scatter([q[0]], [q[1]], [q[2]], s=46, marker="s", facecolors="none",
-                       edgecolors=colour, linewidths=1.3, depthshade=False)
-            ax.text(q[0], q[1], q[2], "  " + name, fontsize=7, color=colour, fontstyle="italic")
-            if have_ours:
-                ax.plot([o[0], q[0]], [o[1], q[1]], [o[2], q[2]], color=colour, lw=0.7, ls=":",
-                        alpha=0.7)
-    ax.set_xlabel(_AXIS_LABELS["vibration"], fontsize=8)
-    ax.set_ylabel(_AXIS_LABELS["velocity"], fontsize=8)
-    ax.set_zlabel(_AXIS_LABELS["wsm"], fontsize=8)
-    ax.tick_params(labelsize=7)
-
-
-def _legend(ax, with_seeds):
-    from matplotlib.lines import Line2D
-
-    handles = [
-        Line2D([], [], marker="o", ls="", color="grey", markeredgecolor="black",
-               markeredgewidth=0.5, label="ours: best (bold label)"),
-        Line2D([], [], marker="s", ls="", markerfacecolor="none", markeredgecolor="grey",
-               markeredgewidth=1.3, label="paper Table 1 (italic label)"),
-    ]
-    if with_seeds:
-        handles.append(Line2D([], [], marker="o", ls="", color="grey", alpha=0.3,
-                              label="ours: best of each seed"))
-    ax.legend(handles=handles, fontsize=7, loc="best", framealpha=0.8)
-
-
-def plot_figures(run_dir, names, objectives, objectives_s=None):
-    """Writes :func:`figures` as PNG files into ``run_dir`` (created if missing).
-
-    Returns:
-      The paths of the PNG files written, in the order fig2a, fig2b, fig2c, fig3.
-    """
-    figs = figures(names, objectives, objectives_s)
-    run_dir = pathlib.Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    return [_save(fig, run_dir / f"{stem}.png") for stem, fig in figs.items()]
-
-
-def figures(names, objectives, objectives_s=None) -> dict:
-    """The paper's Fig. 2a-c and Fig. 3 for our run, with the paper's points.
-
-    Each figure shows, for its weight vectors that are in ``names``: our best point (filled,
-    bold label), the paper's Table-1 point of the same name (hollow square, italic label,
-    joined to ours by a dotted line) and, if ``objectives_s`` has S > 1, each seed's best
-    point faintly. Figures: ``fig2a`` velocity vs vibration (T1, T2, T4-T7), ``fig2b``
-    vibration vs WSM (T1, T3, T12-T15), ``fig2c`` velocity vs WSM (T2, T3, T8-T11), ``fig3``
-    3-D (T16-T19); see :data:`FIGURES`. A figure none of whose names are in ``names`` is
-    skipped. The paper point is matched by name only (the weights are not checked). A
-    vibration axis spanning more than a factor of 10 is drawn in log scale (our vibration is
-    about 10x the paper's, docs/fidelity.md). Non-finite points are left out.
-
-    Args:
-      names: W weight-vector names.
-      objectives: best objectives (W, 3), columns (vibration g, velocity mm/s, wsm mm).
-      objectives_s: optional best objectives per seed (S, W, 3), same columns.
-
-    Returns:
-      {stem: matplotlib Figure} in the order fig2a, fig2b, fig2c, fig3 (those drawn).
-    """
-    names = [str(n) for n in names]
-    ours = np.asarray(objectives, np.float64)
-    if ours.shape != (len(names), 3):
-        raise ValueError(f"objectives must have shape {(len(names), 3)}, got {ours.shape}")
-    seeds = None
-    if objectives_s is not None:
-        seeds = np.asarray(objectives_s, np.float64)
-        if seeds.ndim != 3 or seeds.shape[1:] != (len(names), 3):
-            raise ValueError(
-                f"objectives_s must have shape (S, {len(names)}, 3), got {seeds.shape}")
-        if seeds.shape[0] <= 1:
-            seeds = None
-    paper = _paper_rows()
-    index = {n: i for i, n in enumerate(names)}
-
-    written = {}
-    for stem, (fig_names, yx, title) in FIGURES.items():
-        present = [n for n in fig_names if n in index]
-        if not present:
-            continue
-        shown = [(n, c, index[n]) for n, c in zip(present, _colours(len(present)))]
-        if yx is None:
-            fig = Figure(figsize=(6.4, 5.6))
-            ax = fig.add_subplot(projection="3d")
-            _plot_3d(ax, shown, ours, paper, seeds)
-            fig.subplots_adjust(left=0.0, right=0.95, bottom=0.05, top=0.92)
-        else:
-            fig = Figure(figsize=(6.4, 4.8), layout="constrained")
-            ax = fig.add_subplot()
-            labels = _plot_2d(ax, shown, yx, ours, paper, seeds)
-        _legend(ax, seeds is not None)
-        ax.set_title(title, fontsize=10)
-        if yx is not None:
-            _place_labels(ax, labels)
-        written[stem] = fig
-    return written
-
-
-def plot_convergence(run_dir, history):
-    """Writes :func:`convergence_figure` as ``run_dir/convergence.png``; returns its path."""
-    run_dir = pathlib.Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    return _save(convergence_figure(history), run_dir / "convergence.png")
-
-
-def convergence_figure(history):
-    """Best and mean f(x) per generation, one line per T (a matplotlib Figure).
-
-    Top panel: best f(x) per generation; bottom: population mean f(x). A panel is in log scale
-    if all its finite values are positive. Non-finite values (a fallen gait's inf, NaN) are
-    left out of the lines. Several records of one (generation, name) -- e.g. one per seed --
-    are merged: the minimum best f(x) and the mean of the finite mean f(x).
-
-    Args:
-      history: the parsed ``history.jsonl``, one dict per (generation, weight vector) with at
-        least ``"generation"`` (int), ``"name"`` (str), ``"best_f"`` and ``"mean_f"`` (float);
-        other keys are ignored.
-
-    Returns:
-      The Figure: top axes best f(x), bottom axes mean f(x).
-    """
-    series = {}  # name -> generation -> ([best_f], [mean_f])
-    for rec in history:
-        name = str(rec["name"])
-        gen = int(rec["generation"])
-        best, mean = series.setdefault(name, {}).setdefault(gen, ([], []))
-        for key, bucket in (("best_f", best), ("mean_f", mean)):
-            v = rec.get(key)
-            try:
-                v = float(v)
-            except (TypeError, ValueError):
-                continue
-            if math.isfinite(v):
-                bucket.append(v)
-
-    fig = Figure(figsize=(8.0, 6.4), layout="constrained")
-    ax_best, ax_mean = fig.subplots(2, 1, sharex=True)
-    colours = _colours(len(series))
-    styles = ("-", "--", "-.", ":")
-    finite = {"best": [], "mean": []}
-    for k, (name, by_gen) in enumerate(series.items()):
-        gens = sorted(by_gen)
-        best = np.array([min(by_gen[g][0]) if by_gen[g][0] else np.nan for g in gens])
-        mean = np.array([np.mean(by_gen[g][1]) if by_gen[g][1] else np.nan for g in gens])
-        style = dict(color=colours[k], ls=styles[(k // 10) % len(styles)], lw=1.2)
-        ok = np.isfinite(best)
-        ax_best.plot(np.array(gens)[ok], best[ok], label=name, **style)
-        ok = np.isfinite(mean)
-        ax_mean.plot(np.array(gens)[ok], mean[ok], **style)
-        finite["best"] += list(best[np.isfinite(best)])
-        finite["mean"] += list(mean[np.isfinite(mean)])
-    for ax, key, label in ((ax_best, "best", "best f(x)"), (ax_mean, "mean", "mean f(x)")):
-        if finite[key] and min(finite[key]) > 0:
-            ax.set_yscale("log")
-            label += " [log]"
-        if not finite[key]:
-            ax.text(0.5, 0.5, "no finite values", transform=ax.transAxes, ha="center",
-                    va="center", color="grey")
-        ax.set_ylabel(label)
-        ax.grid(True, alpha=0.3, which="both")
-    ax_best.set_title("Convergence: Tchebycheff f(x) per generation (minimised)", fontsize=10)
-    ax_mean.set_xlabel("generation")
-    if series:
-        fig.legend(loc="outside right upper", fontsize=7, ncols=1 if len(series) <= 10 else 2,
-                   title="weights", title_fontsize=7)
-    return fig
+def append_hypervolume(run_dir, hv: dict) -> None:
+    """Appends the "Hypervolume" section (:func:`mjx_gait.hypervolume.summary`) to results.md."""
+    ref = ", ".join(f"{v:g}" for v in hv["reference"])
+    lines = ["", "## Hypervolume", "",
+             "Exact 3-D hypervolume (moocore) of non-dominated sets in the minimised space "
+             f"m = (vibration g, -velocity mm/s, -WSM mm), reference point ({ref}); fallen gaits "
+             "excluded.", "",
+             f"- the best gait of each weight vector: {hv['bests']:.1f}"]
+    if "evaluated_all" in hv:
+        per = np.asarray(hv["evaluated_per_seed"])
+        spread = f" (per seed {per.mean():.1f} ± {per.std(ddof=1):.1f})" if len(per) > 1 else ""
+        lines.append(f"- every gait evaluated: {hv['evaluated_all']:.1f}{spread}")
+    with open(pathlib.Path(run_dir) / "results.md", "a") as fh:
+        fh.write("\n".join(lines) + "\n")
 
 
 # ---------------------------------------------------------------------------------------------
 # HTML report
 
 REPORT_FIGURES = (
-    ("fig2a.png", "Fig. 2a: velocity vs vibration (W_wsm = 0)"),
-    ("fig2b.png", "Fig. 2b: vibration vs WSM (W_v = 0)"),
-    ("fig2c.png", "Fig. 2c: velocity vs WSM (W_a = 0)"),
-    ("fig3.png", "Fig. 3: three objectives (T16-T19)"),
-    ("convergence.png", "Convergence: best and mean f(x) per generation"),
+    *((f"{stem}.png", title) for stem, (_, _, title) in figures_lib.FIGURES.items()),
+    ("convergence.png", figures_lib.CONVERGENCE_CAPTION),
 )
 """Images the HTML report shows, when the run directory has them, with their captions."""
 
@@ -727,20 +389,10 @@ figcaption { font-size: 0.8em; color: #444; }
 """
 
 
-def _read_results_csv(path):
-    """``results.csv`` -> list of dicts of floats (``name`` kept a string)."""
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    out = []
-    for rec in rows:
-        row = {"name": rec["name"]}
-        for key in RESULTS_HEADER[1:]:
-            try:
-                row[key] = float(rec[key])
-            except (KeyError, TypeError, ValueError):
-                row[key] = float("nan")
-        out.append(row)
-    return out
+def _row_cells(row: rundir.ResultRow) -> dict:
+    """A results.csv row as {column: value} (the columns of :data:`RESULTS_HEADER`)."""
+    values = (*row.weights, *row.objectives, row.fx, *row.genome)
+    return {"name": row.name, **dict(zip(RESULTS_HEADER[1:], map(float, values)))}
 
 
 def _clip_filename(name, suffix):
@@ -756,8 +408,7 @@ def _html_results_table(rows, clips):
       clips: ``{name: relative path}`` of the rendered clips; no clip column if empty.
     """
     inconsistent = dict(_inconsistent_rows())
-    units = [f"{label} ({unit})" for label, unit in
-             zip(("vibration", "velocity", "WSM"), OBJECTIVE_UNITS)]
+    units = _UNIT_LABELS
     head = (
         "<tr><th rowspan='2'>T</th><th colspan='3'>weights</th><th colspan='4'>ours</th>"
         "<th class='paper' colspan='4'>paper (Table 1)</th>"
@@ -795,16 +446,17 @@ def _html_genome_table(rows):
 
 def _render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
     """Renders each row's best gait into ``run_dir/videos``; returns ({name: file}, notes)."""
-    from mjx_gait import replay  # MuJoCo rendering; imported only when videos are wanted
+    # MuJoCo rendering; imported only when videos are wanted
+    from mjx_gait import render, trajectory, video as video_lib
 
     clips, notes = {}, []
     try:
-        results = {r.name: r for r in replay.load_results(run_dir)}
-        if suffix == ".mp4" and replay.ffmpeg_exe() is None:
-            raise replay.ReplayError("MP4 needs ffmpeg (Debian: apt-get install ffmpeg, or "
+        results = {r.name: r for r in rundir.load_results(run_dir)}
+        if suffix == ".mp4" and video_lib.ffmpeg_exe() is None:
+            raise render.ReplayError("MP4 needs ffmpeg (Debian: apt-get install ffmpeg, or "
                                      "pip install imageio-ffmpeg); use video_format='gif'")
-        renderer = replay.FrameRenderer(width, height, fast=True)
-    except replay.ReplayError as e:
+        renderer = render.FrameRenderer(width, height, fast=True)
+    except render.ReplayError as e:
         print(f"report: no gait videos: {e}", file=log)
         return clips, [f"Gait videos were not rendered: {e}"]
     videos = run_dir / "videos"
@@ -816,11 +468,11 @@ def _render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
                 notes.append(f"{r['name']}: no genome, no clip")
                 continue
             try:
-                traj = replay.simulate(res.genome, seconds, res.timestep_ms, res.config)
+                traj = trajectory.simulate(res.genome, seconds, res.timestep_ms, res.config)
                 path = videos / _clip_filename(res.name, suffix)
-                replay.render_clip(
+                video_lib.render_clip(
                     traj, path, renderer, fps, start_s=traj.gait_start_s, seconds=seconds,
-                    header=replay.clip_header(res.name, res.weights, res.objectives))
+                    header=video_lib.clip_header(res.name, res.weights, res.objectives))
             except Exception as e:  # noqa: BLE001 - one bad clip must not lose the report
                 notes.append(f"{r['name']}: clip failed ({e})")
                 print(f"report: {r['name']}: clip failed: {e}", file=log)
@@ -878,7 +530,7 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
         video_format = "webp" if features.check("webp") else "gif"
     if video_format not in ("webp", "gif", "mp4"):
         raise ValueError(f"video_format must be 'webp', 'gif' or 'mp4', got {video_format!r}")
-    rows = _read_results_csv(csv_path)
+    rows = [_row_cells(r) for r in rundir.load_results(run_dir)]
 
     clips, notes = {}, []
     if video:
@@ -926,18 +578,11 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
     if links:
         parts.append("<p class='meta'>Files: " + " · ".join(
             f"<a href='{src(n)}'>{html.escape(n)}</a>" for n in links) + "</p>")
-    ref = ", ".join(_g(v) for v in reference)
-    inconsistent = [n for n, _ in _inconsistent_rows()]
     parts += [
         "<h2>Best gait per weight vector, beside the paper's Table 1</h2>",
-        ("<p class='note'>Vibration in g (std of the body accelerometer per axis, summed), "
-         "velocity in mm/s, WSM (wide stability margin) in mm; f(x) = max_i w_i |F_i - m_i| "
-         f"with m = (vibration, -velocity, -WSM) and F = ({ref}). The paper's columns are "
-         "shown only where the row's name and weights are the paper's.</p>"),
+        f"<p class='note'>{html.escape(_fx_note(reference))}</p>",
         _html_results_table(rows, clips),
-        (f"<p class='note'>{_DAGGER} The paper's f(x) for "
-         f"{html.escape(', '.join(inconsistent))} is inconsistent with its own eq. 2 applied "
-         "to its printed objectives and weights; the value shown is the one printed.</p>"),
+        f"<p class='note'>{html.escape(_inconsistent_note())}</p>",
         "<h2>Genomes</h2>",
         _html_genome_table(rows),
     ]

@@ -21,13 +21,16 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-OBJECTIVES = ("vibration", "velocity", "wsm")
-"""Objective names in column order; units (g, mm/s, mm)."""
+from mjx_gait.objectives import OBJECTIVES  # column order; units (g, mm/s, mm)
 
 OBJECTIVE_UNITS = ("g", "mm/s", "mm")
 
-# Sign turning (vibration, velocity, wsm) into the paper's minimised vector m.
-_SIGNS = np.array([1.0, -1.0, -1.0], dtype=np.float32)
+OBJECTIVE_LABELS = {name: f"{label} ({unit})" for name, label, unit in
+                    zip(OBJECTIVES, ("vibration", "velocity", "WSM"), OBJECTIVE_UNITS)}
+"""Column / axis labels with units: {"vibration": "vibration (g)", ...}."""
+
+SIGNS = np.array([1.0, -1.0, -1.0], dtype=np.float32)
+"""Signs turning (vibration, velocity, wsm) as reported into the paper's minimised m."""
 
 PAPER_REFERENCE = np.array([0.0, -150.0, -65.0], dtype=np.float32)
 """Reference point F (3,) on the minimised vector (f_a, -f_v, -f_wsm): (g, mm/s, mm)."""
@@ -64,7 +67,7 @@ PAPER_WEIGHTS = np.array(
 
 def minimised(f):
     """Maps reported objectives (vibration, velocity, wsm) to the paper's m = (f_a, -f_v, -f_wsm)."""
-    return jnp.asarray(f) * _SIGNS
+    return jnp.asarray(f) * SIGNS
 
 
 def tchebycheff(f, weights, reference=PAPER_REFERENCE):
@@ -149,3 +152,8 @@ def paper_table():
             note=rec["note"].strip(),
         ))
     return rows
+
+
+def paper_rows() -> dict:
+    """:func:`paper_table` by name: {"T1": PaperRow, ...}."""
+    return {row.name: row for row in paper_table()}

@@ -91,7 +91,7 @@ def test_com_trajectories_close_for_the_first_second(mjx_eval, c_eval):
 def test_hundred_random_genomes_in_one_call(c_eval):
     x = np.asarray(genome.random_feasible(jax.random.key(0), 100))
     r = c_eval(x)
-    for name in objectives.Objectives._fields:
+    for name in objectives.Measures._fields:
         assert np.all(np.isfinite(np.asarray(getattr(r.details, name), float))), name
     # most random gaits stay up
     assert int(np.sum(r.details.fallen)) < 50

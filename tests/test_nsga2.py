@@ -191,7 +191,7 @@ def test_step_compiles_once_and_scans():
     step = nsga2.make_nsga2_step(fake_evaluate)
     traced = chex.assert_max_traces(step, n=1)
     jitted = jax.jit(traced)
-    carry = nsga2.init_carry(jax.random.key(0), num_s, num_p)
+    carry = nsga2.init_batch(jax.random.key(0), num_s, num_p)
     params = jnp.float32(100.0)
     keys = jax.random.split(jax.random.key(1), 4)
     c = carry
@@ -221,7 +221,7 @@ def test_step_with_the_physics():
 
     fn, params = make_evaluate_fn(make_timing(0.3), "mujoco")
     step = jax.jit(nsga2.make_nsga2_step(fn))
-    carry = nsga2.init_carry(jax.random.key(0), 2, 8)
+    carry = nsga2.init_batch(jax.random.key(0), 2, 8)
     for g in range(2):
         carry, metrics = step(params, carry, jax.random.key(1 + g))
     obj = np.asarray(metrics["children_objectives"])

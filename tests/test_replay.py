@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from mjx_gait import model, replay, report
+from mjx_gait import model, render, replay, report, rundir, trajectory, video
 from mjx_gait.evaluate import evaluate
 from mjx_gait.genome import GENES
 from mjx_gait.scalarize import PAPER_REFERENCE, PAPER_WEIGHTS
@@ -18,12 +18,12 @@ GENOME = np.array([45, 40, 50, 5, -5, 15, 11], np.float32)  # the README's fast 
 
 @pytest.fixture(scope="module")
 def traj():
-    return replay.simulate(GENOME, seconds=0.5)
+    return trajectory.simulate(GENOME, seconds=0.5)
 
 
 @pytest.fixture(scope="module")
 def renderer():
-    with replay.FrameRenderer(160, 120) as r:
+    with render.FrameRenderer(160, 120) as r:
         yield r
 
 
@@ -47,23 +47,23 @@ def test_trajectory_shapes_and_timing(traj):
 
 def test_replay_reproduces_the_evaluation():
     """Same model, timestep, initial state and targets as the MuJoCo C backend of a run."""
-    tr = replay.simulate(GENOME, seconds=1.0)
+    tr = trajectory.simulate(GENOME, seconds=1.0)
     res = evaluate(GENOME[None], seconds=1.0, backend="mujoco")
     ours = np.array([tr.objectives.vibration, tr.objectives.velocity, tr.objectives.wsm])
     np.testing.assert_allclose(ours, np.asarray(res.objectives[0]), rtol=1e-3, atol=1e-3)
 
 
 def test_gait_stats_are_sane(traj):
-    s = replay.gait_stats(traj)
+    s = trajectory.gait_stats(traj)
     assert s["paws_down_share"].shape == (5,)
     assert s["paws_down_share"].sum() == pytest.approx(1.0)
     assert np.all((s["contact_share"] >= 0) & (s["contact_share"] <= 1))
     assert s["stance_speed_median_mm_s"] >= 0
-    assert "paws down" in replay.format_stats(s)
+    assert "paws down" in trajectory.format_stats(s)
 
 
 def test_frames_show_the_robot(traj, renderer):
-    frames = list(replay.render_frames(traj, renderer, fps=8, start_s=traj.gait_start_s,
+    frames = list(render.render_frames(traj, renderer, fps=8, start_s=traj.gait_start_s,
                                        header=["T2", "text"]))
     assert len(frames) == 4  # 0.5 s at 8 frames/s
     for f in frames:
@@ -88,46 +88,46 @@ def test_frames_show_the_robot(traj, renderer):
 
 
 def test_gif_written_with_real_time_durations(traj, renderer, tmp_path):
-    path = replay.render_clip(traj, tmp_path / "x.gif", renderer, fps=15, seconds=0.4)
+    path = video.render_clip(traj, tmp_path / "x.gif", renderer, fps=15, seconds=0.4)
     with Image.open(path) as im:
         assert im.n_frames == 6
         assert im.size == (160, 120)
-    durations = replay._frame_durations(15, 15.0)
+    durations = video._frame_durations(15, 15.0)
     assert sum(durations) == 1000 and set(durations) <= {60, 70}  # GIF: 10 ms units
-    assert sum(replay._frame_durations(30, 30.0, 1)) == 1000
+    assert sum(video._frame_durations(30, 30.0, 1)) == 1000
     assert not list(tmp_path.glob("*.part*"))
 
 
-@pytest.mark.skipif(not replay.webp_available(), reason="Pillow without WebP")
+@pytest.mark.skipif(not video.webp_available(), reason="Pillow without WebP")
 def test_webp_written(traj, renderer, tmp_path):
-    path = replay.render_clip(traj, tmp_path / "x.webp", renderer, fps=10, seconds=0.3)
+    path = video.render_clip(traj, tmp_path / "x.webp", renderer, fps=10, seconds=0.3)
     with Image.open(path) as im:
         assert im.n_frames == 3 and im.size == (160, 120)
 
 
-@pytest.mark.skipif(replay.ffmpeg_exe() is None, reason="no ffmpeg for MP4")
+@pytest.mark.skipif(video.ffmpeg_exe() is None, reason="no ffmpeg for MP4")
 def test_mp4_written(traj, renderer, tmp_path):
-    path = replay.render_clip(traj, tmp_path / "x.mp4", renderer, fps=10, seconds=0.3)
+    path = video.render_clip(traj, tmp_path / "x.mp4", renderer, fps=10, seconds=0.3)
     assert path.stat().st_size > 1000
 
 
 def test_check_output(tmp_path):
     (tmp_path / "a.gif").write_bytes(b"x")
-    with pytest.raises(replay.ReplayError, match="--force"):
-        replay.check_output(tmp_path / "a.gif")
-    assert replay.check_output(tmp_path / "a.gif", force=True) == tmp_path / "a.gif"
-    with pytest.raises(replay.ReplayError, match="extension"):
-        replay.check_output(tmp_path / "a.avi")
-    with pytest.raises(replay.ReplayError, match="no such directory"):
-        replay.check_output(tmp_path / "missing" / "a.gif")
+    with pytest.raises(render.ReplayError, match="--force"):
+        video.check_output(tmp_path / "a.gif")
+    assert video.check_output(tmp_path / "a.gif", force=True) == tmp_path / "a.gif"
+    with pytest.raises(render.ReplayError, match="extension"):
+        video.check_output(tmp_path / "a.avi")
+    with pytest.raises(render.ReplayError, match="no such directory"):
+        video.check_output(tmp_path / "missing" / "a.gif")
 
 
 def test_no_gl_is_one_clear_error(monkeypatch):
     monkeypatch.delenv("MUJOCO_GL", raising=False)
-    monkeypatch.setattr(replay, "_gl_selected", None)
-    monkeypatch.setattr(replay, "_probe_gl", lambda backend: "cannot load library")
-    with pytest.raises(replay.ReplayError) as e:
-        replay.select_gl()
+    monkeypatch.setattr(render, "_gl_selected", None)
+    monkeypatch.setattr(render, "_probe_gl", lambda backend: "cannot load library")
+    with pytest.raises(render.ReplayError) as e:
+        render.select_gl()
     msg = str(e.value)
     assert "\n" not in msg and "libegl1" in msg and "libosmesa6" in msg
 
@@ -187,7 +187,7 @@ def test_cli_replays_a_run_and_never_overwrites(tmp_path, monkeypatch, capsys):
 
 def test_results_rows_round_trip(tmp_path):
     run = make_run(tmp_path / "run")
-    rows = replay.load_results(run)
+    rows = rundir.load_results(run)
     assert [r.name for r in rows] == ["T2", "T3"]
     np.testing.assert_allclose(rows[0].genome, GENOME)
     assert rows[0].seconds == 12.0 and rows[0].timestep_ms is None  # no config.yaml

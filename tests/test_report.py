@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from mjx_gait import report
+from mjx_gait import figures, report
 from mjx_gait.genome import GENES, LOWER, UPPER
 from mjx_gait.scalarize import PAPER_NAMES, PAPER_REFERENCE, PAPER_WEIGHTS, paper_table
 
@@ -173,7 +173,7 @@ def test_plot_figures_all(tmp_path):
     # "Ours": the paper's points moved, so both markers show.
     ours = objectives * np.array([5.0, 0.8, 0.9])
     _, obj_s, _, _ = synthetic(num_seeds=4)
-    paths = report.plot_figures(tmp_path, NAMES, ours, obj_s * np.array([5.0, 0.8, 0.9]))
+    paths = figures.plot_figures(tmp_path, NAMES, ours, obj_s * np.array([5.0, 0.8, 0.9]))
     assert [p.name for p in paths] == ["fig2a.png", "fig2b.png", "fig2c.png", "fig3.png"]
     for p in paths:
         assert p.parent == tmp_path
@@ -187,7 +187,7 @@ def _texts(fig):
 def test_figures_draw_our_points_and_the_papers():
     _, objectives, _, _ = synthetic()
     ours = objectives * np.array([5.0, 0.8, 0.9])
-    figs = report.figures(NAMES, ours)
+    figs = figures.figures(NAMES, ours)
     ax = figs["fig2c"].axes[0]  # velocity (y) vs WSM (x): T2, T3, T8-T11
     assert ax.get_xlabel().startswith("WSM") and ax.get_ylabel().startswith("velocity")
     # each T once as ours (bold) and once as the paper's (italic)
@@ -204,7 +204,7 @@ def test_figures_draw_our_points_and_the_papers():
 
 
 def test_convergence_figure_has_a_line_per_t():
-    fig = report.convergence_figure(history())
+    fig = figures.convergence_figure(history())
     best_ax, mean_ax = fig.axes[:2]
     lines = {ln.get_label(): ln for ln in best_ax.get_lines()}
     assert set(lines) == {row.name for row in TABLE}
@@ -217,21 +217,21 @@ def test_convergence_figure_has_a_line_per_t():
 def test_plot_figures_subset(tmp_path):
     # fig2a shows T1, T2; fig2b T1; fig2c T2; fig3 neither.
     _, objectives, _, _ = synthetic()
-    paths = report.plot_figures(tmp_path, ["T1", "T2"], objectives[:2])
+    paths = figures.plot_figures(tmp_path, ["T1", "T2"], objectives[:2])
     assert [p.name for p in paths] == ["fig2a.png", "fig2b.png", "fig2c.png"]
     assert not (tmp_path / "fig3.png").exists()
     for p in paths:
         assert_png(p)
-    only = report.plot_figures(tmp_path / "b", ["T16", "mine"], objectives[:2])
+    only = figures.plot_figures(tmp_path / "b", ["T16", "mine"], objectives[:2])
     assert [p.name for p in only] == ["fig3.png"]
-    assert report.plot_figures(tmp_path / "c", ["mine"], objectives[:1]) == []
+    assert figures.plot_figures(tmp_path / "c", ["mine"], objectives[:1]) == []
 
 
 def test_plot_figures_skip_non_finite_points(tmp_path):
     _, objectives, _, _ = synthetic()
     objectives[1] = np.nan  # T2 fell
     objectives[15, 0] = np.inf
-    assert len(report.plot_figures(tmp_path, NAMES, objectives)) == 4
+    assert len(figures.plot_figures(tmp_path, NAMES, objectives)) == 4
 
 
 def history(num_generations=6, nan_mean=True):
@@ -246,7 +246,7 @@ def history(num_generations=6, nan_mean=True):
 
 
 def test_plot_convergence(tmp_path):
-    path = report.plot_convergence(tmp_path, history())
+    path = figures.plot_convergence(tmp_path, history())
     assert path == tmp_path / "convergence.png"
     assert_png(path)
 
@@ -255,8 +255,8 @@ def test_plot_convergence_all_mean_nan_and_empty(tmp_path):
     recs = history(3)
     for r in recs:
         r["mean_f"] = math.nan
-    assert_png(report.plot_convergence(tmp_path, recs))
-    assert report.plot_convergence(tmp_path / "empty", []).exists()
+    assert_png(figures.plot_convergence(tmp_path, recs))
+    assert figures.plot_convergence(tmp_path / "empty", []).exists()
 
 
 def test_agreement_with_the_paper(tmp_path):

@@ -8,7 +8,7 @@ from urllib.parse import unquote, urlparse
 import numpy as np
 import pytest
 
-from mjx_gait import replay, report
+from mjx_gait import figures, render, report
 from mjx_gait.scalarize import PAPER_REFERENCE, PAPER_WEIGHTS, paper_table
 
 TABLE = paper_table()
@@ -61,8 +61,8 @@ def make_run(path, names=NAMES, plots=True):
     report.write_results(path, names, PAPER_WEIGHTS[idx], objectives, fx,
                          np.tile(GENOME, (len(names), 1)), PAPER_REFERENCE)
     if plots:
-        report.plot_figures(path, names, objectives)
-        report.plot_convergence(path, [{"generation": g, "name": n, "best_f": 1.0 / (g + 1),
+        figures.plot_figures(path, names, objectives)
+        figures.plot_convergence(path, [{"generation": g, "name": n, "best_f": 1.0 / (g + 1),
                                         "mean_f": 2.0 / (g + 1)}
                                        for g in range(3) for n in names])
     return path
@@ -116,9 +116,9 @@ def test_html_default_clip_format(tmp_path):
 
 def test_html_without_gl_still_written(tmp_path, monkeypatch):
     def no_gl(*args, **kwargs):
-        raise replay.ReplayError("no offscreen OpenGL (test)")
+        raise render.ReplayError("no offscreen OpenGL (test)")
 
-    monkeypatch.setattr(replay, "FrameRenderer", no_gl)
+    monkeypatch.setattr(render, "FrameRenderer", no_gl)
     run = make_run(tmp_path / "run", names=["T2"], plots=False)
     log = io.StringIO()
     page = report.write_html(run, video=True, seconds=0.3, log=log)

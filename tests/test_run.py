@@ -1,6 +1,7 @@
 """The optimiser CLI: config validation, one compiled generation, run directory, resume."""
 
 import csv
+import io
 import json
 import os
 import signal
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 
 from mjx_gait import config as config_lib
+from mjx_gait import optimizer
 from mjx_gait import run as run_lib
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
@@ -125,23 +127,23 @@ def tiny():
 
 def test_generation_step_compiles_once_and_scans(tiny):
     cfg, fn, params = tiny
-    step = run_lib.make_generation_step(cfg, fn)
+    step = optimizer.make_generation_step(cfg, fn)
     traced = chex.assert_max_traces(step, n=1)
     jitted = jax.jit(traced)
-    carry = run_lib.init_carry(cfg)
+    carry = optimizer.init_carry(cfg)
     firsts = []
     for g in range(3):
-        carry, m = jitted(params, carry, run_lib.generation_key(cfg, g))
-        firsts.append(np.asarray(m["best_f"]))
+        carry, m = jitted(params, carry, optimizer.generation_key(cfg, g))
+        firsts.append(np.asarray(m["best_fx"]))
     # elitism: the best f(x) per weight vector never gets worse
     assert np.all(np.diff(np.stack(firsts), axis=0) <= 1e-6)
     # the same step inside lax.scan over generations gives the same result
-    keys = jax.numpy.stack([run_lib.generation_key(cfg, g) for g in range(3)])
-    scanned, ms = jax.lax.scan(lambda c, k: run_lib.make_generation_step(cfg, fn)(params, c, k),
-                               run_lib.init_carry(cfg), keys)
-    np.testing.assert_allclose(np.asarray(ms["best_f"][-1]), firsts[-1], rtol=1e-5)
-    np.testing.assert_allclose(np.asarray(scanned.ga.population),
-                               np.asarray(carry.ga.population), rtol=1e-5)
+    keys = jax.numpy.stack([optimizer.generation_key(cfg, g) for g in range(3)])
+    scanned, ms = jax.lax.scan(lambda c, k: optimizer.make_generation_step(cfg, fn)(params, c, k),
+                               optimizer.init_carry(cfg), keys)
+    np.testing.assert_allclose(np.asarray(ms["best_fx"][-1]), firsts[-1], rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(scanned.state.population),
+                               np.asarray(carry.state.population), rtol=1e-5)
 
 
 def _run_cli(args, **kw):
@@ -162,11 +164,26 @@ def _rows(path):
 
 
 def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path):
+    """The Python API's run (progress callback, result object) and a killed-then-resumed CLI
+    run of the same config write the same results."""
     gens = 6
     full = tmp_path / "full"
-    p = _run_cli(_tiny_args(full, gens))
-    _, err = p.communicate(timeout=600)
-    assert p.returncode == 0, err[-3000:]
+    cfg = config_lib.load(ROOT / "experiments" / "quick.yaml", TINY + [f"ga.generations={gens}"])
+    calls = []
+    result = run_lib.run(cfg, full, video=False, log=io.StringIO(),
+                         progress_fn=lambda done, m: calls.append((done, m["best_fx"].copy())))
+    assert [c[0] for c in calls] == list(range(1, gens + 1))
+    assert np.all(np.diff(np.stack([c[1] for c in calls]), axis=0) <= 1e-6)  # elitism
+    np.testing.assert_allclose(calls[-1][1], result.fx, rtol=1e-6)
+    assert result.names == ["W1", "W2", "W3"] and result.objectives.shape == (3, 3)
+    assert result.genomes_per_seed.shape == (1, 3, 7) and result.run_dir == full
+    assert len(result.history) == gens * 3
+    from mjx_gait import rundir
+    for row, obj, fx, gen in zip(rundir.load_results(full), result.objectives, result.fx,
+                                 result.genomes):  # the file says what the object holds
+        np.testing.assert_allclose(row.objectives, obj, rtol=1e-5)
+        np.testing.assert_allclose(row.fx, fx, rtol=1e-5)
+        np.testing.assert_array_equal(row.genome, gen)
     for f in ("config.yaml", "run.json", "history.jsonl", "checkpoint.npz", "results.csv",
               "results.md", "convergence.png", "report.html"):
         assert (full / f).is_file(), f
@@ -212,11 +229,11 @@ def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path):
 def test_other_algorithms_run_and_improve(tiny, extra):
     _, fn, params = tiny
     cfg = config_lib.apply_overrides({}, TINY + extra)
-    step = jax.jit(run_lib.make_generation_step(cfg, fn))
-    carry = run_lib.init_carry(cfg)
+    step = jax.jit(optimizer.make_generation_step(cfg, fn))
+    carry = optimizer.init_carry(cfg)
     bests = []
     for g in range(3):
-        carry, m = step(params, carry, run_lib.generation_key(cfg, g))
+        carry, m = step(params, carry, optimizer.generation_key(cfg, g))
         bests.append(np.asarray(carry.best.fitness))
         assert m["evaluated_objectives"].shape[-1] == 3
     assert np.all(np.isfinite(bests[-1]))
@@ -225,4 +242,4 @@ def test_other_algorithms_run_and_improve(tiny, extra):
     # most weight vectors (not guaranteed by the bookkeeping: it needs selection to work)
     assert np.sum(bests[-1] < bests[0] - 1e-6) >= 2, (bests[0], bests[-1])
     if cfg.algorithm == "nsga2":  # one population of P x W = 18 per seed
-        assert carry.ga.population.shape == (1, 18, 7)
+        assert carry.state.population.shape == (1, 18, 7)

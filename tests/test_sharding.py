@@ -16,8 +16,9 @@ SCRIPT = r"""
 import json, sys
 import jax, jax.numpy as jnp, numpy as np
 import mjx_gait
-from mjx_gait import config as config_lib, model, run as run_lib
-from mjx_gait.evaluate import evaluate_batch, make_evaluate_fn, make_timing
+from mjx_gait import config as config_lib, model, optimizer, parallel
+from mjx_gait.evaluate import make_evaluate_fn, make_timing
+from mjx_gait.parallel import evaluate_batch
 
 # 2 seeds x 3 weight vectors x population 5 = 30 gaits: not a multiple of 4, so padded to 32
 cfg = config_lib.apply_overrides({}, [
@@ -26,18 +27,18 @@ cfg = config_lib.apply_overrides({}, [
 timing = make_timing(cfg.eval.seconds, ramp_s=0.05, hold_s=0.0)
 # the XML's paw spheres: the fewest contacts, the fastest MJX compile; sharding is model-blind
 fn, params = make_evaluate_fn(timing, "mjx", model.PhysicsOptions(paw="sphere"))
-params = run_lib.replicate(params)
-step = jax.jit(run_lib.make_generation_step(cfg, fn), out_shardings=run_lib._replicated())
-carry = run_lib.init_carry(cfg)
+params = parallel.replicate(params)
+step = jax.jit(optimizer.make_generation_step(cfg, fn), out_shardings=parallel.replicated_sharding())
+carry = optimizer.init_carry(cfg)
 for g in range(2):
-    carry, m = step(params, carry, run_lib.generation_key(cfg, g))
+    carry, m = step(params, carry, optimizer.generation_key(cfg, g))
 out = {"devices": jax.device_count(),
-       "best_f": np.asarray(carry.best.raw).tolist(),
-       "population": np.asarray(carry.ga.population).tolist()}
-sharding, padded = run_lib.batch_layout(30)
+       "best_f": np.asarray(carry.best.fx).tolist(),
+       "population": np.asarray(carry.state.population).tolist()}
+sharding, padded = parallel.batch_layout(30)
 out["padded"] = padded
 if sharding is not None:
-    flat = np.asarray(carry.ga.population).reshape(-1, 7)
+    flat = np.asarray(carry.state.population).reshape(-1, 7)
     # how evaluate_batch splits a batch, seen through a cheap stand-in for the physics: each
     # device gets 8 of the 32 rows (and reports how many it got)
     x = np.concatenate([flat, flat[: padded - len(flat)]])  # 32 rows: no padding inside

@@ -1,0 +1,275 @@
+"""Offscreen rendering of ERS-7 states: the OpenGL platform, a tracking camera, frames.
+
+:func:`select_gl` picks the offscreen OpenGL platform once per process: a ``MUJOCO_GL`` set
+by the user is kept, else EGL, then OSMesa, are each tried in a subprocess (a failed GL
+platform cannot be unloaded from a process) and the first that renders is used. On Debian,
+EGL needs ``libegl1 libegl-mesa0 libgl1-mesa-dri``, OSMesa ``libosmesa6``.
+:class:`FrameRenderer` draws states from a camera that tracks the torso over the checker floor
+(0.1 m squares), with lines of text on the frames; :func:`render_frames` turns a
+:class:`mjx_gait.trajectory.Trajectory` into frames. Video files: :mod:`mjx_gait.video`.
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib
+import math
+import os
+import subprocess
+import sys
+import weakref
+from collections.abc import Iterator, Sequence
+
+import mujoco
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+from mjx_gait import model, objectives
+from mjx_gait.trajectory import FULL_STATE, Trajectory
+
+GL_BACKENDS = ("egl", "osmesa")
+"""Offscreen OpenGL platforms tried, in this order, when ``MUJOCO_GL`` is unset."""
+
+GL_PACKAGES = {"egl": "libegl1 libegl-mesa0 libgl1-mesa-dri", "osmesa": "libosmesa6"}
+"""Debian packages each platform needs (``apt-get install -y --no-install-recommends ...``)."""
+
+
+#: Tracking camera: distance (m) from the torso's centre of mass, azimuth and elevation (deg).
+#: MuJoCo's view direction is (cos az, sin az) in the floor plane: azimuth 120 looks at the
+#: robot's right side and a little of its front (the robot walks to the right of the frame,
+#: slightly towards the camera); elevation -20 shows the floor grid around the paws.
+CAMERA_DISTANCE_M = 0.75
+CAMERA_AZIMUTH_DEG = 120.0
+CAMERA_ELEVATION_DEG = -20.0
+
+_PROBE = (
+    "import mujoco\n"
+    "m = mujoco.MjModel.from_xml_string("
+    "'<mujoco><worldbody><light pos=\"0 0 1\"/><geom type=\"sphere\" size=\".1\"/>"
+    "</worldbody></mujoco>')\n"
+    "d = mujoco.MjData(m); mujoco.mj_forward(m, d)\n"
+    "r = mujoco.Renderer(m, 16, 16); r.update_scene(d)\n"
+    "assert r.render().std() > 0, 'blank frame'\n"
+)
+_gl_selected: str | None = None
+
+
+class ReplayError(ValueError):
+    """A problem the user can fix; ``str(e)`` is one line."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Offscreen OpenGL
+
+
+def _probe_gl(backend: str) -> str | None:
+    """Renders a 16x16 frame with ``MUJOCO_GL=backend`` in a subprocess.
+
+    Returns:
+      None if it worked, else the last line of the error.
+    """
+    env = dict(os.environ, MUJOCO_GL=backend)
+    env.pop("PYOPENGL_PLATFORM", None)  # mujoco.egl / mujoco.osmesa set it themselves
+    try:
+        proc = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True,
+                              text=True, timeout=120, check=False)
+    except subprocess.TimeoutExpired:
+        return "timed out"
+    if proc.returncode == 0:
+        return None
+    lines = [ln.strip() for ln in proc.stderr.splitlines() if ln.strip()]
+    return lines[-1] if lines else f"exit status {proc.returncode}"
+
+
+def _gl_context_module():
+    try:
+        return importlib.import_module("mujoco.rendering.classic.gl_context")
+    except ImportError:  # older layouts
+        return importlib.import_module("mujoco.gl_context")
+
+
+def select_gl() -> str:
+    """Chooses the offscreen OpenGL platform for :class:`mujoco.Renderer`, once per process.
+
+    A ``MUJOCO_GL`` set by the user is kept. Otherwise EGL, then OSMesa, are each tried in a
+    subprocess; the first that renders is written to ``os.environ["MUJOCO_GL"]`` and, since
+    MuJoCo picks its GL context class when it is imported (this module imports it), also
+    installed as the context class the renderer uses.
+
+    Returns:
+      The platform name, e.g. ``"egl"``.
+
+    Raises:
+      ReplayError: neither platform works; the message names the Debian packages to install.
+    """
+    global _gl_selected
+    if _gl_selected is not None:
+        return _gl_selected
+    chosen = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if not chosen:
+        reasons = []
+        for backend in GL_BACKENDS:
+            why = _probe_gl(backend)
+            if why is None:
+                chosen = backend
+                break
+            reasons.append(f"{backend}: {why}")
+        else:
+            raise ReplayError(
+                "no offscreen OpenGL for rendering (" + "; ".join(reasons) + "); install "
+                f"EGL (Debian: apt-get install {GL_PACKAGES['egl']}) or OSMesa (Debian: "
+                f"apt-get install {GL_PACKAGES['osmesa']}), or set MUJOCO_GL")
+        os.environ["MUJOCO_GL"] = chosen
+        gl_context = _gl_context_module()
+        if getattr(gl_context, "_MUJOCO_GL", None) != chosen:
+            # mujoco was imported before MUJOCO_GL was set: hand the renderer the right class.
+            try:
+                gl_context.GLContext = importlib.import_module(f"mujoco.{chosen}").GLContext
+            except ImportError as e:
+                raise ReplayError(f"MUJOCO_GL={chosen}: {e}") from None
+    _gl_selected = chosen
+    return chosen
+
+
+# ---------------------------------------------------------------------------------------------
+# Rendering
+
+
+def _torso_body_id(m: mujoco.MjModel) -> int:
+    """The torso body, found through the model's torso-position sensor (model owns the names)."""
+    sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, model.SENSOR_FIELDS["torso_pos"][0])
+    return int(m.sensor_objid[sid])
+
+
+def tracking_camera(m: mujoco.MjModel) -> mujoco.MjvCamera:
+    """A camera that follows the torso's centre of mass (see CAMERA_* for where it looks from)."""
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = _torso_body_id(m)
+    cam.distance = CAMERA_DISTANCE_M
+    cam.azimuth = CAMERA_AZIMUTH_DEG
+    cam.elevation = CAMERA_ELEVATION_DEG
+    return cam
+
+
+class FrameRenderer:
+    """An offscreen renderer of ERS-7 states; make one and reuse it for many clips.
+
+    Args:
+      width: frame width (px).
+      height: frame height (px).
+      fast: trade quality for speed (about 3x faster with Mesa's software rasteriser): a
+        1024 px shadow map instead of the model's 4096 and no multisampling.
+
+    Raises:
+      ReplayError: no offscreen OpenGL (see :func:`select_gl`).
+    """
+
+    def __init__(self, width: int = 640, height: int = 480, fast: bool = False):
+        if width < 16 or height < 16:
+            raise ReplayError(f"frame size must be at least 16x16 px, got {width}x{height}")
+        backend = select_gl()
+        m = copy.deepcopy(model.load())  # the cached model is shared: never mutate it
+        m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
+        m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
+        if fast:
+            m.vis.quality.shadowsize = min(int(m.vis.quality.shadowsize), 1024)
+            m.vis.quality.offsamples = 0
+        # A light fixed in the world casts shadows only in a model-sized box around its
+        # position, so a gait that walks a metre loses its shadow (which shows the paws'
+        # contacts). Here such lights follow the robot's centre of mass instead.
+        for i in range(m.nlight):
+            if m.light_bodyid[i] == 0 and m.light_mode[i] == mujoco.mjtCamLight.mjCAMLIGHT_FIXED:
+                m.light_mode[i] = mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM
+        self._m = m
+        try:
+            self.renderer = mujoco.Renderer(m, height, width)
+        except Exception as e:  # noqa: BLE001 - GL errors come in many types
+            pkg = GL_PACKAGES.get(backend, "an OpenGL driver")
+            raise ReplayError(f"MUJOCO_GL={backend}: cannot create a renderer "
+                              f"({str(e).splitlines()[0] if str(e) else type(e).__name__}); "
+                              f"Debian: apt-get install {pkg}") from None
+        # Free the GL context with this object, and at exit before module teardown (the
+        # Renderer's own __del__ fails then).
+        self._finalizer = weakref.finalize(self, self.renderer.close)
+        self.width, self.height = width, height
+        self._font = _font(max(10, height // 26))
+
+    def close(self) -> None:
+        """Frees the GL context."""
+        self._finalizer()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def render(self, d: mujoco.MjData, cam: mujoco.MjvCamera,
+               lines: Sequence[str] = ()) -> np.ndarray:
+        """One frame of ``d`` (forward kinematics done), ``lines`` of text at the top left.
+
+        Returns:
+          (height, width, 3) uint8 RGB.
+        """
+        mujoco.mj_camlight(self._m, d)  # the lights of this renderer's model (see __init__)
+        self.renderer.update_scene(d, cam)
+        rgb = self.renderer.render()
+        if not lines:
+            return rgb
+        img = Image.fromarray(rgb)
+        draw = ImageDraw.Draw(img)
+        size = self._font.size if hasattr(self._font, "size") else 11
+        for i, text in enumerate(lines):
+            xy = (6, 4 + i * int(size * 1.25))
+            try:
+                draw.text(xy, text, font=self._font, fill=(255, 255, 255), stroke_width=2,
+                          stroke_fill=(0, 0, 0))
+            except (TypeError, ValueError):  # a bitmap font cannot stroke
+                draw.text(xy, text, font=self._font, fill=(255, 255, 255))
+        return np.asarray(img)
+
+
+def _font(size: int):
+    try:
+        return ImageFont.load_default(size=size)  # FreeType build of Pillow >= 10.1
+    except (TypeError, OSError, ImportError):
+        return ImageFont.load_default()
+
+
+def render_frames(traj: Trajectory, renderer: FrameRenderer, fps: float = 30.0,
+                  start_s: float = 0.0, seconds: float | None = None,
+                  header: Sequence[str] = ()) -> Iterator[np.ndarray]:
+    """Frames of a trajectory at ``fps``, from ``start_s`` for ``seconds`` of simulated time.
+
+    Each frame shows the state nearest its time (states are ``traj.dt`` apart) and, under the
+    ``header`` lines, the time since the gait start and how many paws touch the floor.
+
+    Args:
+      traj: the :class:`Trajectory`.
+      renderer: a :class:`FrameRenderer`.
+      fps: frames per second of simulated time.
+      start_s: first frame's time (s) from the start of the simulation (0: the initial stand;
+        ``traj.gait_start_s``: the gait's first target).
+      seconds: duration (s); None: to the end.
+
+    Yields:
+      (height, width, 3) uint8 RGB frames.
+    """
+    if not fps > 0:
+        raise ReplayError(f"fps must be > 0, got {fps}")
+    end_s = traj.duration_s if seconds is None else min(traj.duration_s, start_s + seconds)
+    num = max(1, math.floor((end_s - start_s) * fps + 1e-9))
+    m = traj.m
+    d = mujoco.MjData(m)
+    cam = tracking_camera(m)
+    touch = traj.fields()["touch"]
+    for k in range(num):
+        t = start_s + k / fps
+        i = min(len(traj.states) - 1, max(0, round(t / traj.dt)))
+        mujoco.mj_setState(m, d, traj.states[i], FULL_STATE)
+        mujoco.mj_forward(m, d)
+        t_gait = i * traj.dt - traj.gait_start_s
+        down = int(np.sum(touch[i] > objectives.CONTACT_FORCE_N))
+        phase = f"gait t {t_gait:5.2f} s" if t_gait >= 0 else f"settle {-t_gait:4.2f} s"
+        yield renderer.render(d, cam, [*header, f"{phase}   paws down {down}"])

@@ -1,0 +1,174 @@
+"""Re-simulation of one gait with MuJoCo C, keeping every physics state, and what it shows.
+
+A replay runs exactly the evaluation of :mod:`mjx_gait.physics` (same model and timestep, the
+same stand-to-gait ramp and hold, the same CPG targets from :func:`mjx_gait.physics.controls`,
+the same initial state as the MuJoCo C backend) and keeps every state, for rendering
+(:mod:`mjx_gait.render`) and for :func:`gait_stats`: paws down, slip, sway, roll and pitch.
+
+Units: time s, lengths m in states and mm in the statistics, angles degrees, forces N.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import mujoco.rollout
+import numpy as np
+
+from mjx_gait import config as config_lib
+from mjx_gait import genome as genome_lib
+from mjx_gait import model, objectives, physics
+from mjx_gait.evaluate import make_timing
+
+FULL_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
+"""The state a trajectory keeps per step (``mj_getState``/``mj_setState``)."""
+
+# ---------------------------------------------------------------------------------------------
+# Simulation
+
+
+@dataclasses.dataclass(frozen=True)
+class Trajectory:
+    """Every physics state of one evaluation, as the MuJoCo C backend runs it.
+
+    Attributes:
+      m: the model it ran on (the run's timestep).
+      timing: its step counts; the gait starts after ``timing.num_pre`` steps.
+      states: (num_steps + 1, nstate) float64 ``mjSTATEFULL_STATEPHYSICS`` states; row i is the
+        state at time i * timestep_s (row 0 the initial stand).
+      sensordata: (num_steps + 1, nsensordata) sensor data of the same rows (row 0: at the
+        initial state).
+      objectives: the objectives of this replay, as :func:`mjx_gait.objectives.compute` gives
+        them on its 30 ms samples (scalars: vibration g, velocity mm/s, wsm mm, ...).
+    """
+
+    m: mujoco.MjModel
+    timing: physics.Timing
+    states: np.ndarray
+    sensordata: np.ndarray
+    objectives: objectives.Measures
+
+    @property
+    def dt(self) -> float:
+        """Physics timestep (s)."""
+        return self.timing.timestep_s
+
+    @property
+    def gait_start_s(self) -> float:
+        """Time (s) at which the CPG gait starts (after the ramp and hold)."""
+        return self.timing.num_pre * self.timing.timestep_s
+
+    @property
+    def duration_s(self) -> float:
+        """Simulated time (s): settle plus gait."""
+        return self.timing.num_steps * self.timing.timestep_s
+
+    def fields(self) -> dict:
+        """Sensor data split into the fields of :data:`mjx_gait.model.FIELD_SHAPES`, per row."""
+        return model.split_sensordata(self.sensordata, model.sensor_slices(self.m))
+
+
+def run_config(timestep_ms: float | None = None,
+               cfg: config_lib.Config | None = None) -> config_lib.Config:
+    """The config a replay simulates with: a run's (its robot variant, knee rule, objective
+    definitions, timestep), else the defaults with an optional timestep in ms."""
+    if cfg is not None:
+        return cfg
+    return config_lib.apply_overrides({}, [] if timestep_ms is None
+                                      else [f"physics.timestep_ms={timestep_ms:g}"])
+
+
+def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
+             cfg: config_lib.Config | None = None) -> Trajectory:
+    """Re-simulates one genome's evaluation with MuJoCo C, keeping every state.
+
+    Args:
+      genome: (7,) feasible genome (degrees x6, rad/s), order of :data:`mjx_gait.genome.GENES`.
+      seconds: gait duration (s) after the 0.75 s settle (ramp + hold).
+      timestep_ms: physics step (ms) when no `cfg` is given; None keeps the model's (2 ms).
+      cfg: the run's config (robot variant, knee rule, objective definitions, timestep).
+
+    Returns:
+      The :class:`Trajectory`.
+    """
+    cfg = run_config(timestep_ms, cfg)
+    options, eval_options = cfg.physics_options(), cfg.eval_options()
+    x = np.asarray(genome, np.float32).reshape(1, genome_lib.NUM_GENES)
+    timing = make_timing(float(seconds), options)
+    # The same model, initial state and targets as the MuJoCo C backend of the run.
+    sim = physics.MujocoSim(timing, options, nthread=1)
+    ctrl = np.asarray(physics.controls(x, timing, eval_options.knee_swing_deg,
+                                       eval_options.knee_lift, options.servo), np.float64)
+    data = mujoco.MjData(sim.m)
+    states, sensordata = mujoco.rollout.rollout(sim.m, data, sim.state0[None], ctrl)
+    mujoco.mj_setState(sim.m, data, sim.state0, FULL_STATE)
+    mujoco.mj_forward(sim.m, data)
+    states = np.concatenate([sim.state0[None], states[0]], axis=0)
+    sensordata = np.concatenate([data.sensordata[None].astype(np.float64), sensordata[0]], 0)
+    # float32 samples, as the MuJoCo C backend hands them to the objectives.
+    samples = model.split_sensordata(
+        sensordata[sim.sample_index + 1].astype(np.float32), sim.slices)
+    obj = objectives.compute(samples, timing.sample_period_s, eval_options.measure)
+    obj = objectives.Measures(*(np.asarray(v) for v in obj))
+    return Trajectory(m=sim.m, timing=timing, states=states, sensordata=sensordata,
+                      objectives=obj)
+
+
+def gait_stats(traj: Trajectory) -> dict:
+    """What one sees in a replay, as numbers, over the gait (settle excluded), per physics step.
+
+    Returns:
+      A dict:
+        ``paws_down_share``: (5,) share of the gait's steps with 0..4 paws in contact (normal
+          force above :data:`mjx_gait.objectives.CONTACT_FORCE_N`);
+        ``contact_share``: (4,) share of steps each paw (LF, RF, LH, RH) is in contact;
+        ``stance_speed_median_mm_s``, ``stance_speed_mean_mm_s``, ``stance_speed_p90_mm_s``:
+          horizontal paw speed (mm/s) over the steps a paw stays in contact (slip; 0 = no slip);
+        ``slip_share``: share of those paw-steps with a speed above 20 mm/s;
+        ``sway_mm``: peak-to-peak lateral COM excursion (mm) about its straight-line drift;
+        ``roll_deg``, ``pitch_deg``: peak-to-peak torso roll and pitch (degrees);
+        ``lateral_drift_mm``: sideways COM displacement over the gait (mm, left positive).
+    """
+    f = traj.fields()
+    g = slice(traj.timing.num_pre, None)
+    touch, paws, com, quat = f["touch"][g], f["paw_pos"][g], f["com"][g], f["torso_quat"][g]
+    contact = touch > objectives.CONTACT_FORCE_N  # (T, 4)
+    down = contact.sum(-1)
+    share = np.bincount(down, minlength=5)[:5] / len(down)
+    both = contact[1:] & contact[:-1]
+    speed = 1e3 * np.linalg.norm(np.diff(paws[..., :2], axis=0), axis=-1) / traj.dt  # (T-1, 4)
+    stance = speed[both]
+    heading = objectives.rotate_to_world(quat[0], np.array([1.0, 0.0, 0.0]))[:2]
+    heading /= max(np.linalg.norm(heading), 1e-9)
+    left = np.array([-heading[1], heading[0]])
+    lateral = 1e3 * (com[:, :2] - com[0, :2]) @ left  # (T,) mm
+    t = np.arange(len(lateral), dtype=np.float64)
+    detrended = lateral - np.polyval(np.polyfit(t, lateral, 1), t)
+    roll, pitch = objectives.roll_pitch_deg(quat)
+    return {
+        "paws_down_share": share,
+        "contact_share": contact.mean(0),
+        "stance_speed_median_mm_s": float(np.median(stance)) if stance.size else float("nan"),
+        "stance_speed_mean_mm_s": float(stance.mean()) if stance.size else float("nan"),
+        "stance_speed_p90_mm_s": float(np.percentile(stance, 90)) if stance.size else float("nan"),
+        "slip_share": float(np.mean(stance > 20.0)) if stance.size else float("nan"),
+        "sway_mm": float(np.ptp(detrended)),
+        "roll_deg": float(np.ptp(roll)),
+        "pitch_deg": float(np.ptp(pitch)),
+        "lateral_drift_mm": float(lateral[-1]),
+    }
+
+
+def format_stats(stats: dict) -> str:
+    """:func:`gait_stats` as three short lines of text."""
+    s = stats["paws_down_share"]
+    return (
+        f"paws down (share of gait time): 4: {s[4]:.0%}  3: {s[3]:.0%}  2: {s[2]:.0%}  "
+        f"<=1: {s[0] + s[1]:.0%}\n"
+        f"paw speed in contact: median {stats['stance_speed_median_mm_s']:.1f} mm/s, mean "
+        f"{stats['stance_speed_mean_mm_s']:.1f}, p90 {stats['stance_speed_p90_mm_s']:.1f}; "
+        f"{stats['slip_share']:.0%} of contact time above 20 mm/s\n"
+        f"body: lateral sway {stats['sway_mm']:.1f} mm p-p, roll {stats['roll_deg']:.1f} deg "
+        f"p-p, pitch {stats['pitch_deg']:.1f} deg p-p, drift {stats['lateral_drift_mm']:.0f} mm"
+    )
