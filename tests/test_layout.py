@@ -25,3 +25,29 @@ def test_readme_layout_lists_every_module():
     assert listed - modules == set(), f"README lists modules that do not exist: {listed - modules}"
     for path in named:
         assert (ROOT / path.rstrip("/")).exists(), f"README's layout names a missing path {path}"
+
+
+CORE = ("genome", "cpg", "model", "physics", "objectives", "evaluate", "scalarize", "normalize",
+        "ga", "nsga2", "optimizer", "parallel")
+APP = ("run", "rundir", "report", "figures", "replay", "trajectory", "render", "video")
+
+
+def _imported_modules(path: Path) -> set:
+    import ast
+
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            if node.module == "mjx_gait":
+                names |= {a.name for a in node.names}
+            elif node.module.startswith("mjx_gait."):
+                names.add(node.module.split(".")[1])
+        elif isinstance(node, ast.Import):
+            names |= {a.name.split(".")[1] for a in node.names if a.name.startswith("mjx_gait.")}
+    return names
+
+
+def test_the_pure_core_imports_no_app_module():
+    for mod in CORE:
+        bad = _imported_modules(ROOT / "mjx_gait" / f"{mod}.py") & set(APP)
+        assert not bad, f"mjx_gait/{mod}.py imports app modules {bad}"
