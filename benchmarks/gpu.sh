@@ -10,6 +10,10 @@
 #   bash benchmarks/gpu.sh all          # < 10 min: the sweep with the C backend on the host's
 #                                       # cores (CPU_S), then on the GPU (MJX, PAPER_S), timed out
 #   bash benchmarks/gpu.sh short        # < 5 min: the sweep's generation times, GPU then CPU
+#   bash benchmarks/gpu.sh sweeps       # the sweep on the GPU (MJX) and, at the same time, with
+#                                       # MuJoCo C on the host's cores, each for SWEEP_S seconds;
+#                                       # resumes runs/paper-gpu|cpu when they hold a checkpoint
+#                                       # (carry runs/ back in); run dirs come back as .tgz
 # Results go to $OUT (the device tool's return folder) or ./runs/gpu.
 set -euo pipefail
 OUT=${OUT:-runs/gpu}; mkdir -p "$OUT"
@@ -50,6 +54,17 @@ case "${1:-throughput}" in
     ( timeout "${CPU_S:-90}" python3 -m mjx_gait.run experiments/paper.yaml --out runs/paper-cpu \
         --no-video --set physics.backend=mujoco 2>&1 | tee "$OUT/paper_cpu_stderr.txt" ) || true
     cp runs/paper-cpu/history.jsonl "$OUT/paper_cpu_history.jsonl" 2>/dev/null || true ;;
+  sweeps)
+    sweep() {  # name backend
+      local d=runs/paper-$1 a
+      if [ -f "$d/checkpoint.npz" ]; then a=(--resume "$d")
+      else a=(experiments/paper.yaml --out "$d" --set "physics.backend=$2"); fi
+      ( time timeout "${SWEEP_S:-540}" python3 -m mjx_gait.run "${a[@]}" --no-video ) \
+        > "$OUT/paper_$1.log" 2>&1 || true
+      tar czf "$OUT/paper_$1.tgz" -C runs "paper-$1" || true
+    }
+    sweep gpu mjx & JAX_PLATFORMS=cpu sweep cpu mujoco & wait
+    nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader || true ;;
   paper-cpu)
     mkdir -p "$OUT/cpu"
     time python3 -m mjx_gait.run experiments/paper.yaml --out runs/paper-cpu \
