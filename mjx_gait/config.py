@@ -5,7 +5,7 @@ whose one-line message names the key (dotted path) and what is wrong. `--set key
 overrides parse `value` as YAML and go through the same checks.
 
     name: paper                # run name, used for runs/<name>-<timestamp>/
-    algorithm: tchebycheff_ga  # or nsga2 (population ga.population x W per seed)
+    algorithm: tchebycheff_ga  # or nsga2 (population ga.population x W per seed), moead, cmaes
     seed: 0                    # base PRNG seed
     seeds: 1                   # independent GA runs per weight vector
     ga: {population: 30, generations: 50, elite: 3, crossover_prob: 0.9,
@@ -17,6 +17,8 @@ overrides parse `value` as YAML and go through the same checks.
     cpg: {knee_lift: amplitude, knee_swing_deg: 30}          # knee flexion in swing
     scalarize: {weights: paper, reference: [0, -150, -65], normalized: false,
                 ideal: [0, -150, -65], nadir: [1.5, 0, 100]}
+    moead: {neighbours: 5, delta: 0.9, n_r: 2}   # algorithm: moead (mjx_gait/moead.py)
+    cmaes: {sigma: 0.3}                          # algorithm: cmaes (mjx_gait/cmaes.py)
 """
 
 from __future__ import annotations
@@ -92,10 +94,34 @@ class ScalarizeConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class MOEADConfig:
+    # algorithm: moead (mjx_gait/moead.py): W subproblems (the weight vectors) of ga.population
+    # each; neighbourhood size T = min(neighbours, W) (itself included), neighbour-mating
+    # probability delta, the most subproblems one child may replace in (n_r). Variation: the
+    # ga.* operators (ga.elite is unused: each subproblem keeps its P best).
+    neighbours: int = 5
+    delta: float = 0.9
+    n_r: int = 2
+
+
+@dataclasses.dataclass(frozen=True)
+class CMAESConfig:
+    # algorithm: cmaes (mjx_gait/cmaes.py): one CMA-ES (evosax) per weight vector, population
+    # ga.population; sigma is the initial step size in units of each gene's box width.
+    sigma: float = 0.3
+
+
+ALGORITHMS = ("tchebycheff_ga", "nsga2", "moead", "cmaes")
+"""The `algorithm` choices: the paper's GA per weight vector; one NSGA-II per seed
+(population ga.population x W); MOEA/D on the W weight vectors; one CMA-ES per weight vector."""
+
+
+@dataclasses.dataclass(frozen=True)
 class Config:
     name: str = "run"
     # tchebycheff_ga: the paper (one GA per weight vector); nsga2: one NSGA-II per seed with
-    # population ga.population x W (the same evaluations per generation).
+    # population ga.population x W (the same evaluations per generation); moead, cmaes: see
+    # MOEADConfig, CMAESConfig (the same evaluations per generation too).
     algorithm: str = "tchebycheff_ga"
     seed: int = 0
     seeds: int = 1
@@ -105,6 +131,8 @@ class Config:
     measure: MeasureConfig = MeasureConfig()
     cpg: CpgConfig = CpgConfig()
     scalarize: ScalarizeConfig = ScalarizeConfig()
+    moead: MOEADConfig = MOEADConfig()
+    cmaes: CMAESConfig = CMAESConfig()
 
     # Derived views -------------------------------------------------------------------------
     def weight_matrix(self) -> np.ndarray:
@@ -143,7 +171,8 @@ class Config:
 
 
 _SECTIONS = {"ga": GAConfig, "eval": EvalConfig, "physics": PhysicsConfig,
-             "measure": MeasureConfig, "cpg": CpgConfig, "scalarize": ScalarizeConfig}
+             "measure": MeasureConfig, "cpg": CpgConfig, "scalarize": ScalarizeConfig,
+             "moead": MOEADConfig, "cmaes": CMAESConfig}
 #: Keys that take one of a few words.
 _CHOICES = {
     "physics.backend": ("auto", "mjx", "mujoco"),
@@ -257,8 +286,8 @@ def _check_ranges(c: Config) -> None:
          "must be letters, digits, '.', '_' or '-'", c.name)
     need(c.seed >= 0, "seed", "must be >= 0", c.seed)
     need(c.seeds >= 1, "seeds", "must be >= 1", c.seeds)
-    need(c.algorithm in ("tchebycheff_ga", "nsga2"), "algorithm",
-         "must be tchebycheff_ga or nsga2", c.algorithm)
+    need(c.algorithm in ALGORITHMS, "algorithm", f"must be one of {', '.join(ALGORITHMS)}",
+         c.algorithm)
     g = c.ga
     need(g.population >= 2, "ga.population", "must be >= 2", g.population)
     need(g.generations >= 1, "ga.generations", "must be >= 1", g.generations)
@@ -293,6 +322,11 @@ def _check_ranges(c: Config) -> None:
             need(min(row) >= 0, f"scalarize.weights[{i}]", "weights must be >= 0", list(row))
             need(abs(sum(row) - 1.0) <= 1e-3, f"scalarize.weights[{i}]",
                  "weights must sum to 1", list(row))
+    need(c.moead.neighbours >= 1, "moead.neighbours", "must be >= 1", c.moead.neighbours)
+    need(0.0 <= c.moead.delta <= 1.0, "moead.delta", "must be in [0, 1]", c.moead.delta)
+    need(c.moead.n_r >= 1, "moead.n_r", "must be >= 1", c.moead.n_r)
+    need(0.0 < c.cmaes.sigma <= 1.0, "cmaes.sigma", "must be in (0, 1] (box widths)",
+         c.cmaes.sigma)
 
 
 def load(path: str | Path, overrides: list[str] = ()) -> Config:

@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait import ga, genome, normalize, nsga2, physics, scalarize
+from mjx_gait import cmaes, ga, genome, moead, normalize, nsga2, physics, scalarize
 from mjx_gait.evaluate import batch_layout, evaluate_batch, make_evaluate_fn, make_timing
 
 
@@ -62,12 +62,19 @@ def init_carry(cfg: config_lib.Config) -> Carry:
     """The optimiser state of every (seed, weight vector) run, from `cfg.seed`.
 
     For `algorithm: nsga2` the `ga` field is an `nsga2.NSGA2State` with leading axis S and
-    population ga.population x W.
+    population ga.population x W; for `moead` a `moead.MOEADState` with leading axis S
+    (fields (S, W, P, ...)); for `cmaes` a `cmaes.CMAESState` with leading (S, W).
     """
     num_s, num_w = cfg.seeds, len(cfg.weight_matrix())
     key = jax.random.fold_in(jax.random.key(cfg.seed), 0)
     if cfg.algorithm == "nsga2":
         return Carry(nsga2.init_carry(key, num_s, cfg.ga.population * num_w),
+                     _empty_best(num_s, num_w))
+    if cfg.algorithm == "moead":
+        return Carry(moead.init_carry(key, num_s, num_w, cfg.ga.population),
+                     _empty_best(num_s, num_w))
+    if cfg.algorithm == "cmaes":
+        return Carry(cmaes.init_carry(key, num_s, num_w, cfg.ga.population, cfg.cmaes.sigma),
                      _empty_best(num_s, num_w))
     keys = jax.random.split(key, num_s * num_w)
     state = jax.vmap(lambda k: ga.init(k, cfg.ga.population))(keys)
@@ -140,6 +147,10 @@ def make_generation_step(cfg: config_lib.Config, evaluate_fn, shard: bool = True
     params = ga.GAParams(cfg.ga.crossover_prob, cfg.ga.mutation_prob, cfg.ga.eta_c, cfg.ga.eta_m)
     if cfg.algorithm == "nsga2":
         return _make_nsga2_step(cfg, evaluate_fn, shard, weights, fitness, params)
+    if cfg.algorithm == "moead":
+        return _make_moead_step(cfg, evaluate_fn, shard, weights, fitness, params)
+    if cfg.algorithm == "cmaes":
+        return _make_cmaes_step(cfg, evaluate_fn, shard, weights, fitness)
     elite = cfg.ga.elite
     over_runs = lambda f: jax.vmap(jax.vmap(f))  # noqa: E731  maps over (S, W)
 
@@ -179,6 +190,69 @@ def _make_nsga2_step(cfg, evaluate_fn, shard, weights, fitness, params):
         best, metrics = update_best(best, f, wide(fallen), wide(m["children"]), wide(obj))
         metrics["evaluated_objectives"] = obj
         metrics["evaluated_fallen"] = fallen
+        return Carry(state, best), metrics
+
+    return step
+
+
+def _make_moead_step(cfg, evaluate_fn, shard, weights, fitness, params):
+    """MOEA/D per seed on the W weight vectors, sub-populations of ga.population
+    (`mjx_gait.moead`); each weight vector's best is tracked over everything evaluated, as for
+    NSGA-II (a child bred for one subproblem may be the best gait of another)."""
+    num_w = weights.shape[0]
+    nb = moead.neighbourhoods(np.asarray(weights), min(cfg.moead.neighbours, num_w))
+    delta, n_r = cfg.moead.delta, cfg.moead.n_r
+
+    def step(eval_params, carry: Carry, key: jax.Array):
+        state, best = carry
+        num_s, _, num_p, _ = state.population.shape
+        k_ask, k_tell = jax.random.split(key)
+        children, local = jax.vmap(lambda k, s: moead.ask(k, s, nb, params, delta))(
+            jax.random.split(k_ask, num_s), state)  # (S, W, P, 7), (S, W, P)
+        res = evaluate_batch(evaluate_fn, eval_params, children.reshape(-1, genome.NUM_GENES),
+                             shard)
+        obj = res.objectives.reshape(num_s, num_w * num_p, 3)
+        fallen = res.details.fallen.reshape(num_s, num_w * num_p)
+        f = fitness(obj[:, None], weights[None, :, None, :])  # (S, W_j, C)
+        g = ga.effective_fitness(f, fallen[:, None]).transpose(0, 2, 1).reshape(
+            num_s, num_w, num_p, num_w)  # child (i, k) on subproblem j
+        state = jax.vmap(lambda k, s, c, gg, lo: moead.tell(k, s, c, gg, nb, lo, n_r))(
+            jax.random.split(k_tell, num_s), state, children, g, local)
+        flat = children.reshape(num_s, num_w * num_p, genome.NUM_GENES)
+        wide = lambda a: jnp.broadcast_to(a[:, None], (num_s, num_w) + a.shape[1:])  # noqa: E731
+        best, metrics = update_best(best, f, wide(fallen), wide(flat), wide(obj))
+        metrics["evaluated_objectives"] = obj
+        metrics["evaluated_fallen"] = fallen
+        return Carry(state, best), metrics
+
+    return step
+
+
+def _make_cmaes_step(cfg, evaluate_fn, shard, weights, fitness):
+    """One CMA-ES (evosax) per (seed, weight vector), population ga.population
+    (`mjx_gait.cmaes`); bests per weight vector over its own evaluations, as for the GA."""
+    strategy = cmaes.make_strategy(cfg.ga.population)
+    sigma = cfg.cmaes.sigma
+    over_runs = lambda f: jax.vmap(jax.vmap(f))  # noqa: E731  maps over (S, W)
+
+    def step(eval_params, carry: Carry, key: jax.Array):
+        state, best = carry
+        num_s, num_w = state.generation.shape
+        k_ask, k_tell = jax.random.split(key)
+        split = lambda k: jax.random.split(k, num_s * num_w).reshape(num_s, num_w)  # noqa: E731
+        children, samples, state = over_runs(lambda k, s: cmaes.ask(k, s, strategy, sigma))(
+            split(k_ask), state)  # (S, W, P, 7), (S, W, P, 7)
+        num_p = children.shape[2]
+        res = evaluate_batch(evaluate_fn, eval_params, children.reshape(-1, genome.NUM_GENES),
+                             shard)
+        obj = res.objectives.reshape(num_s, num_w, num_p, 3)
+        fallen = res.details.fallen.reshape(num_s, num_w, num_p)
+        f = fitness(obj, weights[None, :, None, :])  # (S, W, P)
+        state = over_runs(lambda k, s, u, e: cmaes.tell(k, s, strategy, u, e, sigma))(
+            split(k_tell), state, samples, ga.effective_fitness(f, fallen))
+        best, metrics = update_best(best, f, fallen, children, obj)
+        metrics["evaluated_objectives"] = obj.reshape(num_s, -1, 3)
+        metrics["evaluated_fallen"] = fallen.reshape(num_s, -1)
         return Carry(state, best), metrics
 
     return step
@@ -379,6 +453,11 @@ def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.std
         (run_dir / "config.yaml").write_text(config_lib.dump(cfg))
         info = {
             "algorithm": cfg.algorithm,
+            **({"moead": {**cfg.to_dict()["moead"],
+                          "neighbours_used": min(cfg.moead.neighbours, len(names))}}
+               if cfg.algorithm == "moead" else {}),
+            **({"cmaes": {**cfg.to_dict()["cmaes"], "library": "evosax"}}
+               if cfg.algorithm == "cmaes" else {}),
             "backend": backend,
             "device": str(jax.devices()[0].device_kind),
             "platform": jax.default_backend(),

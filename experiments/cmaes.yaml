@@ -1,0 +1,25 @@
+# One CMA-ES (evosax) per weight vector T1..T19 at the paper sweep's budget (19 x 30 = 570 gaits
+# x 50 generations); results.csv lists, per T1..T19, its best gait.
+name: cmaes
+algorithm: cmaes      # population ga.population = 30 per weight vector
+seed: 0
+seeds: 1
+ga:
+  population: 30
+  generations: 50
+  elite: 3
+  crossover_prob: 0.9
+  mutation_prob: 0.142857
+  eta_c: 20
+  eta_m: 20
+eval:
+  seconds: 12          # measured gait duration (s), after a 0.75 s settle
+physics:
+  backend: auto        # MJX on a GPU, MuJoCo C on a CPU
+  timestep_ms: null    # null: the model's timestep (assets/ers7.xml)
+  unroll: 1            # MJX inner-scan unroll (GPU latency knob)
+scalarize:
+  weights: paper       # T1..T19
+  reference: [0, -150, -65]   # on (vibration, -velocity, -wsm): g, mm/s, mm
+cmaes:
+  sigma: 0.3           # initial step size, in box widths of each gene

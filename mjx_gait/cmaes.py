@@ -1,0 +1,157 @@
+"""CMA-ES per weight vector on the gene box, through evosax.
+
+Hansen & Ostermeier, "Completely Derandomized Self-Adaptation in Evolution Strategies", ECJ
+9(2), 2001; Hansen, "The CMA Evolution Strategy: A Tutorial", arXiv:1604.00772. The strategy
+itself is evosax's ``CMA_ES`` (Lange, "evosax: JAX-based Evolution Strategies", GECCO 2023;
+default learning rates of the tutorial, negative weights); this module only puts it on the
+gait problem: one independent CMA-ES per (seed, weight vector), population P each (the GA's
+30, so 19 x 30 = 570 evaluations a generation, the paper's budget), minimising the same
+scalar as the GA.
+
+**Coordinates.** The search distribution lives in box-normalised units
+``u = (x - lower) / (upper - lower)``, so one ``sigma`` suits genes in degrees and in rad/s.
+Initial mean: uniform in the box (a random start per run, like the GA's random population);
+initial step size ``sigma`` box widths (default 0.3).
+
+**Box and eq. 4.** At ask a sample ``u`` is mapped to genome units, clipped to the box
+(:func:`mjx_gait.genome.clip`) and repaired (``repair_fn``, :func:`mjx_gait.genome.repair`);
+that genome is what gets evaluated. CMA-ES is told the **sample** ``u`` with the f(x) of the
+genome evaluated from it (:func:`mjx_gait.ga.effective_fitness` for falls and NaN): clip and
+repair are part of the objective, so the distribution's update is the unconstrained one on a
+function that is flat outside the feasible set. The mean may then leave the box in a direction
+where the optimum is on a bound (where f no longer changes); every evaluated genome is
+feasible. Two alternatives were tried on the quadratic of ``tests/test_cmaes.py`` (one optimum
+outside the box) and rejected: clipping the mean back into the box after each tell diverged
+(the clipped mean adds the same outward step to the evolution path every generation, and the
+step size grew without bound); telling the repaired points instead of the samples ("repair and
+inject") stalled short of the constrained optimum (clipped steps look short to the step-size
+control, which then shrinks).
+
+Life cycle (no separate initial population: every generation is ask, evaluate, tell)::
+
+    strategy = make_strategy(P)
+    state = init(key, strategy, sigma)
+    for _ in range(num_generations):
+        genomes, samples, state = ask(k1, state, strategy)  # (P, 7) genome units, (P, 7) u
+        state = tell(k2, state, strategy, samples, effective_fitness(f(genomes)))
+
+:func:`init`, :func:`ask` and :func:`tell` are pure; vmap them over seeds and weight vectors
+(the ``strategy`` object is static: the closure of the step).
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from mjx_gait import genome
+from mjx_gait.genome import LOWER, UPPER
+
+DEFAULT_SIGMA = 0.3
+"""Initial step size, in box widths."""
+
+
+class CMAESState(NamedTuple):
+    """CMA-ES state of one run (add leading batch axes for vmapped runs).
+
+    Attributes:
+      es: evosax's ``CMA_ES`` state, a pytree (flax dataclass) of arrays: ``mean`` (D,) and
+        the paths, covariance ``C`` (D, D) and step size ``std`` in box-normalised units.
+      generation: int32 scalar, number of :func:`tell` calls so far.
+    """
+
+    es: Any
+    generation: jax.Array
+
+
+def make_strategy(population, num_dims=genome.NUM_GENES):
+    """evosax's CMA-ES for ``population`` samples of ``num_dims`` genes (static; hashable)."""
+    from evosax.algorithms import CMA_ES
+
+    return CMA_ES(population_size=population, solution=jnp.zeros((num_dims,), jnp.float32))
+
+
+def strategy_params(strategy, sigma=DEFAULT_SIGMA):
+    """The strategy's default parameters with initial step size ``sigma`` (box widths)."""
+    return strategy.default_params.replace(std_init=jnp.asarray(sigma, jnp.float32))
+
+
+def _strong(a, dtype=None):
+    """``a`` as an array of a fixed (not weak) dtype, so the carry's types never change."""
+    return jnp.array(a, dtype=jnp.asarray(a).dtype if dtype is None else dtype)
+
+
+def _to_genome(u, lower, upper):
+    lower = jnp.asarray(lower, jnp.float32)
+    upper = jnp.asarray(upper, jnp.float32)
+    return lower + u * (upper - lower)
+
+
+def init(key, strategy, sigma=DEFAULT_SIGMA):
+    """A fresh CMA-ES: mean uniform in the box, step size ``sigma`` box widths.
+
+    Args:
+      key: a ``jax.random`` key.
+      strategy: from :func:`make_strategy`.
+      sigma: initial step size in box widths (may be traced).
+
+    Returns:
+      A :class:`CMAESState`, generation 0.
+    """
+    k_mean, k_init = jax.random.split(key)
+    mean = jax.random.uniform(k_mean, (strategy.num_dims,), jnp.float32)
+    es = strategy.init(k_init, mean, strategy_params(strategy, sigma))
+    es = jax.tree.map(_strong, es)  # python scalars (counters) as typed arrays: checkpointable
+    return CMAESState(es=es, generation=jnp.zeros((), jnp.int32))
+
+
+def ask(key, state, strategy, sigma=DEFAULT_SIGMA, lower=LOWER, upper=UPPER,
+        repair_fn=genome.repair):
+    """P samples and the feasible genomes evaluated for them.
+
+    Args:
+      key: a ``jax.random`` key.
+      state: the current :class:`CMAESState`.
+      strategy: from :func:`make_strategy`.
+      sigma: the ``sigma`` of :func:`init` (evosax keeps it in its parameters).
+      lower, upper: box bounds, shape (D,), genome units.
+      repair_fn: maps box-feasible genomes to feasible ones.
+
+    Returns:
+      ``(genomes (P, D) genome units, clipped and repaired; samples (P, D) box-normalised,
+      unclipped, to tell; state)``: the state carries the eigendecomposition evosax computed.
+    """
+    samples, es = strategy.ask(key, state.es, strategy_params(strategy, sigma))
+    genomes = repair_fn(genome.clip(_to_genome(samples, lower, upper), lower, upper))
+    return genomes, samples, state._replace(es=es)
+
+
+def tell(key, state, strategy, samples, fitness, sigma=DEFAULT_SIGMA):
+    """Updates the distribution from the samples and the effective fitness of their genomes.
+
+    Args:
+      key: a ``jax.random`` key.
+      state: the state returned by :func:`ask`.
+      strategy: from :func:`make_strategy`.
+      samples: (P, D) box-normalised samples from :func:`ask`.
+      fitness: (P,) effective fitness of the genomes evaluated for them, minimised, no NaN
+        (:func:`mjx_gait.ga.effective_fitness`).
+      sigma: the ``sigma`` of :func:`init`.
+
+    Returns:
+      The next :class:`CMAESState`, generation incremented.
+    """
+    es, _ = strategy.tell(key, samples, jnp.asarray(fitness, jnp.float32), state.es,
+                          strategy_params(strategy, sigma))
+    es = jax.tree.map(lambda new, old: _strong(new, old.dtype), es, state.es)
+    return CMAESState(es=es, generation=state.generation + 1)
+
+
+def init_carry(key, seeds, num_weights, population, sigma=DEFAULT_SIGMA):
+    """S x W independent CMA-ES states, fields with leading (S, W)."""
+    strategy = make_strategy(population)
+    keys = jax.random.split(key, seeds * num_weights)
+    states = jax.vmap(lambda k: init(k, strategy, sigma))(keys)
+    return jax.tree.map(lambda a: a.reshape((seeds, num_weights) + a.shape[1:]), states)

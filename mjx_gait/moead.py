@@ -1,0 +1,271 @@
+"""MOEA/D on the run's Tchebycheff weight vectors, as pure array operations.
+
+Zhang & Li, "MOEA/D: A Multiobjective Evolutionary Algorithm Based on Decomposition", IEEE
+TEC 11(6), 2007; Li & Zhang, "Multiobjective Optimization Problems With Complicated Pareto
+Sets, MOEA/D and NSGA-II", IEEE TEC 13(2), 2009 (MOEA/D-DE: neighbour-mating probability
+``delta`` and replacement limit ``n_r``).
+
+**Layout.** The subproblems are the run's own W weight vectors (the paper's T1..T19), not an
+interpolated set: the results are read per weight vector, and interpolating the paper's 19
+(which are not a simplex lattice: T16..T19 are interior points) to 570 would change what is
+being optimised. To spend the paper's budget (W x P = 19 x 30 = 570 evaluations a generation)
+each subproblem keeps a **sub-population of P** solutions, exactly the GA's 19 populations,
+and MOEA/D couples them through its neighbourhood:
+
+* neighbourhood ``B(i)``: the ``T`` weight vectors nearest to ``w_i`` (Euclidean, ``w_i``
+  itself first), :func:`neighbourhoods`;
+* mating: every subproblem breeds P children in ceil(P/2) SBX pairs. Per pair, with
+  probability ``delta`` both parents are drawn uniformly (two distinct ones) from the pooled
+  sub-populations of ``B(i)`` (T x P solutions), otherwise from the whole population (W x P);
+  as in MOEA/D, mating is random and the pressure comes from replacement. Variation is the
+  project's: :func:`mjx_gait.ga.sbx_crossover`, :func:`mjx_gait.ga.polynomial_mutation`,
+  :func:`mjx_gait.genome.clip`, a repair;
+* replacement: a child's pool is ``B(i)`` (neighbour mating) or every subproblem (global
+  mating), as in MOEA/D-DE. Among the subproblems of its pool where it is better (effective
+  fitness, strictly) than the worst member, it competes in at most ``n_r`` taken in a random
+  order; every subproblem then keeps the P best of its members and the children competing in
+  it (children win ties). So each subproblem's best never gets worse.
+
+With P = 1 this is the classic one-solution-per-subproblem MOEA/D, except that a generation
+breeds all W children from the same population and then replaces (generational, so the step
+is one static-shape batch), where the original updates after each child (steady state).
+``tests/test_moead.py`` compares that case with pymoo's MOEA/D on ZDT1 and DTLZ2.
+
+**Defaults.** ``delta = 0.9`` and ``n_r = 2`` are Li & Zhang 2009's (the 2007 original mates
+only in the neighbourhood, ``delta = 1``, and replaces every neighbour it improves,
+``n_r = T``). Their ``T = 20`` is for 300-600 subproblems of one solution each; here a
+subproblem is a sub-population of 30 and there are only 19, so the default is ``T = 5``: a
+paper weight vector and its 4 nearest (distance <= about 0.35, its lattice neighbours), a
+mating pool of 150 solutions. ``T = W`` and ``delta`` of 0 make the mating global.
+
+**Scalarisation** is the caller's: :func:`tell` takes each child's effective fitness on every
+subproblem, ``g[i, k, j]`` (child k of subproblem i scored with weight vector j), so the run
+passes the same ``run.make_fitness(cfg)`` as the paper's GA (Tchebycheff to the fixed
+reference, or the normalised one), with :func:`mjx_gait.ga.effective_fitness` for falls and
+NaN. With a fixed reference the scalar of a member never changes, so the state stores it.
+(The original MOEA/D moves its ideal point z* to the best seen; the paper's reference
+F = (0, -150, -65) is fixed.)
+
+Life cycle, as :mod:`mjx_gait.ga` (generation 0 evaluates the random sub-populations)::
+
+    state = init(key, W, P)
+    nb = neighbourhoods(weights, T)
+    for _ in range(num_generations):
+        k_ask, k_tell = jax.random.split(key_g)
+        children, neighbour = ask(k_ask, state, nb, ga_params, delta)  # (W, P, D), (W, P)
+        g = effective fitness of children on every weight vector        # (W, P, W)
+        state = tell(k_tell, state, children, g, nb, neighbour, n_r)
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mjx_gait import ga, genome
+from mjx_gait.genome import LOWER, UPPER
+
+DEFAULT_NEIGHBOURS = 5
+"""T: subproblems in a neighbourhood (the weight vector itself included)."""
+
+DEFAULT_DELTA = 0.9
+"""Probability that a pair's parents come from the neighbourhood (Li & Zhang 2009)."""
+
+DEFAULT_NR = 2
+"""n_r: the most subproblems one child may compete in (Li & Zhang 2009)."""
+
+
+class MOEADParams(NamedTuple):
+    """Numeric MOEA/D hyper-parameters (may be traced).
+
+    Attributes:
+      delta: probability that a pair of parents is drawn from the neighbourhood, in [0, 1].
+    """
+
+    delta: float = DEFAULT_DELTA
+
+
+class MOEADState(NamedTuple):
+    """MOEA/D state of one run (add leading batch axes for vmapped runs).
+
+    Attributes:
+      population: sub-populations, shape (W, P, D), genome units.
+      fitness: effective fitness of member k of subproblem j on weight vector j, shape (W, P),
+        minimised; +inf before the first :func:`tell`.
+      generation: int32 scalar, number of :func:`tell` calls so far.
+    """
+
+    population: jax.Array
+    fitness: jax.Array
+    generation: jax.Array
+
+
+def neighbourhoods(weights, size):
+    """B(i): the indices of the ``size`` weight vectors nearest to each (itself first).
+
+    Args:
+      weights: (W, M) weight vectors (host array).
+      size: T, static Python int, ``1 <= T <= W``.
+
+    Returns:
+      numpy int32 (W, T); ties broken by index (stable sort), so row i starts with i.
+    """
+    w = np.asarray(weights, np.float64)
+    if not 1 <= size <= w.shape[0]:
+        raise ValueError(f"neighbourhood size must be in [1, {w.shape[0]}], got {size}")
+    d = np.linalg.norm(w[:, None, :] - w[None, :, :], axis=-1)
+    d[np.arange(len(w)), np.arange(len(w))] = -1.0  # itself first even among duplicates
+    return np.argsort(d, axis=1, kind="stable")[:, :size].astype(np.int32)
+
+
+def init(key, num_weights, population, lower=LOWER, upper=UPPER, repair_fn=genome.repair):
+    """W random, not yet evaluated, sub-populations of P.
+
+    Args:
+      key: a ``jax.random`` key.
+      num_weights: W (static Python int).
+      population: P per subproblem (static Python int).
+      lower: lower bounds, shape (D,).
+      upper: upper bounds, shape (D,).
+      repair_fn: maps (N, D) box-feasible points to feasible ones.
+
+    Returns:
+      A :class:`MOEADState`: genomes uniform in the box then repaired, fitness +inf,
+      generation 0. The first :func:`ask` returns them so that they get evaluated.
+    """
+    base = ga.init(key, num_weights * population, lower, upper, repair_fn)
+    dim = base.population.shape[-1]
+    return MOEADState(
+        population=base.population.reshape(num_weights, population, dim),
+        fitness=jnp.full((num_weights, population), jnp.inf, jnp.float32),
+        generation=jnp.zeros((), jnp.int32),
+    )
+
+
+def _draw_pair(key, size):
+    """Two distinct uniform indices in [0, size) (the same index when size is 1)."""
+    k1, k2 = jax.random.split(key)
+    a = jax.random.randint(k1, (), 0, size)
+    b = (a + 1 + jax.random.randint(k2, (), 0, max(size - 1, 1))) % size
+    return a, b
+
+
+def ask(key, state, neighbours, ga_params=ga.GAParams(), delta=DEFAULT_DELTA, lower=LOWER,
+        upper=UPPER, repair_fn=genome.repair):
+    """The next W x P genomes to evaluate, and which pairs mated in their neighbourhood.
+
+    Generation 0: the initial sub-populations, unchanged (all flagged as neighbour-mated).
+    Later: per subproblem i, ceil(P/2) pairs; per pair, with probability ``delta`` two
+    distinct parents uniform over the T x P members of B(i), else over all W x P; SBX
+    (``ga_params``), polynomial mutation, clip, ``repair_fn``; the last child is dropped for
+    odd P.
+
+    Args:
+      key: a ``jax.random`` key.
+      state: the current :class:`MOEADState`.
+      neighbours: int32 (W, T) from :func:`neighbourhoods`.
+      ga_params: :class:`mjx_gait.ga.GAParams` (crossover/mutation settings).
+      delta: neighbour-mating probability (may be traced).
+      lower, upper: box bounds, shape (D,).
+      repair_fn: maps box-feasible points to feasible ones.
+
+    Returns:
+      ``(children (W, P, D), neighbour bool (W, P))``: ``neighbour[i, k]`` is True when child
+      k of subproblem i was bred from B(i) (its replacement pool is B(i)), False when from
+      the whole population (pool: every subproblem).
+    """
+    pop = state.population
+    num_w, num_p, dim = pop.shape
+    nb = jnp.asarray(neighbours, jnp.int32)
+    num_t = nb.shape[1]
+    num_pairs = (num_p + 1) // 2
+    flat = pop.reshape(num_w * num_p, dim)
+    k_mode, k_nb, k_all, k_cx, k_mut = jax.random.split(key, 5)
+    local = jax.random.uniform(k_mode, (num_w, num_pairs)) < delta
+    draw = lambda k, n: jax.vmap(lambda kk: jnp.stack(_draw_pair(kk, n)))(  # noqa: E731
+        jax.random.split(k, num_w * num_pairs)).reshape(num_w, num_pairs, 2)
+    a_nb = draw(k_nb, num_t * num_p)  # index into the pool of B(i): neighbour a // P, member a % P
+    idx_nb = nb[jnp.arange(num_w)[:, None, None], a_nb // num_p] * num_p + a_nb % num_p
+    idx_all = draw(k_all, num_w * num_p)
+    idx = jnp.where(local[..., None], idx_nb, idx_all)  # (W, pairs, 2) into flat
+    pa = flat[idx[..., 0]].reshape(-1, dim)
+    pb = flat[idx[..., 1]].reshape(-1, dim)
+    ca, cb = ga.sbx_crossover(k_cx, pa, pb, lower, upper, ga_params.eta_c,
+                              ga_params.crossover_prob)
+    children = jnp.concatenate([ca.reshape(num_w, num_pairs, dim),
+                                cb.reshape(num_w, num_pairs, dim)], axis=1)[:, :num_p]
+    children = ga.polynomial_mutation(k_mut, children.reshape(-1, dim), lower, upper,
+                                      ga_params.eta_m, ga_params.mutation_prob)
+    children = repair_fn(genome.clip(children, lower, upper)).reshape(num_w, num_p, dim)
+    neighbour = jnp.concatenate([local, local], axis=1)[:, :num_p]
+    first = state.generation == 0
+    return jnp.where(first, pop, children), neighbour | first
+
+
+def tell(key, state, children, g, neighbours, neighbour, n_r=DEFAULT_NR):
+    """Neighbourhood replacement with the ``n_r`` limit (module docstring).
+
+    Generation 0 (``state.generation == 0``): each subproblem keeps its own evaluated children.
+    Later: child c of subproblem i may replace in the subproblems j of its pool (B(i) if it
+    was neighbour-mated, else all) where ``g[c, j] <`` the worst member fitness of j; if more
+    than ``n_r``, ``n_r`` of them at random. Subproblem j keeps the P lowest of its members and
+    of the children competing in it (stable: children first, then members).
+
+    Args:
+      key: a ``jax.random`` key (the random order of the pools).
+      state: the current :class:`MOEADState`.
+      children: the evaluated genomes, shape (W, P, D) (from :func:`ask`).
+      g: their **effective** fitness on every subproblem, shape (W, P, W), minimised, no NaN
+        (:func:`mjx_gait.ga.effective_fitness`).
+      neighbours: int32 (W, T) from :func:`neighbourhoods`.
+      neighbour: bool (W, P) from :func:`ask`.
+      n_r: the most subproblems a child competes in (static Python int, >= 1).
+
+    Returns:
+      The next :class:`MOEADState`, generation incremented.
+    """
+    num_w, num_p, dim = children.shape
+    if n_r < 1:
+        raise ValueError(f"n_r must be >= 1, got {n_r}")
+    num_c = num_w * num_p
+    g = jnp.asarray(g, jnp.float32)
+    gc = g.reshape(num_c, num_w)
+    home = jnp.repeat(jnp.arange(num_w), num_p)
+    nb_mask = jnp.zeros((num_w, num_w), bool).at[
+        jnp.arange(num_w)[:, None], jnp.asarray(neighbours)].set(True)
+    pool = jnp.where(neighbour.reshape(num_c)[:, None], nb_mask[home], True)  # (C, W)
+    worst = jnp.max(state.fitness, axis=1)  # (W,)
+    beats = pool & (gc < worst[None, :])
+    order_key = jnp.where(beats, jax.random.uniform(key, (num_c, num_w)), 2.0)
+    rank = jnp.argsort(jnp.argsort(order_key, axis=1), axis=1)
+    compete = beats & (rank < n_r)  # (C, W)
+
+    # Per subproblem j: candidates [C children, P members]; sort by (value, class) with class
+    # 0 for competing children, 1 for members, 2 for the others (never above a member).
+    flat = children.reshape(num_c, dim)
+
+    def survive(j):
+        vals = jnp.concatenate([jnp.where(compete[:, j], gc[:, j], jnp.inf), state.fitness[j]])
+        cls = jnp.concatenate([jnp.where(compete[:, j], 0, 2), jnp.ones((num_p,), jnp.int32)])
+        keep = jnp.lexsort((cls, vals))[:num_p]
+        genomes = jnp.concatenate([flat, state.population[j]])[keep]
+        return genomes, vals[keep]
+
+    pop_new, fit_new = jax.vmap(survive)(jnp.arange(num_w))
+    own = jnp.take_along_axis(g, jnp.arange(num_w)[:, None, None], axis=2)[..., 0]  # (W, P)
+    first = state.generation == 0
+    return MOEADState(
+        population=jnp.where(first, children, pop_new),
+        fitness=jnp.where(first, own, fit_new),
+        generation=state.generation + 1,
+    )
+
+
+def init_carry(key, seeds, num_weights, population, lower=LOWER, upper=UPPER,
+               repair_fn=genome.repair):
+    """S independent MOEA/D states, leading axis S (fields (S, W, P, ...))."""
+    keys = jax.random.split(key, seeds)
+    return jax.vmap(lambda k: init(k, num_weights, population, lower, upper, repair_fn))(keys)
