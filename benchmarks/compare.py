@@ -1,8 +1,10 @@
-"""Four optimisers on the gait problem at equal evaluations, compared by hypervolume.
+"""Six optimisers on the gait problem at equal evaluations, compared by hypervolume and per
+weight vector.
 
     python benchmarks/compare.py [experiments/compare.yaml] [--seconds 4] [--generations 10]
         [--population-per-weight 12] [--seeds 2] [--seed 0] [--backend auto]
-        [--algorithms tchebycheff,normalized,nsga2,pymoo] [--normalize initial] [--out DIR]
+        [--algorithms tchebycheff,normalized,nsga2,pymoo,moead,cmaes] [--normalize initial]
+        [--out DIR]
 
 Algorithms (every one evaluates G x 19 x Pw gaits per seed, the same physics and backend):
   tchebycheff  the paper's GA: 19 weight vectors T1..T19 x Pw, eq. 2 Tchebycheff in mixed
@@ -15,6 +17,11 @@ Algorithms (every one evaluates G x 19 x Pw gaits per seed, the same physics and
   pymoo        pymoo's NSGA-II on `mjx_gait.pymoo_problem.GaitProblem`, P = 19 x Pw, SBX 0.9 /
                eta 20, PM 1/7 / eta 20 (as ours), duplicates eliminated (pymoo's default); one
                seed after the other (the JAX optimisers run all seeds in one batch).
+  moead        MOEA/D (`mjx_gait.moead`) on the 19 weight vectors, sub-populations of Pw,
+               neighbourhood T = 5, delta 0.9, n_r 2; the package's step (`algorithm: moead`).
+  cmaes        one CMA-ES (evosax, `mjx_gait.cmaes`) per weight vector, population Pw, sigma
+               0.3 box widths; the package's step (`algorithm: cmaes`).
+  (`ga` is accepted for `tchebycheff`.)
 
 Per seed the score is the exact hypervolume (`mjx_gait.hypervolume`, reference HV_REFERENCE =
 (2 g, 0 mm/s, 0 mm) on m = (f_a, -f_v, -f_wsm)) of the non-dominated set of ALL upright gaits
@@ -22,9 +29,17 @@ the run evaluated, and of the set it returns (the 19 bests for a scalarised GA, 
 first front of the final population for NSGA-II). Table: mean ± std over seeds, wall time
 (and the compile share of the first generation, reported apart).
 
-Writes DIR (default runs/compare-<timestamp>/): compare.md (the table), compare.json,
-fronts.png (the non-dominated sets, 3-D and the three 2-D projections), points.npz (every
-evaluated gait of every run).
+Per weight vector T_j (every algorithm alike): f_j = the lowest paper Tchebycheff value
+(eq. 2, reference F) on w_j of the upright gaits the run evaluated (fallen ones only if
+nothing stood), per seed; table of mean ± std over seeds. Paired comparisons of MOEA/D and
+CMA-ES with the GA (`tchebycheff`): on how many of the 19 weight vectors the seed mean is lower
+(a sign test over the 19, scipy's binomtest), and Wilcoxon signed-rank tests (scipy) over the
+19 per-weight seed means and over the S x 19 (seed, weight) pairs of relative differences
+(f - f_GA) / f_GA.
+
+Writes DIR (default runs/compare-<timestamp>/): compare.md (the tables), compare.json,
+fronts.png (the non-dominated sets, 3-D and the three 2-D projections), per_weight.png (f_j
+relative to the GA, per weight vector), points.npz (every evaluated gait of every run).
 """
 
 from __future__ import annotations
@@ -56,13 +71,22 @@ from mjx_gait.evaluate import make_evaluate_fn, make_timing  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from throughput import _cpu_model  # noqa: E402
 
-ALGORITHMS = ("tchebycheff", "normalized", "nsga2", "pymoo")
+ALGORITHMS = ("tchebycheff", "normalized", "nsga2", "pymoo", "moead", "cmaes")
+ALIASES = {"ga": "tchebycheff"}
 LABELS = {
     "tchebycheff": "Tchebycheff GA (paper, 19 x Pw)",
     "normalized": "normalised Tchebycheff GA (19 x Pw)",
     "nsga2": "NSGA-II (ours, JAX)",
     "pymoo": "NSGA-II (pymoo)",
+    "moead": "MOEA/D (19 x Pw, T 5)",
+    "cmaes": "CMA-ES (evosax, 19 x Pw)",
 }
+SHORT = {"tchebycheff": "GA", "normalized": "norm. GA", "nsga2": "NSGA-II", "pymoo": "pymoo",
+         "moead": "MOEA/D", "cmaes": "CMA-ES"}
+COLORS = {"tchebycheff": "tab:blue", "normalized": "tab:orange", "nsga2": "tab:green",
+          "pymoo": "tab:red", "moead": "tab:purple", "cmaes": "tab:brown"}
+MARKERS = {"tchebycheff": "o", "normalized": "s", "nsga2": "^", "pymoo": "x", "moead": "D",
+           "cmaes": "v"}
 DEFAULTS = {
     "seed": 0, "seeds": 2, "seconds": 4.0, "generations": 10, "population_per_weight": 12,
     "backend": "auto", "algorithms": list(ALGORITHMS), "normalize": "initial",
@@ -149,9 +173,9 @@ def make_normalized_step(cfg, evaluate_fn, mode="initial"):
 
 # --- running each algorithm -------------------------------------------------------------------
 
-def _cfg(s):
+def _cfg(s, algorithm="tchebycheff_ga"):
     return config_lib.apply_overrides({}, [
-        "name=compare", f"seed={s['seed']}", f"seeds={s['seeds']}",
+        "name=compare", f"algorithm={algorithm}", f"seed={s['seed']}", f"seeds={s['seeds']}",
         f"ga.population={s['population_per_weight']}", f"ga.generations={s['generations']}",
         f"ga.elite={min(3, s['population_per_weight'] - 1)}",
         f"eval.seconds={s['seconds']}", f"physics.backend={s['backend']}",
@@ -177,8 +201,9 @@ def _bests_upright(best):
     return obj
 
 
-def run_scalarised(s, evaluate_fn, eval_params, normalized):
-    cfg = _cfg(s)
+def run_scalarised(s, evaluate_fn, eval_params, normalized, algorithm="tchebycheff_ga"):
+    """The GA (plain or normalised), or with `algorithm` moead / cmaes the package's step."""
+    cfg = _cfg(s, algorithm)
     sink = Sink()
     fn = recording(evaluate_fn, sink)
     if normalized:
@@ -190,11 +215,11 @@ def run_scalarised(s, evaluate_fn, eval_params, normalized):
     keys = [run_lib.generation_key(cfg, g) for g in range(cfg.ga.generations)]
     t0 = time.perf_counter()
     carry, times = _timed_loop(step, eval_params, carry, keys,
-                               "normalized" if normalized else "tchebycheff")
+                               "normalized" if normalized else algorithm)
     wall = time.perf_counter() - t0
     obj, fallen = sink.per_seed(cfg.seeds)
     out = {"objectives": obj, "fallen": fallen, "returned": _bests_upright(carry.best),
-           "wall": wall, "times": times}
+           "returned_f": np.asarray(carry.best.raw), "wall": wall, "times": times}
     if normalized:
         out["ideal"], out["nadir"] = np.asarray(carry.ideal), np.asarray(carry.nadir)
     return out
@@ -309,9 +334,7 @@ def plot_fronts(results, path):
     pairs = [(1, 0), (1, 2), (2, 0)]  # (x, y) columns: velocity-vibration, velocity-wsm, wsm-vib
     names = scalarize.OBJECTIVES
     units = scalarize.OBJECTIVE_UNITS
-    colors = {"tchebycheff": "tab:blue", "normalized": "tab:orange", "nsga2": "tab:green",
-              "pymoo": "tab:red"}
-    markers = {"tchebycheff": "o", "normalized": "s", "nsga2": "^", "pymoo": "x"}
+    colors, markers = COLORS, MARKERS
     for name, res in results.items():
         m = hv.upright_minimised(res["objectives"].reshape(-1, 3), res["fallen"].reshape(-1))
         f = m[hv.nondominated(m)] * np.array([1, -1, -1])  # union of seeds, reported units
@@ -329,6 +352,103 @@ def plot_fronts(results, path):
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.suptitle("Non-dominated upright gaits of all evaluations (all seeds pooled)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# --- per weight vector ------------------------------------------------------------------------
+
+def per_weight_f(result, weights=scalarize.PAPER_WEIGHTS, reference=scalarize.PAPER_REFERENCE):
+    """(S, W) lowest paper Tchebycheff f(x) per seed and weight vector over everything the run
+    evaluated, upright gaits first (a fallen gait only where nothing stood: + FALL_PENALTY)."""
+    obj = np.asarray(result["objectives"], np.float64)  # (S, n, 3)
+    fal = np.asarray(result["fallen"], bool)  # (S, n)
+    m = obj * np.array([1.0, -1.0, -1.0])
+    f = np.max(np.asarray(weights, np.float64)[None, None] *
+               np.abs(np.asarray(reference, np.float64) - m[:, :, None, :]), -1)  # (S, n, W)
+    f = np.where(np.isfinite(f), f, np.inf) + np.where(fal, ga.FALL_PENALTY, 0.0)[..., None]
+    return f.min(axis=1)
+
+
+def paired_tests(f, base="tchebycheff", others=("moead", "cmaes")):
+    """MOEA/D and CMA-ES against the GA per weight vector: wins, sign test, Wilcoxon."""
+    from scipy import stats
+
+    out = {}
+    if base not in f:
+        return out
+    fb = f[base]
+    for name in others:
+        if name not in f:
+            continue
+        fo = f[name]
+        mean_o, mean_b = fo.mean(0), fb.mean(0)
+        wins = int(np.sum(mean_o < mean_b))
+        losses = int(np.sum(mean_o > mean_b))
+        res = {"wins": wins, "losses": losses, "ties": int(len(mean_b) - wins - losses),
+               "sign_test_p": float(stats.binomtest(wins, wins + losses).pvalue)
+               if wins + losses else 1.0}
+        d = mean_o - mean_b
+        res["wilcoxon_weights_p"] = (float(stats.wilcoxon(d).pvalue) if np.any(d != 0)
+                                     else 1.0)
+        rel = ((fo - fb) / np.maximum(np.abs(fb), 1e-12)).ravel()
+        res["wilcoxon_pairs_p"] = (float(stats.wilcoxon(rel).pvalue) if np.any(rel != 0)
+                                   else 1.0)
+        res["median_relative_difference"] = float(np.median(rel))
+        out[name] = res
+    return out
+
+
+def per_weight_table(f, names=scalarize.PAPER_NAMES):
+    algs = list(f)
+    lines = ["| weight | " + " | ".join(SHORT[a] for a in algs) + " |",
+             "|---|" + "---:|" * len(algs)]
+    for j, n in enumerate(names):
+        cells = []
+        best = min(f[a][:, j].mean() for a in algs)
+        for a in algs:
+            v = f[a][:, j]
+            txt = _pm(v, 2 if np.abs(v).max() >= 1 else 4)
+            cells.append(f"**{txt}**" if v.mean() == best else txt)
+        lines.append(f"| {n} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def tests_table(tests):
+    lines = ["| vs the GA | weight vectors won | lost | sign test p | Wilcoxon p (19 means) | "
+             "Wilcoxon p (S x 19 pairs) | median (f - f_GA) / f_GA |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
+    for name, r in tests.items():
+        lines.append(f"| {SHORT[name]} | {r['wins']} | {r['losses']} | {r['sign_test_p']:.3g} | "
+                     f"{r['wilcoxon_weights_p']:.3g} | {r['wilcoxon_pairs_p']:.3g} | "
+                     f"{100 * r['median_relative_difference']:+.1f} % |")
+    return "\n".join(lines)
+
+
+def plot_per_weight(f, path, names=scalarize.PAPER_NAMES, base="tchebycheff"):
+    """Per weight vector, each algorithm's seed-mean f relative to the GA's (log scale)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    algs = [a for a in f if a != base] if base in f else list(f)
+    ref = f[base].mean(0) if base in f else np.ones(len(names))
+    fig, ax = plt.subplots(figsize=(13, 4.5))
+    width = 0.8 / max(len(algs), 1)
+    x = np.arange(len(names))
+    for i, a in enumerate(algs):
+        ratio = f[a].mean(0) / np.maximum(ref, 1e-12)
+        ax.bar(x + (i - (len(algs) - 1) / 2) * width, ratio, width, color=COLORS[a],
+               label=LABELS[a])
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_yscale("log")
+    ax.set_xticks(x, names)
+    ax.set_ylabel("f(x) / f(x) of the GA" if base in f else "f(x)")
+    ax.set_title("Best Tchebycheff value per weight vector (seed mean), relative to the paper's "
+                 "GA; below 1 is better")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -354,6 +474,7 @@ def settings_from(args):
         s["algorithms"] = [a.strip() for a in args.algorithms.split(",") if a.strip()]
     if isinstance(s["algorithms"], str):
         s["algorithms"] = [a.strip() for a in s["algorithms"].split(",")]
+    s["algorithms"] = [ALIASES.get(a, a) for a in s["algorithms"]]
     bad = [a for a in s["algorithms"] if a not in ALGORITHMS]
     if bad:
         raise SystemExit(f"error: --algorithms: unknown {bad} (known: {', '.join(ALGORITHMS)})")
@@ -398,9 +519,14 @@ def main(argv=None):
             results[name] = run_scalarised(s, evaluate_fn, eval_params, normalized=True)
         elif name == "nsga2":
             results[name] = run_nsga2(s, evaluate_fn, eval_params)
+        elif name in ("moead", "cmaes"):
+            results[name] = run_scalarised(s, evaluate_fn, eval_params, normalized=False,
+                                           algorithm=name)
         else:
             results[name] = run_pymoo(s)
     scores = {name: score(r) for name, r in results.items()}
+    f_w = {name: per_weight_f(r) for name, r in results.items()}
+    tests = paired_tests(f_w)
 
     info = {
         "machine": f"{_cpu_model()}, {os.cpu_count()} cores",
@@ -409,6 +535,12 @@ def main(argv=None):
         "hv_reference": hv.HV_REFERENCE.tolist(), "hv_box": hv.HV_BOX,
     }
     text = table(scores, s)
+    text += ("\n\nPer weight vector: the lowest paper Tchebycheff f(x) (eq. 2) of everything "
+             "the run evaluated, mean ± std over seeds (bold: the lowest mean).\n\n"
+             + per_weight_table(f_w))
+    if tests:
+        text += ("\n\nPaired against the GA (a weight vector is won when the seed mean is "
+                 "lower):\n\n" + tests_table(tests))
     header = (
         f"{s['seeds']} seeds; per seed {s['generations']} generations x {num_p} gaits "
         f"(19 x {s['population_per_weight']} for the scalarised GAs) of {s['seconds']:g} s; "
@@ -420,13 +552,19 @@ def main(argv=None):
         "call, one seed at a time).\n")
     (out / "compare.md").write_text(header + "\n" + text + "\n")
     (out / "compare.json").write_text(json.dumps(
-        {"settings": s, "info": info, "scores": scores}, indent=2, default=float) + "\n")
+        {"settings": s, "info": info, "scores": scores, "tests": tests,
+         "per_weight_f": {n: v.tolist() for n, v in f_w.items()},
+         "returned_f": {n: np.asarray(r["returned_f"]).tolist() for n, r in results.items()
+                        if "returned_f" in r}},
+        indent=2, default=float) + "\n")
     np.savez_compressed(out / "points.npz", **{
         f"{n}_{k}": v for n, r in results.items() for k, v in r.items()
         if isinstance(v, np.ndarray)})
     plot_fronts(results, out / "fronts.png")
+    plot_per_weight(f_w, out / "per_weight.png")
     print(header + "\n" + text)
-    print(f"written: {out}/compare.md, compare.json, fronts.png, points.npz", file=sys.stderr)
+    print(f"written: {out}/compare.md, compare.json, fronts.png, per_weight.png, points.npz",
+          file=sys.stderr)
     return 0
 
 
