@@ -31,11 +31,13 @@ first front of the final population for NSGA-II). Table: mean ± std over seeds,
 
 Per weight vector T_j (every algorithm alike): f_j = the lowest paper Tchebycheff value
 (eq. 2, reference F) on w_j of the upright gaits the run evaluated (fallen ones only if
-nothing stood), per seed; table of mean ± std over seeds. Paired comparisons of MOEA/D and
-CMA-ES with the GA (`tchebycheff`): on how many of the 19 weight vectors the seed mean is lower
-(a sign test over the 19, scipy's binomtest), and Wilcoxon signed-rank tests (scipy) over the
-19 per-weight seed means and over the S x 19 (seed, weight) pairs of relative differences
-(f - f_GA) / f_GA.
+nothing stood), per seed; table of mean ± std over seeds. The same again for f as each run
+reports it (its `results.csv`: the GA's and CMA-ES's best of their own weight vector's
+evaluations, NSGA-II's and MOEA/D's best of everything they evaluated). Paired comparisons of
+MOEA/D and CMA-ES with the GA (`tchebycheff`), for both: on how many of the 19 weight vectors
+the seed mean is lower (a sign test over the 19, scipy's binomtest), and Wilcoxon signed-rank
+tests (scipy) over the 19 per-weight seed means and over the S x 19 (seed, weight) pairs of
+relative differences (f - f_GA) / f_GA.
 
 Writes DIR (default runs/compare-<timestamp>/): compare.md (the tables), compare.json,
 fronts.png (the non-dominated sets, 3-D and the three 2-D projections), per_weight.png (f_j
@@ -426,29 +428,33 @@ def tests_table(tests):
     return "\n".join(lines)
 
 
-def plot_per_weight(f, path, names=scalarize.PAPER_NAMES, base="tchebycheff"):
-    """Per weight vector, each algorithm's seed-mean f relative to the GA's (log scale)."""
+def plot_per_weight(f, path, reported=None, names=scalarize.PAPER_NAMES, base="tchebycheff"):
+    """Per weight vector, each algorithm's seed-mean f relative to the GA's (bars from 1): the
+    best of everything evaluated (`f`) and, in a second panel, as reported (`reported`)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    algs = [a for a in f if a != base] if base in f else list(f)
-    ref = f[base].mean(0) if base in f else np.ones(len(names))
-    fig, ax = plt.subplots(figsize=(13, 4.5))
-    width = 0.8 / max(len(algs), 1)
+    panels = [("best of everything each run evaluated", f)]
+    if reported is not None:
+        panels.append(("as each run reports it (results.csv)", reported))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(13, 4.2 * len(panels)), squeeze=False)
     x = np.arange(len(names))
-    for i, a in enumerate(algs):
-        ratio = f[a].mean(0) / np.maximum(ref, 1e-12)
-        ax.bar(x + (i - (len(algs) - 1) / 2) * width, ratio, width, color=COLORS[a],
-               label=LABELS[a])
-    ax.axhline(1.0, color="k", lw=0.8)
-    ax.set_yscale("log")
-    ax.set_xticks(x, names)
-    ax.set_ylabel("f(x) / f(x) of the GA" if base in f else "f(x)")
-    ax.set_title("Best Tchebycheff value per weight vector (seed mean), relative to the paper's "
-                 "GA; below 1 is better")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3, axis="y")
+    for ax, (title, vals) in zip(axes[:, 0], panels):
+        algs = [a for a in vals if a != base] if base in vals else list(vals)
+        ref = vals[base].mean(0) if base in vals else np.ones(len(names))
+        width = 0.8 / max(len(algs), 1)
+        for i, a in enumerate(algs):
+            ratio = vals[a].mean(0) / np.maximum(ref, 1e-12)
+            ax.bar(x + (i - (len(algs) - 1) / 2) * width, ratio - 1.0, width, bottom=1.0,
+                   color=COLORS[a], label=LABELS[a])  # bars from 1 (the GA) up or down
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set_xticks(x, names)
+        ax.set_ylabel("f(x) / f(x) of the GA" if base in vals else "f(x)")
+        ax.set_title(f"Best Tchebycheff value per weight vector (seed mean), {title}, relative "
+                     "to the paper's GA; below 1 is better", fontsize=10)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -527,6 +533,11 @@ def main(argv=None):
     scores = {name: score(r) for name, r in results.items()}
     f_w = {name: per_weight_f(r) for name, r in results.items()}
     tests = paired_tests(f_w)
+    # what each run reports (results.csv): its own best per weight vector; NSGA-II's and
+    # MOEA/D's are over everything they evaluated, i.e. f_w
+    f_ret = {name: np.asarray(r["returned_f"], np.float64) if "returned_f" in r else f_w[name]
+             for name, r in results.items()}
+    tests_ret = paired_tests(f_ret)
 
     info = {
         "machine": f"{_cpu_model()}, {os.cpu_count()} cores",
@@ -541,6 +552,12 @@ def main(argv=None):
     if tests:
         text += ("\n\nPaired against the GA (a weight vector is won when the seed mean is "
                  "lower):\n\n" + tests_table(tests))
+    text += ("\n\nPer weight vector as each run reports it (results.csv: the GA's, the "
+             "normalised GA's and CMA-ES's best of their own weight vector's evaluations; "
+             "NSGA-II's and MOEA/D's best of everything), mean ± std over seeds.\n\n"
+             + per_weight_table(f_ret))
+    if tests_ret:
+        text += "\n\nPaired against the GA, as reported:\n\n" + tests_table(tests_ret)
     header = (
         f"{s['seeds']} seeds; per seed {s['generations']} generations x {num_p} gaits "
         f"(19 x {s['population_per_weight']} for the scalarised GAs) of {s['seconds']:g} s; "
@@ -553,6 +570,7 @@ def main(argv=None):
     (out / "compare.md").write_text(header + "\n" + text + "\n")
     (out / "compare.json").write_text(json.dumps(
         {"settings": s, "info": info, "scores": scores, "tests": tests,
+         "tests_returned": tests_ret,
          "per_weight_f": {n: v.tolist() for n, v in f_w.items()},
          "returned_f": {n: np.asarray(r["returned_f"]).tolist() for n, r in results.items()
                         if "returned_f" in r}},
@@ -561,7 +579,7 @@ def main(argv=None):
         f"{n}_{k}": v for n, r in results.items() for k, v in r.items()
         if isinstance(v, np.ndarray)})
     plot_fronts(results, out / "fronts.png")
-    plot_per_weight(f_w, out / "per_weight.png")
+    plot_per_weight(f_w, out / "per_weight.png", f_ret)
     print(header + "\n" + text)
     print(f"written: {out}/compare.md, compare.json, fronts.png, per_weight.png, points.npz",
           file=sys.stderr)
