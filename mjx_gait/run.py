@@ -106,6 +106,11 @@ class Progress:
 def _run_info(cfg, backend, timing, options) -> dict:
     return {
         "algorithm": cfg.algorithm,
+        **({"moead": {**cfg.to_dict()["moead"],
+                      "neighbours_used": min(cfg.moead.neighbours, len(cfg.weight_names()))}}
+           if cfg.algorithm == "moead" else {}),
+        **({"cmaes": {**cfg.to_dict()["cmaes"], "library": "evosax"}}
+           if cfg.algorithm == "cmaes" else {}),
         "backend": backend,
         "device": str(jax.devices()[0].device_kind),
         "platform": jax.default_backend(),
