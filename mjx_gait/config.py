@@ -10,7 +10,12 @@ overrides parse `value` as YAML and go through the same checks.
     seeds: 1                   # independent GA runs per weight vector
     ga: {population: 30, generations: 50, elite: 3, crossover_prob: 0.9,
          mutation_prob: 0.142857, eta_c: 20, eta_m: 20}
-    eval: {seconds: 12}        # measured gait duration (s)
+    eval: {seconds: 12,        # measured gait duration (s)
+           worlds: 1,          # K randomised worlds per genome (docs/robust.md)
+           randomize: {friction: [lo, hi], mass_scale: [lo, hi], servo_scale: [lo, hi],
+                       roughness_mm: 0},    # uniform draws per world; absent: nominal
+           aggregate: mean, quantile: 0.1,   # mean | worst | quantile over the K worlds
+           fall_rule: any, resample: generation}  # any | aggregate; generation | fixed
     physics: {backend: auto, timestep_ms: null, unroll: 1,   # null: the model's timestep
               paw: webots, servo: webots, contact: mujoco}  # the simulated robot
     measure: {wsm: contact, accelerometer: webots}           # objective definitions
@@ -30,7 +35,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mjx_gait import cpg, model, objectives, scalarize
+from mjx_gait import cpg, model, objectives, scalarize, worlds
 
 
 class ConfigError(ValueError):
@@ -49,8 +54,24 @@ class GAConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class RandomizeConfig:
+    """Uniform ranges of the randomised worlds (`mjx_gait.worlds`); None: nominal."""
+
+    friction: tuple | None = None  # paw-floor sliding friction coefficient (dimensionless)
+    mass_scale: tuple | None = None  # x the trunk's mass and inertia
+    servo_scale: tuple | None = None  # x the servos' kp and torque limit
+    roughness_mm: float = 0.0  # rough floor: node heights uniform in [-h, 0] mm
+
+
+@dataclasses.dataclass(frozen=True)
 class EvalConfig:
     seconds: float = 12.0
+    worlds: int = 1  # K randomised worlds per genome, in the same physics batch
+    randomize: RandomizeConfig = RandomizeConfig()
+    aggregate: str = "mean"  # over the K worlds: mean | worst | quantile (bad side)
+    quantile: float = 0.1  # q for aggregate: quantile
+    fall_rule: str = "any"  # any: fallen in any world is fallen | aggregate (worlds.WorldSpec)
+    resample: str = "generation"  # new worlds every generation | fixed for the whole run
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,6 +146,14 @@ class Config:
                                     paw=self.physics.paw, servo=self.physics.servo,
                                     contact=self.physics.contact)
 
+    def world_spec(self):
+        """The `worlds.WorldSpec` of this config (K, ranges, aggregate rule)."""
+        e, r = self.eval, self.eval.randomize
+        return worlds.WorldSpec(count=e.worlds, friction=r.friction, mass_scale=r.mass_scale,
+                                servo_scale=r.servo_scale, roughness_mm=r.roughness_mm,
+                                aggregate=e.aggregate, quantile=e.quantile,
+                                fall_rule=e.fall_rule, resample=e.resample)
+
     def eval_options(self):
         """The `evaluate.EvalOptions` of this config (knee rule, objective definitions)."""
         from mjx_gait import evaluate  # evaluate imports the physics backends
@@ -139,6 +168,10 @@ class Config:
             d["scalarize"]["weights"] = [list(r) for r in w]
         for k in ("reference", "ideal", "nadir"):
             d["scalarize"][k] = list(d["scalarize"][k])
+        rnd = d["eval"]["randomize"]
+        for k in worlds.RANGES:
+            if rnd[k] is not None:
+                rnd[k] = list(rnd[k])
         return d
 
 
@@ -153,7 +186,42 @@ _CHOICES = {
     "measure.wsm": objectives.WSM_DEFINITIONS,
     "measure.accelerometer": objectives.ACCELEROMETERS,
     "cpg.knee_lift": cpg.KNEE_LIFTS,
+    "eval.aggregate": worlds.AGGREGATES,
+    "eval.fall_rule": worlds.FALL_RULES,
+    "eval.resample": worlds.RESAMPLES,
 }
+#: Upper bounds of the randomised ranges (a typo guard, not physics).
+_RANGE_MAX = {"friction": 3.0, "mass_scale": 3.0, "servo_scale": 3.0}
+_ROUGHNESS_MAX_MM = 30.0
+
+
+def _randomize(key: str, value) -> RandomizeConfig:
+    """`eval.randomize`: a mapping of [lo, hi] ranges and roughness_mm."""
+    if value is None:
+        return RandomizeConfig()
+    if not isinstance(value, dict):
+        raise ConfigError(f"{key}: must be a mapping (friction, mass_scale, servo_scale, "
+                          f"roughness_mm), got {value!r}")
+    known = [f.name for f in dataclasses.fields(RandomizeConfig)]
+    kw = {}
+    for k, v in value.items():
+        sub = f"{key}.{k}"
+        if k not in known:
+            raise ConfigError(f"{sub}: unknown key (known: {', '.join(known)})")
+        if k == "roughness_mm":
+            h = _scalar(sub, v, float)
+            if not 0.0 <= h <= _ROUGHNESS_MAX_MM:
+                raise ConfigError(f"{sub}: must be in 0..{_ROUGHNESS_MAX_MM:g} mm, got {v!r}")
+            kw[k] = h
+        elif v is not None:
+            if not isinstance(v, (list, tuple)) or len(v) != 2:
+                raise ConfigError(f"{sub}: must be a range [lo, hi], got {v!r}")
+            lo, hi = (_scalar(f"{sub}[{i}]", x, float) for i, x in enumerate(v))
+            if not 0.0 < lo <= hi <= _RANGE_MAX[k]:
+                raise ConfigError(
+                    f"{sub}: must be [lo, hi] with 0 < lo <= hi <= {_RANGE_MAX[k]:g}, got {v!r}")
+            kw[k] = (lo, hi)
+    return RandomizeConfig(**kw)
 
 
 def _type_name(t) -> str:
@@ -237,6 +305,8 @@ def from_dict(raw: Any) -> Config:
                 if not isinstance(v, bool):
                     raise ConfigError(f"{key}: must be true or false, got {v!r}")
                 kw[k] = v
+            elif sec == "eval" and k == "randomize":
+                kw[k] = _randomize(key, v)
             elif sec == "physics" and k == "timestep_ms":
                 kw[k] = None if v is None else _scalar(key, v, float)
             else:
@@ -272,6 +342,16 @@ def _check_ranges(c: Config) -> None:
         need(v > 0, f"ga.{k}", "must be > 0", v)
     need(c.eval.seconds > 0, "eval.seconds", "must be > 0 (seconds)", c.eval.seconds)
     need(c.eval.seconds <= 600, "eval.seconds", "must be <= 600 s", c.eval.seconds)
+    e = c.eval
+    need(1 <= e.worlds <= 1024, "eval.worlds", "must be in 1..1024", e.worlds)
+    need(0.0 <= e.quantile <= 1.0, "eval.quantile", "must be in [0, 1]", e.quantile)
+    spec_randomized = any(getattr(e.randomize, k) is not None for k in worlds.RANGES) or (
+        e.randomize.roughness_mm > 0)
+    need(e.worlds == 1 or spec_randomized, "eval.worlds",
+         "worlds > 1 need eval.randomize (with nothing randomised the worlds are identical)",
+         e.worlds)
+    need(not spec_randomized or c.algorithm == "tchebycheff_ga", "eval.randomize",
+         "randomised worlds are implemented for algorithm tchebycheff_ga only", c.algorithm)
     for key, allowed in _CHOICES.items():
         sec, k = key.split(".")
         v = getattr(getattr(c, sec), k)

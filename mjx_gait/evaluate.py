@@ -26,13 +26,67 @@ import numpy as np
 
 from mjx_gait import cpg, model, objectives, physics
 from mjx_gait import genome as genome_lib
+from mjx_gait import worlds as worlds_lib
+
+
+class WorldSpread(NamedTuple):
+    """How a genome's K randomised worlds differ (`make_evaluate_fn` with worlds).
+
+    std: (N, 3) standard deviation over the worlds of (vibration g, velocity mm/s, wsm mm).
+    worst: (N, 3) the worst world's value of each: max vibration, min velocity, min wsm.
+    fall_rate: (N,) share of the worlds in which the robot fell.
+    """
+
+    std: jax.Array
+    worst: jax.Array
+    fall_rate: jax.Array
 
 
 class EvalResult(NamedTuple):
-    """objectives (N, 3) in the order (vibration g, velocity mm/s, wsm mm); details: the rest."""
+    """objectives (N, 3) in the order (vibration g, velocity mm/s, wsm mm); details: the rest;
+    spread: the per-world spread when scored over randomised worlds (else None)."""
 
     objectives: jax.Array
     details: objectives.Objectives
+    spread: WorldSpread | None = None
+
+
+#: +1: an objective the optimiser minimises (vibration), -1: maximises (velocity, wsm).
+_SENSE = jnp.array([1.0, -1.0, -1.0])
+
+
+def aggregate_worlds(per_world: objectives.Objectives,
+                     spec: worlds_lib.WorldSpec) -> tuple[objectives.Objectives, WorldSpread]:
+    """One result per genome from its K worlds (axis 1 of every field of `per_world`).
+
+    The three objectives get `spec.aggregate` (mean, worst, or the bad-side quantile);
+    `fallen` follows `spec.fall_rule`; every other diagnostic is the mean over the worlds
+    (max_tilt_deg the max, min_height_m the min).
+
+    Returns:
+      (Objectives with batch shape (N,), WorldSpread).
+    """
+    obj = per_world.stacked()  # (N, K, 3)
+    bad = obj * _SENSE  # larger is worse in every column
+    worst = jnp.max(bad, axis=1) * _SENSE
+    if spec.aggregate == "mean":
+        agg = jnp.mean(obj, axis=1)
+    elif spec.aggregate == "worst":
+        agg = worst
+    else:
+        agg = jnp.quantile(bad, 1.0 - spec.quantile, axis=1) * _SENSE
+    fell = per_world.fallen
+    rate = jnp.mean(fell.astype(jnp.float32), axis=1)
+    if spec.fall_rule == "any":
+        fallen = jnp.any(fell, axis=1)
+    else:
+        tolerated = {"mean": 0.5, "worst": 0.0, "quantile": spec.quantile}[spec.aggregate]
+        fallen = rate > tolerated
+    mean = jax.tree.map(lambda a: jnp.mean(a, axis=1), per_world._replace(fallen=None))
+    out = mean._replace(vibration=agg[:, 0], velocity=agg[:, 1], wsm=agg[:, 2], fallen=fallen,
+                        max_tilt_deg=jnp.max(per_world.max_tilt_deg, axis=1),
+                        min_height_m=jnp.min(per_world.min_height_m, axis=1))
+    return out, WorldSpread(std=jnp.std(obj, axis=1), worst=worst, fall_rate=rate)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,8 +110,15 @@ class EvalOptions:
 def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
                      options: model.PhysicsOptions | None = None,
                      unroll: int = 1,
-                     eval_options: EvalOptions = EvalOptions()) -> tuple[Callable, tuple]:
+                     eval_options: EvalOptions = EvalOptions(),
+                     worlds: worlds_lib.WorldSpec | None = None) -> tuple[Callable, tuple]:
     """A pure, traceable `fn(params, genomes (N, 7)) -> EvalResult`, and its `params`.
+
+    With `worlds` randomised (`WorldSpec.active`), `fn(params, genomes, world_key)`: every genome
+    is rolled out in the K worlds drawn from `world_key` (`worlds.draw`), N x K rollouts in one
+    batch, and its K results are aggregated (`aggregate_worlds`) into one per genome;
+    `EvalResult.spread` holds their spread. Without (None, or nothing randomised), this is
+    exactly the single-world evaluation.
 
     `params` (for MJX: the model and initial state) is passed as an argument rather than closed
     over, so the model's arrays are not baked into the compiled program as constants. `fn`
@@ -67,6 +128,15 @@ def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
     scan's unroll factor (a GPU latency knob; results are the same). `eval_options`: the knee
     rule and the objective definitions (defaults: the paper-faithful set, docs/fidelity.md).
     """
+    if worlds is not None and worlds.active:
+        per_world, params = make_world_evaluate_fn(timing, backend, options, unroll,
+                                                   eval_options, worlds)
+
+        def robust_fn(params, genomes: jax.Array, world_key: jax.Array) -> EvalResult:
+            agg, spread = aggregate_worlds(per_world(params, genomes, world_key), worlds)
+            return EvalResult(agg.stacked(), agg, spread)
+
+        return robust_fn, params
     backend = physics.resolve_backend(backend)
     options = options or model.PhysicsOptions()
     if backend == "mjx":
@@ -93,6 +163,40 @@ def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
     return fn, params
 
 
+def make_world_evaluate_fn(timing: physics.Timing, backend: str = "auto",
+                           options: model.PhysicsOptions | None = None, unroll: int = 1,
+                           eval_options: EvalOptions = EvalOptions(),
+                           worlds: worlds_lib.WorldSpec = worlds_lib.WorldSpec()
+                           ) -> tuple[Callable, tuple]:
+    """`fn(params, genomes (N, 7), world_key) -> Objectives` of batch shape (N, K): every genome
+    in each of the K worlds drawn from `world_key`, not aggregated (the study and the robust
+    `make_evaluate_fn` use it). The model gets the worlds' rough floor if they have one."""
+    backend = physics.resolve_backend(backend)
+    options = worlds.physics_options(options or model.PhysicsOptions())
+    if backend == "mjx":
+        sim = physics.make_mjx(timing, options)
+        slices, params, targets = sim.slices, sim.params, sim.targets
+
+        def rollout(params, ctrl, w):
+            return physics.rollout_worlds(params, ctrl, w, targets, timing, unroll)
+    else:
+        host = physics.MujocoSim(timing, options)
+        slices, params = host.slices, ()
+
+        def rollout(params, ctrl, w):
+            del params
+            return physics.rollout_worlds_callback(host, ctrl, w)
+
+    def fn(params, genomes: jax.Array, world_key: jax.Array) -> objectives.Objectives:
+        eo = eval_options
+        w = worlds_lib.draw(world_key, worlds)
+        ctrl = physics.controls(genomes, timing, eo.knee_swing_deg, eo.knee_lift, options.servo)
+        samples = model.split_sensordata(rollout(params, ctrl, w), slices)
+        return objectives.compute(samples, timing.sample_period_s, eo.measure)
+
+    return fn, params
+
+
 def batch_layout(num: int, devices=None) -> tuple[jax.sharding.NamedSharding | None, int]:
     """How a flat batch of `num` gaits is laid out over `devices` (default: all).
 
@@ -110,26 +214,38 @@ def batch_layout(num: int, devices=None) -> tuple[jax.sharding.NamedSharding | N
 
 
 def evaluate_batch(evaluate_fn: Callable, params, genomes: jax.Array,
-                   shard: bool = True) -> EvalResult:
+                   shard: bool = True, world_key: jax.Array | None = None) -> EvalResult:
     """`evaluate_fn(params, genomes)` on an (N, 7) batch, split over every device when `shard`.
+
+    `world_key`: the generation's worlds for a randomised `evaluate_fn` (called
+    `evaluate_fn(params, genomes, world_key)`, the key replicated on every device), else None.
 
     Traceable (use it inside the generation step). Each device runs the one-device program on
     its slice (`jax.shard_map`; the model `params` replicated), so the compiled program is the
     same as on one device, only narrower; the result is gathered back to (N, ...).
     """
+    if world_key is not None:
+        key_data = jax.random.key_data(world_key)
+        impl = jax.random.key_impl(world_key)
+        inner = evaluate_fn
+        evaluate_fn = lambda p, g, k: inner(  # noqa: E731
+            p, g, jax.random.wrap_key_data(k, impl=impl))
+        extra, extra_spec = (key_data,), (jax.sharding.PartitionSpec(),)
+    else:
+        extra, extra_spec = (), ()
     num = genomes.shape[0]
     sharding, padded = batch_layout(num) if shard else (None, num)
     if sharding is None:
-        return evaluate_fn(params, genomes)
+        return evaluate_fn(params, genomes, *extra)
     if padded > num:
         genomes = jnp.concatenate(
             [genomes, jnp.broadcast_to(genomes[:1], (padded - num,) + genomes.shape[1:])])
     spec = jax.sharding.PartitionSpec
     # check_vma off: MJX's internal scans mix replicated (model) and per-device values
     per_device = jax.shard_map(evaluate_fn, mesh=sharding.mesh,
-                               in_specs=(spec(), spec("batch")), out_specs=spec("batch"),
-                               check_vma=False)
-    return jax.tree.map(lambda a: a[:num], per_device(params, genomes))
+                               in_specs=(spec(), spec("batch"), *extra_spec),
+                               out_specs=spec("batch"), check_vma=False)
+    return jax.tree.map(lambda a: a[:num], per_device(params, genomes, *extra))
 
 
 def make_timing(seconds: float = 12.0, options: model.PhysicsOptions | None = None,

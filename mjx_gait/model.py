@@ -102,6 +102,10 @@ class PhysicsOptions:
         q' = clip(P (target - q), +-maxVelocity), tracked by a stiff servo capped at maxTorque).
       contact: "mujoco" (the XML's default solref/solimp) or "webots" (Webots' default soft
         contact as a spring-damper, WEBOTS_CONTACT_SOLREF).
+      rough_floor_mm: 0 (the XML's flat plane) or the height h (mm) of a rough floor: a height
+        field `TERRAIN_NAME` over the walking area whose surface lies between z = -h and 0, the
+        plane lowered to z = -h under it. Its heights are flat (z = 0) until a world sets
+        them (`mjx_gait.worlds`); the rolled-out worlds always set them.
     """
 
     timestep_s: float | None = None
@@ -110,11 +114,14 @@ class PhysicsOptions:
     paw: str = "webots"
     servo: str = "webots"
     contact: str = "mujoco"
+    rough_floor_mm: float = 0.0
 
     def __post_init__(self):
         for name, allowed in (("paw", PAWS), ("servo", SERVOS), ("contact", CONTACTS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name}: must be one of {allowed}, got {getattr(self, name)!r}")
+        if not self.rough_floor_mm >= 0:
+            raise ValueError(f"rough_floor_mm: must be >= 0, got {self.rough_floor_mm!r}")
 
 
 def load(options: PhysicsOptions = PhysicsOptions()) -> mujoco.MjModel:
@@ -144,7 +151,41 @@ def _variant_spec(options: PhysicsOptions) -> mujoco.MjSpec:
         for g in spec.geoms:
             if g.conaffinity or g.contype:
                 g.solref = list(WEBOTS_CONTACT_SOLREF)
+    if options.rough_floor_mm > 0:
+        _rough_floor(spec, options.rough_floor_mm * 1e-3)
     return spec
+
+
+#: The rough floor's height field (`PhysicsOptions.rough_floor_mm`): TERRAIN_NCOL x TERRAIN_NROW
+#: nodes 2 cm apart over x in TERRAIN_X, y in TERRAIN_Y (m). The robot starts at the origin
+#: facing +x; 12 s at the fastest gaits (~150 mm/s) is 1.8 m, so the patch covers every gait
+#: seen so far (a gait that leaves it walks on the plane z = -h beyond).
+TERRAIN_NAME = "terrain"
+TERRAIN_X = (-0.5, 2.5)
+TERRAIN_Y = (-0.5, 0.5)
+TERRAIN_CELL_M = 0.02
+TERRAIN_NCOL = round((TERRAIN_X[1] - TERRAIN_X[0]) / TERRAIN_CELL_M) + 1
+TERRAIN_NROW = round((TERRAIN_Y[1] - TERRAIN_Y[0]) / TERRAIN_CELL_M) + 1
+
+
+def _rough_floor(spec: mujoco.MjSpec, height_m: float) -> None:
+    """Adds the height field of a rough floor of height `height_m` (m) and lowers the plane."""
+    floor = spec.geom("floor")
+    hf = spec.add_hfield()
+    hf.name = TERRAIN_NAME
+    hf.nrow, hf.ncol = TERRAIN_NROW, TERRAIN_NCOL
+    hf.size = [(TERRAIN_X[1] - TERRAIN_X[0]) / 2, (TERRAIN_Y[1] - TERRAIN_Y[0]) / 2,
+               height_m, 0.01]
+    hf.userdata = [1.0] * (TERRAIN_NROW * TERRAIN_NCOL)  # flat at z = 0 until a world sets it
+    g = spec.worldbody.add_geom()
+    g.name = TERRAIN_NAME
+    g.type = mujoco.mjtGeom.mjGEOM_HFIELD
+    g.hfieldname = TERRAIN_NAME
+    g.pos = [(TERRAIN_X[0] + TERRAIN_X[1]) / 2, (TERRAIN_Y[0] + TERRAIN_Y[1]) / 2, -height_m]
+    g.contype, g.conaffinity, g.condim = floor.contype, floor.conaffinity, floor.condim
+    g.friction, g.solref, g.solimp = floor.friction, floor.solref, floor.solimp
+    g.material = floor.material
+    floor.pos = [floor.pos[0], floor.pos[1], -height_m]
 
 
 #: The Webots proto's shin bounding objects (AiboErs7.proto), in the shin frame of this model

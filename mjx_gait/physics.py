@@ -34,7 +34,7 @@ import numpy as np
 with contextlib.redirect_stdout(io.StringIO()):
     from mujoco import mjx
 
-from mjx_gait import cpg, model
+from mjx_gait import cpg, model, worlds as worlds_lib
 
 CPG_DT_S = 1e-3  # the CPG is integrated at 1 ms (docs/design.md#the-cpg); physics steps are multiples of it
 
@@ -187,6 +187,7 @@ class MjxSim:
     d0: mjx.Data
     slices: dict
     timing: Timing
+    targets: worlds_lib.Targets | None = None  # the randomised entries (`rollout_worlds`)
 
     @property
     def params(self) -> tuple:
@@ -210,7 +211,7 @@ def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None 
     dev = jax.local_devices()[0]  # this process's (jax.devices()[0] may be another host's)
     return MjxSim(mx=mjx.put_model(m, device=dev), mx_fast=mjx.put_model(fast, device=dev),
                   d0=mjx.put_data(m, d, device=dev), slices=model.sensor_slices(m),
-                  timing=timing)
+                  timing=timing, targets=worlds_lib.Targets.of(m))
 
 
 def rollout_one(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1) -> jax.Array:
@@ -248,6 +249,34 @@ def rollout_batch(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 
     Pure and traceable; jit it (or the function that calls it) with `timing` static.
     """
     return jax.vmap(rollout_one, in_axes=(None, 0, None, None))(params, ctrl, timing, unroll)
+
+
+def rollout_worlds(params: tuple, ctrl: jax.Array, worlds: worlds_lib.Worlds,
+                   targets: worlds_lib.Targets, timing: Timing, unroll: int = 1) -> jax.Array:
+    """MJX rollouts of N target sequences in each of K randomised worlds, in one batch.
+
+    The models' randomised fields are batched over K (`worlds.mjx_model_fields`: in_axes 0 on
+    those fields only, the rest shared), the targets over N; the initial state is shared.
+
+    Args:
+      params: `MjxSim.params` of the nominal model (with the rough floor if `worlds` has one).
+      ctrl: (N, num_steps, 8) targets in radians.
+      worlds: K worlds (`worlds.draw`).
+      targets: `MjxSim.targets`.
+      timing, unroll: as `rollout_batch` (static).
+
+    Returns:
+      (N, K, K_samples + 1, nsensordata) sensor data.
+    """
+    mx, mx_fast, d0 = params
+    mxb, axes = worlds_lib.mjx_model_fields(mx, worlds, targets)
+    mfb, faxes = worlds_lib.mjx_model_fields(mx_fast, worlds, targets)
+
+    def one_world(m, mf):
+        return rollout_batch((m, mf, d0), ctrl, timing, unroll)
+
+    out = jax.vmap(one_world, in_axes=(axes, faxes))(mxb, mfb)  # (K, N, ...)
+    return jnp.swapaxes(out, 0, 1)
 
 
 BACKENDS = ("auto", "mjx", "mujoco")
@@ -293,23 +322,38 @@ class MujocoSim:
         spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         self.state0 = np.empty(mujoco.mj_stateSize(self.m, spec))
         mujoco.mj_getState(self.m, d, self.state0, spec)
+        self.targets = worlds_lib.Targets.of(self.m)
         self._datas = [mujoco.MjData(self.m) for _ in range(self.nthread)]
         self._lock = threading.Lock()
         t = timing
         self.sample_index = t.num_pre - 1 + t.steps_per_sample * np.arange(t.num_samples + 1)
 
-    def rollout(self, ctrl: np.ndarray) -> np.ndarray:
-        """ctrl (N, num_steps, 8) radians -> sensor data (N, K + 1, nsensordata) float32."""
+    def rollout(self, ctrl: np.ndarray, worlds: worlds_lib.Worlds | None = None) -> np.ndarray:
+        """ctrl (N, num_steps, 8) radians -> sensor data (N, K + 1, nsensordata) float32.
+
+        With `worlds` (K randomised worlds, `worlds.draw`): every target sequence in every
+        world, one model per world (`worlds.mj_models`) in one flat batch of N x K rollouts;
+        returns (N, K_worlds, K + 1, nsensordata).
+        """
         ctrl = np.asarray(ctrl, dtype=np.float64)
         num = ctrl.shape[0]
-        out = np.empty((num, len(self.sample_index), self.m.nsensordata), np.float32)
+        models, nw = [self.m], 1
+        if worlds is not None:
+            models = worlds_lib.mj_models(self.m, worlds, self.targets)
+            nw = len(models)
+            ctrl = np.repeat(ctrl, nw, axis=0)  # row n * K + k: genome n in world k
+        total = ctrl.shape[0]
+        out = np.empty((total, len(self.sample_index), self.m.nsensordata), np.float32)
         with self._lock, mujoco.rollout.Rollout(nthread=self.nthread) as runner:
-            for a in range(0, num, self.group):
-                b = min(num, a + self.group)
+            for a in range(0, total, self.group):
+                b = min(total, a + self.group)
+                m = self.m if worlds is None else [models[i % nw] for i in range(a, b)]
                 _, sensordata = runner.rollout(
-                    self.m, self._datas, np.tile(self.state0, (b - a, 1)), ctrl[a:b])
+                    m, self._datas, np.tile(self.state0, (b - a, 1)), ctrl[a:b])
                 out[a:b] = sensordata[:, self.sample_index]
-        return out
+        if worlds is None:
+            return out
+        return out.reshape((num, nw) + out.shape[1:])
 
 
 def rollout_callback(sim: MujocoSim, ctrl: jax.Array) -> jax.Array:
@@ -320,3 +364,13 @@ def rollout_callback(sim: MujocoSim, ctrl: jax.Array) -> jax.Array:
     shape = jax.ShapeDtypeStruct(
         (ctrl.shape[0], sim.timing.num_samples + 1, sim.m.nsensordata), jnp.float32)
     return jax.pure_callback(sim.rollout, shape, ctrl, vmap_method="sequential")
+
+
+def rollout_worlds_callback(sim: MujocoSim, ctrl: jax.Array,
+                            worlds: worlds_lib.Worlds) -> jax.Array:
+    """`MujocoSim.rollout` in K worlds as a traceable op: (N, num_steps, 8) and K worlds ->
+    (N, K, K_samples + 1, nsensordata). The worlds' arrays go to the host with the targets."""
+    nw = next(a.shape[0] for a in worlds if a is not None)
+    shape = jax.ShapeDtypeStruct(
+        (ctrl.shape[0], nw, sim.timing.num_samples + 1, sim.m.nsensordata), jnp.float32)
+    return jax.pure_callback(sim.rollout, shape, ctrl, worlds, vmap_method="sequential")

@@ -45,6 +45,13 @@ from mjx_gait.scalarize import (OBJECTIVE_UNITS, OBJECTIVES, PAPER_NAMES, PAPER_
 RESULTS_HEADER = ("name", "w_a", "w_v", "w_wsm", *OBJECTIVES, "fx", *GENES)
 """Columns of ``results.csv``."""
 
+#: Extra ``results.csv`` columns of a run over randomised worlds (``eval.randomize``): the
+#: best gait's std over its worlds, its worst world's value (max vibration, min velocity,
+#: min WSM) and the share of its worlds in which it fell; the objectives columns then hold
+#: the aggregate (``eval.aggregate``).
+SPREAD_HEADER = (*(f"{k}_std" for k in OBJECTIVES), *(f"{k}_worst" for k in OBJECTIVES),
+                 "fall_rate")
+
 SEED_RESULTS_HEADER = ("name", "seed", "w_a", "w_v", "w_wsm", *OBJECTIVES, "fx", *GENES)
 """Columns of ``results_seeds.csv``."""
 
@@ -168,7 +175,7 @@ def _md_table(header, rows):
     return "\n".join(lines)
 
 
-def write_results(run_dir, names, weights, objectives, fx, genomes, reference):
+def write_results(run_dir, names, weights, objectives, fx, genomes, reference, spread=None):
     """Writes ``results.csv`` and ``results.md``: the best gait per weight vector.
 
     ``results.csv`` has the header :data:`RESULTS_HEADER` and one row per weight vector,
@@ -186,6 +193,9 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference):
       fx: their Tchebycheff values f(x), shape (W,), mixed units as in the paper.
       genomes: the best genomes (W, 7), order of :data:`mjx_gait.genome.GENES` (deg, rad/s).
       reference: reference point F (3,) on (vibration, -velocity, -wsm): (g, mm/s, mm).
+      spread: None, or (W, 7) the spread over randomised worlds: appended to ``results.csv``
+        as the columns :data:`SPREAD_HEADER` (absent without it, so a nominal run's file is
+        unchanged).
 
     Raises:
       ValueError: an array's shape does not match ``names``.
@@ -201,9 +211,14 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference):
     weights, objectives, fx, genomes = a["weights"], a["objectives"], a["fx"], a["genomes"]
     reference = np.asarray(reference, np.float64).reshape(3)
 
-    _write_csv(run_dir / "results.csv", RESULTS_HEADER, [
-        [name, *map(_g, weights[i]), *map(_g, objectives[i]), _g(fx[i]), *map(_gene, genomes[i])]
-        for i, name in enumerate(names)])
+    rows = [[name, *map(_g, weights[i]), *map(_g, objectives[i]), _g(fx[i]),
+             *map(_gene, genomes[i])] for i, name in enumerate(names)]
+    header = RESULTS_HEADER
+    if spread is not None:
+        spread = np.asarray(spread, np.float64).reshape(len(names), len(SPREAD_HEADER))
+        header = RESULTS_HEADER + SPREAD_HEADER
+        rows = [r + [_g(v) for v in spread[i]] for i, r in enumerate(rows)]
+    _write_csv(run_dir / "results.csv", header, rows)
 
     inconsistent = dict(_inconsistent_rows())
     rows = []

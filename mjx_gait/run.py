@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait import ga, genome, normalize, nsga2, physics, scalarize
+from mjx_gait import ga, genome, normalize, nsga2, physics, scalarize, worlds
 from mjx_gait.evaluate import batch_layout, evaluate_batch, make_evaluate_fn, make_timing
 
 
@@ -42,6 +42,9 @@ class Best(NamedTuple):
     raw: jax.Array  # (S, W) Tchebycheff value f(x)
     genome: jax.Array  # (S, W, 7)
     objectives: jax.Array  # (S, W, 3) vibration g, velocity mm/s, wsm mm
+    # randomised worlds only (eval.randomize), else None (no leaves: checkpoints unchanged):
+    # (S, W, 7) the best's spread over its worlds: std (3), worst (3), fall rate
+    spread: jax.Array | None = None
 
 
 class Carry(NamedTuple):
@@ -49,12 +52,13 @@ class Carry(NamedTuple):
     best: Best
 
 
-def _empty_best(num_s: int, num_w: int) -> Best:
+def _empty_best(num_s: int, num_w: int, spread: bool = False) -> Best:
     return Best(
         fitness=jnp.full((num_s, num_w), jnp.inf, jnp.float32),
         raw=jnp.full((num_s, num_w), jnp.nan, jnp.float32),
         genome=jnp.zeros((num_s, num_w, genome.NUM_GENES), jnp.float32),
         objectives=jnp.full((num_s, num_w, 3), jnp.nan, jnp.float32),
+        spread=jnp.full((num_s, num_w, 7), jnp.nan, jnp.float32) if spread else None,
     )
 
 
@@ -72,7 +76,7 @@ def init_carry(cfg: config_lib.Config) -> Carry:
     keys = jax.random.split(key, num_s * num_w)
     state = jax.vmap(lambda k: ga.init(k, cfg.ga.population))(keys)
     state = jax.tree.map(lambda a: a.reshape((num_s, num_w) + a.shape[1:]), state)
-    return Carry(state, _empty_best(num_s, num_w))
+    return Carry(state, _empty_best(num_s, num_w, cfg.world_spec().active))
 
 
 def generation_key(cfg: config_lib.Config, generation: int) -> jax.Array:
@@ -94,10 +98,11 @@ def make_fitness(cfg: config_lib.Config):
     return lambda obj, w: scalarize.tchebycheff(obj, w, reference)
 
 
-def update_best(best: Best, f, fallen, children, obj):
+def update_best(best: Best, f, fallen, children, obj, spread=None):
     """Keeps, per (seed, weight vector), the best of `best` and this generation's gaits.
 
-    f, fallen: (S, W, P); children: (S, W, P, 7); obj: (S, W, P, 3).
+    f, fallen: (S, W, P); children: (S, W, P, 7); obj: (S, W, P, 3); spread: (S, W, P, 7) or
+    None (randomised worlds: std, worst, fall rate over the worlds).
     Returns the new Best and the generation's metrics.
     """
     eff = ga.effective_fitness(f, fallen)
@@ -111,6 +116,8 @@ def update_best(best: Best, f, fallen, children, obj):
         raw=jnp.where(better, pick(f[..., None])[..., 0], best.raw),
         genome=jnp.where(better[..., None], pick(children), best.genome),
         objectives=jnp.where(better[..., None], pick(obj), best.objectives),
+        spread=None if spread is None else jnp.where(better[..., None], pick(spread),
+                                                     best.spread),
     )
     ok = ~fallen & jnp.isfinite(f)
     metrics = {
@@ -142,20 +149,26 @@ def make_generation_step(cfg: config_lib.Config, evaluate_fn, shard: bool = True
         return _make_nsga2_step(cfg, evaluate_fn, shard, weights, fitness, params)
     elite = cfg.ga.elite
     over_runs = lambda f: jax.vmap(jax.vmap(f))  # noqa: E731  maps over (S, W)
+    spec = cfg.world_spec()
 
     def step(eval_params, carry: Carry, key: jax.Array):
         state, best = carry
         num_s, num_w, num_p = state.fitness.shape
         keys = jax.random.split(key, num_s * num_w).reshape(num_s, num_w)
         children = over_runs(lambda k, s: ga.ask(k, s, params))(keys, state)  # (S, W, P, 7)
+        # randomised worlds: the same K for every genome, a pure function of (seed, generation)
+        wkey = worlds.world_key(cfg.seed, key, spec.resample) if spec.active else None
         res = evaluate_batch(evaluate_fn, eval_params, children.reshape(-1, genome.NUM_GENES),
-                             shard)
+                             shard, world_key=wkey)
         obj = res.objectives.reshape(num_s, num_w, num_p, 3)
         fallen = res.details.fallen.reshape(num_s, num_w, num_p)
+        spread = None if res.spread is None else jnp.concatenate(
+            [res.spread.std, res.spread.worst, res.spread.fall_rate[:, None]], -1
+        ).reshape(num_s, num_w, num_p, 7)
         f = fitness(obj, weights[None, :, None, :])  # (S, W, P)
         state = over_runs(lambda s, c, fi, fa: ga.tell(s, c, fi, elite, fa))(
             state, children, f, fallen)
-        best, metrics = update_best(best, f, fallen, children, obj)
+        best, metrics = update_best(best, f, fallen, children, obj, spread)
         metrics["evaluated_objectives"] = obj.reshape(num_s, -1, 3)
         metrics["evaluated_fallen"] = fallen.reshape(num_s, -1)
         return Carry(state, best), metrics
@@ -327,8 +340,11 @@ def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: Carry, video: bo
     names, weights = cfg.weight_names(), cfg.weight_matrix()
     ref = np.asarray(cfg.scalarize.reference)
     obj, fx, gen = best_over_seeds(carry)
-    report.write_results(run_dir, names, weights, obj, fx, gen, ref)
     best = jax.tree.map(np.asarray, carry.best)
+    spread = None
+    if best.spread is not None:  # the chosen seed's spread over the worlds (S, W, 7) -> (W, 7)
+        spread = best.spread[np.argmin(best.fitness, axis=0), np.arange(len(names))]
+    report.write_results(run_dir, names, weights, obj, fx, gen, ref, spread=spread)
     report.write_seed_results(run_dir, names, weights, best.objectives, best.raw, best.genome)
     report.plot_figures(run_dir, names, obj, best.objectives)
     hist = [json.loads(line) for line in (run_dir / "history.jsonl").read_text().splitlines()]
@@ -349,7 +365,7 @@ def run(cfg: config_lib.Config, run_dir: Path, resume: bool = False, log=sys.std
     options = cfg.physics_options()
     timing = make_timing(cfg.eval.seconds, options)
     evaluate_fn, eval_params = make_evaluate_fn(timing, backend, options, cfg.physics.unroll,
-                                                cfg.eval_options())
+                                                cfg.eval_options(), worlds=cfg.world_spec())
     # MJX: the physics batch is split over every device, the carry replicated. MuJoCo C runs
     # on the host's threads (all cores already), so its generation step runs on one device:
     # compiled for several, every device would call the host rollout, which serialises them
