@@ -169,8 +169,16 @@ TERRAIN_NROW = round((TERRAIN_Y[1] - TERRAIN_Y[0]) / TERRAIN_CELL_M) + 1
 
 
 def _rough_floor(spec: mujoco.MjSpec, height_m: float) -> None:
-    """Adds the height field of a rough floor of height `height_m` (m) and lowers the plane."""
+    """Adds the height field of a rough floor of height `height_m` (m) and lowers the plane.
+
+    The height field collides on its own contype bit (2) with every robot collision geom but
+    the cylinders (the Webots fore claws): MJX has no height-field/cylinder collision, so in
+    both backends the claws meet only the plane beneath (z = -h), which keeps C and MJX alike.
+    """
     floor = spec.geom("floor")
+    for geom in spec.geoms:
+        if geom.conaffinity & 1 and geom.type != mujoco.mjtGeom.mjGEOM_CYLINDER:
+            geom.conaffinity |= 2
     hf = spec.add_hfield()
     hf.name = TERRAIN_NAME
     hf.nrow, hf.ncol = TERRAIN_NROW, TERRAIN_NCOL
@@ -182,7 +190,7 @@ def _rough_floor(spec: mujoco.MjSpec, height_m: float) -> None:
     g.type = mujoco.mjtGeom.mjGEOM_HFIELD
     g.hfieldname = TERRAIN_NAME
     g.pos = [(TERRAIN_X[0] + TERRAIN_X[1]) / 2, (TERRAIN_Y[0] + TERRAIN_Y[1]) / 2, -height_m]
-    g.contype, g.conaffinity, g.condim = floor.contype, floor.conaffinity, floor.condim
+    g.contype, g.conaffinity, g.condim = 2, 0, floor.condim
     g.friction, g.solref, g.solimp = floor.friction, floor.solref, floor.solimp
     g.material = floor.material
     floor.pos = [floor.pos[0], floor.pos[1], -height_m]

@@ -1,0 +1,219 @@
+"""Randomised worlds (issue 16): drawing, the models they make, aggregation, both backends.
+
+Short gaits (1 s) on the C backend; one MJX compile (the backend cross-check), small batches.
+"""
+
+import csv
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+from mjx_gait import config as config_lib
+from mjx_gait import evaluate, model, objectives, physics, worlds
+from mjx_gait import run as run_lib
+from mjx_gait.evaluate import make_evaluate_fn, make_timing, make_world_evaluate_fn
+
+FULL = worlds.WorldSpec(count=3, friction=(0.5, 1.2), mass_scale=(0.9, 1.1),
+                        servo_scale=(0.8, 1.2), roughness_mm=5.0)
+#: slow, medium, fast (tests/test_evaluate.py's)
+GENOMES = np.array([[20, 20, 40, 20, 0, 5, 3], [30, 30, 45, 15, 0, 10, 6],
+                    [45, 40, 50, 5, -5, 15, 11]], np.float32)
+
+
+@pytest.fixture(scope="module")
+def timing():
+    return make_timing(1.0)
+
+
+def test_draw_is_pure_in_range_and_per_quantity():
+    key = jax.random.key(3)
+    a, b = worlds.draw(key, FULL), worlds.draw(key, FULL)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    for name in worlds.RANGES:
+        v = np.asarray(getattr(a, name))
+        lo, hi = getattr(FULL, name)
+        assert v.shape == (3,) and np.all((v >= lo) & (v <= hi)), (name, v)
+        assert len(set(v.tolist())) == 3  # three different worlds
+    t = np.asarray(a.terrain)
+    assert t.shape == (3, model.TERRAIN_NROW * model.TERRAIN_NCOL)
+    assert t.min() >= 0 and t.max() <= 1 and 0.45 < t.mean() < 0.55
+    # another key, other worlds; dropping a range leaves the other draws as they were
+    c = worlds.draw(jax.random.key(4), FULL)
+    assert not np.allclose(np.asarray(c.friction), np.asarray(a.friction))
+    d = worlds.draw(key, worlds.WorldSpec(count=3, servo_scale=(0.8, 1.2)))
+    assert d.friction is None and d.terrain is None
+    np.testing.assert_array_equal(np.asarray(d.servo_scale), np.asarray(a.servo_scale))
+
+
+def test_world_keys_follow_the_resample_rule():
+    cfg = config_lib.apply_overrides({}, ["seed=5"])
+    g = [run_lib.generation_key(cfg, i) for i in range(2)]
+    data = lambda k: np.asarray(jax.random.key_data(k))  # noqa: E731
+    fixed = [data(worlds.world_key(5, k, "fixed")) for k in g]
+    per_gen = [data(worlds.world_key(5, k, "generation")) for k in g]
+    np.testing.assert_array_equal(fixed[0], fixed[1])
+    assert not np.array_equal(per_gen[0], per_gen[1])
+    # a pure function of (seed, generation): the same again, and not the GA's own key
+    np.testing.assert_array_equal(per_gen[1], data(worlds.world_key(5, g[1], "generation")))
+    assert not np.array_equal(per_gen[0], data(g[0]))
+    assert not np.array_equal(fixed[0], data(worlds.world_key(6, g[0], "fixed")))
+
+
+def test_models_get_the_drawn_values_and_both_backends_the_same_fields():
+    m = model.load(FULL.physics_options(model.PhysicsOptions()))
+    w = worlds.draw(jax.random.key(0), FULL)
+    t = worlds.Targets.of(m)
+    models = worlds.mj_models(m, w, t)
+    assert len(models) == 3
+    paws = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in model.PAW_GEOMS]
+    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    for k, mk in enumerate(models):
+        np.testing.assert_allclose(mk.geom_friction[paws + [floor], 0], float(w.friction[k]),
+                                   rtol=1e-6)
+        np.testing.assert_allclose(mk.body_mass[t.trunk], m.body_mass[t.trunk] * float(
+            w.mass_scale[k]), rtol=1e-6)
+        np.testing.assert_allclose(mk.body_mass[t.trunk + 1:], m.body_mass[t.trunk + 1:])
+        # the subtree masses we update agree with MuJoCo's own recomputation
+        d = mujoco.MjData(mk)
+        sub = mk.body_subtreemass.copy()
+        mujoco.mj_setConst(mk, d)
+        np.testing.assert_allclose(sub, mk.body_subtreemass, rtol=1e-6)
+        s = float(w.servo_scale[k])
+        np.testing.assert_allclose(mk.actuator_gainprm[:, 0], m.actuator_gainprm[:, 0] * s,
+                                   rtol=1e-6)
+        np.testing.assert_allclose(mk.actuator_biasprm[:, 1], m.actuator_biasprm[:, 1] * s,
+                                   rtol=1e-6)
+        np.testing.assert_allclose(mk.actuator_biasprm[:, 2], m.actuator_biasprm[:, 2])  # kv
+        np.testing.assert_allclose(mk.actuator_forcerange, m.actuator_forcerange * s,
+                                   rtol=1e-6)
+        np.testing.assert_allclose(mk.hfield_data, np.asarray(w.terrain[k]), rtol=1e-6)
+    # the MJX model's batched fields are the same numbers
+    from mujoco import mjx
+    mx = mjx.put_model(m)
+    mxb, axes = worlds.mjx_model_fields(mx, w, t)
+    assert axes.geom_friction == 0 and axes.body_mass == 0 and axes.geom_size is None
+    for name in worlds.FIELDS:
+        got = np.asarray(getattr(mxb, name))
+        want = np.stack([np.asarray(getattr(mk, name)).reshape(got.shape[1:]) for mk in models])
+        np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-9, err_msg=name)
+
+
+def test_nominal_worlds_are_the_nominal_evaluation_bit_for_bit(timing):
+    """K = 1 and nothing randomised is today's path; so is a world whose ranges pin the
+    nominal values (the whole world machinery, one model per world, changing nothing)."""
+    base, params = make_evaluate_fn(timing, "mujoco")
+    ref = jax.jit(base)(params, GENOMES)
+    same, p2 = make_evaluate_fn(timing, "mujoco", worlds=worlds.WorldSpec())
+    got = jax.jit(same)(p2, GENOMES)
+    assert got.spread is None
+    for a, b in zip(jax.tree.leaves(ref), jax.tree.leaves(got)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    pinned = worlds.WorldSpec(count=2, friction=(1.0, 1.0), mass_scale=(1.0, 1.0),
+                              servo_scale=(1.0, 1.0))
+    fn, p3 = make_world_evaluate_fn(timing, "mujoco", worlds=pinned)
+    per = jax.jit(fn)(p3, GENOMES, jax.random.key(0))
+    assert per.velocity.shape == (3, 2)
+    for name in ("vibration", "velocity", "wsm", "fallen", "stance_slip"):
+        for k in range(2):
+            np.testing.assert_array_equal(np.asarray(getattr(per, name))[:, k],
+                                          np.asarray(getattr(ref.details, name)), err_msg=name)
+
+
+def test_each_randomised_quantity_changes_the_gait(timing):
+    """Weak servos, slippery floors, a heavy trunk and a rough floor each change the fast
+    gait's outcome (the fields reach the physics), in one N x K batch."""
+    fast = GENOMES[2:]
+    base, params = make_evaluate_fn(timing, "mujoco")
+    nominal = np.asarray(jax.jit(base)(params, fast).objectives)[0]
+    for spec in (worlds.WorldSpec(count=1, friction=(0.3, 0.3)),
+                 worlds.WorldSpec(count=1, mass_scale=(1.5, 1.5)),
+                 worlds.WorldSpec(count=1, servo_scale=(0.5, 0.5)),
+                 worlds.WorldSpec(count=1, roughness_mm=8.0)):
+        fn, p = make_world_evaluate_fn(timing, "mujoco", worlds=spec)
+        got = np.asarray(jax.jit(fn)(p, fast, jax.random.key(1)).stacked())[0, 0]
+        assert np.all(np.isfinite(got))
+        assert abs(got[1] - nominal[1]) > 1.0 or abs(got[2] - nominal[2]) > 1.0, (spec, got,
+                                                                                  nominal)
+
+
+def _objectives(vib, vel, wsm, fallen):
+    z = jnp.zeros(np.shape(vel))
+    fields = {f: z for f in objectives.Objectives._fields}
+    fields.update(vibration=jnp.asarray(vib), velocity=jnp.asarray(vel), wsm=jnp.asarray(wsm),
+                  fallen=jnp.asarray(fallen), contact_fraction=jnp.zeros(np.shape(vel) + (4,)),
+                  support_share=jnp.zeros(np.shape(vel) + (4,)))
+    return objectives.Objectives(**fields)
+
+
+def test_aggregates_and_fall_rules():
+    # 2 genomes x 4 worlds
+    vib = np.array([[0.1, 0.2, 0.3, 0.4], [1.0, 1.0, 1.0, 1.0]], np.float32)
+    vel = np.array([[10, 20, 30, 40], [50, 50, 50, 50]], np.float32)
+    wsm = np.array([[-5, 0, 5, 10], [1, 2, 3, 4]], np.float32)
+    fell = np.array([[False, False, False, True], [False, False, False, False]])
+    per = _objectives(vib, vel, wsm, fell)
+    agg = lambda **kw: evaluate.aggregate_worlds(per, worlds.WorldSpec(  # noqa: E731
+        count=4, friction=(0.5, 1.0), **kw))
+    mean, spread = agg(aggregate="mean")
+    np.testing.assert_allclose(np.asarray(mean.stacked())[0], [0.25, 25, 2.5], rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(spread.worst)[0], [0.4, 10, -5])
+    np.testing.assert_allclose(np.asarray(spread.std)[1], [0, 0, np.std([1, 2, 3, 4])],
+                               rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(spread.fall_rate), [0.25, 0.0])
+    assert np.asarray(mean.fallen).tolist() == [True, False]  # fall_rule any
+    worst, _ = agg(aggregate="worst")
+    np.testing.assert_allclose(np.asarray(worst.stacked())[0], [0.4, 10, -5])
+    q, _ = agg(aggregate="quantile", quantile=1 / 3)  # bad side: the 2nd worst of 4
+    np.testing.assert_allclose(np.asarray(q.stacked())[0], [0.3, 20, 0], rtol=1e-5)
+    # fall_rule aggregate: a 1/4 fall share is tolerated by the mean (1/2), not by the worst
+    assert np.asarray(agg(aggregate="mean", fall_rule="aggregate")[0].fallen).tolist() == [
+        False, False]
+    assert np.asarray(agg(aggregate="worst", fall_rule="aggregate")[0].fallen).tolist() == [
+        True, False]
+
+
+def test_generation_step_scores_each_genome_over_the_same_worlds(timing):
+    cfg = config_lib.apply_overrides({}, [
+        "ga.population=4", "ga.elite=1", "eval.seconds=0.3", "physics.backend=mujoco",
+        "scalarize.weights=[[0,1,0]]", "eval.worlds=2", "eval.aggregate=worst",
+        "eval.randomize={friction: [0.5, 1.2], servo_scale: [0.8, 1.2]}"])
+    t = make_timing(0.3)
+    fn, params = make_evaluate_fn(t, "mujoco", worlds=cfg.world_spec())
+    step = jax.jit(run_lib.make_generation_step(cfg, fn, shard=False))
+    carry = run_lib.init_carry(cfg)
+    key = run_lib.generation_key(cfg, 0)
+    new, m = step(params, carry, key)
+    again, _ = step(params, carry, key)  # the same generation: the same worlds and scores
+    np.testing.assert_array_equal(np.asarray(new.best.spread), np.asarray(again.best.spread))
+    # the best's objectives are its worst-world objectives over this generation's worlds
+    per_fn, _ = make_world_evaluate_fn(t, "mujoco", worlds=cfg.world_spec())
+    best_genome = np.asarray(new.best.genome)[0, 0][None]
+    wkey = worlds.world_key(cfg.seed, key, "generation")
+    per = jax.jit(per_fn)(params, best_genome, wkey)
+    np.testing.assert_allclose(np.asarray(new.best.objectives)[0, 0],
+                               np.asarray(per.stacked()).min(axis=1)[0] * [0, 1, 1]
+                               + np.asarray(per.stacked()).max(axis=1)[0] * [1, 0, 0],
+                               rtol=1e-5, atol=1e-5)
+    spread = np.asarray(new.best.spread)[0, 0]
+    np.testing.assert_allclose(spread[:3], np.asarray(per.stacked()).std(axis=1)[0],
+                               rtol=1e-4, atol=1e-6)
+    assert np.all(np.isfinite(np.asarray(m["best_f"])))
+
+
+def test_nominal_run_keeps_its_results_csv_and_checkpoint_layout(tmp_path):
+    """eval.worlds: 1 without ranges: no spread columns, the same carry leaves as before."""
+    overrides = ["ga.population=4", "ga.elite=1", "ga.generations=1", "eval.seconds=0.3",
+                 "physics.backend=mujoco", "scalarize.weights=[[0,1,0],[0,0,1]]"]
+    cfg = config_lib.apply_overrides({}, overrides + ["eval.worlds=1"])
+    assert not cfg.world_spec().active
+    assert len(jax.tree.leaves(run_lib.init_carry(cfg))) == len(
+        jax.tree.leaves(run_lib.init_carry(config_lib.apply_overrides({}, overrides))))
+    run_lib.run(cfg, tmp_path, video=False, log=open("/dev/null", "w"))
+    with open(tmp_path / "results.csv") as fh:
+        header = next(csv.reader(fh))
+    from mjx_gait import report
+    assert tuple(header) == report.RESULTS_HEADER
