@@ -35,6 +35,7 @@ sys.path.insert(0, str(ROOT))
 from mjx_gait import config as config_lib  # noqa: E402
 from mjx_gait import genome as genome_lib  # noqa: E402
 from mjx_gait import run as run_lib  # noqa: E402
+from mjx_gait import scalarize  # noqa: E402
 from mjx_gait import worlds  # noqa: E402
 from mjx_gait.evaluate import make_evaluate_fn, make_timing, make_world_evaluate_fn  # noqa: E402
 
@@ -143,13 +144,20 @@ def cmd_table(args) -> int:
     print(f"Over {ev['worlds']} unseen worlds ({ev['seconds']:g} s gaits, seed "
           f"{ev['eval_seed']}):\n")
     print("| gait | velocity mean | velocity p10 | WSM mean | WSM p10 | vibration mean | "
-          "vibration p90 | fall rate | nominal world (vib, vel, WSM) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "vibration p90 | fall rate | f(x) of the means | f(x) of the bad-side 10 % | "
+          "nominal world (vib, vel, WSM) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    ref = np.asarray(scalarize.PAPER_REFERENCE, np.float32)
     for r in ev["rows"]:
         nw = r["nominal_world"]
+        w = np.asarray(ROWS[r["gait"].split()[-1]], np.float32)
+        f = lambda vib, vel, wsm: float(scalarize.tchebycheff(  # noqa: E731
+            np.asarray([vib, vel, wsm], np.float32), w, ref))
         print(f"| {r['gait']} | {r['velocity_mean']:.1f} | {r['velocity_p10']:.1f} | "
               f"{r['wsm_mean']:.1f} | {r['wsm_p10']:.1f} | {r['vibration_mean']:.3f} | "
               f"{r['vibration_p90']:.3f} | {r['fall_rate']:.2f} | "
+              f"{f(r['vibration_mean'], r['velocity_mean'], r['wsm_mean']):.2f} | "
+              f"{f(r['vibration_p90'], r['velocity_p10'], r['wsm_p10']):.2f} | "
               f"{nw['vibration']:.3f}, {nw['velocity']:.1f}, {nw['wsm']:.1f} |")
     if args.timing:
         tm = json.loads(Path(args.timing).read_text())

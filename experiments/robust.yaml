@@ -6,7 +6,7 @@ seed: 0
 seeds: 1
 ga:
   population: 30
-  generations: 6       # what fits in ~15-20 min of a shared 2-core CPU at 12 s gaits (docs/robust.md)
+  generations: 5       # what fitted in ~45 min of a shared 2-core CPU at 12 s gaits (docs/robust.md)
   elite: 3
   crossover_prob: 0.9
   mutation_prob: 0.142857
