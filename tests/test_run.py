@@ -70,6 +70,17 @@ BAD = [
     (["cpg.knee_lift=high"], "cpg.knee_lift"),
     (["cpg.knee_swing_deg=120"], "cpg.knee_swing_deg"),
     (["eval.seconds=1e9"], "eval.seconds"),
+    (["eval.worlds=0"], "eval.worlds"),
+    (["eval.worlds=4"], "eval.worlds"),  # nothing randomised: K identical worlds
+    (["eval.randomize={friction: [1.2, 0.5]}"], "eval.randomize.friction"),
+    (["eval.randomize={mass_scale: 1.1}"], "eval.randomize.mass_scale"),
+    (["eval.randomize={roughness_mm: -1}"], "eval.randomize.roughness_mm"),
+    (["eval.randomize={gravity: [9, 10]}"], "eval.randomize.gravity"),
+    (["eval.aggregate=median"], "eval.aggregate"),
+    (["eval.quantile=1.5"], "eval.quantile"),
+    (["eval.fall_rule=most"], "eval.fall_rule"),
+    (["eval.resample=never"], "eval.resample"),
+    (["algorithm=nsga2", "eval.randomize={friction: [0.5, 1]}"], "eval.randomize"),
 ]
 
 
