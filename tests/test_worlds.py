@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from mjx_gait import config as config_lib
-from mjx_gait import evaluate, model, objectives, physics, worlds
+from mjx_gait import evaluate, model, objectives, worlds
 from mjx_gait import run as run_lib
 from mjx_gait.evaluate import make_evaluate_fn, make_timing, make_world_evaluate_fn
 
