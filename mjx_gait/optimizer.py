@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait import cmaes, ga, genome, moead, normalize, nsga2, parallel, scalarize
+from mjx_gait import cmaes, ga, genome, moead, normalize, nsga2, parallel, scalarize, worlds
 
 
 class Best(NamedTuple):
@@ -34,6 +34,9 @@ class Best(NamedTuple):
     fx: jax.Array  # (S, W) the scalarised value f(x) (Tchebycheff, plain or normalised)
     genome: jax.Array  # (S, W, 7)
     objectives: jax.Array  # (S, W, 3) vibration g, velocity mm/s, wsm mm
+    # randomised worlds only (eval.randomize), else None (no leaves: checkpoints unchanged):
+    # (S, W, 7) the best's spread over its worlds: std (3), worst (3), fall rate
+    spread: jax.Array | None = None
 
 
 class Carry(NamedTuple):
@@ -44,12 +47,13 @@ class Carry(NamedTuple):
     best: Best
 
 
-def _empty_best(num_s: int, num_w: int) -> Best:
+def _empty_best(num_s: int, num_w: int, spread: bool = False) -> Best:
     return Best(
         fitness=jnp.full((num_s, num_w), jnp.inf, jnp.float32),
         fx=jnp.full((num_s, num_w), jnp.nan, jnp.float32),
         genome=jnp.zeros((num_s, num_w, genome.NUM_GENES), jnp.float32),
         objectives=jnp.full((num_s, num_w, 3), jnp.nan, jnp.float32),
+        spread=jnp.full((num_s, num_w, 7), jnp.nan, jnp.float32) if spread else None,
     )
 
 
@@ -74,7 +78,7 @@ def init_carry(cfg: config_lib.Config) -> Carry:
     keys = jax.random.split(key, num_s * num_w)
     state = jax.vmap(lambda k: ga.init(k, cfg.ga.population))(keys)
     state = jax.tree.map(lambda a: a.reshape((num_s, num_w) + a.shape[1:]), state)
-    return Carry(state, _empty_best(num_s, num_w))
+    return Carry(state, _empty_best(num_s, num_w, cfg.world_spec().active))
 
 
 def generation_key(cfg: config_lib.Config, generation: int) -> jax.Array:
@@ -96,10 +100,11 @@ def make_fitness(cfg: config_lib.Config):
     return lambda obj, w: scalarize.tchebycheff(obj, w, reference)
 
 
-def update_best(best: Best, fx, fallen, children, obj):
+def update_best(best: Best, fx, fallen, children, obj, spread=None):
     """Keeps, per (seed, weight vector), the best of `best` and this generation's gaits.
 
-    fx, fallen: (S, W, P); children: (S, W, P, 7); obj: (S, W, P, 3).
+    fx, fallen: (S, W, P); children: (S, W, P, 7); obj: (S, W, P, 3); spread: (S, W, P, 7) or
+    None (randomised worlds: std, worst, fall rate over the worlds).
     Returns the new Best and the generation's metrics.
     """
     eff = ga.effective_fitness(fx, fallen)
@@ -113,6 +118,8 @@ def update_best(best: Best, fx, fallen, children, obj):
         fx=jnp.where(better, pick(fx[..., None])[..., 0], best.fx),
         genome=jnp.where(better[..., None], pick(children), best.genome),
         objectives=jnp.where(better[..., None], pick(obj), best.objectives),
+        spread=None if spread is None else jnp.where(better[..., None], pick(spread),
+                                                     best.spread),
     )
     ok = ~fallen & jnp.isfinite(fx)
     metrics = {
@@ -148,20 +155,27 @@ def make_generation_step(cfg: config_lib.Config, evaluate_fn, shard: bool = True
         return _make_cmaes_step(cfg, evaluate_fn, shard, weights, fitness)
     elite = cfg.ga.elite
     over_runs = lambda f: jax.vmap(jax.vmap(f))  # noqa: E731  maps over (S, W)
+    spec = cfg.world_spec()
 
     def step(eval_params, carry: Carry, key: jax.Array):
         state, best = carry
         num_s, num_w, num_p = state.fitness.shape
         keys = jax.random.split(key, num_s * num_w).reshape(num_s, num_w)
         children = over_runs(lambda k, s: ga.ask(k, s, params))(keys, state)  # (S, W, P, 7)
-        res = parallel.evaluate_batch(evaluate_fn, eval_params, children.reshape(-1, genome.NUM_GENES),
-                             shard)
+        # randomised worlds: the same K for every genome, a pure function of (seed, generation)
+        wkey = worlds.world_key(cfg.seed, key, spec.resample) if spec.active else None
+        res = parallel.evaluate_batch(evaluate_fn, eval_params,
+                                      children.reshape(-1, genome.NUM_GENES), shard,
+                                      world_key=wkey)
         obj = res.objectives.reshape(num_s, num_w, num_p, 3)
         fallen = res.details.fallen.reshape(num_s, num_w, num_p)
+        spread = None if res.spread is None else jnp.concatenate(
+            [res.spread.std, res.spread.worst, res.spread.fall_rate[:, None]], -1
+        ).reshape(num_s, num_w, num_p, 7)
         fx = fitness(obj, weights[None, :, None, :])  # (S, W, P)
         state = over_runs(lambda s, c, fi, fa: ga.tell(s, c, fi, elite, fa))(
             state, children, fx, fallen)
-        best, metrics = update_best(best, fx, fallen, children, obj)
+        best, metrics = update_best(best, fx, fallen, children, obj, spread)
         metrics["evaluated_objectives"] = obj.reshape(num_s, -1, 3)
         metrics["evaluated_fallen"] = fallen.reshape(num_s, -1)
         return Carry(state, best), metrics

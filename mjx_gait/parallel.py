@@ -45,24 +45,36 @@ def batch_layout(num: int, devices=None) -> tuple[jax.sharding.NamedSharding | N
 
 
 def evaluate_batch(evaluate_fn: Callable, params, genomes: jax.Array,
-                   shard: bool = True):
+                   shard: bool = True, world_key: jax.Array | None = None):
     """`evaluate_fn(params, genomes)` on an (N, 7) batch, split over every device when `shard`.
+
+    `world_key`: the generation's worlds for a randomised `evaluate_fn` (called
+    `evaluate_fn(params, genomes, world_key)`, the key replicated on every device), else None.
 
     Traceable (use it inside the generation step). Each device runs the one-device program on
     its slice (`jax.shard_map`; the model `params` replicated), so the compiled program is the
     same as on one device, only narrower; the result is gathered back to (N, ...).
     """
+    if world_key is not None:
+        key_data = jax.random.key_data(world_key)
+        impl = jax.random.key_impl(world_key)
+        inner = evaluate_fn
+        evaluate_fn = lambda p, g, k: inner(  # noqa: E731
+            p, g, jax.random.wrap_key_data(k, impl=impl))
+        extra, extra_spec = (key_data,), (jax.sharding.PartitionSpec(),)
+    else:
+        extra, extra_spec = (), ()
     num = genomes.shape[0]
     sharding, padded = batch_layout(num) if shard else (None, num)
     if sharding is None:
-        return evaluate_fn(params, genomes)
+        return evaluate_fn(params, genomes, *extra)
     genomes = pad_rows(genomes, padded)
     spec = jax.sharding.PartitionSpec
     # check_vma off: MJX's internal scans mix replicated (model) and per-device values
     per_device = jax.shard_map(evaluate_fn, mesh=sharding.mesh,
-                               in_specs=(spec(), spec("batch")), out_specs=spec("batch"),
-                               check_vma=False)
-    return jax.tree.map(lambda a: a[:num], per_device(params, genomes))
+                               in_specs=(spec(), spec("batch"), *extra_spec),
+                               out_specs=spec("batch"), check_vma=False)
+    return jax.tree.map(lambda a: a[:num], per_device(params, genomes, *extra))
 
 
 def replicated_sharding():

@@ -140,10 +140,11 @@ def _md_table(header, rows):
     return "\n".join(lines)
 
 
-def write_results(run_dir, names, weights, objectives, fx, genomes, reference):
+def write_results(run_dir, names, weights, objectives, fx, genomes, reference, spread=None):
     """Writes ``results.csv`` and ``results.md``: the best gait per weight vector.
 
-    ``results.csv`` has the header :data:`mjx_gait.rundir.RESULTS_HEADER` and one row per weight vector,
+    ``results.csv`` has the header :data:`mjx_gait.rundir.RESULTS_HEADER` (plus
+    :data:`mjx_gait.rundir.SPREAD_HEADER` with `spread`) and one row per weight vector,
     numbers with 6 significant digits. ``results.md`` holds the table in the form of the
     paper's Table 1 (ours beside the paper's numbers where the row's name is a paper name
     T1..T19 *and* its weights are the paper's, else '—'), a note on the paper rows whose
@@ -158,6 +159,9 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference):
       fx: their Tchebycheff values f(x), shape (W,), mixed units as in the paper.
       genomes: the best genomes (W, 7), order of :data:`mjx_gait.genome.GENES` (deg, rad/s).
       reference: reference point F (3,) on (vibration, -velocity, -wsm): (g, mm/s, mm).
+      spread: None, or (W, 7) the spread over randomised worlds: appended to ``results.csv``
+        as the columns :data:`SPREAD_HEADER` (absent without it, so a nominal run's file is
+        unchanged).
 
     Raises:
       ValueError: an array's shape does not match ``names``.
@@ -173,7 +177,7 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference):
     weights, objectives, fx, genomes = a["weights"], a["objectives"], a["fx"], a["genomes"]
     reference = np.asarray(reference, np.float64).reshape(3)
 
-    rundir.write_results_csv(run_dir, names, weights, objectives, fx, genomes)
+    rundir.write_results_csv(run_dir, names, weights, objectives, fx, genomes, spread)
 
     inconsistent = dict(_inconsistent_rows())
     rows = []

@@ -151,9 +151,12 @@ def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: optimizer.Carry,
     the hypervolume summary."""
     names, weights = cfg.weight_names(), cfg.weight_matrix()
     obj, fx, gen = optimizer.best_over_seeds(carry)
-    report.write_results(run_dir, names, weights, obj, fx, gen,
-                         np.asarray(cfg.scalarize.reference))
     best = jax.tree.map(np.asarray, carry.best)
+    spread = None
+    if best.spread is not None:  # the chosen seed's spread over the worlds (S, W, 7) -> (W, 7)
+        spread = best.spread[np.argmin(best.fitness, axis=0), np.arange(len(names))]
+    report.write_results(run_dir, names, weights, obj, fx, gen,
+                         np.asarray(cfg.scalarize.reference), spread=spread)
     report.write_seed_results(run_dir, names, weights, best.objectives, best.fx, best.genome)
     figures.plot_figures(run_dir, names, obj, best.objectives)
     figures.plot_convergence(run_dir, rundir.read_history(run_dir))
@@ -188,7 +191,7 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
     options = cfg.physics_options()
     timing = make_timing(cfg.eval.seconds, options)
     evaluate_fn, eval_params = make_evaluate_fn(timing, backend, options, cfg.physics.unroll,
-                                                cfg.eval_options())
+                                                cfg.eval_options(), worlds=cfg.world_spec())
     # MJX: the physics batch is split over every device, the carry replicated. MuJoCo C runs
     # on the host's threads (all cores already), so its generation step runs on one device:
     # compiled for several, every device would call the host rollout, which serialises them

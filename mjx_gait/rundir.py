@@ -39,6 +39,13 @@ from mjx_gait.objectives import OBJECTIVES
 RESULTS_HEADER = ("name", "w_a", "w_v", "w_wsm", *OBJECTIVES, "fx", *GENES)
 """Columns of ``results.csv``."""
 
+#: Extra ``results.csv`` columns of a run over randomised worlds (``eval.randomize``): the
+#: best gait's std over its worlds, its worst world's value (max vibration, min velocity,
+#: min WSM) and the share of its worlds in which it fell; the objectives columns then hold
+#: the aggregate (``eval.aggregate``).
+SPREAD_HEADER = (*(f"{k}_std" for k in OBJECTIVES), *(f"{k}_worst" for k in OBJECTIVES),
+                 "fall_rate")
+
 SEED_RESULTS_HEADER = ("name", "seed", "w_a", "w_v", "w_wsm", *OBJECTIVES, "fx", *GENES)
 """Columns of ``results_seeds.csv``."""
 
@@ -179,12 +186,19 @@ def _write_csv(path, header, rows):
         writer.writerows(rows)
 
 
-def write_results_csv(run_dir: Path, names, weights, objectives, fx, genomes) -> None:
-    """``results.csv``: one row per weight vector (header :data:`RESULTS_HEADER`), numbers with 6
-    significant digits, genes with 9 (a float32 round-trips)."""
-    _write_csv(Path(run_dir) / "results.csv", RESULTS_HEADER, [
-        [name, *map(_g, weights[i]), *map(_g, objectives[i]), _g(fx[i]), *map(_gene, genomes[i])]
-        for i, name in enumerate(names)])
+def write_results_csv(run_dir: Path, names, weights, objectives, fx, genomes,
+                      spread=None) -> None:
+    """``results.csv``: one row per weight vector (header :data:`RESULTS_HEADER`, plus
+    :data:`SPREAD_HEADER` given the (W, 7) `spread` of a run over randomised worlds), numbers
+    with 6 significant digits, genes with 9 (a float32 round-trips)."""
+    rows = [[name, *map(_g, weights[i]), *map(_g, objectives[i]), _g(fx[i]),
+             *map(_gene, genomes[i])] for i, name in enumerate(names)]
+    header = RESULTS_HEADER
+    if spread is not None:
+        spread = np.asarray(spread, np.float64).reshape(len(names), len(SPREAD_HEADER))
+        header = RESULTS_HEADER + SPREAD_HEADER
+        rows = [r + [_g(v) for v in spread[i]] for i, r in enumerate(rows)]
+    _write_csv(Path(run_dir) / "results.csv", header, rows)
 
 
 def write_seed_results_csv(run_dir: Path, names, weights, objectives_s, fx_s, genomes_s,

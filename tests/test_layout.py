@@ -27,8 +27,8 @@ def test_readme_layout_lists_every_module():
         assert (ROOT / path.rstrip("/")).exists(), f"README's layout names a missing path {path}"
 
 
-CORE = ("genome", "cpg", "model", "physics", "objectives", "evaluate", "scalarize", "normalize",
-        "ga", "nsga2", "optimizer", "parallel")
+CORE = ("genome", "cpg", "model", "worlds", "physics", "objectives", "evaluate", "scalarize",
+        "normalize", "ga", "nsga2", "moead", "cmaes", "optimizer", "parallel")
 APP = ("run", "rundir", "report", "figures", "replay", "trajectory", "render", "video")
 
 
