@@ -160,16 +160,21 @@ class FrameRenderer:
       height: frame height (px).
       fast: trade quality for speed (about 3x faster with Mesa's software rasteriser): a
         1024 px shadow map instead of the model's 4096 and no multisampling.
+      m: the model of the states it will draw (default: the default robot); a trajectory must
+        be drawn by a renderer of its own model (`Trajectory.m`: same geoms, same floor).
 
     Raises:
       ReplayError: no offscreen OpenGL (see :func:`select_gl`).
     """
 
-    def __init__(self, width: int = 640, height: int = 480, fast: bool = False):
+    def __init__(self, width: int = 640, height: int = 480, fast: bool = False,
+                 m: mujoco.MjModel | None = None):
         if width < 16 or height < 16:
             raise ReplayError(f"frame size must be at least 16x16 px, got {width}x{height}")
         backend = select_gl()
-        m = copy.deepcopy(model.load())  # the cached model is shared: never mutate it
+        # the model whose states are drawn (a run's robot variant, a randomised world's floor);
+        # the cached model is shared: never mutate it
+        m = copy.deepcopy(model.load() if m is None else m)
         m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
         m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
         if fast:

@@ -35,6 +35,7 @@ import time
 from collections.abc import Sequence
 
 from mjx_gait import genome as genome_lib
+from mjx_gait import model
 from mjx_gait.render import FrameRenderer, ReplayError, tracking_camera
 from mjx_gait.rundir import RunDirError, load_result
 from mjx_gait.trajectory import FULL_STATE, Trajectory, format_stats, gait_stats, simulate
@@ -191,7 +192,9 @@ def _main(args) -> int:
             out = check_output(args.out, args.force)
         elif velocity is not None:
             out = check_output(default_name(name, velocity, default_suffix()), args.force)
-        renderer = FrameRenderer(args.width, args.height, args.fast)  # GL before physics
+        # GL before physics; drawn with the run's robot variant (its geoms)
+        renderer = FrameRenderer(args.width, args.height, args.fast,
+                                 m=None if cfg is None else model.load(cfg.physics_options()))
 
     traj = simulate(genome, seconds, timestep_ms, cfg)
     o = traj.objectives

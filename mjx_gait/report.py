@@ -27,6 +27,7 @@ import sys
 import time
 from urllib.parse import quote
 
+import jax
 import numpy as np
 from PIL import features
 
@@ -448,21 +449,60 @@ def _html_genome_table(rows):
     return "<table>\n" + head + "</tr>\n" + "\n".join(body) + "\n</table>"
 
 
-def _render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
-    """Renders each row's best gait into ``run_dir/videos``; returns ({name: file}, notes)."""
-    # MuJoCo rendering; imported only when videos are wanted
-    from mjx_gait import render, trajectory, video as video_lib
+def _worst_world(res):
+    """The trajectory of a robust run's best gait in the worst of the K worlds its generation
+    last met (the final generation's draw, `eval.randomize`), by the run's f(x); with a caption.
+    None for a nominal run. Returns (trajectory, the world in words, caption)."""
+    from mjx_gait import ga, optimizer, trajectory, worlds
 
-    clips, notes = {}, []
+    cfg = res.config
+    if cfg is None or not cfg.world_spec().active:
+        return None
+    spec = cfg.world_spec()
+    key = worlds.world_key(cfg.seed, optimizer.generation_key(cfg, cfg.ga.generations - 1),
+                           spec.resample)
+    draw = jax.tree.map(np.asarray, worlds.draw(key, spec))
+    fitness = optimizer.make_fitness(cfg)
+    trajs = [trajectory.simulate(res.genome, res.seconds, res.timestep_ms, cfg, world=(draw, i))
+             for i in range(spec.count)]
+    objs = np.array([[float(t.objectives.vibration), float(t.objectives.velocity),
+                      float(t.objectives.wsm)] for t in trajs])
+    fell = np.array([bool(t.objectives.fallen) for t in trajs])
+    fx = np.asarray(ga.effective_fitness(fitness(objs, np.asarray(res.weights, np.float32)),
+                                         fell))
+    i = int(np.argmax(fx))
+    parts = [f"{name} {float(np.asarray(a)[i]):.2f}" for name, a in
+             (("friction", draw.friction), ("trunk mass x", draw.mass_scale),
+              ("servo x", draw.servo_scale)) if a is not None]
+    if spec.roughness_mm > 0:
+        parts.append(f"floor roughness {spec.roughness_mm:g} mm")
+    world = ", ".join(parts)
+    caption = (f"{res.name} in its worst of the {spec.count} worlds of the last generation "
+               f"(world {i}: {world}): " + ("fallen; " if fell[i] else "")
+               + f"vibration {objs[i, 0]:.3f} g, velocity {objs[i, 1]:.1f} mm/s, "
+               f"WSM {objs[i, 2]:.1f} mm")
+    return trajs[i], world, caption
+
+
+def _render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
+    """Renders each row's best gait into ``run_dir/videos`` and, for a run over randomised
+    worlds, the same gait in its worst world; returns ({name: file}, {name: (file, caption)},
+    notes)."""
+    # MuJoCo rendering; imported only when videos are wanted
+    from mjx_gait import model, render, trajectory, video as video_lib
+
+    clips, worst, notes = {}, {}, []
     try:
         results = {r.name: r for r in rundir.load_results(run_dir)}
         if suffix == ".mp4" and video_lib.ffmpeg_exe() is None:
             raise render.ReplayError("MP4 needs ffmpeg (Debian: apt-get install ffmpeg, or "
                                      "pip install imageio-ffmpeg); use video_format='gif'")
-        renderer = render.FrameRenderer(width, height, fast=True)
+        cfg = next((r.config for r in results.values() if r.config is not None), None)
+        m = None if cfg is None else model.load(cfg.physics_options())  # the run's robot
+        renderer = render.FrameRenderer(width, height, fast=True, m=m)
     except render.ReplayError as e:
         print(f"report: no gait videos: {e}", file=log)
-        return clips, [f"Gait videos were not rendered: {e}"]
+        return clips, worst, [f"Gait videos were not rendered: {e}"]
     videos = run_dir / "videos"
     videos.mkdir(exist_ok=True)
     with renderer:
@@ -477,12 +517,21 @@ def _render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
                 video_lib.render_clip(
                     traj, path, renderer, fps, start_s=traj.gait_start_s, seconds=seconds,
                     header=video_lib.clip_header(res.name, res.weights, res.objectives))
+                clips[res.name] = f"videos/{path.name}"
+                found = _worst_world(res)
+                if found is not None:
+                    wtraj, world, caption = found
+                    wpath = videos / _clip_filename(res.name + "_worst", suffix)
+                    with render.FrameRenderer(width, height, fast=True, m=wtraj.m) as wr:
+                        video_lib.render_clip(
+                            wtraj, wpath, wr, fps, start_s=wtraj.gait_start_s, seconds=seconds,
+                            header=[f"{res.name}: worst world", world])
+                    worst[res.name] = (f"videos/{wpath.name}", caption)
             except Exception as e:  # noqa: BLE001 - one bad clip must not lose the report
                 notes.append(f"{r['name']}: clip failed ({e})")
                 print(f"report: {r['name']}: clip failed: {e}", file=log)
                 continue
-            clips[res.name] = f"videos/{path.name}"
-    return clips, notes
+    return clips, worst, notes
 
 
 def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
@@ -536,11 +585,11 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
         raise ValueError(f"video_format must be 'webp', 'gif' or 'mp4', got {video_format!r}")
     rows = [_row_cells(r) for r in rundir.load_results(run_dir)]
 
-    clips, notes = {}, []
+    clips, worst, notes = {}, {}, []
     if video:
         t0 = time.perf_counter()
-        clips, notes = _render_clips(run_dir, rows, seconds, fps, width, height,
-                                     "." + video_format, log)
+        clips, worst, notes = _render_clips(run_dir, rows, seconds, fps, width, height,
+                                            "." + video_format, log)
         if clips:
             print(f"report: {len(clips)} gait clips in {run_dir / 'videos'} "
                   f"({time.perf_counter() - t0:.0f} s)", file=log)
@@ -568,6 +617,13 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
 
     def src(rel):
         return html.escape(quote(rel), quote=True)
+
+    def media(rel, alt):
+        if rel.endswith(".mp4"):
+            return (f"<video src='{src(rel)}' width='{width}' height='{height}' "
+                    "autoplay loop muted playsinline controls></video>")
+        return (f"<img src='{src(rel)}' width='{width}' height='{height}' "
+                f"alt='{html.escape(alt, quote=True)}'>")
 
     title = f"mjx_gait run {run_dir.resolve().name}"
     parts = [
@@ -613,14 +669,13 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
                 cap = (f"{r['name']}: w = ({_fmt_weight(r['w_a'])}, {_fmt_weight(r['w_v'])}, "
                        f"{_fmt_weight(r['w_wsm'])}); vibration {_fixed(r['vibration'], 3)} g, "
                        f"velocity {_fixed(r['velocity'], 1)} mm/s, WSM {_fixed(r['wsm'], 1)} mm")
-                if rel.endswith(".mp4"):
-                    media = (f"<video src='{src(rel)}' width='{width}' height='{height}' "
-                             "autoplay loop muted playsinline controls></video>")
-                else:
-                    media = (f"<img src='{src(rel)}' width='{width}' height='{height}' "
-                             f"alt='{html.escape(r['name'], quote=True)} gait'>")
-                parts.append(f"<figure id='gait-{html.escape(r['name'], quote=True)}'>{media}"
+                parts.append(f"<figure id='gait-{html.escape(r['name'], quote=True)}'>"
+                             f"{media(rel, r['name'] + ' gait')}"
                              f"<figcaption>{html.escape(cap)}</figcaption></figure>")
+                if r["name"] in worst:
+                    wrel, wcap = worst[r["name"]]
+                    parts.append(f"<figure>{media(wrel, r['name'] + ' in its worst world')}"
+                                 f"<figcaption>{html.escape(wcap)}</figcaption></figure>")
             parts.append("</div>")
     parts.append("</body></html>\n")
     out = run_dir / "report.html"

@@ -19,6 +19,7 @@ import numpy as np
 from mjx_gait import config as config_lib
 from mjx_gait import genome as genome_lib
 from mjx_gait import model, objectives, physics
+from mjx_gait import worlds as worlds_lib
 from mjx_gait.evaluate import make_timing
 
 FULL_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -80,7 +81,7 @@ def run_config(timestep_ms: float | None = None,
 
 
 def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
-             cfg: config_lib.Config | None = None) -> Trajectory:
+             cfg: config_lib.Config | None = None, world=None) -> Trajectory:
     """Re-simulates one genome's evaluation with MuJoCo C, keeping every state.
 
     Args:
@@ -88,22 +89,32 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
       seconds: gait duration (s) after the 0.75 s settle (ramp + hold).
       timestep_ms: physics step (ms) when no `cfg` is given; None keeps the model's (2 ms).
       cfg: the run's config (robot variant, knee rule, objective definitions, timestep).
+      world: None: the nominal robot and floor; or ``(draw, i)``: world i of a
+        :class:`mjx_gait.worlds.Worlds` draw of `cfg`'s ``eval.randomize`` (its friction,
+        trunk mass, servo strength and floor), as the run's C backend rolls it out.
 
     Returns:
       The :class:`Trajectory`.
     """
     cfg = run_config(timestep_ms, cfg)
     options, eval_options = cfg.physics_options(), cfg.eval_options()
+    if world is not None:
+        options = cfg.world_spec().physics_options(options)  # the rough floor, if any
     x = np.asarray(genome, np.float32).reshape(1, genome_lib.NUM_GENES)
     timing = make_timing(float(seconds), options)
     # The same model, initial state and targets as the MuJoCo C backend of the run.
     sim = physics.MujocoSim(timing, options, nthread=1)
+    m = sim.m
+    if world is not None:
+        draw, i = world
+        one = worlds_lib.Worlds(*(None if a is None else np.asarray(a)[i:i + 1] for a in draw))
+        m = worlds_lib.mj_models(sim.m, one)[0]
     ctrl = np.asarray(physics.controls(x, timing, eval_options.knee_swing_deg,
                                        eval_options.knee_lift, options.servo), np.float64)
-    data = mujoco.MjData(sim.m)
-    states, sensordata = mujoco.rollout.rollout(sim.m, data, sim.state0[None], ctrl)
-    mujoco.mj_setState(sim.m, data, sim.state0, FULL_STATE)
-    mujoco.mj_forward(sim.m, data)
+    data = mujoco.MjData(m)
+    states, sensordata = mujoco.rollout.rollout(m, data, sim.state0[None], ctrl)
+    mujoco.mj_setState(m, data, sim.state0, FULL_STATE)
+    mujoco.mj_forward(m, data)
     states = np.concatenate([sim.state0[None], states[0]], axis=0)
     sensordata = np.concatenate([data.sensordata[None].astype(np.float64), sensordata[0]], 0)
     # float32 samples, as the MuJoCo C backend hands them to the objectives.
@@ -111,7 +122,7 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
         sensordata[sim.sample_index + 1].astype(np.float32), sim.slices)
     obj = objectives.compute(samples, timing.sample_period_s, eval_options.measure)
     obj = objectives.Measures(*(np.asarray(v) for v in obj))
-    return Trajectory(m=sim.m, timing=timing, states=states, sensordata=sensordata,
+    return Trajectory(m=m, timing=timing, states=states, sensordata=sensordata,
                       objectives=obj)
 
 

@@ -253,3 +253,33 @@ FLAT_TOL = {"vel_mm_s": 5.0, "vel_rel": 0.06, "hull_mm": 3.0, "wsm_mm": 5.0, "vi
 #: rough floor: 1.2-1.5x what was measured on these worlds (docs/robust.md: velocity 6.9 mm/s =
 #: 10 % on the fast gait, contact WSM 7.6 mm, hull WSM 0.6 mm, vibration 23 %)
 ROUGH_TOL = {"vel_mm_s": 5.0, "vel_rel": 0.12, "hull_mm": 3.0, "wsm_mm": 10.0, "vib_rel": 0.3}
+
+
+def test_report_shows_each_best_in_its_worst_world(tmp_path):
+    """A run over randomised worlds (rough floor too) renders, beside each best gait's clip,
+    the same gait in the worst of its last generation's worlds, and says which world it was;
+    that world's objectives are those of a replay in it, and no better than the other worlds'."""
+    overrides = ["ga.population=4", "ga.elite=1", "ga.generations=1", "eval.seconds=0.3",
+                 "physics.backend=mujoco", "scalarize.weights=[[0,1,0]]", "eval.worlds=3",
+                 "eval.randomize={friction: [0.5, 1.2], servo_scale: [0.8, 1.2], "
+                 "roughness_mm: 5}"]
+    cfg = config_lib.apply_overrides({}, overrides)
+    run_lib.run(cfg, tmp_path, video=False, log=open("/dev/null", "w"))
+    from mjx_gait import report, rundir, trajectory
+
+    row = rundir.load_results(tmp_path)[0]
+    traj, world, caption = report._worst_world(row)
+    assert "worst of the 3 worlds" in caption and "floor roughness 5 mm" in caption
+    assert traj.m.nhfield == 1  # simulated on the rough floor of that world
+    spec = cfg.world_spec()
+    key = worlds.world_key(cfg.seed, optimizer.generation_key(cfg, 0), spec.resample)
+    draw = jax.tree.map(np.asarray, worlds.draw(key, spec))
+    velocities = [float(trajectory.simulate(row.genome, 0.3, None, cfg, world=(draw, i))
+                        .objectives.velocity) for i in range(3)]
+    assert float(traj.objectives.velocity) == pytest.approx(min(velocities), abs=1e-6)  # T = w_v
+    page = report.write_html(tmp_path, video=True, seconds=0.2, fps=5, width=96, height=72,
+                             video_format="gif", log=open("/dev/null", "w"))
+    text = page.read_text()
+    assert "videos/W1.gif" in text and "videos/W1_worst.gif" in text
+    assert (tmp_path / "videos" / "W1_worst.gif").stat().st_size > 0
+    assert "worst of the 3 worlds" in text
