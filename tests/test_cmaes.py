@@ -1,7 +1,6 @@
 """Tests of mjx_gait.cmaes (evosax's CMA-ES per weight vector): a quadratic per weight vector,
 the box, determinism, and `python -m mjx_gait.run --set algorithm=cmaes` with resume."""
 
-import json
 
 import jax
 import jax.numpy as jnp
@@ -12,7 +11,6 @@ from mjx_gait import cmaes
 from mjx_gait import config as config_lib
 from mjx_gait import ga, genome
 
-from test_run import _rows, _run_cli, _tiny_args  # noqa: E402  (tests/ is on sys.path)
 
 W, P, GENS = 3, 10, 60
 # One optimum per weight vector, in box units; the third lies outside the box in genes 0 and 6,
@@ -103,33 +101,3 @@ def test_bad_cmaes_config_names_the_key(override, key):
     with pytest.raises(config_lib.ConfigError) as e:
         config_lib.apply_overrides({}, [override])
     assert str(e.value).startswith(key + ":") and "\n" not in str(e.value)
-
-
-CMAES = ["algorithm=cmaes", "eval.seconds=1", "cmaes.sigma=0.25"]
-
-
-@pytest.mark.slow
-def test_run_writes_a_row_per_weight_vector_and_resumes_identically(tmp_path):
-    full, part = tmp_path / "full", tmp_path / "part"
-    extra = sum((["--set", o] for o in CMAES), [])
-    p = _run_cli(_tiny_args(full, 2) + extra)
-    _, err = p.communicate(timeout=900)
-    assert p.returncode == 0, err[-3000:]
-    rows = _rows(full / "results.csv")
-    assert [r["name"] for r in rows] == ["W1", "W2", "W3"]
-    assert all(np.isfinite(float(r["fx"])) for r in rows)
-    info = json.loads((full / "run.json").read_text())
-    assert info["algorithm"] == "cmaes" and info["cmaes"]["sigma"] == 0.25
-    p = _run_cli(_tiny_args(part, 1) + extra)
-    _, err = p.communicate(timeout=900)
-    assert p.returncode == 0, err[-3000:]
-    cfg_text = (part / "config.yaml").read_text()
-    (part / "config.yaml").write_text(cfg_text.replace("generations: 1\n", "generations: 2\n"))
-    p = _run_cli(["--resume", str(part), "--no-video"])
-    _, err = p.communicate(timeout=900)
-    assert p.returncode == 0, err[-3000:]
-    assert "resuming at generation 1" in err
-    assert _rows(part / "results.csv") == rows
-    with np.load(full / "checkpoint.npz") as a, np.load(part / "checkpoint.npz") as b:
-        for k in a.files:
-            np.testing.assert_array_equal(a[k], b[k])

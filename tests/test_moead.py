@@ -1,7 +1,6 @@
 """Tests of mjx_gait.moead: neighbourhoods, replacement rules, pymoo's MOEA/D on ZDT1 / DTLZ2 at
 equal budget, and `python -m mjx_gait.run --set algorithm=moead` with resume."""
 
-import json
 
 import jax
 import jax.numpy as jnp
@@ -12,7 +11,6 @@ from mjx_gait import config as config_lib
 from mjx_gait import ga, moead, scalarize
 from mjx_gait.hypervolume import hypervolume
 
-from test_run import _rows, _run_cli, _tiny_args  # noqa: E402  (tests/ is on sys.path)
 
 
 def test_neighbourhoods_of_the_paper_weights():
@@ -196,36 +194,3 @@ def test_bad_moead_config_names_the_key(override, key):
     with pytest.raises(config_lib.ConfigError) as e:
         config_lib.apply_overrides({}, [override])
     assert str(e.value).startswith(key + ":") and "\n" not in str(e.value)
-
-
-MOEAD = ["algorithm=moead", "eval.seconds=1", "moead.neighbours=2", "moead.n_r=1"]
-
-
-@pytest.mark.slow
-def test_run_writes_a_row_per_weight_vector_and_resumes_identically(tmp_path):
-    full, part = tmp_path / "full", tmp_path / "part"
-    p = _run_cli(_tiny_args(full, 2) + sum((["--set", o] for o in MOEAD), []))
-    _, err = p.communicate(timeout=900)
-    assert p.returncode == 0, err[-3000:]
-    rows = _rows(full / "results.csv")
-    assert [r["name"] for r in rows] == ["W1", "W2", "W3"]
-    assert all(np.isfinite(float(r["fx"])) for r in rows)
-    info = json.loads((full / "run.json").read_text())
-    assert info["algorithm"] == "moead" and info["moead"]["neighbours_used"] == 2
-    assert config_lib.load(full / "config.yaml").moead.n_r == 1
-    # one generation, then raise ga.generations in its config.yaml and resume
-    p = _run_cli(_tiny_args(part, 1) + sum((["--set", o] for o in MOEAD), []))
-    _, err = p.communicate(timeout=900)
-    assert p.returncode == 0, err[-3000:]
-    cfg_text = (part / "config.yaml").read_text()
-    assert "generations: 1\n" in cfg_text
-    (part / "config.yaml").write_text(cfg_text.replace("generations: 1\n", "generations: 2\n"))
-    p = _run_cli(["--resume", str(part), "--no-video"])
-    _, err = p.communicate(timeout=900)
-    assert p.returncode == 0, err[-3000:]
-    assert "resuming at generation 1" in err
-    assert _rows(part / "results.csv") == rows
-    with np.load(full / "checkpoint.npz") as a, np.load(part / "checkpoint.npz") as b:
-        assert sorted(a.files) == sorted(b.files)
-        for k in a.files:
-            np.testing.assert_array_equal(a[k], b[k])

@@ -254,3 +254,44 @@ def test_other_algorithms_run_and_improve(tiny, extra):
     assert np.sum(bests[-1] < bests[0] - 1e-6) >= 2, (bests[0], bests[-1])
     if cfg.algorithm == "nsga2":  # one population of P x W = 18 per seed
         assert carry.state.population.shape == (1, 18, 7)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("extra", [
+    ["algorithm=moead", "eval.seconds=1", "moead.neighbours=2", "moead.n_r=1"],
+    ["algorithm=cmaes", "eval.seconds=1", "cmaes.sigma=0.25"]], ids=["moead", "cmaes"])
+def test_other_algorithms_write_a_row_per_weight_vector_and_resume_identically(tmp_path, extra):
+    """MOEA/D and CMA-ES through the CLI: results.csv rows per weight vector, their settings in
+    run.json, and a run resumed after 1 generation (ga.generations raised in its config.yaml)
+    ends in the state of an unbroken 2-generation run."""
+    algorithm = extra[0].split("=")[1]
+    full, part = tmp_path / "full", tmp_path / "part"
+    sets = sum((["--set", o] for o in extra), [])
+    p = _run_cli(_tiny_args(full, 2) + sets)
+    _, err = p.communicate(timeout=900)
+    assert p.returncode == 0, err[-3000:]
+    rows = _rows(full / "results.csv")
+    assert [r["name"] for r in rows] == ["W1", "W2", "W3"]
+    assert all(np.isfinite(float(r["fx"])) for r in rows)
+    info = json.loads((full / "run.json").read_text())
+    assert info["algorithm"] == algorithm
+    if algorithm == "moead":
+        assert info["moead"]["neighbours_used"] == 2
+        assert config_lib.load(full / "config.yaml").moead.n_r == 1
+    else:
+        assert info["cmaes"]["sigma"] == 0.25
+    p = _run_cli(_tiny_args(part, 1) + sets)
+    _, err = p.communicate(timeout=900)
+    assert p.returncode == 0, err[-3000:]
+    cfg_text = (part / "config.yaml").read_text()
+    assert "generations: 1\n" in cfg_text
+    (part / "config.yaml").write_text(cfg_text.replace("generations: 1\n", "generations: 2\n"))
+    p = _run_cli(["--resume", str(part), "--no-video"])
+    _, err = p.communicate(timeout=900)
+    assert p.returncode == 0, err[-3000:]
+    assert "resuming at generation 1" in err
+    assert _rows(part / "results.csv") == rows
+    with np.load(full / "checkpoint.npz") as a, np.load(part / "checkpoint.npz") as b:
+        assert sorted(a.files) == sorted(b.files)
+        for k in a.files:
+            np.testing.assert_array_equal(a[k], b[k])
