@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_gait import cpg, model, objectives, physics
+from mjx_gait import cpg, model, objectives, physics, scalarize
 from mjx_gait import genome as genome_lib
 from mjx_gait import worlds as worlds_lib
 
@@ -51,8 +51,9 @@ class EvalResult(NamedTuple):
     spread: WorldSpread | None = None
 
 
-#: +1: an objective the optimiser minimises (vibration), -1: maximises (velocity, wsm).
-_SENSE = jnp.array([1.0, -1.0, -1.0])
+#: +1: an objective the optimiser minimises (vibration), -1: maximises (velocity, wsm) (numpy:
+#: nothing at import may start JAX's backend, or jax.distributed cannot initialise after it).
+_SENSE = scalarize.SIGNS
 
 
 def aggregate_worlds(per_world: objectives.Measures,

@@ -51,3 +51,18 @@ def test_the_pure_core_imports_no_app_module():
     for mod in CORE:
         bad = _imported_modules(ROOT / "mjx_gait" / f"{mod}.py") & set(APP)
         assert not bad, f"mjx_gait/{mod}.py imports app modules {bad}"
+
+
+def test_importing_any_module_starts_no_jax_backend():
+    """Multi-host runs call jax.distributed.initialize() after importing the package, which
+    fails once anything has started JAX's backend (a module-level jnp array does)."""
+    import subprocess
+    import sys
+
+    code = ("import importlib, pkgutil, mjx_gait\n"
+            "for m in pkgutil.iter_modules(mjx_gait.__path__):\n"
+            "    importlib.import_module('mjx_gait.' + m.name)\n"
+            "from jax._src import xla_bridge\n"
+            "assert not xla_bridge._backends, 'a module started a JAX backend at import'\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0, p.stderr[-2000:]
