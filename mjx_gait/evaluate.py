@@ -51,9 +51,6 @@ class EvalResult(NamedTuple):
     spread: WorldSpread | None = None
 
 
-#: +1: an objective the optimiser minimises (vibration), -1: maximises (velocity, wsm) (numpy:
-#: nothing at import may start JAX's backend, or jax.distributed cannot initialise after it).
-_SENSE = scalarize.SIGNS
 
 
 def aggregate_worlds(per_world: objectives.Measures,
@@ -68,14 +65,14 @@ def aggregate_worlds(per_world: objectives.Measures,
       (Measures with batch shape (N,), WorldSpread).
     """
     obj = per_world.stacked()  # (N, K, 3)
-    bad = obj * _SENSE  # larger is worse in every column
-    worst = jnp.max(bad, axis=1) * _SENSE
+    bad = obj * scalarize.SIGNS  # larger is worse in every column (the minimised m)
+    worst = jnp.max(bad, axis=1) * scalarize.SIGNS
     if spec.aggregate == "mean":
         agg = jnp.mean(obj, axis=1)
     elif spec.aggregate == "worst":
         agg = worst
     else:
-        agg = jnp.quantile(bad, 1.0 - spec.quantile, axis=1) * _SENSE
+        agg = jnp.quantile(bad, 1.0 - spec.quantile, axis=1) * scalarize.SIGNS
     fell = per_world.fallen
     rate = jnp.mean(fell.astype(jnp.float32), axis=1)
     if spec.fall_rule == "any":
@@ -138,27 +135,10 @@ def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
             return EvalResult(agg.stacked(), agg, spread)
 
         return robust_fn, params
-    backend = physics.resolve_backend(backend)
-    options = options or model.PhysicsOptions()
-    if backend == "mjx":
-        sim = physics.make_mjx(timing, options)
-        slices, params = sim.slices, sim.params
-
-        def rollout(params, ctrl):
-            return physics.rollout_batch(params, ctrl, timing, unroll)
-    else:
-        host = physics.MujocoSim(timing, options)
-        slices, params = host.slices, ()
-
-        def rollout(params, ctrl):
-            del params
-            return physics.rollout_callback(host, ctrl)
+    measure, params = _make_measure_fn(timing, backend, options, unroll, eval_options)
 
     def fn(params, genomes: jax.Array) -> EvalResult:
-        eo = eval_options
-        ctrl = physics.controls(genomes, timing, eo.knee_swing_deg, eo.knee_lift, options.servo)
-        samples = model.split_sensordata(rollout(params, ctrl), slices)
-        obj = objectives.compute(samples, timing.sample_period_s, eo.measure)
+        obj = measure(params, genomes)
         return EvalResult(obj.stacked(), obj)
 
     return fn, params
@@ -172,30 +152,47 @@ def make_world_evaluate_fn(timing: physics.Timing, backend: str = "auto",
     """`fn(params, genomes (N, 7), world_key) -> Measures` of batch shape (N, K): every genome
     in each of the K worlds drawn from `world_key`, not aggregated (the study and the robust
     `make_evaluate_fn` use it). The model gets the worlds' rough floor if they have one."""
+    measure, params = _make_measure_fn(timing, backend, options, unroll, eval_options, worlds)
+
+    def fn(params, genomes: jax.Array, world_key: jax.Array) -> objectives.Measures:
+        return measure(params, genomes, worlds_lib.draw(world_key, worlds))
+
+    return fn, params
+
+
+def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None):
+    """`measure(params, genomes, w=None) -> Measures` and its `params`: CPG targets, the
+    rollout (in the nominal world, or in each of the drawn worlds `w`: batch shape (N, K)),
+    the measures. `worlds` (a WorldSpec) only adds its rough floor to the model."""
     backend = physics.resolve_backend(backend)
-    options = worlds.physics_options(options or model.PhysicsOptions())
+    options = options or model.PhysicsOptions()
+    if worlds is not None:
+        options = worlds.physics_options(options)
     if backend == "mjx":
         sim = physics.make_mjx(timing, options)
-        slices, params, targets = sim.slices, sim.params, sim.targets
+        slices, params = sim.slices, sim.params
 
         def rollout(params, ctrl, w):
-            return physics.rollout_worlds(params, ctrl, w, targets, timing, unroll)
+            if w is None:
+                return physics.rollout_batch(params, ctrl, timing, unroll)
+            return physics.rollout_worlds(params, ctrl, w, sim.targets, timing, unroll)
     else:
         host = physics.MujocoSim(timing, options)
         slices, params = host.slices, ()
 
         def rollout(params, ctrl, w):
             del params
+            if w is None:
+                return physics.rollout_callback(host, ctrl)
             return physics.rollout_worlds_callback(host, ctrl, w)
 
-    def fn(params, genomes: jax.Array, world_key: jax.Array) -> objectives.Measures:
+    def measure(params, genomes: jax.Array, w=None) -> objectives.Measures:
         eo = eval_options
-        w = worlds_lib.draw(world_key, worlds)
         ctrl = physics.controls(genomes, timing, eo.knee_swing_deg, eo.knee_lift, options.servo)
         samples = model.split_sensordata(rollout(params, ctrl, w), slices)
         return objectives.compute(samples, timing.sample_period_s, eo.measure)
 
-    return fn, params
+    return measure, params
 
 
 def make_timing(seconds: float = 12.0, options: model.PhysicsOptions | None = None,

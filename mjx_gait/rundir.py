@@ -159,11 +159,10 @@ def read_evaluated(run_dir: Path) -> tuple:
 
 def load_evaluated(run_dir: Path, done: int) -> tuple[list, list]:
     """The first `done` generations of ``evaluated.npz`` as lists, to append to (resume)."""
-    path = run_dir / "evaluated.npz"
-    if not path.exists() or done == 0:
+    found = read_evaluated(run_dir) if done else ()
+    if not found:
         return [], []
-    with np.load(path) as z:
-        return list(z["objectives"][:done]), list(z["fallen"][:done])
+    return list(found[0][:done]), list(found[1][:done])
 
 
 # --- results.csv and results_seeds.csv ---------------------------------------------------------
