@@ -41,7 +41,10 @@ relative differences (f - f_GA) / f_GA.
 
 Writes DIR (default runs/compare-<timestamp>/): compare.md (the tables), compare.json,
 fronts.png (the non-dominated sets, 3-D and the three 2-D projections), per_weight.png (f_j
-relative to the GA, per weight vector), points.npz (every evaluated gait of every run).
+relative to the GA, per weight vector), points.npz (every evaluated gait of every run), and
+DIR/algorithms/<name>.npz as each algorithm finishes. Run again with the same settings and
+--out, an algorithm whose file is there is read back, not re-run: a long comparison can be
+split over several calls or machines (one algorithm each), then tabulated together.
 """
 
 from __future__ import annotations
@@ -490,6 +493,40 @@ def settings_from(args):
     return s
 
 
+# --- per-algorithm results, kept as each finishes ----------------------------------------------
+
+_RESULT_SETTINGS = ("seed", "seeds", "seconds", "generations", "population_per_weight",
+                    "backend", "normalize")
+
+
+def save_result(path, result, s):
+    """One algorithm's result dict (arrays, `wall`, `times`) and the settings it ran with."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.npz")
+    np.savez_compressed(tmp, settings=json.dumps({k: s[k] for k in _RESULT_SETTINGS}),
+                        **{k: np.asarray(v) for k, v in result.items()})
+    tmp.replace(path)
+
+
+def load_result(path, s):
+    """The result saved at `path`, or None if there is none; exit 2 if it was run with other
+    settings (its file is left as it is)."""
+    if not path.exists():
+        return None
+    with np.load(path) as z:
+        saved = json.loads(str(z["settings"]))
+        want = {k: s[k] for k in _RESULT_SETTINGS}
+        if saved != want:
+            diff = {k: (saved.get(k), want[k]) for k in want if saved.get(k) != want[k]}
+            print(f"error: {path}: ran with other settings (saved, asked): {diff}; "
+                  "use another --out", file=sys.stderr)
+            raise SystemExit(2)
+        out = {k: z[k] for k in z.files if k != "settings"}
+    out["wall"] = float(out["wall"])
+    out["times"] = [float(t) for t in out["times"]]
+    return out
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     default_cfg = ROOT / "experiments" / "compare.yaml"
@@ -518,6 +555,11 @@ def main(argv=None):
     evaluate_fn, eval_params = make_evaluate_fn(make_timing(s["seconds"]), s["backend"])
     results = {}
     for name in s["algorithms"]:
+        saved = out / "algorithms" / f"{name}.npz"
+        results[name] = load_result(saved, s)
+        if results[name] is not None:
+            print(f"{name}: read back from {saved}", file=sys.stderr)
+            continue
         print(f"{name}:", file=sys.stderr)
         if name == "tchebycheff":
             results[name] = run_scalarised(s, evaluate_fn, eval_params, normalized=False)
@@ -530,6 +572,7 @@ def main(argv=None):
                                            algorithm=name)
         else:
             results[name] = run_pymoo(s)
+        save_result(saved, results[name], s)
     scores = {name: score(r) for name, r in results.items()}
     f_w = {name: per_weight_f(r) for name, r in results.items()}
     tests = paired_tests(f_w)
