@@ -5,6 +5,7 @@ weight vector.
         [--population-per-weight 12] [--seeds 2] [--seed 0] [--backend auto]
         [--algorithms tchebycheff,normalized,nsga2,pymoo,moead,cmaes] [--normalize initial]
         [--out DIR]
+    python benchmarks/compare.py --algorithms ga,moead --merge DIR1 DIR2 [--out DIR]
 
 Algorithms (every one evaluates G x 19 x Pw gaits per seed, the same physics and backend):
   tchebycheff  the paper's GA: 19 weight vectors T1..T19 x Pw, eq. 2 Tchebycheff in mixed
@@ -45,6 +46,8 @@ relative to the GA, per weight vector), points.npz (every evaluated gait of ever
 DIR/algorithms/<name>.npz as each algorithm finishes. Run again with the same settings and
 --out, an algorithm whose file is there is read back, not re-run: a long comparison can be
 split over several calls or machines (one algorithm each), then tabulated together.
+--merge tabulates finished comparisons of the same budget with other base seeds (--seed) as
+one, their seeds stacked; the header names every machine the results came from.
 """
 
 from __future__ import annotations
@@ -505,7 +508,24 @@ def save_result(path, result, s):
     tmp = path.with_name(path.stem + ".tmp.npz")
     np.savez_compressed(tmp, settings=json.dumps({k: s[k] for k in _RESULT_SETTINGS}),
                         **{k: np.asarray(v) for k, v in result.items()})
+    # (result["machine"]: where it ran, so a merged table names every machine)
     tmp.replace(path)
+
+
+def _fail(message):
+    print(f"error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def _read(path):
+    with np.load(path) as z:
+        saved = json.loads(str(z["settings"]))
+        out = {k: z[k] for k in z.files if k != "settings"}
+    out["wall"] = float(out["wall"])
+    out["times"] = [float(t) for t in out["times"]]
+    if "machine" in out:
+        out["machine"] = str(out["machine"])
+    return saved, out
 
 
 def load_result(path, s):
@@ -513,18 +533,42 @@ def load_result(path, s):
     settings (its file is left as it is)."""
     if not path.exists():
         return None
-    with np.load(path) as z:
-        saved = json.loads(str(z["settings"]))
-        want = {k: s[k] for k in _RESULT_SETTINGS}
-        if saved != want:
-            diff = {k: (saved.get(k), want[k]) for k in want if saved.get(k) != want[k]}
-            print(f"error: {path}: ran with other settings (saved, asked): {diff}; "
-                  "use another --out", file=sys.stderr)
-            raise SystemExit(2)
-        out = {k: z[k] for k in z.files if k != "settings"}
-    out["wall"] = float(out["wall"])
-    out["times"] = [float(t) for t in out["times"]]
+    saved, out = _read(path)
+    want = {k: s[k] for k in _RESULT_SETTINGS}
+    if saved != want:
+        diff = {k: (saved.get(k), want[k]) for k in want if saved.get(k) != want[k]}
+        _fail(f"{path}: ran with other settings (saved, asked): {diff}; use another --out")
     return out
+
+
+def merge_results(dirs, names):
+    """Per algorithm, the results of independent comparisons (other base seeds, the same
+    budget, backend and gait length) stacked along the seed axis, and the merged settings."""
+    results, settings = {}, None
+    for name in names:
+        parts = []
+        for d in dirs:
+            path = Path(d) / "algorithms" / f"{name}.npz"
+            if not path.exists():
+                _fail(f"{path}: missing (run {name} there first)")
+            saved, res = _read(path)
+            same = {k: v for k, v in saved.items() if k not in ("seed", "seeds")}
+            if settings is None:
+                settings = dict(same, seeds_from=[])
+            elif any(settings[k] != v for k, v in same.items()):
+                _fail(f"{path}: other settings than {dirs[0]}'s: {same}")
+            parts.append(res)
+            if name == names[0]:
+                settings["seeds_from"].append((saved["seed"], saved["seeds"]))
+        results[name] = {k: (sum(r[k] for r in parts) if k == "wall" else
+                             [t for r in parts for t in r[k]] if k == "times" else
+                             "; ".join(sorted({r[k] for r in parts})) if k == "machine" else
+                             np.concatenate([r[k] for r in parts]))
+                         for k in parts[0]}
+    starts = [range(a, a + n) for a, n in settings["seeds_from"]]
+    if len({i for r in starts for i in r}) < sum(len(r) for r in starts):
+        _fail(f"--merge: the base seeds overlap: {settings['seeds_from']}")
+    return results, settings
 
 
 def main(argv=None):
@@ -541,12 +585,21 @@ def main(argv=None):
     p.add_argument("--algorithms", help=f"comma list of {','.join(ALGORITHMS)}")
     p.add_argument("--normalize", choices=("initial", "defaults"))
     p.add_argument("--out", help="output directory (default runs/compare-<timestamp>)")
+    p.add_argument("--merge", nargs="+", metavar="DIR",
+                   help="tabulate finished comparisons together (same budget, other --seed): "
+                        "their algorithms/<name>.npz stacked over seeds; nothing is run")
     args = p.parse_args(argv)
     s = settings_from(args)
     out = Path(args.out) if args.out else (
         ROOT / "runs" / f"compare-{datetime.datetime.now():%Y%m%d-%H%M%S}")
     out.mkdir(parents=True, exist_ok=True)
 
+    if args.merge:
+        results, merged = merge_results(args.merge, s["algorithms"])
+        s.update({k: v for k, v in merged.items() if k != "seeds_from"})
+        s["seeds"] = sum(n for _, n in merged["seeds_from"])
+        s["seed"] = [a for a, _ in merged["seeds_from"]]
+        return tabulate(results, s, out)
     num_p = 19 * s["population_per_weight"]
     print(f"compare: {s['seeds']} seeds x {s['generations']} generations x {num_p} gaits of "
           f"{s['seconds']:g} s, backend {s['backend']} on {jax.default_backend()} "
@@ -572,7 +625,19 @@ def main(argv=None):
                                            algorithm=name)
         else:
             results[name] = run_pymoo(s)
+        results[name]["machine"] = _machine()
         save_result(saved, results[name], s)
+    return tabulate(results, s, out)
+
+
+def _machine():
+    return f"{_cpu_model()}, {os.cpu_count()} cores, JAX {jax.__version__} on " \
+           f"{jax.default_backend()} ({jax.devices()[0].device_kind})"
+
+
+def tabulate(results, s, out):
+    """compare.md / .json, the figures and points.npz in `out` from the per-algorithm results."""
+    num_p = 19 * s["population_per_weight"]
     scores = {name: score(r) for name, r in results.items()}
     f_w = {name: per_weight_f(r) for name, r in results.items()}
     tests = paired_tests(f_w)
@@ -583,9 +648,9 @@ def main(argv=None):
     tests_ret = paired_tests(f_ret)
 
     info = {
-        "machine": f"{_cpu_model()}, {os.cpu_count()} cores",
-        "device": str(jax.devices()[0].device_kind), "platform": jax.default_backend(),
-        "jax": jax.__version__, "date": datetime.datetime.now().isoformat(timespec="seconds"),
+        "machine": "; ".join(sorted({r.get("machine", "") for r in results.values()} - {""}))
+        or _machine(),
+        "date": datetime.datetime.now().isoformat(timespec="seconds"),
         "hv_reference": hv.HV_REFERENCE.tolist(), "hv_box": hv.HV_BOX,
     }
     text = table(scores, s)
@@ -605,7 +670,7 @@ def main(argv=None):
         f"{s['seeds']} seeds; per seed {s['generations']} generations x {num_p} gaits "
         f"(19 x {s['population_per_weight']} for the scalarised GAs) of {s['seconds']:g} s; "
         f"backend {s['backend']}; normalised Tchebycheff ideal/nadir: {s['normalize']}.\n"
-        f"Machine: {info['machine']}, JAX {info['jax']} on {info['platform']}.\n"
+        f"Machine: {info['machine']}.\n"
         f"HV reference {tuple(hv.HV_REFERENCE.tolist())} on m = (f_a, -f_v, -f_wsm); share of "
         f"the box from (0, -150, -65), {hv.HV_BOX:g} g·mm/s·mm. Mean ± std over seeds. 1st gen s "
         "includes the compile; later gen s is the median of the rest (pymoo: per evaluation "
