@@ -14,6 +14,12 @@
 #                                       # MuJoCo C on the host's cores, each for SWEEP_S seconds;
 #                                       # resumes runs/paper-gpu|cpu when they hold a checkpoint
 #                                       # (carry runs/ back in); run dirs come back as .tgz
+#   bash benchmarks/gpu.sh compare12    # the paper-budget comparison (12 s gaits, 50 x 570) with
+#                                       # MuJoCo C on the host's cores, one (algorithm, seed)
+#                                       # of CMP_UNITS ("ga:0 moead:0 ...") after the other, each
+#                                       # saved as it finishes ($OUT/cmp12-s<seed>), within CMP_S
+#                                       # s; meanwhile the GPU runs the MJX paper sweep (SWEEP_S).
+#                                       # Tabulate with compare.py --merge $OUT/cmp12-s*
 # Results go to $OUT (the device tool's return folder) or ./runs/gpu.
 set -euo pipefail
 OUT=${OUT:-runs/gpu}; mkdir -p "$OUT"
@@ -64,6 +70,20 @@ case "${1:-throughput}" in
       tar czf "$OUT/paper_$1.tgz" -C runs "paper-$1" || true
     }
     sweep gpu mjx & JAX_PLATFORMS=cpu sweep cpu mujoco & wait
+    nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader || true ;;
+  compare12)
+    ( timeout "${SWEEP_S:-500}" python3 -m mjx_gait.run experiments/paper.yaml --out runs/paper-gpu \
+        --no-video --set physics.backend=mjx > "$OUT/paper_gpu.log" 2>&1 || true
+      tar czf "$OUT/paper_gpu.tgz" -C runs paper-gpu || true ) &
+    end=$((SECONDS + ${CMP_S:-520}))
+    for u in ${CMP_UNITS:-ga:0 moead:0 cmaes:0}; do
+      left=$((end - SECONDS)); [ "$left" -gt 30 ] || break
+      echo "== $u, $left s left" >> "$OUT/cmp12.log"
+      JAX_PLATFORMS=cpu timeout "$left" python3 benchmarks/compare.py --seconds 12 --generations 50 \
+        --population-per-weight 30 --seeds 1 --seed "${u#*:}" --algorithms "${u%%:*}" \
+        --backend mujoco --out "$OUT/cmp12-s${u#*:}" >> "$OUT/cmp12.log" 2>&1 || true
+    done
+    wait
     nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader || true ;;
   paper-cpu)
     mkdir -p "$OUT/cpu"
