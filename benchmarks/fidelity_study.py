@@ -137,7 +137,7 @@ def diagnose(genome_text: str, seconds: float = 6.0) -> str:
     touch = f["touch"] > objectives.CONTACT_FORCE_N
     z = np.asarray(cpg.oscillator_states(g, timing.num_gait * timing.timestep_s, 1e-3))
     stance = z[::timing.cpg_stride, :, 1] >= 0
-    roll, pitch = (np.asarray(a) for a in objectives._roll_pitch_deg(f["torso_quat"]))
+    roll, pitch = (np.asarray(a) for a in objectives.roll_pitch_deg(f["torso_quat"]))
     down = touch.sum(1)
     com = f["com"]
     lines = [
@@ -163,15 +163,17 @@ def diagnose(genome_text: str, seconds: float = 6.0) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n", type=int, default=200, help="random feasible genomes")
-    p.add_argument("--seconds", type=float, default=12.0, help="gait duration (s)")
+    p.add_argument("--seconds", type=float,
+                   help="gait duration (s; default 12, with --diagnose 6)")
     p.add_argument("--only", choices=["paper", "ladder"], help="just the defaults / the ladder")
     p.add_argument("--md", help="write the table here (Markdown)")
     p.add_argument("--json", help="write the rows here")
     p.add_argument("--diagnose", metavar="GENOME", help="contact vs CPG phase of one genome")
     args = p.parse_args(argv)
     if args.diagnose:
-        print(diagnose(args.diagnose, args.seconds if args.seconds != 12.0 else 6.0))
+        print(diagnose(args.diagnose, args.seconds or 6.0))
         return 0
+    args.seconds = args.seconds or 12.0
     rows_in = {"paper": [LADDER[-1]], "ladder": LADDER}.get(args.only, LADDER + ALTERNATIVES)
     x = genome.random_feasible(jax.random.key(0), args.n)
     rows = []
