@@ -379,8 +379,20 @@ def per_weight_f(result, weights=scalarize.PAPER_WEIGHTS, reference=scalarize.PA
     return f.min(axis=1)
 
 
+TIE_RTOL, TIE_ATOL = 1e-3, 1e-4
+"""Two f values closer than TIE_RTOL |f_GA| + TIE_ATOL (f's units: g, mm/s or mm, weighted) are
+a tie: the same gait found twice (e.g. the standing genome of T3, T12..T15, equal to 1e-5),
+not a win. Ties are left out of the sign test and count as zero differences in the Wilcoxon
+tests (scipy drops them)."""
+
+
+def _untied(diff, base):
+    return np.where(np.abs(diff) <= TIE_RTOL * np.abs(base) + TIE_ATOL, 0.0, diff)
+
+
 def paired_tests(f, base="tchebycheff", others=("moead", "cmaes")):
-    """MOEA/D and CMA-ES against the GA per weight vector: wins, sign test, Wilcoxon."""
+    """MOEA/D and CMA-ES against the GA per weight vector: wins (ties: see TIE_RTOL), sign
+    test, Wilcoxon."""
     from scipy import stats
 
     out = {}
@@ -391,16 +403,15 @@ def paired_tests(f, base="tchebycheff", others=("moead", "cmaes")):
         if name not in f:
             continue
         fo = f[name]
-        mean_o, mean_b = fo.mean(0), fb.mean(0)
-        wins = int(np.sum(mean_o < mean_b))
-        losses = int(np.sum(mean_o > mean_b))
+        mean_b = fb.mean(0)
+        d = _untied(fo.mean(0) - mean_b, mean_b)
+        wins, losses = int(np.sum(d < 0)), int(np.sum(d > 0))
         res = {"wins": wins, "losses": losses, "ties": int(len(mean_b) - wins - losses),
                "sign_test_p": float(stats.binomtest(wins, wins + losses).pvalue)
                if wins + losses else 1.0}
-        d = mean_o - mean_b
         res["wilcoxon_weights_p"] = (float(stats.wilcoxon(d).pvalue) if np.any(d != 0)
                                      else 1.0)
-        rel = ((fo - fb) / np.maximum(np.abs(fb), 1e-12)).ravel()
+        rel = (_untied(fo - fb, fb) / np.maximum(np.abs(fb), 1e-12)).ravel()
         res["wilcoxon_pairs_p"] = (float(stats.wilcoxon(rel).pvalue) if np.any(rel != 0)
                                    else 1.0)
         res["median_relative_difference"] = float(np.median(rel))
@@ -424,11 +435,12 @@ def per_weight_table(f, names=scalarize.PAPER_NAMES):
 
 
 def tests_table(tests):
-    lines = ["| vs the GA | weight vectors won | lost | sign test p | Wilcoxon p (19 means) | "
+    lines = ["| vs the GA | weight vectors won | lost | tied | sign test p | Wilcoxon p (19 means) | "
              "Wilcoxon p (S x 19 pairs) | median (f - f_GA) / f_GA |",
-             "|---|---:|---:|---:|---:|---:|---:|"]
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for name, r in tests.items():
-        lines.append(f"| {SHORT[name]} | {r['wins']} | {r['losses']} | {r['sign_test_p']:.3g} | "
+        lines.append(f"| {SHORT[name]} | {r['wins']} | {r['losses']} | {r['ties']} | "
+                     f"{r['sign_test_p']:.3g} | "
                      f"{r['wilcoxon_weights_p']:.3g} | {r['wilcoxon_pairs_p']:.3g} | "
                      f"{100 * r['median_relative_difference']:+.1f} % |")
     return "\n".join(lines)
