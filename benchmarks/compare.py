@@ -463,14 +463,18 @@ def plot_per_weight(f, path, reported=None, names=scalarize.PAPER_NAMES, base="t
         ref = vals[base].mean(0) if base in vals else np.ones(len(names))
         width = 0.8 / max(len(algs), 1)
         for i, a in enumerate(algs):
-            ratio = vals[a].mean(0) / np.maximum(ref, 1e-12)
-            ax.bar(x + (i - (len(algs) - 1) / 2) * width, ratio - 1.0, width, bottom=1.0,
-                   color=COLORS[a], label=LABELS[a])  # bars from 1 (the GA) up or down
+            mean = vals[a].mean(0)
+            tied = _untied(mean - ref, ref) == 0  # the same gait: drawn as a tick at 1
+            ratio = np.where(tied, 1.0, mean / np.maximum(ref, 1e-12))
+            xi = x + (i - (len(algs) - 1) / 2) * width
+            ax.bar(xi, ratio - 1.0, width, bottom=1.0, color=COLORS[a],
+                   label=LABELS[a])  # bars from 1 (the GA) up or down
+            ax.plot(xi[tied], np.ones(tied.sum()), "_", ms=12, mew=3, color=COLORS[a])
         ax.axhline(1.0, color="k", lw=0.8)
         ax.set_xticks(x, names)
         ax.set_ylabel("f(x) / f(x) of the GA" if base in vals else "f(x)")
         ax.set_title(f"Best Tchebycheff value per weight vector (seed mean), {title}, relative "
-                     "to the paper's GA; below 1 is better", fontsize=10)
+                     "to the paper's GA; below 1 is better; a tick at 1: tied", fontsize=10)
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
