@@ -429,7 +429,7 @@ def per_weight_table(f, names=scalarize.PAPER_NAMES):
         for a in algs:
             v = f[a][:, j]
             txt = _pm(v, 2 if np.abs(v).max() >= 1 else 4)
-            cells.append(f"**{txt}**" if v.mean() == best else txt)
+            cells.append(f"**{txt}**" if _untied(v.mean() - best, best) == 0 else txt)
         lines.append(f"| {n} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -671,7 +671,7 @@ def tabulate(results, s, out):
     }
     text = table(scores, s)
     text += ("\n\nPer weight vector: the lowest paper Tchebycheff f(x) (eq. 2) of everything "
-             "the run evaluated, mean ± std over seeds (bold: the lowest mean).\n\n"
+             "the run evaluated, mean ± std over seeds (bold: the lowest mean, and those tied with it).\n\n"
              + per_weight_table(f_w))
     if tests:
         text += ("\n\nPaired against the GA (a weight vector is won when the seed mean is "
