@@ -435,8 +435,8 @@ def per_weight_table(f, names=scalarize.PAPER_NAMES):
 
 
 def tests_table(tests):
-    lines = ["| vs the GA | weight vectors won | lost | tied | sign test p | Wilcoxon p (19 means) | "
-             "Wilcoxon p (S x 19 pairs) | median (f - f_GA) / f_GA |",
+    lines = ["| vs the GA | weight vectors won | lost | tied | sign test p | "
+             "Wilcoxon p (19 means) | Wilcoxon p (S x 19 pairs) | median (f - f_GA) / f_GA |",
              "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for name, r in tests.items():
         lines.append(f"| {SHORT[name]} | {r['wins']} | {r['losses']} | {r['ties']} | "
@@ -671,7 +671,8 @@ def tabulate(results, s, out):
     }
     text = table(scores, s)
     text += ("\n\nPer weight vector: the lowest paper Tchebycheff f(x) (eq. 2) of everything "
-             "the run evaluated, mean ± std over seeds (bold: the lowest mean, and those tied with it).\n\n"
+             "the run evaluated, mean ± std over seeds (bold: the lowest mean and those tied "
+             "with it).\n\n"
              + per_weight_table(f_w))
     if tests:
         text += ("\n\nPaired against the GA (a weight vector is won when the seed mean is "
