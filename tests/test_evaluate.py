@@ -64,9 +64,15 @@ def test_backends_agree(mjx_eval, c_eval):
     a = mjx_eval(GENOMES).details
     b = c_eval(GENOMES).details
     vel_a, vel_b = np.asarray(a.velocity), np.asarray(b.velocity)
-    # 5 mm/s or 6 %: float32 against float64 over 3 s of contact-rich gait; the fastest
-    # genome, whose shins touch the floor (Webots shapes), drifts most (5.2 % measured)
-    assert np.all(np.abs(vel_a - vel_b) <= np.maximum(5.0, 0.06 * np.abs(vel_b))), (vel_a, vel_b)
+    # float32 against float64 over 3 s of contact-rich gait: a gait's contacts amplify the
+    # rounding differently on each CPU (XLA's float32 code differs), most on the fastest genome,
+    # whose shins touch the floor (Webots shapes): 5.2 % on a 2-core Xeon, 7.5 % on a 2-core
+    # AMD EPYC, where the other seven were within 4.2 % and their median 0.5 %. So: every
+    # genome within 5 mm/s or 10 %, and the median within 2 % (a backend that differs in kind,
+    # e.g. 1 solver iteration, moves them all: -46 %)
+    rel = np.abs(vel_a - vel_b) / np.maximum(np.abs(vel_b), 1e-6)
+    assert np.all(np.abs(vel_a - vel_b) <= np.maximum(5.0, 0.10 * np.abs(vel_b))), (vel_a, vel_b)
+    assert np.median(rel) <= 0.02, (vel_a, vel_b)
     # the 4-paw hull margin is continuous: 3 mm; the paper's margin over the paws in contact
     # jumps when a paw's touch crosses 0.05 N at a sample, which float32 and float64 time a
     # step apart on the fastest gaits: 5 mm (4.1 mm measured)
