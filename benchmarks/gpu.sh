@@ -3,6 +3,9 @@
 # the project root, with the MuJoCo wheels of the pinned versions carried in .whl/ (see
 # constraints.txt; `pip download --no-deps --python-version 3.12 ...` of mujoco, mujoco-core,
 # mujoco-studio, mujoco-mjx, glfw, pyopengl, trimesh, moocore, cffi, pycparser, platformdirs):
+# compare12 with cmaes also needs evosax and what it imports that the machine lacks: add
+# evosax==0.3.2 flax==0.12.8 msgpack rich pygments markdown-it-py mdurl treescope dotmap (the
+# versions of constraints.txt) to that download.
 #   bash benchmarks/gpu.sh throughput   # MJX at N = 570, 2280, 9120, 12 s gaits
 #   bash benchmarks/gpu.sh levers       # N = 570, 12 s: unroll 4, solver iterations 1 / ls 3
 #   bash benchmarks/gpu.sh paper        # experiments/paper.yaml end to end on the GPU (MJX)
