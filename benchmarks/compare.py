@@ -519,12 +519,12 @@ _RESULT_SETTINGS = ("seed", "seeds", "seconds", "generations", "population_per_w
 
 
 def save_result(path, result, s):
-    """One algorithm's result dict (arrays, `wall`, `times`) and the settings it ran with."""
+    """One algorithm's result dict (arrays, `wall`, `times`, `machine`: where it ran, so a merged
+    table names every machine) and the settings it ran with."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".tmp.npz")
     np.savez_compressed(tmp, settings=json.dumps({k: s[k] for k in _RESULT_SETTINGS}),
                         **{k: np.asarray(v) for k, v in result.items()})
-    # (result["machine"]: where it ran, so a merged table names every machine)
     tmp.replace(path)
 
 
@@ -560,7 +560,7 @@ def load_result(path, s):
 def merge_results(dirs, names):
     """Per algorithm, the results of independent comparisons (other base seeds, the same
     budget, backend and gait length) stacked along the seed axis, and the merged settings."""
-    results, settings = {}, None
+    results, settings, seeds = {}, None, {}
     for name in names:
         parts = []
         for d in dirs:
@@ -570,17 +570,20 @@ def merge_results(dirs, names):
             saved, res = _read(path)
             same = {k: v for k, v in saved.items() if k not in ("seed", "seeds")}
             if settings is None:
-                settings = dict(same, seeds_from=[])
-            elif any(settings[k] != v for k, v in same.items()):
+                settings = same
+            elif same != settings:
                 _fail(f"{path}: other settings than {dirs[0]}'s: {same}")
+            if seeds.setdefault(d, (saved["seed"], saved["seeds"])) != (saved["seed"],
+                                                                         saved["seeds"]):
+                _fail(f"{path}: seeds {saved['seed']}+{saved['seeds']}, the other algorithms "
+                      f"of {d}: {seeds[d][0]}+{seeds[d][1]}")
             parts.append(res)
-            if name == names[0]:
-                settings["seeds_from"].append((saved["seed"], saved["seeds"]))
         results[name] = {k: (sum(r[k] for r in parts) if k == "wall" else
                              [t for r in parts for t in r[k]] if k == "times" else
                              "; ".join(sorted({r[k] for r in parts})) if k == "machine" else
                              np.concatenate([r[k] for r in parts]))
                          for k in parts[0]}
+    settings["seeds_from"] = [seeds[d] for d in dirs]
     starts = [range(a, a + n) for a, n in settings["seeds_from"]]
     if len({i for r in starts for i in r}) < sum(len(r) for r in starts):
         _fail(f"--merge: the base seeds overlap: {settings['seeds_from']}")
@@ -664,7 +667,8 @@ def tabulate(results, s, out):
     tests_ret = paired_tests(f_ret)
 
     info = {
-        "machine": "; ".join(sorted({r.get("machine", "") for r in results.values()} - {""}))
+        "machine": "; ".join(sorted({m for r in results.values()
+                                     for m in r.get("machine", "").split("; ") if m}))
         or _machine(),
         "date": datetime.datetime.now().isoformat(timespec="seconds"),
         "hv_reference": hv.HV_REFERENCE.tolist(), "hv_box": hv.HV_BOX,

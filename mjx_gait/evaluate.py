@@ -51,8 +51,6 @@ class EvalResult(NamedTuple):
     spread: WorldSpread | None = None
 
 
-
-
 def aggregate_worlds(per_world: objectives.Measures,
                      spec: worlds_lib.WorldSpec) -> tuple[objectives.Measures, WorldSpread]:
     """One result per genome from its K worlds (axis 1 of every field of `per_world`).

@@ -81,6 +81,13 @@ def test_merge_stacks_seeds_and_refuses_overlap_or_other_budgets(compare, tmp_pa
     with pytest.raises(SystemExit) as e:  # an algorithm that was not run there
         compare.merge_results([tmp_path / "a"], ["cmaes"])
     assert e.value.code == 2
+    compare.save_result(tmp_path / "b" / "algorithms" / "cmaes.npz", _result(2),
+                        _settings(compare, seed=5, seeds=2))  # b's moead ran 1 seed
+    compare.save_result(tmp_path / "a" / "algorithms" / "cmaes.npz", _result(2),
+                        _settings(compare, seed=0, seeds=2))
+    with pytest.raises(SystemExit) as e:  # the stacked seeds would not line up
+        compare.merge_results([tmp_path / "a", tmp_path / "b"], ["moead", "cmaes"])
+    assert e.value.code == 2
 
 
 def test_ties_are_neither_won_nor_lost(compare):
