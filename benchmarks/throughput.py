@@ -5,6 +5,7 @@
 
 Rows (each measured in a fresh subprocess, so peak memory is the row's own):
   mjx       `Evaluator(backend="mjx")`: CPG + vmapped MJX scan + objectives, one jitted call.
+  warp      the same with MJX's Warp implementation (`backend="warp"`, needs warp-lang).
   mujoco    `Evaluator(backend="mujoco")`: the same, physics by MuJoCo C through a host callback.
   baseline  what a user would write by hand: `mujoco.rollout` on the same model with the same
             precomputed controls, all cores, no JAX — the floor on this machine.
@@ -79,7 +80,8 @@ def _peak_device_mb() -> float | None:
 
 
 def measure_row(backend: str, n: int, seconds: float, repeats: int, unroll: int = 1,
-                iterations: int | None = None, ls_iterations: int | None = None) -> dict:
+                iterations: int | None = None, ls_iterations: int | None = None,
+                contact_buffer: float = 1.0, warp_graph: str | None = None) -> dict:
     import jax
     import numpy as np
 
@@ -87,12 +89,15 @@ def measure_row(backend: str, n: int, seconds: float, repeats: int, unroll: int 
     from mjx_gait.evaluate import Evaluator, make_timing
 
     x = _genomes(n)
-    options = model.PhysicsOptions(iterations=iterations, ls_iterations=ls_iterations)
+    options = model.PhysicsOptions(iterations=iterations, ls_iterations=ls_iterations,
+                                   contact_buffer=contact_buffer, warp_graph=warp_graph)
     timing = make_timing(seconds, options)
     m0 = model.load(options)
     row = {"backend": backend, "n": n, "seconds": seconds, "timestep_s": timing.timestep_s,
            "steps_per_eval": timing.num_steps, "unroll": unroll,
-           "iterations": int(m0.opt.iterations), "ls_iterations": int(m0.opt.ls_iterations)}
+           "iterations": int(m0.opt.iterations), "ls_iterations": int(m0.opt.ls_iterations),
+           "contact_buffer": contact_buffer, "warp_graph": warp_graph,
+           "iterations_set": iterations is not None or ls_iterations is not None}
     if backend == "baseline":
         import mujoco
         import mujoco.rollout
@@ -147,6 +152,7 @@ def measure_row(backend: str, n: int, seconds: float, repeats: int, unroll: int 
     row["run_s"] = round(run_s, 4)
     row["evals_per_s"] = round(n / run_s, 2)
     row["steps_per_s"] = round(n * timing.num_steps / run_s, 1)
+    row["ms_per_batched_step"] = round(run_s / timing.num_steps * 1e3, 4)
     row["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
     row["peak_device_mb"] = _peak_device_mb()
     return row
@@ -182,6 +188,16 @@ def measure_generation(seconds: float) -> dict:
             "ga_share": round(max(gen_s - eval_s, 0.0) / gen_s, 4)}
 
 
+def label(r: dict) -> str:
+    """The row's backend with its non-default levers, e.g. `warp[graph=jax,buffer=0.5]`."""
+    levers = [f"{k}={r[k]}" for k, default in (("unroll", 1), ("contact_buffer", 1.0),
+                                               ("warp_graph", None))
+              if r.get(k, default) != default]
+    if r.get("iterations_set"):
+        levers.append(f"iterations={r['iterations']}/{r['ls_iterations']}")
+    return r["backend"] + (f"[{','.join(levers)}]" if levers else "")
+
+
 def _device_kind() -> str:
     import jax
     return f"{jax.default_backend()}:{jax.devices()[0].device_kind}"
@@ -193,11 +209,15 @@ def main(argv=None) -> int:
     p.add_argument("--seconds", type=float, default=2.0,
                    help="measured gait seconds per evaluation (plus the 0.75 s settle)")
     p.add_argument("--backends", nargs="+", default=["mjx", "mujoco", "baseline"],
-                   choices=["mjx", "mujoco", "baseline"])
+                   choices=["mjx", "warp", "mujoco", "baseline"])
     p.add_argument("--repeats", type=int, default=2)
     p.add_argument("--unroll", type=int, default=1, help="MJX inner-scan unroll")
     p.add_argument("--iterations", type=int, help="solver iterations (default: the model's)")
     p.add_argument("--ls-iterations", type=int, help="line-search iterations (default: model's)")
+    p.add_argument("--contact-buffer", type=float, default=1.0,
+                   help="warp: contact/constraint buffers as a multiple of the model's need")
+    p.add_argument("--warp-graph", choices=["jax", "warp", "none"],
+                   help="warp: CUDA graph mode (default: MJX's)")
     p.add_argument("--json", help="write {'rows': [...]} here")
     p.add_argument("--no-csv", action="store_true", help="do not append to benchmarks/results.csv")
     p.add_argument("--generation", action="store_true",
@@ -207,7 +227,8 @@ def main(argv=None) -> int:
 
     if args.row:  # child process: one measurement, JSON on stdout
         print(json.dumps(measure_row(args.row[0], int(args.row[1]), args.seconds, args.repeats,
-                                     args.unroll, args.iterations, args.ls_iterations)))
+                                     args.unroll, args.iterations, args.ls_iterations,
+                                     args.contact_buffer, args.warp_graph)))
         return 0
 
     rows = []
@@ -216,7 +237,9 @@ def main(argv=None) -> int:
             cmd = [sys.executable, __file__, "--row", backend, str(n), "--seconds",
                    str(args.seconds), "--repeats", str(args.repeats), "--unroll", str(args.unroll)]
             for flag, val in (("--iterations", args.iterations),
-                              ("--ls-iterations", args.ls_iterations)):
+                              ("--ls-iterations", args.ls_iterations),
+                              ("--contact-buffer", args.contact_buffer),
+                              ("--warp-graph", args.warp_graph)):
                 if val is not None:
                     cmd += [flag, str(val)]
             out = subprocess.run(cmd, capture_output=True, text=True)
@@ -226,6 +249,7 @@ def main(argv=None) -> int:
             row = json.loads(out.stdout.strip().splitlines()[-1])
             rows.append(row)
             print(f"  {backend:8s} n={n:5d}: {row['steps_per_s']:>11,.0f} steps/s "
+                  f"{row['ms_per_batched_step']:.3f} ms/step "
                   f"{row['evals_per_s']:8.2f} evals/s  compile {row['compile_s']:.1f} s  "
                   f"peak {row['peak_rss_mb']:.0f} MB host, {row['peak_device_mb']} MB device",
                   file=sys.stderr, flush=True)
@@ -238,14 +262,15 @@ def main(argv=None) -> int:
     hdr = (f"Throughput, {args.seconds:g} s gaits (+0.75 s settle) at dt "
            f"{rows[0]['timestep_s'] * 1e3:g} ms; {machine['cpu']}, {machine['cores']} cores, "
            f"{machine['device']}")
-    lines = [hdr, "", "| backend | N | steps/s | evals/s | vs baseline | compile s | "
-             "outside physics | peak host MB | peak device MB |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [hdr, "", "| backend | N | steps/s | ms/batched step | evals/s | vs baseline | "
+             "compile s | outside physics | peak host MB | peak device MB |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ratio = r["steps_per_s"] / base[r["n"]] if r["n"] in base else float("nan")
         r["ratio_vs_baseline"] = round(ratio, 3)
         share = r.get("outside_physics_share")
-        lines.append(f"| {r['backend']} | {r['n']} | {r['steps_per_s']:,.0f} | "
+        lines.append(f"| {label(r)} | {r['n']} | {r['steps_per_s']:,.0f} | "
+                     f"{r['ms_per_batched_step']:.3f} | "
                      f"{r['evals_per_s']:.2f} | {ratio:.2f} | {r['compile_s']:.1f} | "
                      f"{'' if share is None else f'{share:.1%}'} | {r['peak_rss_mb']:.0f} | "
                      f"{r['peak_device_mb'] or ''} |")
@@ -258,7 +283,7 @@ def main(argv=None) -> int:
         Path(args.json).write_text(json.dumps({"machine": machine, "rows": rows,
                                                "generation": gen}, indent=2) + "\n")
     if not args.no_csv:
-        append_results([[machine["cpu"], machine["cores"], machine["device"], r["backend"],
+        append_results([[machine["cpu"], machine["cores"], machine["device"], label(r),
                          r["n"], r["seconds"], r["timestep_s"], r["steps_per_s"],
                          r["evals_per_s"], r["compile_s"], r["ratio_vs_baseline"],
                          r["peak_rss_mb"]] for r in rows])

@@ -208,7 +208,7 @@ _SECTIONS = {"ga": GAConfig, "eval": EvalConfig, "physics": PhysicsConfig,
              "moead": MOEADConfig, "cmaes": CMAESConfig}
 #: Keys that take one of a few words.
 _CHOICES = {
-    "physics.backend": ("auto", "mjx", "mujoco"),
+    "physics.backend": ("auto", "mjx", "warp", "mujoco"),
     "physics.paw": model.PAWS,
     "physics.servo": model.SERVOS,
     "physics.contact": model.CONTACTS,

@@ -166,8 +166,8 @@ def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None
     options = options or model.PhysicsOptions()
     if worlds is not None:
         options = worlds.physics_options(options)
-    if backend == "mjx":
-        sim = physics.make_mjx(timing, options)
+    if backend in ("mjx", "warp"):
+        sim = physics.make_mjx(timing, options, impl="warp" if backend == "warp" else "jax")
         slices, params = sim.slices, sim.params
 
         def rollout(params, ctrl, w):
@@ -206,7 +206,7 @@ class Evaluator:
 
     Args:
       seconds: gait duration (s) measured by the objectives.
-      backend: 'auto' (MJX on GPU, MuJoCo C on CPU), 'mjx' or 'mujoco'.
+      backend: 'auto' (`physics.resolve_backend`), 'mjx', 'warp' or 'mujoco'.
       options: physics overrides (timestep, solver iterations).
       unroll: MJX inner-scan unroll (GPU latency knob; same results).
       eval_options: knee rule and objective definitions (`EvalOptions`).

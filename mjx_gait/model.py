@@ -106,6 +106,11 @@ class PhysicsOptions:
         field `TERRAIN_NAME` over the walking area whose surface lies between z = -h and 0, the
         plane lowered to z = -h under it. Its heights are flat (z = 0) until a world sets
         them (`mjx_gait.worlds`); the rolled-out worlds always set them.
+      contact_buffer: MuJoCo Warp only: its contact and constraint buffers as a multiple of
+        the most one world can need (`physics.contact_capacity`); below 1 an overflow is
+        possible and stops the run. The model itself is unchanged.
+      warp_graph: MuJoCo Warp only: CUDA graph capture of MJX's Warp calls, "jax", "warp" or
+        "none" (None: MJX's default, "warp" on a GPU). The model itself is unchanged.
     """
 
     timestep_s: float | None = None
@@ -115,6 +120,8 @@ class PhysicsOptions:
     servo: str = "webots"
     contact: str = "mujoco"
     rough_floor_mm: float = 0.0
+    contact_buffer: float = 1.0
+    warp_graph: str | None = None
 
     def __post_init__(self):
         for name, allowed in (("paw", PAWS), ("servo", SERVOS), ("contact", CONTACTS)):
@@ -122,6 +129,11 @@ class PhysicsOptions:
                 raise ValueError(f"{name}: must be one of {allowed}, got {getattr(self, name)!r}")
         if not self.rough_floor_mm >= 0:
             raise ValueError(f"rough_floor_mm: must be >= 0, got {self.rough_floor_mm!r}")
+        if not self.contact_buffer > 0:
+            raise ValueError(f"contact_buffer: must be > 0, got {self.contact_buffer!r}")
+        if self.warp_graph not in (None, "jax", "warp", "none"):
+            raise ValueError(f"warp_graph: must be one of jax, warp, none, got "
+                             f"{self.warp_graph!r}")
 
 
 def load(options: PhysicsOptions = PhysicsOptions()) -> mujoco.MjModel:

@@ -10,6 +10,10 @@ Shapes are static: a `Timing` fixes every step count before tracing.
 
 Backends, same inputs and outputs (sensor data at the same steps):
   - `mjx`: `rollout_batch`, a vmapped `lax.scan` of `mjx.step`; pure JAX (the GPU path).
+  - `warp`: the same code with MJX's Warp implementation (`make_mjx(impl="warp")`): every
+    `mjx.step` is one call of MuJoCo Warp's kernels over the whole batch (NVIDIA GPU, or
+    Warp's CPU device). Contact and constraint buffers are sized from the model
+    (`contact_capacity`); an overflow stops the run with `ContactOverflowError`.
   - `mujoco`: `MujocoSim.rollout`, MuJoCo C's threaded `mujoco.rollout` on all cores, in
     float64; reached from jitted code through `jax.pure_callback` (`rollout_callback`).
 """
@@ -19,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
+import functools
 import io
 import os
 import threading
@@ -172,6 +177,52 @@ def webots_reference(target: jax.Array, q0: jax.Array, dt: float) -> jax.Array:
     return jnp.swapaxes(ref, 0, 1)
 
 
+class ContactOverflowError(RuntimeError):
+    """MuJoCo Warp ran out of contact or constraint buffer: a contact would have been dropped."""
+
+
+#: Most contacts one geom pair of these types can make (MuJoCo's and MuJoCo Warp's colliders
+#: against a plane or height field); types not listed count `_CONTACTS_OTHER`.
+_CONTACTS_PER_PAIR = {mujoco.mjtGeom.mjGEOM_SPHERE: 1, mujoco.mjtGeom.mjGEOM_ELLIPSOID: 1,
+                      mujoco.mjtGeom.mjGEOM_CAPSULE: 2, mujoco.mjtGeom.mjGEOM_CYLINDER: 4,
+                      mujoco.mjtGeom.mjGEOM_BOX: 8}
+_CONTACTS_OTHER = 8
+#: Constraint rows of one contact of condim 3: 4 in MuJoCo's pyramidal cone, 3 in the elliptic.
+_ROWS_PER_CONTACT = 4
+#: Per-world contact capacity for a height-field floor: several contacts per geom
+#: (MuJoCo Warp's hfield collider makes up to this many per pair).
+_CONTACTS_HFIELD = 8
+
+
+def contact_capacity(m: mujoco.MjModel) -> tuple[int, int]:
+    """(contacts, constraint rows) one world can need at most, from the model's geoms.
+
+    Every pair the collision filter admits (contype/conaffinity, not excluded, not the same
+    body) counts the most contacts its types can make; rows are `_ROWS_PER_CONTACT` a contact
+    plus one per limited joint and per equality (6). Used to size MuJoCo Warp's buffers so that
+    no contact can be dropped; `rollout_batch` still checks its overflow flags.
+    """
+    contacts = 0
+    for i in range(m.ngeom):
+        for j in range(i + 1, m.ngeom):
+            bi, bj = m.geom_bodyid[i], m.geom_bodyid[j]
+            if bi == bj or not ((m.geom_contype[i] & m.geom_conaffinity[j])
+                                or (m.geom_contype[j] & m.geom_conaffinity[i])):
+                continue
+            if m.body_weldid[bi] == m.body_weldid[bj]:
+                continue
+            types = {int(m.geom_type[i]), int(m.geom_type[j])}
+            other = types - {int(mujoco.mjtGeom.mjGEOM_PLANE), int(mujoco.mjtGeom.mjGEOM_HFIELD)}
+            if int(mujoco.mjtGeom.mjGEOM_HFIELD) in types:
+                contacts += _CONTACTS_HFIELD
+            elif len(other) == 1 and len(types) == 2:
+                contacts += _CONTACTS_PER_PAIR.get(next(iter(other)), _CONTACTS_OTHER)
+            else:
+                contacts += _CONTACTS_OTHER
+    rows = _ROWS_PER_CONTACT * contacts + int(np.sum(m.jnt_limited)) + 6 * m.neq
+    return max(contacts, 1), max(rows, 1)
+
+
 @dataclasses.dataclass(frozen=True)
 class MjxSim:
     """The MJX model and the common initial state (robot standing, paws on the floor).
@@ -194,8 +245,15 @@ class MjxSim:
         return (self.mx, self.mx_fast, self.d0)
 
 
-def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None = None) -> MjxSim:
-    """Builds the MJX models; `options.timestep_s` defaults to the XML's (and timing's) step."""
+def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None = None,
+             impl: str = "jax") -> MjxSim:
+    """Builds the MJX models; `options.timestep_s` defaults to the XML's (and timing's) step.
+
+    `impl`: "jax" (MJX's JAX engine) or "warp" (MuJoCo Warp through MJX; needs warp-lang).
+    For Warp the initial state holds buffers for one world (`contact_capacity` times
+    `options.contact_buffer`); the rollouts widen them to their batch; `options.warp_graph`
+    picks the CUDA graph mode.
+    """
     options = options or model.PhysicsOptions()
     m = model.load(options)
     if timing is None:
@@ -206,12 +264,105 @@ def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None 
     fast = copy.deepcopy(m)
     fast.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
     dev = jax.local_devices()[0]  # this process's (jax.devices()[0] may be another host's)
-    return MjxSim(mx=mjx.put_model(m, device=dev), mx_fast=mjx.put_model(fast, device=dev),
-                  d0=mjx.put_data(m, d, device=dev), slices=model.sensor_slices(m),
+    if impl == "jax":
+        put = functools.partial(mjx.put_model, device=dev)
+        d0 = mjx.put_data(m, d, device=dev)
+    elif impl == "warp":
+        check_warp()
+        kw = {} if options.warp_graph is None else {"graph_mode": _graph_mode(options.warp_graph)}
+        put = lambda mm: _quiet_warp(mjx.put_model(mm, device=dev, impl="warp", **kw))  # noqa: E731
+        nacon, njmax = (max(1, int(np.ceil(c * options.contact_buffer)))
+                        for c in contact_capacity(m))
+        d0 = mjx.put_data(m, d, device=dev, impl="warp", naconmax=nacon, njmax=njmax)
+    else:
+        raise ValueError(f"impl: must be 'jax' or 'warp', got {impl!r}")
+    return MjxSim(mx=put(m), mx_fast=put(fast), d0=d0, slices=model.sensor_slices(m),
                   timing=timing, targets=worlds_lib.Targets.of(m))
 
 
-def rollout_one(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1) -> jax.Array:
+def check_warp() -> None:
+    """Raises RuntimeError (one line) unless MJX's Warp implementation can be imported."""
+    from mujoco.mjx import warp as mjx_warp
+
+    if not mjx_warp.WARP_INSTALLED:
+        raise RuntimeError("physics.backend warp: warp-lang is not installed "
+                           "(pip install -e '.[warp]')")
+    warp = mjx_warp.warp
+    warp.config.log_level = max(warp.config.log_level, warp.LOG_WARNING)  # start, builds: stdout
+
+
+def _graph_mode(name: str):
+    from mujoco.mjx.warp import types as warp_types
+
+    modes = {"jax": "JAX", "warp": "WARP", "none": "NONE"}
+    if name not in modes or not hasattr(warp_types.GraphMode, modes[name]):
+        raise ValueError(f"warp_graph: must be one of {sorted(modes)}, got {name!r}")
+    return getattr(warp_types.GraphMode, modes[name])
+
+
+def _buffer_overflow_bits() -> int:
+    """MuJoCo Warp's overflow flags that mean a full buffer (a dropped contact or constraint),
+    not the solver's iteration limits or a bad acceleration."""
+    from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType
+
+    bits = 0
+    for flag in OverflowType:
+        if flag.name not in ("NONE", "ALL", "ITERATIONS", "LS_ITERATIONS", "BADQACC"):
+            bits |= int(flag)
+    return bits
+
+
+def _quiet_warp(mx: mjx.Model) -> mjx.Model:
+    """The Warp model with MuJoCo Warp's printed overflow warnings off: buffer overflows are
+    checked and reported by `rollout_batch`; the solver's iteration limit is normal here (the
+    model's 3 iterations, as MuJoCo C runs it)."""
+    opt = mx.opt.replace(_impl=mx.opt._impl.replace(warn_overflow=0))
+    return mx.replace(opt=opt)
+
+
+def _is_warp(d: mjx.Data) -> bool:
+    return type(d._impl).__name__ == "DataWarp"
+
+
+def _widen(d0: mjx.Data, worlds: int) -> mjx.Data:
+    """A Warp initial state (buffers for one world) with contact buffers for `worlds` worlds.
+
+    MuJoCo Warp keeps one contact buffer for the whole batch (`naconmax` across worlds); the
+    new rows take the value of the existing ones (0, or -1 for addresses). JAX data: unchanged.
+    """
+    if not _is_warp(d0) or worlds == 1:
+        return d0
+    impl = d0._impl
+    per_world = impl.naconmax
+    new = {}
+    for f in dataclasses.fields(impl):
+        a = getattr(impl, f.name)
+        if f.name.startswith("contact__") and getattr(a, "ndim", 0) and a.shape[0] == per_world:
+            new[f.name] = jnp.broadcast_to(a[:1], (per_world * worlds,) + a.shape[1:])
+    impl = dataclasses.replace(impl, naconmax=per_world * worlds, naccdmax=per_world * worlds,
+                               **new)
+    return d0.replace(_impl=impl)
+
+
+def _overflowed(d: mjx.Data) -> jax.Array:
+    """Warp: whether this world's step ran out of a buffer (MuJoCo Warp's overflow flags, or
+    more contacts than the buffer holds); JAX data: False."""
+    if not _is_warp(d):
+        return jnp.zeros((), bool)
+    return (jnp.any((d._impl.overflow & _buffer_overflow_bits()) != 0)
+            | jnp.any(d._impl.nacon > d._impl.naconmax))
+
+
+def _raise_overflow(flags) -> None:
+    flags = np.asarray(flags)
+    if flags.any():
+        raise ContactOverflowError(
+            f"MuJoCo Warp contact/constraint buffer overflow in {int(flags.sum())} of "
+            f"{flags.size} rollouts: a contact would have been dropped (physics.contact_buffer "
+            "scales the buffers)")
+
+
+def rollout_one(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1):
     """One evaluation in MJX.
 
     Args:
@@ -221,31 +372,47 @@ def rollout_one(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1)
       unroll: `lax.scan` unroll of the steps within a sample period (static).
 
     Returns:
-      (K + 1, nsensordata) sensor data at the gait start and after every sample period.
+      (sensors, overflow): (K + 1, nsensordata) sensor data at the gait start and after every
+      sample period, and whether a Warp step overflowed a buffer (always False for JAX).
     """
     mx, mx_fast, d0 = params
 
-    def fast_step(d, u):
-        return mjx.step(mx_fast, d.replace(ctrl=u)), None
+    def fast_step(carry, u):
+        d, bad = carry
+        d = mjx.step(mx_fast, d.replace(ctrl=u))
+        return (d, bad | _overflowed(d)), None
 
-    def block(d, u_block):
+    def block(carry, u_block):
         """Steps through one block of targets; sensors only on its last step."""
-        d, _ = jax.lax.scan(fast_step, d, u_block[:-1], unroll=unroll)
+        carry, _ = jax.lax.scan(fast_step, carry, u_block[:-1], unroll=unroll)
+        d, bad = carry
         d = mjx.step(mx, d.replace(ctrl=u_block[-1]))
-        return d, d.sensordata
+        return (d, bad | _overflowed(d)), d.sensordata
 
-    d, start = block(d0, ctrl[: timing.num_pre])
+    carry, start = block((d0, jnp.zeros((), bool)), ctrl[: timing.num_pre])
     blocks = ctrl[timing.num_pre :].reshape(timing.num_samples, timing.steps_per_sample, -1)
-    _, data = jax.lax.scan(block, d, blocks)
-    return jnp.concatenate([start[None], data], axis=0)
+    (_, bad), data = jax.lax.scan(block, carry, blocks)
+    return jnp.concatenate([start[None], data], axis=0), bad
+
+
+def _checked(sensors: jax.Array, bad: jax.Array) -> jax.Array:
+    """Sensor data with every overflowed rollout set to NaN (never selected), and a host
+    callback that raises `ContactOverflowError` when any overflowed (Warp only)."""
+    jax.debug.callback(_raise_overflow, bad)
+    mask = bad.reshape(bad.shape + (1,) * (sensors.ndim - bad.ndim))
+    return jnp.where(mask, jnp.nan, sensors)
 
 
 def rollout_batch(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1) -> jax.Array:
     """Vmapped MJX rollouts: ctrl (N, num_steps, 8) -> sensor data (N, K + 1, nsensordata).
 
-    Pure and traceable; jit it (or the function that calls it) with `timing` static.
+    Pure and traceable; jit it (or the function that calls it) with `timing` static. With Warp
+    the batch is one set of N worlds (buffers widened to N).
     """
-    return jax.vmap(rollout_one, in_axes=(None, 0, None, None))(params, ctrl, timing, unroll)
+    mx, mx_fast, d0 = params
+    params = (mx, mx_fast, _widen(d0, ctrl.shape[0]))
+    out, bad = jax.vmap(rollout_one, in_axes=(None, 0, None, None))(params, ctrl, timing, unroll)
+    return _checked(out, bad) if _is_warp(d0) else out
 
 
 def rollout_worlds(params: tuple, ctrl: jax.Array, worlds: worlds_lib.Worlds,
@@ -268,23 +435,42 @@ def rollout_worlds(params: tuple, ctrl: jax.Array, worlds: worlds_lib.Worlds,
     mx, mx_fast, d0 = params
     mxb, axes = worlds_lib.mjx_model_fields(mx, worlds, targets)
     mfb, faxes = worlds_lib.mjx_model_fields(mx_fast, worlds, targets)
+    nw = next(a.shape[0] for a in worlds if a is not None)
+    d0w = _widen(d0, ctrl.shape[0] * nw)
 
     def one_world(m, mf):
-        return rollout_batch((m, mf, d0), ctrl, timing, unroll)
+        return jax.vmap(rollout_one, in_axes=(None, 0, None, None))((m, mf, d0w), ctrl, timing,
+                                                                     unroll)
 
-    out = jax.vmap(one_world, in_axes=(axes, faxes))(mxb, mfb)  # (K, N, ...)
+    out, bad = jax.vmap(one_world, in_axes=(axes, faxes))(mxb, mfb)  # (K, N, ...)
+    if _is_warp(d0):
+        out = _checked(out, bad)
     return jnp.swapaxes(out, 0, 1)
 
 
-BACKENDS = ("auto", "mjx", "mujoco")
+BACKENDS = ("auto", "mjx", "warp", "mujoco")
+
+
+def warp_available() -> bool:
+    """Whether MJX's Warp implementation imports (warp-lang installed)."""
+    try:
+        check_warp()
+    except (ImportError, RuntimeError):
+        return False
+    return True
 
 
 def resolve_backend(backend: str) -> str:
-    """'auto' -> 'mjx' on a GPU/TPU, 'mujoco' (MuJoCo C, several times faster there) on a CPU."""
+    """'auto' -> 'warp' on an NVIDIA GPU with warp-lang installed, 'mjx' on another GPU/TPU,
+    'mujoco' (MuJoCo C, several times faster there) on a CPU."""
     if backend not in BACKENDS:
         raise ValueError(f"backend: must be one of {BACKENDS}, got {backend!r}")
     if backend == "auto":
-        return "mujoco" if jax.default_backend() == "cpu" else "mjx"
+        if jax.default_backend() == "cpu":
+            return "mujoco"
+        return "warp" if jax.default_backend() == "gpu" and warp_available() else "mjx"
+    if backend == "warp":
+        check_warp()
     return backend
 
 

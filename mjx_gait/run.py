@@ -196,7 +196,7 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
     # on the host's threads (all cores already), so its generation step runs on one device:
     # compiled for several, every device would call the host rollout, which serialises them
     # and times out XLA's cross-device rendezvous.
-    shard = backend == "mjx"
+    shard = backend in ("mjx", "warp")
     if shard:
         eval_params = parallel.replicate(eval_params)
     step = jax.jit(optimizer.make_generation_step(cfg, evaluate_fn, shard=shard),

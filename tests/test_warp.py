@@ -1,0 +1,90 @@
+"""MuJoCo Warp through MJX (`physics.backend: warp`) against MuJoCo C.
+
+Runs wherever warp-lang is installed (`pip install -e '.[warp]'`): on an NVIDIA GPU, or on
+Warp's CPU device (this is the CPU cross-check; the first call builds Warp's kernels, ~1 min
+here, cached in ~/.cache/warp after that). Skipped with the reason elsewhere.
+"""
+
+import jax
+import numpy as np
+import pytest
+
+from mjx_gait import model, physics, worlds
+from mjx_gait.evaluate import Evaluator, make_timing, make_world_evaluate_fn
+
+pytestmark = pytest.mark.skipif(not physics.warp_available(),
+                                reason="warp-lang not installed (pip install -e '.[warp]')")
+
+SECONDS = 3.0
+#: the genomes of tests/test_evaluate.py: standing, slow, medium, fast, fastest, odd ones
+GENOMES = np.array([
+    [1, 1, 30, 30, 0, 0, 6],
+    [20, 20, 40, 20, 0, 5, 3],
+    [30, 30, 45, 15, 0, 10, 6],
+    [45, 40, 50, 5, -5, 15, 11],
+    [55, 50, 65, 10, -10, 10, 12],
+    [40, 20, 60, 30, -15, 0, 8],
+    [15, 45, 40, 5, 5, 15, 9],
+    [35, 35, 55, 25, -8, 12, 4],
+], dtype=np.float32)
+
+
+@pytest.fixture(scope="module")
+def warp_eval():
+    return Evaluator(SECONDS, backend="warp")
+
+
+@pytest.fixture(scope="module")
+def c_eval():
+    return Evaluator(SECONDS, backend="mujoco")
+
+
+def test_warp_agrees_with_mujoco_c(warp_eval, c_eval):
+    """The tolerances of tests/test_evaluate.py's MJX-vs-C check (float32 against float64)."""
+    a, b = warp_eval(GENOMES).details, c_eval(GENOMES).details
+    vel_a, vel_b = np.asarray(a.velocity), np.asarray(b.velocity)
+    rel = np.abs(vel_a - vel_b) / np.maximum(np.abs(vel_b), 1e-6)
+    assert np.all(np.abs(vel_a - vel_b) <= np.maximum(5.0, 0.10 * np.abs(vel_b))), (vel_a, vel_b)
+    assert np.median(rel) <= 0.02, (vel_a, vel_b)
+    assert np.all(np.abs(np.asarray(a.wsm_hull) - np.asarray(b.wsm_hull)) <= 3.0)
+    assert np.all(np.abs(np.asarray(a.wsm) - np.asarray(b.wsm)) <= 5.0)
+    vib_a, vib_b = np.asarray(a.vibration), np.asarray(b.vibration)
+    assert np.all(np.abs(vib_a - vib_b) <= 0.15 * vib_b), (vib_a, vib_b)
+
+
+def test_buffers_are_sized_from_the_model():
+    m = model.load()
+    contacts, rows = physics.contact_capacity(m)
+    # the floor against every collidable geom of the robot, at least one contact each
+    collidable = int(np.sum(m.geom_conaffinity[1:] | m.geom_contype[1:]))
+    assert contacts >= collidable >= 4
+    assert rows >= 4 * contacts
+
+
+def test_a_full_contact_buffer_is_an_error_not_a_dropped_contact():
+    """Buffers of a twentieth of the need: a standing robot has 4+ contacts, so the buffer
+    overflows on the first step, and the rollout raises instead of losing contacts."""
+    ev = Evaluator(0.1, backend="warp", options=model.PhysicsOptions(contact_buffer=0.05),
+                   ramp_s=0.01, hold_s=0.0)
+    with pytest.raises(Exception, match="buffer overflow"):
+        jax.block_until_ready(ev(GENOMES[:2]))
+
+
+def test_randomised_worlds_agree_with_mujoco_c():
+    """Flat randomised worlds (friction, trunk mass, servo gain) batched in Warp's model fields
+    against one MuJoCo C model per world; tests/test_worlds.py's flat tolerances."""
+    timing = make_timing(1.0)
+    spec = worlds.WorldSpec(count=2, friction=(0.5, 1.2), mass_scale=(0.9, 1.1),
+                            servo_scale=(0.8, 1.2))
+    key = jax.random.key(7)
+    c_fn, c_params = make_world_evaluate_fn(timing, "mujoco", worlds=spec)
+    w_fn, w_params = make_world_evaluate_fn(timing, "warp", worlds=spec)
+    b = jax.jit(c_fn)(c_params, GENOMES[1:4], key)
+    a = jax.jit(w_fn)(w_params, GENOMES[1:4], key)
+    assert a.velocity.shape == b.velocity.shape == (3, 2)
+    vel_a, vel_b = np.asarray(a.velocity), np.asarray(b.velocity)
+    assert np.all(np.abs(vel_a - vel_b) <= np.maximum(5.0, 0.06 * np.abs(vel_b))), (vel_a, vel_b)
+    # the worlds differ from each other (the fields really are batched, not shared): the fast
+    # gait by ~20 mm/s in both backends
+    assert np.max(np.abs(vel_a[:, 0] - vel_a[:, 1])) > 5.0, vel_a
+    assert np.max(np.abs(vel_b[:, 0] - vel_b[:, 1])) > 5.0, vel_b
