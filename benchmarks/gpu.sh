@@ -24,18 +24,20 @@
 #                                       # s; meanwhile the GPU runs the MJX paper sweep (SWEEP_S).
 #                                       # Tabulate with compare.py --merge $OUT/cmp12-s*
 #
-# MuJoCo Warp (physics.backend: warp) needs warp-lang 1.19.0 (~149 MB, more than one device call
-# carries): split it with ../shared/tools/split-for-carry.sh into .part0 .part1 .part2 and carry
-# one per call on the same warm machine; each call begins with `bash benchmarks/gpu.sh part K`
-# (the last one joins and installs). Then, each call < 10 min:
-#   bash benchmarks/gpu.sh figures-jax  # MuJoCo C on the host's cores (mujoco.rollout) and
-#                                       # MJX-JAX at N = 570, 2280, 9120, 12 s gaits
-#   bash benchmarks/gpu.sh figures-warp # Warp at N = 570, 2280, 9120 and MuJoCo C again; the
-#                                       # latency levers at 570 (graph mode, contact buffer,
-#                                       # unroll, solver iterations); the Warp-vs-C test; Warp's
-#                                       # run-to-run determinism
-#   bash benchmarks/gpu.sh sweeps-warp  # the paper sweep end to end with Warp (SWEEP_S), then 16
-#                                       # seeds (9,120 worlds, SEEDS_S); peak GPU memory sampled
+# MuJoCo Warp (physics.backend: warp) needs warp-lang 1.19.0 (a 149 MB wheel, more than one
+# device call carries). Unpack the wheel, drop warp/examples and warp/tests, `tar c | xz -9e`
+# (98 MB), split that with ../shared/tools/split-for-carry.sh warp.tar.xz 41 62 into .part0 and
+# .part1 and carry one per call on the same warm machine (.part0 beside .whl, without the
+# rendering wheels mujoco-studio, pyopengl, glfw); each call begins with
+# `bash benchmarks/gpu.sh part K` (the last one unpacks into /tmp/site). Then, each < 10 min:
+#   bash benchmarks/gpu.sh part 0 figures-jax  # MuJoCo C on the host's cores (mujoco.rollout)
+#                                       # and MJX-JAX at N = 570, 2280, 9120, 12 s gaits
+#   bash benchmarks/gpu.sh part 1 warp-sweep  # Warp at N = 570, 2280, 9120 (+ C at 570), then
+#                                       # the paper sweep with Warp (SWEEP_S), peak GPU memory
+#   bash benchmarks/gpu.sh warp-rest    # 16 seeds (9,120 worlds, SEEDS_S); the latency levers
+#                                       # at 570 (graph mode, contact buffer, unroll, solver
+#                                       # iterations); tests/test_warp.py; Warp's determinism
+# Then here: python benchmarks/throughput.py --append-json FILE for each returned JSON.
 # Results go to $OUT (the device tool's return folder) or ./runs/gpu.
 set -euo pipefail
 OUT=${OUT:-runs/gpu}; mkdir -p "$OUT"
@@ -44,12 +46,13 @@ if [ -d .whl ] && [ ! -d /tmp/site/mujoco ]; then
     --target /tmp/site .whl/*.whl
 fi
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 MJX_GAIT_CACHE=/tmp/jax_cache
-if [ "${1:-}" = part ]; then  # stage part K of the warp-lang wheel; the last joins + installs
+if [ "${1:-}" = part ]; then  # stage part K of warp.tar.xz; once all NPARTS are there, unpack
   mkdir -p .stash && cp ".part$2/p$2" .stash/
-  if [ -f .stash/p0 ] && [ -f .stash/p1 ] && [ -f .stash/p2 ]; then
-    cat .stash/p0 .stash/p1 .stash/p2 > .stash/warp_lang-1.19.0-py3-none-manylinux_2_28_x86_64.whl
-    python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade \
-      --target /tmp/site .stash/warp_lang-*.whl && echo "warp-lang installed"
+  n=${NPARTS:-2}; have=$(ls .stash/p[0-9]* 2>/dev/null | wc -l)
+  if [ "$have" -ge "$n" ] && [ ! -d /tmp/site/warp ]; then
+    mkdir -p /tmp/site && cat $(ls .stash/p[0-9]* | sort -V) | python3 -c "import sys, tarfile; \
+tarfile.open(fileobj=sys.stdin.buffer, mode='r|xz').extractall('/tmp/site')" \
+      && echo "warp-lang installed in /tmp/site"
   fi
   shift 2
   [ $# -gt 0 ] || exit 0
@@ -63,20 +66,40 @@ gpu_mem() {  # gpu_mem FILE: samples the GPU's used memory (MiB) every second in
 }
 peak() { sort -n "$1" | tail -1; }
 case "${1:-throughput}" in
-  figures-jax)
-    python3 benchmarks/throughput.py --backends baseline mjx --repeats 1 --seconds 12 \
-      --n 570 2280 9120 --json "$OUT/figures_jax.json" 2>&1 | tee "$OUT/figures_jax.txt" ;;
-  figures-warp)
-    python3 benchmarks/throughput.py --backends warp baseline --repeats 2 --seconds 12 \
-      --n 570 2280 9120 --json "$OUT/figures_warp.json" 2>&1 | tee "$OUT/figures_warp.txt"
+  figures-jax)  # MuJoCo C on the host's cores and MJX-JAX, N = 570, 2280, 9120, 12 s gaits
+    timeout "${FIG_S:-300}" python3 benchmarks/throughput.py --backends baseline mjx \
+      --repeats 1 --seconds 12 --n 570 2280 9120 --json "$OUT/figures_jax.json" \
+      2>&1 | tee "$OUT/figures_jax.txt" || true ;;
+  warp-sweep)  # Warp at N = 570, 2280, 9120 (+ MuJoCo C at 570 again), then the paper sweep
+    timeout "${FIG_S:-240}" python3 benchmarks/throughput.py --backends warp \
+      --repeats 1 --seconds 12 --n 570 2280 9120 --json "$OUT/figures_warp.json" \
+      2>&1 | tee "$OUT/figures_warp.txt" || true
+    timeout 60 python3 benchmarks/throughput.py --backends baseline --repeats 1 --seconds 12 \
+      --n 570 --json "$OUT/figures_c570.json" 2>&1 | tee -a "$OUT/figures_warp.txt" || true
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false  # so that nvidia-smi shows the real peak
+    gpu_mem "$OUT/mem_paper.txt" & mem=$!
+    ( time timeout "${SWEEP_S:-240}" python3 -m mjx_gait.run experiments/paper.yaml \
+        --out runs/paper-warp --no-video --set physics.backend=warp ) > "$OUT/paper_warp.log" 2>&1 || true
+    kill $mem; echo "peak GPU memory (MiB): $(peak "$OUT/mem_paper.txt")" | tee -a "$OUT/paper_warp.log"
+    cp runs/paper-warp/history.jsonl "$OUT/paper_warp_history.jsonl" 2>/dev/null || true
+    cp runs/paper-warp/results.csv "$OUT/paper_warp_results.csv" 2>/dev/null || true ;;
+  warp-rest)  # 16 seeds (9,120 worlds) end to end; the levers at 570; Warp vs C; determinism
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    gpu_mem "$OUT/mem_seeds.txt" & mem=$!
+    ( time timeout "${SEEDS_S:-240}" python3 -m mjx_gait.run experiments/paper.yaml \
+        --out runs/seeds16-warp --no-video --set physics.backend=warp --set seeds=16 ) \
+        > "$OUT/seeds16_warp.log" 2>&1 || true
+    kill $mem; echo "peak GPU memory (MiB): $(peak "$OUT/mem_seeds.txt")" | tee -a "$OUT/seeds16_warp.log"
+    cp runs/seeds16-warp/history.jsonl "$OUT/seeds16_warp_history.jsonl" 2>/dev/null || true
+    unset XLA_PYTHON_CLIENT_PREALLOCATE
     for lever in "--warp-graph jax" "--warp-graph none" "--contact-buffer 2" "--unroll 4" \
                  "--iterations 1 --ls-iterations 3"; do
       f=$(echo "$lever" | tr -d ' -')
-      python3 benchmarks/throughput.py --backends warp --repeats 2 --seconds 12 --n 570 $lever \
-        --json "$OUT/lever_$f.json" 2>&1 | tee -a "$OUT/levers_warp.txt"
+      timeout 90 python3 benchmarks/throughput.py --backends warp --repeats 1 --seconds 12 \
+        --n 570 $lever --json "$OUT/lever_$f.json" 2>&1 | tee -a "$OUT/levers_warp.txt" || true
     done
-    python3 -m pytest -q -x tests/test_warp.py 2>&1 | tail -5 | tee "$OUT/test_warp.txt"
-    python3 - <<'PY' 2>&1 | tee "$OUT/warp_determinism.txt"
+    timeout 150 python3 -m pytest -q -x tests/test_warp.py 2>&1 | tail -5 | tee "$OUT/test_warp.txt" || true
+    timeout 60 python3 - <<'PY' 2>&1 | tee "$OUT/warp_determinism.txt" || true
 import numpy as np, jax
 from mjx_gait import genome
 from mjx_gait.evaluate import Evaluator
@@ -88,20 +111,6 @@ print(f"warp twice, 570 gaits of 4 s: bitwise equal {np.array_equal(a, b)}, "
       f"rows differing {int(np.any(d > 0, axis=1).sum())}, max |diff| per objective {d.max(axis=0)}")
 PY
     ;;
-  sweeps-warp)
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false  # so that nvidia-smi shows the real peak
-    gpu_mem "$OUT/mem_paper.txt" & mem=$!
-    ( time timeout "${SWEEP_S:-240}" python3 -m mjx_gait.run experiments/paper.yaml \
-        --out runs/paper-warp --no-video --set physics.backend=warp ) > "$OUT/paper_warp.log" 2>&1 || true
-    kill $mem; echo "peak GPU memory (MiB): $(peak "$OUT/mem_paper.txt")" | tee -a "$OUT/paper_warp.log"
-    cp runs/paper-warp/history.jsonl "$OUT/paper_warp_history.jsonl" 2>/dev/null || true
-    cp runs/paper-warp/results.csv "$OUT/paper_warp_results.csv" 2>/dev/null || true
-    gpu_mem "$OUT/mem_seeds.txt" & mem=$!
-    ( time timeout "${SEEDS_S:-300}" python3 -m mjx_gait.run experiments/paper.yaml \
-        --out runs/seeds16-warp --no-video --set physics.backend=warp --set seeds=16 ) \
-        > "$OUT/seeds16_warp.log" 2>&1 || true
-    kill $mem; echo "peak GPU memory (MiB): $(peak "$OUT/mem_seeds.txt")" | tee -a "$OUT/seeds16_warp.log"
-    cp runs/seeds16-warp/history.jsonl "$OUT/seeds16_warp_history.jsonl" 2>/dev/null || true ;;
   throughput)
     tp --n 570 2280 9120 --json "$OUT/throughput_gpu.json" 2>&1 | tee "$OUT/throughput_gpu.txt" ;;
   levers)

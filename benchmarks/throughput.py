@@ -198,6 +198,24 @@ def label(r: dict) -> str:
     return r["backend"] + (f"[{','.join(levers)}]" if levers else "")
 
 
+def _machine() -> dict:
+    import jax
+    return {"cpu": _cpu_model(), "cores": os.cpu_count(), "device": _device_kind(),
+            "jax": jax.__version__}
+
+
+def append_json(path: str) -> None:
+    """Appends the rows of a `--json` file (measured elsewhere, e.g. on a GPU machine) to
+    benchmarks/results.csv with that machine's names."""
+    data = json.loads(Path(path).read_text())
+    m = data["machine"]
+    base = {r["n"]: r["steps_per_s"] for r in data["rows"] if r["backend"] == "baseline"}
+    append_results([[m["cpu"], m["cores"], m["device"], label(r), r["n"], r["seconds"],
+                     r["timestep_s"], r["steps_per_s"], r["evals_per_s"], r["compile_s"],
+                     round(r["steps_per_s"] / base[r["n"]], 3) if r["n"] in base else "",
+                     r["peak_rss_mb"]] for r in data["rows"]])
+
+
 def _device_kind() -> str:
     import jax
     return f"{jax.default_backend()}:{jax.devices()[0].device_kind}"
@@ -222,8 +240,13 @@ def main(argv=None) -> int:
     p.add_argument("--no-csv", action="store_true", help="do not append to benchmarks/results.csv")
     p.add_argument("--generation", action="store_true",
                    help="also time one GA generation (19 x 30) against evaluate alone")
+    p.add_argument("--append-json", metavar="FILE",
+                   help="only append FILE's rows (a --json of another machine) to results.csv")
     p.add_argument("--row", nargs=2, metavar=("BACKEND", "N"), help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    if args.append_json:
+        append_json(args.append_json)
+        return 0
 
     if args.row:  # child process: one measurement, JSON on stdout
         print(json.dumps(measure_row(args.row[0], int(args.row[1]), args.seconds, args.repeats,
@@ -248,6 +271,9 @@ def main(argv=None) -> int:
                 continue
             row = json.loads(out.stdout.strip().splitlines()[-1])
             rows.append(row)
+            if args.json:  # written as they come: a run cut short keeps its finished rows
+                Path(args.json).write_text(json.dumps({"machine": _machine(), "rows": rows,
+                                                       "generation": None}, indent=2) + "\n")
             print(f"  {backend:8s} n={n:5d}: {row['steps_per_s']:>11,.0f} steps/s "
                   f"{row['ms_per_batched_step']:.3f} ms/step "
                   f"{row['evals_per_s']:8.2f} evals/s  compile {row['compile_s']:.1f} s  "
@@ -255,9 +281,7 @@ def main(argv=None) -> int:
                   file=sys.stderr, flush=True)
     gen = measure_generation(args.seconds) if args.generation else None
 
-    import jax
-    machine = {"cpu": _cpu_model(), "cores": os.cpu_count(), "device": _device_kind(),
-               "jax": jax.__version__}
+    machine = _machine()
     base = {r["n"]: r["steps_per_s"] for r in rows if r["backend"] == "baseline"}
     hdr = (f"Throughput, {args.seconds:g} s gaits (+0.75 s settle) at dt "
            f"{rows[0]['timestep_s'] * 1e3:g} ms; {machine['cpu']}, {machine['cores']} cores, "

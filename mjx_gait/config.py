@@ -17,6 +17,7 @@ overrides parse `value` as YAML and go through the same checks.
            aggregate: mean, quantile: 0.1,   # mean | worst | quantile over the K worlds
            fall_rule: any, resample: generation}  # any | aggregate; generation | fixed
     physics: {backend: auto, timestep_ms: null, unroll: 1,   # null: the model's timestep
+              chunk: null,     # gaits per compiled chunk (device-count-independent results)
               paw: webots, servo: webots, contact: mujoco}  # the simulated robot
     measure: {wsm: contact, accelerometer: webots}           # objective definitions
     cpg: {knee_lift: amplitude, knee_swing_deg: 30}          # knee flexion in swing
@@ -81,6 +82,9 @@ class PhysicsConfig:
     backend: str = "auto"
     timestep_ms: float | None = None
     unroll: int = 1  # MJX: steps unrolled per scan iteration (a GPU latency knob)
+    # MJX/Warp: gaits per compiled chunk program (results independent of the device count,
+    # parallel.evaluate_batch); null: the batch split evenly over the devices
+    chunk: int | None = None
     # The simulated robot (docs/fidelity.md): paw collision "sphere" | "webots", servo law
     # "position" | "webots", contact "mujoco" | "webots".
     paw: str = "webots"
@@ -334,6 +338,8 @@ def from_dict(raw: Any) -> Config:
                 kw[k] = _randomize(key, v)
             elif sec == "physics" and k == "timestep_ms":
                 kw[k] = None if v is None else _scalar(key, v, float)
+            elif sec == "physics" and k == "chunk":
+                kw[k] = None if v is None else _scalar(key, v, int)
             else:
                 kind = type(fields[k].default)
                 kw[k] = _scalar(key, v, kind)
@@ -384,6 +390,8 @@ def _check_ranges(c: Config) -> None:
     need(0.0 <= c.cpg.knee_swing_deg <= 90.0, "cpg.knee_swing_deg", "must be in 0..90 degrees",
          c.cpg.knee_swing_deg)
     need(1 <= c.physics.unroll <= 64, "physics.unroll", "must be in 1..64", c.physics.unroll)
+    if c.physics.chunk is not None:
+        need(c.physics.chunk >= 1, "physics.chunk", "must be >= 1 or null", c.physics.chunk)
     dt = c.physics.timestep_ms
     if dt is not None:
         need(dt > 0 and abs(dt - round(dt)) < 1e-9, "physics.timestep_ms",

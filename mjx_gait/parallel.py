@@ -44,16 +44,33 @@ def batch_layout(num: int, devices=None) -> tuple[jax.sharding.NamedSharding | N
     return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("batch")), padded
 
 
+def chunk_layout(num: int, chunk: int, num_devices: int) -> tuple[int, int]:
+    """(rows per chunk, chunks) for `num` gaits in chunks of at most `chunk`, the chunk count
+    padded up to a multiple of `num_devices`. The chunk's size and a gait's place in it
+    depend on `num` and `chunk` only, never on the device count."""
+    size = max(1, min(chunk, num))
+    count = -(-num // size)
+    return size, -(-count // num_devices) * num_devices
+
+
 def evaluate_batch(evaluate_fn: Callable, params, genomes: jax.Array,
-                   shard: bool = True, world_key: jax.Array | None = None):
+                   shard: bool = True, world_key: jax.Array | None = None,
+                   chunk: int | None = None):
     """`evaluate_fn(params, genomes)` on an (N, 7) batch, split over every device when `shard`.
 
     `world_key`: the generation's worlds for a randomised `evaluate_fn` (called
     `evaluate_fn(params, genomes, world_key)`, the key replicated on every device), else None.
 
-    Traceable (use it inside the generation step). Each device runs the one-device program on
-    its slice (`jax.shard_map`; the model `params` replicated), so the compiled program is the
-    same as on one device, only narrower; the result is gathered back to (N, ...).
+    `chunk`: None splits the batch evenly over the devices (each device compiles the program
+    for N / D gaits, so float32 results depend on the device count D). An int evaluates the
+    batch in chunks of `min(chunk, N)` gaits, one compiled chunk program, the chunks spread
+    over the devices and run in sequence on each (`lax.map`): every gait is computed by the
+    same program at the same place in its chunk on any number of devices, so results are
+    bitwise the same on 1 or D devices (docs/design.md#reproducibility). Padding (copies of
+    the first genome, dropped after) fills the last chunk and the chunk count up to D.
+
+    Traceable (use it inside the generation step). The model `params` are replicated; the
+    result is gathered back to (N, ...).
     """
     if world_key is not None:
         key_data = jax.random.key_data(world_key)
@@ -65,11 +82,26 @@ def evaluate_batch(evaluate_fn: Callable, params, genomes: jax.Array,
     else:
         extra, extra_spec = (), ()
     num = genomes.shape[0]
+    spec = jax.sharding.PartitionSpec
+    if chunk is not None:
+        devices = jax.devices() if shard else jax.devices()[:1]
+        size, count = chunk_layout(num, chunk, len(devices))
+        chunks = pad_rows(genomes, size * count).reshape(count, size, genomes.shape[-1])
+
+        def run_chunks(p, c, *e):  # (n, size, 7) -> (n, size, ...), one chunk at a time
+            return jax.lax.map(lambda g: evaluate_fn(p, g, *e), c)
+
+        if len(devices) > 1:
+            mesh = jax.sharding.Mesh(np.asarray(devices), ("batch",))
+            run_chunks = jax.shard_map(run_chunks, mesh=mesh,
+                                       in_specs=(spec(), spec("batch"), *extra_spec),
+                                       out_specs=spec("batch"), check_vma=False)
+        out = run_chunks(params, chunks, *extra)
+        return jax.tree.map(lambda a: a.reshape((count * size,) + a.shape[2:])[:num], out)
     sharding, padded = batch_layout(num) if shard else (None, num)
     if sharding is None:
         return evaluate_fn(params, genomes, *extra)
     genomes = pad_rows(genomes, padded)
-    spec = jax.sharding.PartitionSpec
     # check_vma off: MJX's internal scans mix replicated (model) and per-device values
     per_device = jax.shard_map(evaluate_fn, mesh=sharding.mesh,
                                in_specs=(spec(), spec("batch"), *extra_spec),
