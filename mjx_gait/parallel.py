@@ -53,6 +53,23 @@ def chunk_layout(num: int, chunk: int, num_devices: int) -> tuple[int, int]:
     return size, -(-count // num_devices) * num_devices
 
 
+def _map_chunks(fn: Callable, chunks: jax.Array):
+    """`fn` over the leading axis of `chunks`, one chunk after the other, in a loop whose trip
+    count XLA cannot read off (it depends on the data, trivially): a known count of 1 or 2
+    would let XLA unroll or inline the body and compile it differently per device count."""
+    n = chunks.shape[0]
+    bound = jnp.minimum(n, n + jnp.isnan(chunks[0, 0, 0]).astype(jnp.int32))
+    shapes = jax.eval_shape(fn, chunks[0])
+    acc = jax.tree.map(lambda s: jnp.zeros((n,) + s.shape, s.dtype), shapes)
+
+    def body(i, acc):
+        out = fn(jax.lax.dynamic_index_in_dim(chunks, i, keepdims=False))
+        return jax.tree.map(lambda a, x: jax.lax.dynamic_update_index_in_dim(a, x, i, 0),
+                            acc, out)
+
+    return jax.lax.fori_loop(0, bound, body, acc)
+
+
 def evaluate_batch(evaluate_fn: Callable, params, genomes: jax.Array,
                    shard: bool = True, world_key: jax.Array | None = None,
                    chunk: int | None = None):
@@ -89,13 +106,14 @@ def evaluate_batch(evaluate_fn: Callable, params, genomes: jax.Array,
         chunks = pad_rows(genomes, size * count).reshape(count, size, genomes.shape[-1])
 
         def run_chunks(p, c, *e):  # (n, size, 7) -> (n, size, ...), one chunk at a time
-            return jax.lax.map(lambda g: evaluate_fn(p, g, *e), c)
+            return _map_chunks(lambda g: evaluate_fn(p, g, *e), c)
 
-        if len(devices) > 1:
-            mesh = jax.sharding.Mesh(np.asarray(devices), ("batch",))
-            run_chunks = jax.shard_map(run_chunks, mesh=mesh,
-                                       in_specs=(spec(), spec("batch"), *extra_spec),
-                                       out_specs=spec("batch"), check_vma=False)
+        # one program structure on any device count (a one-device mesh included), so XLA
+        # compiles the chunk the same way everywhere
+        mesh = jax.sharding.Mesh(np.asarray(devices), ("batch",))
+        run_chunks = jax.shard_map(run_chunks, mesh=mesh,
+                                   in_specs=(spec(), spec("batch"), *extra_spec),
+                                   out_specs=spec("batch"), check_vma=False)
         out = run_chunks(params, chunks, *extra)
         return jax.tree.map(lambda a: a.reshape((count * size,) + a.shape[2:])[:num], out)
     sharding, padded = batch_layout(num) if shard else (None, num)
