@@ -45,6 +45,35 @@ class ConfigError(ValueError):
     """A bad configuration; str(e) is one line naming the key."""
 
 
+#: The sensor sample period (s), `physics.Timing.sample_s`: a gait is at least one sample
+#: long and a physics step at most one.
+SAMPLE_S = 0.03
+
+
+class _DuplicateKey(yaml.YAMLError):
+    def __init__(self, key, mark):
+        super().__init__(f"duplicate key {key!r}")
+        self.key, self.mark = key, mark
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """yaml.SafeLoader that refuses a mapping with a key twice (PyYAML keeps the last)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if isinstance(key, (str, int, float, bool)) or key is None:
+                if key in seen:
+                    raise _DuplicateKey(key, key_node.start_mark)
+                seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+def _yaml_load(text: str):
+    return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: no arbitrary objects
+
+
 @dataclasses.dataclass(frozen=True)
 class GAConfig:
     population: int = 30
@@ -372,6 +401,8 @@ def _check_ranges(c: Config) -> None:
         v = getattr(g, k)
         need(v > 0, f"ga.{k}", "must be > 0", v)
     need(c.eval.seconds > 0, "eval.seconds", "must be > 0 (seconds)", c.eval.seconds)
+    need(c.eval.seconds >= SAMPLE_S, "eval.seconds",
+         f"must be at least one {SAMPLE_S * 1e3:g} ms sensor sample", c.eval.seconds)
     need(c.eval.seconds <= 600, "eval.seconds", "must be <= 600 s", c.eval.seconds)
     e = c.eval
     need(1 <= e.worlds <= 1024, "eval.worlds", "must be in 1..1024", e.worlds)
@@ -396,6 +427,8 @@ def _check_ranges(c: Config) -> None:
     if dt is not None:
         need(dt > 0 and abs(dt - round(dt)) < 1e-9, "physics.timestep_ms",
              "must be a positive whole number of milliseconds", dt)
+        need(dt <= SAMPLE_S * 1e3, "physics.timestep_ms",
+             f"must be at most one {SAMPLE_S * 1e3:g} ms sensor sample", dt)
     ideal, nadir = c.scalarize.ideal, c.scalarize.nadir
     need(all(n > i for i, n in zip(ideal, nadir)), "scalarize.nadir",
          f"must exceed scalarize.ideal {list(ideal)} in every objective (inverted bounds)",
@@ -423,13 +456,17 @@ def load(path: str | Path, overrides: list[str] = ()) -> Config:
     if not path.is_file():
         raise ConfigError(f"{path}: config file not found")
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = _yaml_load(path.read_text())
+    except _DuplicateKey as e:
+        raise ConfigError(f"{path}: duplicate key {e.key!r} (line {e.mark.line + 1})") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" (line {mark.line + 1})" if mark is not None else ""
         raise ConfigError(f"{path}: malformed YAML{where}") from None
     except (OSError, UnicodeDecodeError) as e:
         raise ConfigError(f"{path}: cannot read: {e}") from None
+    if raw is None:
+        raise ConfigError(f"{path}: empty config (no keys; experiments/quick.yaml is a start)")
     return apply_overrides(raw, overrides)
 
 
@@ -443,7 +480,7 @@ def apply_overrides(raw: Any, overrides: list[str] = ()) -> Config:
             raise ConfigError(f"--set {item}: expected key=value")
         key, text = item.split("=", 1)
         try:
-            value = yaml.safe_load(text)
+            value = _yaml_load(text)
         except yaml.YAMLError:
             raise ConfigError(f"--set {key}: value {text!r} is not valid YAML") from None
         parts = key.strip().split(".")

@@ -259,10 +259,15 @@ def _main(argv=None) -> int:
                    help="physics: auto (MJX on GPU, MuJoCo C on CPU), mjx or mujoco")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     args = p.parse_args(argv)
+    from mjx_gait import config as config_lib  # SAMPLE_S, the bounds of eval.seconds
     try:
         x = genome_lib.parse_genome(args.genome)
         if not args.seconds > 0 or not np.isfinite(args.seconds):
             raise ValueError(f"--seconds: must be a positive number, got {args.seconds}")
+        # the bounds of eval.seconds (config): at least one sensor sample, at most 600 s
+        if not config_lib.SAMPLE_S <= args.seconds <= 600:
+            raise ValueError(f"--seconds: must be in [{config_lib.SAMPLE_S:g}, 600] s, got "
+                             f"{args.seconds:g}")
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

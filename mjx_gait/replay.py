@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import sys
 import time
 from collections.abc import Sequence
@@ -107,6 +108,13 @@ def _positive(text: str) -> float:
     return v
 
 
+def _seconds(text: str) -> float:
+    v = _positive(text)
+    if not 0.03 <= v <= 600:  # eval.seconds' bounds: one 30 ms sample .. 600 s
+        raise argparse.ArgumentTypeError(f"must be in [0.03, 600] s, got {text!r}")
+    return v
+
+
 def _size(text: str) -> int:
     try:
         v = int(text)
@@ -129,7 +137,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="video file, .mp4, .gif or .webp (default: "
                                  "<name>_v<v>mm-s.mp4 in the current directory; .gif when no "
                                  "ffmpeg is found)")
-    p.add_argument("--seconds", type=_positive,
+    p.add_argument("--seconds", type=_seconds,
                    help="gait seconds after the 0.75 s settle (default: the run's eval.seconds;"
                         " 12 with --genome)")
     p.add_argument("--timestep-ms", type=_positive,
@@ -157,6 +165,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
 
+def _safe_name(name: str) -> str:
+    """A results.csv row name as a file name in the current directory: characters other than
+    letters, digits, '.', '_', '-' become '_', no leading dot ('../../x' -> '_.._x')."""
+    return re.sub(r"[^A-Za-z0-9._-]", "_", name).lstrip(".") or "gait"
+
+
 def _main(args) -> int:
     if (args.run_dir is None) == (args.genome is None):
         raise ReplayError("give either RUN_DIR --name NAME or --genome A_FL,...,w_sw")
@@ -167,6 +181,10 @@ def _main(args) -> int:
             raise ReplayError("--timestep-ms is for --genome; a run replays at its own timestep")
         row = load_result(args.run_dir, args.name)
         genome, name, timestep_ms, cfg = row.genome, row.name, row.timestep_ms, row.config
+        try:  # a run's genome is checked as --genome is
+            genome_lib.parse_genome(",".join(f"{float(v):.9g}" for v in genome))
+        except ValueError as e:
+            raise ReplayError(f"{args.run_dir}/results.csv row {name!r}: {e}") from None
         seconds = args.seconds or row.seconds
         header = clip_header(name, row.weights, row.objectives, row.fx)
         header[1] = "run: " + header[1]
@@ -191,7 +209,8 @@ def _main(args) -> int:
         if args.out:
             out = check_output(args.out, args.force)
         elif velocity is not None:
-            out = check_output(default_name(name, velocity, default_suffix()), args.force)
+            out = check_output(default_name(_safe_name(name), velocity, default_suffix()),
+                               args.force)
         # GL before physics; drawn with the run's robot variant (its geoms)
         renderer = FrameRenderer(args.width, args.height, args.fast,
                                  m=None if cfg is None else model.load(cfg.physics_options()))
@@ -207,7 +226,8 @@ def _main(args) -> int:
         view(traj)
         return 0
     if out is None:
-        out = check_output(default_name(name, float(o.velocity), default_suffix()), args.force)
+        out = check_output(default_name(_safe_name(name), float(o.velocity), default_suffix()),
+                           args.force)
     t0 = time.perf_counter()
     start = traj.gait_start_s if args.no_settle else 0.0
     render_clip(traj, out, renderer, args.fps, start_s=start, header=header)
