@@ -17,6 +17,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from mjx_gait import safeio
 from mjx_gait.scalarize import OBJECTIVE_LABELS, OBJECTIVES, paper_rows
 
 FIGURES = {
@@ -42,7 +43,8 @@ def _colours(n):
 
 def _save(fig, path):
     FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=150)
+    with safeio.atomic_path(path) as tmp:  # a full disk leaves the old figure or none
+        fig.savefig(tmp, dpi=150)
     return path
 
 

@@ -33,7 +33,7 @@ from PIL import features
 
 from mjx_gait import config as config_lib
 from mjx_gait import figures as figures_lib
-from mjx_gait import rundir
+from mjx_gait import rundir, safeio
 from mjx_gait.genome import GENES, UNITS as GENE_UNITS
 from mjx_gait.rundir import RESULTS_HEADER
 from mjx_gait.scalarize import (OBJECTIVE_LABELS, OBJECTIVES, PAPER_NAMES, PAPER_REFERENCE,
@@ -207,7 +207,7 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference, s
                   [[name, *(_fixed(v, 2) for v in genomes[i])] for i, name in enumerate(names)]),
         "",
     ]
-    (run_dir / "results.md").write_text("\n".join(lines))
+    safeio.atomic_write(run_dir / "results.md", "\n".join(lines))
 
 
 def _ranks(a: np.ndarray) -> np.ndarray:
@@ -314,7 +314,7 @@ def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, s
     if cut >= 0:
         text = text[:cut + 1]
     if num_s <= 1:
-        md_path.write_text(text)
+        safeio.atomic_write(md_path, text)
         return
 
     values = np.concatenate([obj, fx[..., None]], axis=-1)  # (S, W, 4)
@@ -343,7 +343,8 @@ def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, s
     ]
     if not text.endswith("\n"):
         text += "\n"
-    md_path.write_text(text + ("\n" if not text.endswith("\n\n") else "") + "\n".join(section))
+    safeio.atomic_write(md_path, text + ("\n" if not text.endswith("\n\n") else "")
+                        + "\n".join(section))
 
 
 def append_hypervolume(run_dir, hv: dict) -> None:
@@ -358,8 +359,9 @@ def append_hypervolume(run_dir, hv: dict) -> None:
         per = np.asarray(hv["evaluated_per_seed"])
         spread = f" (per seed {per.mean():.1f} ± {per.std(ddof=1):.1f})" if len(per) > 1 else ""
         lines.append(f"- every gait evaluated: {hv['evaluated_all']:.1f}{spread}")
-    with open(pathlib.Path(run_dir) / "results.md", "a") as fh:
-        fh.write("\n".join(lines) + "\n")
+    md_path = pathlib.Path(run_dir) / "results.md"  # rewritten whole: never half appended
+    text = md_path.read_text() if md_path.exists() else ""
+    safeio.atomic_write(md_path, text + "\n".join(lines) + "\n")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -679,7 +681,5 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
             parts.append("</div>")
     parts.append("</body></html>\n")
     out = run_dir / "report.html"
-    tmp = run_dir / "report.html.part"
-    tmp.write_text("\n".join(parts), encoding="utf-8")
-    tmp.replace(out)
+    safeio.atomic_write(out, "\n".join(parts))
     return out

@@ -38,7 +38,8 @@ import mujoco
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait import figures, ga, hypervolume, optimizer, parallel, physics, report, rundir
+from mjx_gait import (figures, ga, hypervolume, optimizer, parallel, physics, report, rundir,
+                      safeio)
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
 
@@ -168,6 +169,39 @@ def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: optimizer.Carry,
     return hv
 
 
+_COMPILED: dict = {}
+
+
+def _compiled_step(cfg: config_lib.Config, backend: str):
+    """(compiled generation step, eval_params, timing, options, shard, compile seconds or
+    None if reused) for a config whose name, ga.generations and physics.backend (resolved:
+    `backend`) change nothing the step computes: a second run() of the same config in a
+    process (a notebook, a resume after an error, a sweep) reuses the compiled step. Keeps
+    the last one."""
+    k = (cfg, backend, jax.device_count())
+    if k in _COMPILED:
+        return (*_COMPILED[k], None)
+    options = cfg.physics_options()
+    timing = make_timing(cfg.eval.seconds, options)
+    evaluate_fn, eval_params = make_evaluate_fn(timing, backend, options, cfg.physics.unroll,
+                                                cfg.eval_options(), worlds=cfg.world_spec())
+    # MJX: the physics batch is split over every device, the carry replicated. MuJoCo C runs
+    # on the host's threads (all cores already), so its generation step runs on one device:
+    # compiled for several, every device would call the host rollout, which serialises them
+    # and times out XLA's cross-device rendezvous.
+    shard = backend in ("mjx", "warp")
+    carry, key = optimizer.init_carry(cfg), optimizer.generation_key(cfg, 0)
+    if shard:
+        eval_params, carry, key = (parallel.replicate(a) for a in (eval_params, carry, key))
+    step = jax.jit(optimizer.make_generation_step(cfg, evaluate_fn, shard=shard),
+                   out_shardings=parallel.replicated_sharding() if shard else None)
+    t = time.perf_counter()
+    step = step.lower(eval_params, carry, key).compile()  # one shape: compile once
+    _COMPILED.clear()
+    _COMPILED[k] = (step, eval_params, timing, options, shard)
+    return (*_COMPILED[k], time.perf_counter() - t)
+
+
 def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
         video: bool = True, progress_fn: Callable[[int, dict], None] | None = None) -> RunResult:
     """Runs (or resumes) the optimiser in `run_dir` and writes its outputs.
@@ -186,30 +220,41 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
       The :class:`RunResult`.
     """
     run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    check_memory(cfg, make_timing(cfg.eval.seconds, cfg.physics_options()))  # before creating
+    made = safeio.make_dirs(run_dir)
+    lock = rundir.lock(run_dir)  # one writer for the life of the run: others get RunDirError
+    try:
+        return _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock)
+    finally:
+        lock.release()
+        if made and not any(run_dir.iterdir()):  # failed before writing: leave no empty dir
+            for d in reversed(made):
+                d.rmdir()
+
+
+def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResult:
+    """:func:`run` once `run_dir`'s lock is held: validate, (re)start, loop, outputs."""
+    if lock.took_over is not None:
+        print(f"{run_dir}: took over the stale lock of pid {lock.took_over.get('pid', '?')} "
+              f"(not running)", file=log)
+    carry = optimizer.init_carry(cfg)
     backend = physics.resolve_backend(cfg.physics.backend)
-    options = cfg.physics_options()
-    timing = make_timing(cfg.eval.seconds, options)
-    evaluate_fn, eval_params = make_evaluate_fn(timing, backend, options, cfg.physics.unroll,
-                                                cfg.eval_options(), worlds=cfg.world_spec())
-    # MJX: the physics batch is split over every device, the carry replicated. MuJoCo C runs
-    # on the host's threads (all cores already), so its generation step runs on one device:
-    # compiled for several, every device would call the host rollout, which serialises them
-    # and times out XLA's cross-device rendezvous.
-    shard = backend in ("mjx", "warp")
-    if shard:
-        eval_params = parallel.replicate(eval_params)
-    step = jax.jit(optimizer.make_generation_step(cfg, evaluate_fn, shard=shard),
-                   out_shardings=parallel.replicated_sharding() if shard else None)
+    if resume:  # everything checked before anything changes
+        state = rundir.resume_state(run_dir, cfg, carry, backend)
+        carry, done = state.carry, state.done
+        evaluated, evaluated_fallen = state.evaluated, state.evaluated_fallen
+    else:
+        rundir.check_new(run_dir)
+        done, evaluated, evaluated_fallen = 0, [], []
+    safeio.remove_temps(run_dir)  # a kill between a temp write and its rename
+    step, eval_params, timing, options, shard, compile_s = _compiled_step(
+        dataclasses.replace(cfg, name="run", ga=dataclasses.replace(cfg.ga, generations=1),
+                            physics=dataclasses.replace(cfg.physics, backend=backend)),
+        backend)
     names = cfg.weight_names()
 
-    carry = optimizer.init_carry(cfg)
-    done = 0
-    if resume and (run_dir / "checkpoint.npz").exists():
-        carry, done = rundir.load_checkpoint(run_dir, carry)
     if shard:
         carry = parallel.replicate(carry)
-    evaluated, evaluated_fallen = rundir.load_evaluated(run_dir, done)
     if done:
         rundir.truncate_history(run_dir, done)
     else:
@@ -230,9 +275,8 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
         k = optimizer.generation_key(cfg, g)
         return parallel.replicate(k) if shard else k
 
-    t_compile = time.perf_counter()
-    step = step.lower(eval_params, carry, key(done)).compile()  # one shape: compile once
-    print(f"{run_dir}: generation step compiled in {time.perf_counter() - t_compile:.1f} s",
+    print(f"{run_dir}: generation step compiled in {compile_s:.1f} s"
+          if compile_s is not None else f"{run_dir}: generation step compiled before, reused",
           file=log)
     if jax.process_count() > 1:  # hosts compile at their own pace; run the first step together
         parallel.barrier("mjx_gait-compiled")
@@ -250,7 +294,7 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
         evaluated.append(m["evaluated_objectives"])
         evaluated_fallen.append(m["evaluated_fallen"])
         rundir.save_evaluated(run_dir, evaluated, evaluated_fallen)
-        rundir.save_checkpoint(run_dir, carry, g + 1)
+        rundir.save_checkpoint(run_dir, carry, g + 1, cfg, backend)
         progress_fn(g + 1, {"generations": total, "names": names, "seconds": seconds,
                             "best_fx": m["best_fx"][s_best, np.arange(len(names))]})
     hv = write_outputs(run_dir, cfg, carry, video=video, log=log)
@@ -290,6 +334,7 @@ def main(argv=None) -> int:
             run_dir = Path(args.resume)
             if args.config or args.out:
                 raise config_lib.ConfigError("--resume DIR: give no CONFIG or --out with it")
+            rundir.check_unlocked(run_dir)
             if not (run_dir / "config.yaml").is_file():
                 raise config_lib.ConfigError(f"{run_dir}: no config.yaml: not a run directory")
             cfg = config_lib.load(run_dir / "config.yaml", args.overrides)
@@ -300,23 +345,80 @@ def main(argv=None) -> int:
                 raise config_lib.ConfigError("CONFIG: a config file is required (or --resume)")
             cfg = config_lib.load(args.config, args.overrides)
             run_dir = Path(args.out) if args.out else rundir.default_out(cfg.name)
-            if run_dir.exists() and (not run_dir.is_dir() or any(run_dir.iterdir())):
-                raise config_lib.ConfigError(
-                    f"--out {run_dir}: exists and is not empty (use --resume {run_dir})")
+            _check_out(run_dir)
     except config_lib.ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     parallel.maybe_init_distributed()
     if jax.process_index() != 0:  # one writer: other hosts compute, process 0 writes files
         run_dir = Path(os.environ.get("TMPDIR", "/tmp")) / f"mjx_gait-{os.getpid()}"
-    run_dir.mkdir(parents=True, exist_ok=True)
     _enable_compilation_cache()
     try:
         run(cfg, run_dir, resume=bool(args.resume), video=not args.no_video)
     except config_lib.ConfigError as e:  # e.g. a checkpoint that does not match the config
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # disk full, permissions: one line, what the directory kept
+        print(f"error: {_os_error_line(e, run_dir)}", file=sys.stderr)
+        return 2
+    except jax.errors.JaxRuntimeError as e:  # past the memory estimate: the device's limit
+        if "RESOURCE_EXHAUSTED" not in str(e):
+            raise
+        print(f"error: {run_dir}: out of device memory (RESOURCE_EXHAUSTED): lower "
+              f"ga.population, seeds or eval.worlds; {rundir.kept_line(run_dir)}",
+              file=sys.stderr)
+        return 2
     return 0
+
+
+# --- error paths of the command line (issue 25) -------------------------------------------------
+
+def _check_out(run_dir: Path) -> None:
+    """Raises ConfigError unless `run_dir` can become a new run directory: a missing or empty
+    directory whose nearest existing ancestor is a writable directory. Creates nothing."""
+    if run_dir.exists() or run_dir.is_symlink():
+        if not run_dir.is_dir():
+            raise config_lib.ConfigError(f"--out {run_dir}: is a file, not a directory")
+        rundir.check_unlocked(run_dir)
+        if any(run_dir.iterdir()):
+            raise config_lib.ConfigError(
+                f"--out {run_dir}: exists and is not empty (use --resume {run_dir})")
+        return
+    parent = run_dir.absolute().parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise config_lib.ConfigError(f"--out {run_dir}: {parent} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise config_lib.ConfigError(f"--out {run_dir}: {parent} is not writable")
+
+
+def _os_error_line(e: OSError, run_dir: Path) -> str:
+    """One line for an OSError at the run boundary: the file, the reason, what was kept."""
+    where = e.filename or run_dir
+    what = e.strerror or str(e) or type(e).__name__
+    if not (Path(run_dir) / "config.yaml").exists():
+        return f"{where}: {what} (errno {e.errno}); nothing of a run was written"
+    return (f"{where}: {what} (errno {e.errno}); {rundir.kept_line(run_dir)}, every file "
+            f"whole: fix it and run python -m mjx_gait.run --resume {run_dir}")
+
+
+def check_memory(cfg: config_lib.Config, timing) -> None:
+    """Raises ConfigError if one generation's physics batch cannot fit in this host's memory.
+
+    The estimate is a lower bound: gaits (seeds x weight vectors x population, x worlds) x
+    physics steps x 8 servo targets x 4 bytes, x 4 for the copies the CPG, the servo law
+    and the rollout make.
+    """
+    gaits = cfg.seeds * len(cfg.weight_names()) * cfg.ga.population * cfg.eval.worlds
+    need = gaits * timing.num_steps * 8 * 4 * 4
+    have = safeio.memory_available()
+    if have is not None and need > have:
+        raise config_lib.ConfigError(
+            f"ga.population: {cfg.ga.population:.6g} x {len(cfg.weight_names())} weight vectors"
+            f" x {cfg.seeds} seed(s) x {cfg.eval.worlds} world(s) of {timing.num_steps} physics "
+            f"steps need >= {need / 2**30:.3g} GiB a generation, more than the "
+            f"{have / 2**30:.3g} GiB of memory available")
 
 
 if __name__ == "__main__":

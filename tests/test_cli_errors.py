@@ -1,0 +1,169 @@
+"""The error paths of run, evaluate and replay (issue 25): one line on stderr, exit 2, nothing
+created or overwritten. No physics runs here (every case is refused before it)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mjx_gait import config as config_lib
+from mjx_gait import evaluate as evaluate_lib
+from mjx_gait import physics, replay, rundir
+from mjx_gait import run as run_lib
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = ["name=tiny", "ga.population=6", "ga.generations=3", "ga.elite=2", "eval.seconds=0.3",
+        "physics.backend=mujoco", "scalarize.weights=[[1,0,0],[0,1,0],[0,0,1]]"]
+QUICK = str(ROOT / "experiments" / "quick.yaml")
+
+
+def _err(capsys) -> list[str]:
+    return capsys.readouterr().err.strip().splitlines()
+
+
+def _one_line(capsys, *words):
+    err = _err(capsys)
+    assert len(err) == 1 and err[0].startswith("error: "), err
+    for w in words:
+        assert w in err[0], err
+    return err[0]
+
+
+def test_the_sample_period_is_the_physics_one():
+    assert config_lib.SAMPLE_S == physics.Timing.sample_s
+
+
+@pytest.mark.parametrize("text,words", [
+    ("name: a\nga:\n  population: 8\n  population: 9\n", ("duplicate key 'population'",
+                                                          "line 4")),
+    ("seed: 1\nseed: 2\n", ("duplicate key 'seed'",)),
+    ("", ("empty config",)),
+    ("# only a comment\n", ("empty config",)),
+])
+def test_bad_config_files(tmp_path, capsys, text, words):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(text)
+    out = tmp_path / "out"
+    assert run_lib.main([str(cfg), "--out", str(out)]) == 2
+    _one_line(capsys, "c.yaml", *words)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("sets,words", [
+    (["eval.seconds=0.02"], ("eval.seconds", "one 30 ms sensor sample")),
+    (["physics.timestep_ms=1000"], ("physics.timestep_ms", "at most one 30 ms")),
+    (["ga.population=1e8"], ("ga.population", "GiB", "memory available")),
+    (["ga.population=1e30"], ("ga.population", "GiB")),
+    (["eval.seconds=600", "ga.population=100000", "seeds=50"], ("ga.population", "GiB")),
+])
+def test_settings_that_cannot_run_are_refused_before_anything_is_made(tmp_path, capsys, sets,
+                                                                      words):
+    out = tmp_path / "a" / "out"
+    args = [QUICK, "--out", str(out)]
+    for s in sets:
+        args += ["--set", s]
+    assert run_lib.main(args) == 2
+    _one_line(capsys, *words)
+    assert not (tmp_path / "a").exists()
+
+
+def test_out_paths_that_cannot_be_a_run_directory(tmp_path, capsys):
+    f = tmp_path / "file"
+    f.write_text("precious")
+    assert run_lib.main([QUICK, "--out", str(f)]) == 2
+    _one_line(capsys, "is a file, not a directory")
+    assert run_lib.main([QUICK, "--out", str(f / "sub")]) == 2
+    _one_line(capsys, f"{f} is a file, not a directory")
+    assert f.read_text() == "precious"
+    assert run_lib.main([QUICK, "--out", "/proc/mjx_gait_x/run"]) == 2
+    _one_line(capsys, "/proc/mjx_gait_x")
+    assert run_lib.main(["--resume", str(tmp_path / "missing")]) == 2
+    _one_line(capsys, "no config.yaml")
+
+
+def test_an_unwritable_out_parent_is_refused(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(run_lib.os, "access", lambda p, mode: False)
+    assert run_lib.main([QUICK, "--out", str(tmp_path / "new")]) == 2
+    _one_line(capsys, "is not writable")
+    assert not (tmp_path / "new").exists()
+
+
+def test_os_error_at_the_run_boundary_is_one_line(tmp_path, capsys, monkeypatch):
+    """An OSError the checks could not foresee (here mkdir refused) ends in one line, exit 2,
+    and leaves no directory behind."""
+    def refuse(self, *a, **kw):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(run_lib.Path, "mkdir", refuse)
+    out = tmp_path / "x" / "y"
+    sets = [a for s in TINY for a in ("--set", s)]
+    assert run_lib.main([QUICK, "--out", str(out), *sets]) == 2
+    monkeypatch.undo()
+    _one_line(capsys, "Permission denied (errno 13)", "nothing of a run was written")
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("seconds", ["1e9", "601", "0.001"])
+def test_evaluate_seconds_out_of_range(capsys, seconds):
+    assert evaluate_lib._main(["--genome", "45,40,50,5,-5,15,11", "--seconds", seconds]) == 2
+    _one_line(capsys, "--seconds", "600")
+
+
+def _run_dir_with_row(tmp_path, name, genome):
+    d = tmp_path / "run"
+    d.mkdir()
+    rundir.write_config(d, config_lib.load(QUICK, TINY))
+    rundir.write_results_csv(d, [name], np.array([[0.0, 1.0, 0.0]]), np.array([[0.1, 50, 20]]),
+                             np.array([1.0]), np.array([genome], np.float32))
+    return d
+
+
+def test_replay_names_its_file_inside_the_current_directory(tmp_path, capsys, monkeypatch):
+    assert replay._safe_name("../../sec/TRAV") == "_.._sec_TRAV"
+    assert replay._safe_name(".hidden") == "hidden" and replay._safe_name("T2") == "T2"
+    d = _run_dir_with_row(tmp_path, "../../sec/TRAV", [45, 40, 50, 5, -5, 15, 11])
+    asked = []
+
+    def check_output(path, force=False):
+        asked.append(str(path))
+        raise replay.ReplayError("stop before rendering")
+
+    monkeypatch.setattr(replay, "check_output", check_output)
+    assert replay.main([str(d), "--name", "../../sec/TRAV"]) == 2
+    assert len(asked) == 1 and "/" not in asked[0] and asked[0].startswith("_.._sec_TRAV_v50")
+    _err(capsys)
+
+
+@pytest.mark.parametrize("genome,words", [
+    ([np.nan, 40, 50, 5, -5, 15, 11], ("A_FL", "not finite")),
+    ([45, 40, 50, 5, -5, 15, 500], ("w_sw", "outside its box")),
+])
+def test_replay_checks_a_runs_genome_as_evaluate_does(tmp_path, capsys, genome, words):
+    d = _run_dir_with_row(tmp_path, "T2", genome)
+    before = {p.name for p in tmp_path.rglob("*")}
+    assert replay.main([str(d), "--name", "T2", "--out", str(tmp_path / "x.gif")]) == 2
+    _one_line(capsys, "results.csv row 'T2'", *words)
+    assert {p.name for p in tmp_path.rglob("*")} == before
+
+
+def test_device_out_of_memory_is_one_line(tmp_path, capsys, monkeypatch):
+    """Past the host-memory estimate, an accelerator's own limit (XLA's RESOURCE_EXHAUSTED)
+    still ends in one line and exit 2."""
+    import jax
+
+    def oom(*a, **kw):
+        raise jax.errors.JaxRuntimeError("RESOURCE_EXHAUSTED: Out of memory allocating 9 GiB")
+
+    monkeypatch.setattr(run_lib, "run", oom)
+    assert run_lib.main([QUICK, "--out", str(tmp_path / "o")]) == 2
+    _one_line(capsys, "out of device memory", "ga.population")
+
+
+@pytest.mark.parametrize("seconds", ["1e9", "0.01"])
+def test_replay_seconds_out_of_range(capsys, seconds):
+    with pytest.raises(SystemExit) as e:
+        replay.main(["--genome", "45,40,50,5,-5,15,11", "--seconds", seconds])
+    assert e.value.code == 2
+    assert "--seconds: must be in [0.03, 600] s" in capsys.readouterr().err
