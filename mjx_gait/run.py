@@ -349,6 +349,8 @@ def main(argv=None) -> int:
     except config_lib.ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    # Checked before jax.distributed.initialize, a rendezvous of every process: no process
+    # has made anything in run_dir yet, so all of them see the same directory.
     parallel.maybe_init_distributed()
     if jax.process_index() != 0:  # one writer: other hosts compute, process 0 writes files
         run_dir = Path(os.environ.get("TMPDIR", "/tmp")) / f"mjx_gait-{os.getpid()}"
