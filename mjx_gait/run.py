@@ -382,7 +382,7 @@ def _check_out(run_dir: Path) -> None:
         if not run_dir.is_dir():
             raise config_lib.ConfigError(f"--out {run_dir}: is a file, not a directory")
         rundir.check_unlocked(run_dir)
-        if any(run_dir.iterdir()):
+        if rundir.contents(run_dir):  # a stale lock or temp files alone: nothing to keep
             raise config_lib.ConfigError(
                 f"--out {run_dir}: exists and is not empty (use --resume {run_dir})")
         return

@@ -95,9 +95,17 @@ def check_unlocked(run_dir: Path) -> None:
                           "changed")
 
 
+def contents(run_dir: Path) -> list[str]:
+    """The names in `run_dir` but its lock and the temp files a kill leaves (what a run
+    wrote and kept)."""
+    return sorted(p.name for p in Path(run_dir).iterdir()
+                  if p.name != safeio.LOCK_NAME and not safeio.is_temp(p))
+
+
 def check_new(run_dir: Path) -> None:
-    """Raises RunDirError unless `run_dir` holds nothing but its lock (a new run)."""
-    other = sorted(p.name for p in Path(run_dir).iterdir() if p.name != safeio.LOCK_NAME)
+    """Raises RunDirError unless `run_dir` holds nothing of a run (only a lock or temp files
+    of one killed before its first file)."""
+    other = contents(run_dir)
     if other:
         raise RunDirError(f"{run_dir}: not empty ({', '.join(other[:3])}"
                           f"{', ...' if len(other) > 3 else ''}; use --resume {run_dir})")

@@ -148,12 +148,18 @@ def read_lines(path) -> tuple[list[str], bool]:
     return data.decode("utf-8", errors="replace").splitlines(), torn
 
 
+def is_temp(path) -> bool:
+    """Whether `path` is named as the temp files of :func:`atomic_file` are."""
+    path = Path(path)
+    return path.name.startswith(".") and ".tmp" in path.name and path.is_file()
+
+
 def remove_temps(directory) -> list[str]:
     """Removes the temp files :func:`atomic_file` left in `directory` (a kill between write
     and rename); returns their names. Call it only while holding the directory's lock."""
     gone = []
     for p in Path(directory).glob(TEMP_GLOB):
-        if p.is_file() and ".tmp" in p.name:
+        if is_temp(p):
             with contextlib.suppress(OSError):
                 p.unlink()
                 gone.append(p.name)

@@ -170,6 +170,9 @@ def test_killed_mid_write_resumes_to_the_same_run(ref, tmp_path, monkeypatch, ca
     rc, err = _main(capsys, ["--resume", str(out), "--no-video"])
     if not (out / "config.yaml").exists():  # killed writing the first file: nothing to resume
         _assert_refused(rc, err, out, before, "no config.yaml")
+        rc, err = _main(capsys, _args(out))  # a stale lock and a temp file: a new run may start
+        assert rc == 0, err
+        _assert_same_run(out, ref)
         return
     assert rc == 0, err
     _assert_same_run(out, ref)
