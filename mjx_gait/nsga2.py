@@ -369,7 +369,7 @@ def init_batch(key, seeds, population=DEFAULT_POPULATION, lower=LOWER, upper=UPP
 
 
 def make_nsga2_step(evaluate_fn, params=DEFAULT_PARAMS, lower=LOWER, upper=UPPER,
-                    repair_fn=genome.repair, shard: bool = False, chunk: int | None = None):
+                    repair_fn=genome.repair, shard: bool = False):
     """`step(eval_params, carry, key) -> (carry, metrics)`, pure and jittable.
 
     The calling convention of :func:`mjx_gait.optimizer.make_generation_step`: ``carry`` is an
@@ -385,7 +385,6 @@ def make_nsga2_step(evaluate_fn, params=DEFAULT_PARAMS, lower=LOWER, upper=UPPER
       repair_fn: repair of box-feasible genomes.
       shard: split the flat physics batch over every device
         (:func:`mjx_gait.parallel.evaluate_batch`); False: one batch on one device.
-      chunk: gaits per compiled chunk (`evaluate_batch`), or None.
 
     Returns:
       ``step``. Its ``metrics`` (arrays, leading axis S):
@@ -401,8 +400,7 @@ def make_nsga2_step(evaluate_fn, params=DEFAULT_PARAMS, lower=LOWER, upper=UPPER
         children = jax.vmap(lambda k, s: ask(k, s, params, lower, upper, repair_fn))(
             keys, carry)  # (S, P, 7)
         res = parallel.evaluate_batch(evaluate_fn, eval_params,
-                                      children.reshape(num_s * num_p, -1), shard,
-                                      chunk=chunk)
+                                      children.reshape(num_s * num_p, -1), shard)
         obj = res.objectives.reshape(num_s, num_p, -1)
         fallen = res.details.fallen.reshape(num_s, num_p)
         new = jax.vmap(tell)(carry, children, obj, fallen)

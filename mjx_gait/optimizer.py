@@ -131,11 +131,6 @@ def update_best(best: Best, fx, fallen, children, obj, spread=None):
     return best, metrics
 
 
-def _chunk(cfg: config_lib.Config, shard: bool) -> int | None:
-    """`physics.chunk` where the batch is split over devices (MJX, Warp), else None."""
-    return cfg.physics.chunk if shard else None
-
-
 def make_generation_step(cfg: config_lib.Config, evaluate_fn, shard: bool = True):
     """`step(eval_params, carry, key) -> (carry, metrics)`, pure and jittable.
 
@@ -171,7 +166,7 @@ def make_generation_step(cfg: config_lib.Config, evaluate_fn, shard: bool = True
         wkey = worlds.world_key(cfg.seed, key, spec.resample) if spec.active else None
         res = parallel.evaluate_batch(evaluate_fn, eval_params,
                                       children.reshape(-1, genome.NUM_GENES), shard,
-                                      world_key=wkey, chunk=_chunk(cfg, shard))
+                                      world_key=wkey)
         obj = res.objectives.reshape(num_s, num_w, num_p, 3)
         fallen = res.details.fallen.reshape(num_s, num_w, num_p)
         spread = None if res.spread is None else jnp.concatenate(
@@ -191,7 +186,7 @@ def make_generation_step(cfg: config_lib.Config, evaluate_fn, shard: bool = True
 def _make_nsga2_step(cfg, evaluate_fn, shard, weights, fitness, params):
     """NSGA-II per seed (population ga.population x W); each weight vector's best is tracked
     over everything evaluated, so results.csv has the same rows as for the paper's GA."""
-    inner = nsga2.make_nsga2_step(evaluate_fn, params, shard=shard, chunk=_chunk(cfg, shard))
+    inner = nsga2.make_nsga2_step(evaluate_fn, params, shard=shard)
     num_w = weights.shape[0]
 
     def step(eval_params, carry: Carry, key: jax.Array):
@@ -224,8 +219,7 @@ def _make_moead_step(cfg, evaluate_fn, shard, weights, fitness, params):
         children, local = jax.vmap(lambda k, s: moead.ask(k, s, nb, params, delta))(
             jax.random.split(k_ask, num_s), state)  # (S, W, P, 7), (S, W, P)
         res = parallel.evaluate_batch(evaluate_fn, eval_params,
-                                      children.reshape(-1, genome.NUM_GENES), shard,
-                                      chunk=_chunk(cfg, shard))
+                                      children.reshape(-1, genome.NUM_GENES), shard)
         obj = res.objectives.reshape(num_s, num_w * num_p, 3)
         fallen = res.details.fallen.reshape(num_s, num_w * num_p)
         fx = fitness(obj[:, None], weights[None, :, None, :])  # (S, W_j, C)
@@ -259,8 +253,7 @@ def _make_cmaes_step(cfg, evaluate_fn, shard, weights, fitness):
             split(k_ask), state)  # (S, W, P, 7), (S, W, P, 7)
         num_p = children.shape[2]
         res = parallel.evaluate_batch(evaluate_fn, eval_params,
-                                      children.reshape(-1, genome.NUM_GENES), shard,
-                                      chunk=_chunk(cfg, shard))
+                                      children.reshape(-1, genome.NUM_GENES), shard)
         obj = res.objectives.reshape(num_s, num_w, num_p, 3)
         fallen = res.details.fallen.reshape(num_s, num_w, num_p)
         fx = fitness(obj, weights[None, :, None, :])  # (S, W, P)

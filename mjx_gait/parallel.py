@@ -44,50 +44,70 @@ def batch_layout(num: int, devices=None) -> tuple[jax.sharding.NamedSharding | N
     return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("batch")), padded
 
 
-def chunk_layout(num: int, chunk: int, num_devices: int) -> tuple[int, int]:
-    """(rows per chunk, chunks) for `num` gaits in chunks of at most `chunk`, the chunk count
-    padded up to a multiple of `num_devices`. The chunk's size and a gait's place in it
-    depend on `num` and `chunk` only, never on the device count."""
+def chunk_layout(num: int, chunk: int) -> tuple[int, int]:
+    """(rows per chunk, chunks) for `num` gaits in chunks of at most `chunk`: a function of
+    `num` and `chunk` only, never of the device count."""
     size = max(1, min(chunk, num))
-    count = -(-num // size)
-    return size, -(-count // num_devices) * num_devices
+    return size, -(-num // size)
 
 
-def _map_chunks(fn: Callable, chunks: jax.Array):
-    """`fn` over the leading axis of `chunks`, one chunk after the other, in a loop whose trip
-    count XLA cannot read off (it depends on the data, trivially): a known count of 1 or 2
-    would let XLA unroll or inline the body and compile it differently per device count."""
-    n = chunks.shape[0]
-    bound = jnp.minimum(n, n + jnp.isnan(chunks[0, 0, 0]).astype(jnp.int32))
-    shapes = jax.eval_shape(fn, chunks[0])
-    acc = jax.tree.map(lambda s: jnp.zeros((n,) + s.shape, s.dtype), shapes)
+class ChunkedEvaluator:
+    """`evaluate_fn` on a batch in fixed-size chunks, each by one one-device executable.
 
-    def body(i, acc):
-        out = fn(jax.lax.dynamic_index_in_dim(chunks, i, keepdims=False))
-        return jax.tree.map(lambda a, x: jax.lax.dynamic_update_index_in_dim(a, x, i, 0),
-                            acc, out)
+    The batch (N, 7) is cut into chunks of `min(chunk, N)` gaits (the last padded with copies
+    of the first genome, dropped after); chunk j runs on local device j mod D; the chunks of
+    one device run in sequence, the devices in parallel (JAX's asynchronous dispatch). Every
+    chunk is evaluated by the same program, compiled for one device and `size` gaits, at the
+    same place in the batch, so a gait's float32 result is bitwise the same on 1 or D
+    devices (docs/design.md#reproducibility). A D-device program (`evaluate_batch`) is not:
+    XLA compiles the per-device slice differently inside a partitioned program.
 
-    return jax.lax.fori_loop(0, bound, body, acc)
+    Not traceable: call it between jitted steps (`optimizer.make_generation_step` with
+    `chunk`). One host (its local devices).
+
+    Args:
+      evaluate_fn: `fn(params, genomes (n, 7)[, world_key]) -> pytree of (n, ...)`.
+      params: its parameters (copied to every device once).
+      chunk: most gaits per chunk.
+      devices: the devices to use (default: this process's).
+    """
+
+    def __init__(self, evaluate_fn: Callable, params, chunk: int, devices=None):
+        if chunk < 1:
+            raise ValueError(f"chunk: must be >= 1, got {chunk}")
+        self.devices = list(devices or jax.local_devices())
+        self.chunk = chunk
+        self._fn = jax.jit(evaluate_fn)
+        self._params = [jax.device_put(params, d) for d in self.devices]
+
+    def __call__(self, genomes: jax.Array, world_key: jax.Array | None = None):
+        num = genomes.shape[0]
+        size, count = chunk_layout(num, self.chunk)
+        rows = pad_rows(np.asarray(genomes), size * count)
+        outs = []
+        for j in range(count):
+            dev = self.devices[j % len(self.devices)]
+            args = (self._params[j % len(self.devices)],
+                    jax.device_put(rows[j * size:(j + 1) * size], dev))
+            if world_key is not None:
+                args += (jax.device_put(world_key, dev),)
+            outs.append(self._fn(*args))
+        first = self.devices[0]
+        return jax.tree.map(
+            lambda *xs: jnp.concatenate([jax.device_put(x, first) for x in xs])[:num], *outs)
 
 
 def evaluate_batch(evaluate_fn: Callable, params, genomes: jax.Array,
-                   shard: bool = True, world_key: jax.Array | None = None,
-                   chunk: int | None = None):
+                   shard: bool = True, world_key: jax.Array | None = None):
     """`evaluate_fn(params, genomes)` on an (N, 7) batch, split over every device when `shard`.
 
     `world_key`: the generation's worlds for a randomised `evaluate_fn` (called
     `evaluate_fn(params, genomes, world_key)`, the key replicated on every device), else None.
 
-    `chunk`: None splits the batch evenly over the devices (each device compiles the program
-    for N / D gaits, so float32 results depend on the device count D). An int evaluates the
-    batch in chunks of `min(chunk, N)` gaits, one compiled chunk program, the chunks spread
-    over the devices and run in sequence on each (`lax.map`): every gait is computed by the
-    same program at the same place in its chunk on any number of devices, so results are
-    bitwise the same on 1 or D devices (docs/design.md#reproducibility). Padding (copies of
-    the first genome, dropped after) fills the last chunk and the chunk count up to D.
-
-    Traceable (use it inside the generation step). The model `params` are replicated; the
-    result is gathered back to (N, ...).
+    Traceable (use it inside the generation step). Each device runs the one-device program on
+    its slice (`jax.shard_map`; the model `params` replicated); the result is gathered back to
+    (N, ...). The program is compiled for N / D gaits as part of a D-device program, so its
+    float32 results depend on the device count D; `ChunkedEvaluator` does not.
     """
     if world_key is not None:
         key_data = jax.random.key_data(world_key)
@@ -100,22 +120,6 @@ def evaluate_batch(evaluate_fn: Callable, params, genomes: jax.Array,
         extra, extra_spec = (), ()
     num = genomes.shape[0]
     spec = jax.sharding.PartitionSpec
-    if chunk is not None:
-        devices = jax.devices() if shard else jax.devices()[:1]
-        size, count = chunk_layout(num, chunk, len(devices))
-        chunks = pad_rows(genomes, size * count).reshape(count, size, genomes.shape[-1])
-
-        def run_chunks(p, c, *e):  # (n, size, 7) -> (n, size, ...), one chunk at a time
-            return _map_chunks(lambda g: evaluate_fn(p, g, *e), c)
-
-        # one program structure on any device count (a one-device mesh included), so XLA
-        # compiles the chunk the same way everywhere
-        mesh = jax.sharding.Mesh(np.asarray(devices), ("batch",))
-        run_chunks = jax.shard_map(run_chunks, mesh=mesh,
-                                   in_specs=(spec(), spec("batch"), *extra_spec),
-                                   out_specs=spec("batch"), check_vma=False)
-        out = run_chunks(params, chunks, *extra)
-        return jax.tree.map(lambda a: a.reshape((count * size,) + a.shape[2:])[:num], out)
     sharding, padded = batch_layout(num) if shard else (None, num)
     if sharding is None:
         return evaluate_fn(params, genomes, *extra)
