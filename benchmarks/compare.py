@@ -71,7 +71,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from mjx_gait import config as config_lib  # noqa: E402
-from mjx_gait import ga, genome, normalize, nsga2, physics, scalarize  # noqa: E402
+from mjx_gait import algorithm, ga, genome, normalize, nsga2, operators, physics, scalarize  # noqa: E402
 from mjx_gait import hypervolume as hv  # noqa: E402
 from mjx_gait import optimizer  # noqa: E402
 from mjx_gait.evaluate import make_evaluate_fn, make_timing  # noqa: E402
@@ -151,7 +151,7 @@ def make_normalized_step(cfg, evaluate_fn, mode="initial"):
     estimated from the generation-0 batch (`mode="initial"`) or the defaults. (The run CLI's
     `scalarize.normalized` uses fixed ideal/nadir from the config, i.e. `mode="defaults"`.)"""
     weights = jnp.asarray(cfg.weight_matrix())
-    params = ga.GAParams(cfg.ga.crossover_prob, cfg.ga.mutation_prob, cfg.ga.eta_c, cfg.ga.eta_m)
+    params = operators.GAParams(cfg.ga.crossover_prob, cfg.ga.mutation_prob, cfg.ga.eta_c, cfg.ga.eta_m)
     elite = cfg.ga.elite
     over_runs = lambda f: jax.vmap(jax.vmap(f))  # noqa: E731
 
@@ -205,7 +205,7 @@ def _timed_loop(step, eval_params, carry, keys, name):
 def _bests_upright(best):
     """Objectives (S, W, 3) of the per-weight bests, NaN where the best fell."""
     obj = np.asarray(best.objectives, np.float64).copy()
-    obj[np.asarray(best.fitness) >= ga.FALL_PENALTY / 2] = np.nan
+    obj[np.asarray(best.fitness) >= algorithm.FALL_PENALTY / 2] = np.nan
     return obj
 
 
@@ -234,18 +234,20 @@ def run_scalarised(s, evaluate_fn, eval_params, normalized, algorithm="tchebyche
 
 
 def run_nsga2(s, evaluate_fn, eval_params):
-    num_s, num_p = s["seeds"], 19 * s["population_per_weight"]
+    """One NSGA-II per seed (population 19 x population_per_weight), the package's step."""
+    cfg = _cfg(s, "nsga2")
+    num_s = cfg.seeds
     sink = Sink()
-    step = jax.jit(nsga2.make_nsga2_step(recording(evaluate_fn, sink), ga.GAParams()))
-    base = jax.random.key(s["seed"])
-    carry = nsga2.init_batch(jax.random.fold_in(base, 0), num_s, num_p)
-    keys = [jax.random.fold_in(base, 1 + g) for g in range(s["generations"])]
+    step = jax.jit(optimizer.make_generation_step(cfg, recording(evaluate_fn, sink), shard=False))
+    carry = optimizer.init_carry(cfg)
+    keys = [optimizer.generation_key(cfg, g) for g in range(cfg.ga.generations)]
     t0 = time.perf_counter()
     carry, times = _timed_loop(step, eval_params, carry, keys, "nsga2")
     wall = time.perf_counter() - t0
     obj, fallen = sink.per_seed(num_s)
-    m = np.asarray(carry.objectives, np.float64)
-    keep = (np.asarray(carry.rank) == 0) & ~np.asarray(carry.fallen)
+    state = carry.state
+    m = np.asarray(state.objectives, np.float64)
+    keep = (np.asarray(state.rank) == 0) & ~np.asarray(state.fallen)
     returned = np.where(keep[..., None], m * scalarize.SIGNS, np.nan)  # reported form
     return {"objectives": obj, "fallen": fallen, "returned": returned, "wall": wall,
             "times": times}
@@ -375,7 +377,7 @@ def per_weight_f(result, weights=scalarize.PAPER_WEIGHTS, reference=scalarize.PA
     m = obj * np.array([1.0, -1.0, -1.0])
     f = np.max(np.asarray(weights, np.float64)[None, None] *
                np.abs(np.asarray(reference, np.float64) - m[:, :, None, :]), -1)  # (S, n, W)
-    f = np.where(np.isfinite(f), f, np.inf) + np.where(fal, ga.FALL_PENALTY, 0.0)[..., None]
+    f = np.where(np.isfinite(f), f, np.inf) + np.where(fal, algorithm.FALL_PENALTY, 0.0)[..., None]
     return f.min(axis=1)
 
 

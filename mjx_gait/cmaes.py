@@ -16,7 +16,7 @@ initial step size ``sigma`` box widths (default 0.3).
 **Box and eq. 4.** At ask a sample ``u`` is mapped to genome units, clipped to the box
 (:func:`mjx_gait.genome.clip`) and repaired (``repair_fn``, :func:`mjx_gait.genome.repair`);
 that genome is what gets evaluated. CMA-ES is told the **sample** ``u`` with the f(x) of the
-genome evaluated from it (:func:`mjx_gait.ga.effective_fitness` for falls and NaN): clip and
+genome evaluated from it (:func:`mjx_gait.algorithm.effective_fitness` for falls and NaN): clip and
 repair are part of the objective, so the distribution's update is the unconstrained one on a
 function that is flat outside the feasible set. The mean may then leave the box in a direction
 where the optimum is on a bound (where f no longer changes); every evaluated genome is
@@ -47,6 +47,7 @@ import jax
 import jax.numpy as jnp
 
 from mjx_gait import genome
+from mjx_gait.algorithm import Algorithm, effective_fitness, per_weight, split_runs
 from mjx_gait.genome import LOWER, UPPER
 
 DEFAULT_SIGMA = 0.3
@@ -137,7 +138,7 @@ def tell(key, state, strategy, samples, fitness, sigma=DEFAULT_SIGMA):
       strategy: from :func:`make_strategy`.
       samples: (P, D) box-normalised samples from :func:`ask`.
       fitness: (P,) effective fitness of the genomes evaluated for them, minimised, no NaN
-        (:func:`mjx_gait.ga.effective_fitness`).
+        (:func:`mjx_gait.algorithm.effective_fitness`).
       sigma: the ``sigma`` of :func:`init`.
 
     Returns:
@@ -155,3 +156,25 @@ def init_batch(key, seeds, num_weights, population, sigma=DEFAULT_SIGMA):
     keys = jax.random.split(key, seeds * num_weights)
     states = jax.vmap(lambda k: init(k, strategy, sigma))(keys)
     return jax.tree.map(lambda a: a.reshape((seeds, num_weights) + a.shape[1:]), states)
+
+
+def make(cfg) -> Algorithm:
+    """``algorithm: cmaes``: one CMA-ES per (seed, weight vector), population
+    ``cfg.ga.population``, initial step size ``cmaes.sigma`` box widths."""
+    num_s, num_w, num_p = cfg.seeds, len(cfg.weight_matrix()), cfg.ga.population
+    strategy, sigma = make_strategy(num_p), cfg.cmaes.sigma
+
+    def ask_runs(key, state):
+        k_ask, k_tell = jax.random.split(key)
+        children, samples, state = per_weight(lambda k, s: ask(k, s, strategy, sigma))(
+            split_runs(k_ask, num_s, num_w), state)  # (S, W, P, 7), (S, W, P, 7)
+        return state, children.reshape(num_s, num_w * num_p, -1), (samples, k_tell)
+
+    def tell_runs(state, candidates, pending, scores):
+        samples, k_tell = pending
+        eff = effective_fitness(scores.fx, scores.fallen.reshape(scores.fx.shape))
+        return per_weight(lambda k, s, u, e: tell(k, s, strategy, u, e, sigma))(
+            split_runs(k_tell, num_s, num_w), state, samples, eff)
+
+    return Algorithm(lambda key: init_batch(key, num_s, num_w, num_p, sigma), ask_runs,
+                     tell_runs)

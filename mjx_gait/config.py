@@ -5,7 +5,7 @@ whose one-line message names the key (dotted path) and what is wrong. `--set key
 overrides parse `value` as YAML and go through the same checks.
 
     name: paper                # run name, used for runs/<name>-<timestamp>/
-    algorithm: tchebycheff_ga  # or nsga2 (population ga.population x W per seed), moead, cmaes
+    algorithm: tchebycheff_ga  # or nsga2, moead, cmaes, random (optimizer.REGISTRY)
     seed: 0                    # base PRNG seed
     seeds: 1                   # independent GA runs per weight vector
     ga: {population: 30, generations: 50, elite: 3, crossover_prob: 0.9,
@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mjx_gait import cpg, model, normalize, objectives, scalarize, worlds
+from mjx_gait import cpg, model, normalize, objectives, operators, optimizer, scalarize, worlds
 
 
 class ConfigError(ValueError):
@@ -53,6 +53,11 @@ class GAConfig:
     mutation_prob: float = 1.0 / 7.0
     eta_c: float = 20.0
     eta_m: float = 20.0
+
+    def params(self):
+        """The operator settings as :class:`mjx_gait.operators.GAParams`."""
+        return operators.GAParams(self.crossover_prob, self.mutation_prob, self.eta_c,
+                                  self.eta_m)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,17 +137,14 @@ class CMAESConfig:
     sigma: float = 0.3
 
 
-ALGORITHMS = ("tchebycheff_ga", "nsga2", "moead", "cmaes")
-"""The `algorithm` choices: the paper's GA per weight vector; one NSGA-II per seed
-(population ga.population x W); MOEA/D on the W weight vectors; one CMA-ES per weight vector."""
+ALGORITHMS = tuple(optimizer.REGISTRY)
+"""The `algorithm` choices (:data:`mjx_gait.optimizer.REGISTRY`)."""
 
 
 @dataclasses.dataclass(frozen=True)
 class Config:
     name: str = "run"
-    # tchebycheff_ga: the paper (one GA per weight vector); nsga2: one NSGA-II per seed with
-    # population ga.population x W (the same evaluations per generation); moead, cmaes: see
-    # MOEADConfig, CMAESConfig (the same evaluations per generation too).
+    # a name of optimizer.REGISTRY; every one spends seeds x W x ga.population gaits a generation
     algorithm: str = "tchebycheff_ga"
     seed: int = 0
     seeds: int = 1
@@ -375,8 +377,6 @@ def _check_ranges(c: Config) -> None:
     need(e.worlds == 1 or spec_randomized, "eval.worlds",
          "worlds > 1 need eval.randomize (with nothing randomised the worlds are identical)",
          e.worlds)
-    need(not spec_randomized or c.algorithm == "tchebycheff_ga", "eval.randomize",
-         "randomised worlds are implemented for algorithm tchebycheff_ga only", c.algorithm)
     for key, allowed in _CHOICES.items():
         sec, k = key.split(".")
         v = getattr(getattr(c, sec), k)

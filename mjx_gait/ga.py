@@ -1,27 +1,17 @@
-"""Real-coded GA as pure array operations: tournament, SBX, polynomial mutation, elitism.
+"""The paper's real-coded GA, one per (seed, weight vector): random start, tournament, SBX,
+polynomial mutation, elitism.
 
-Oliveira, Santos, Costa, Rocha, Ferreira, "Multiobjective Optimization of a Quadruped Robot
-Locomotion using a Genetic Algorithm", §4-5: random initial population, binary tournament
-selection, simulated binary crossover (probability 0.9), polynomial mutation (probability 1/7
-per gene), elitism of 3, population 30, 50 generations. The operators follow Deb's NSGA-II C
-code (``realcross``, ``real_mutate_ind``, ``tournament``); the distribution indices, which
-the paper does not give, default to 20.
+Oliveira et al. §4-5: binary tournament, simulated binary crossover (probability 0.9),
+polynomial mutation (probability 1/7 per gene), elitism of 3, population 30, 50 generations;
+the operators are :mod:`mjx_gait.operators`. Fitness is minimised. Generation 0 evaluates the
+random population itself (the first :func:`ask` returns it); every later round breeds one
+generation from the last told one::
 
-Fitness is minimised. Everything is pure ``jax.numpy``: structural sizes (population,
-elite count, number of selections) are static Python ints, while the numeric
-hyper-parameters in :class:`GAParams` may be traced, so ``ask``/``tell`` can be jitted and
-vmapped over seeds, weight vectors and hyper-parameters alike.
+    state = init(key, population)                  # fitness +inf, generation 0
+    children = ask(key_g, state, params)           # (P, 7)
+    state = tell(state, children, f(children))     # generation += 1
 
-Life cycle (generation 0 is the unevaluated initial population)::
-
-    state = init(key, population)            # fitness +inf, generation 0
-    for _ in range(num_generations + 1):
-        key, sub = jax.random.split(key)
-        children = ask(sub, state, params, LOWER, UPPER)  # generation 0: the initial population
-        state = tell(state, children, evaluate(children))  # generation += 1
-
-So the first ``ask``/``tell`` round evaluates the random population, and every later round
-breeds one generation from the last told one.
+:func:`make` puts it behind the :class:`mjx_gait.algorithm.Algorithm` interface.
 """
 
 from typing import NamedTuple
@@ -29,30 +19,9 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from mjx_gait import genome
+from mjx_gait import genome, operators
+from mjx_gait.algorithm import Algorithm, effective_fitness, per_weight, split_runs, to_runs
 from mjx_gait.genome import LOWER, UPPER
-
-FALL_PENALTY = 1e6
-"""Added to the fitness of a fallen gait (see :func:`effective_fitness`)."""
-
-# Parents closer than this (in gene units) are equal for SBX, as in the NSGA-II code.
-_SBX_EPS = 1e-14
-
-
-class GAParams(NamedTuple):
-    """Numeric GA hyper-parameters; each may be a traced scalar (or batched under vmap).
-
-    Attributes:
-      crossover_prob: probability that a pair of parents is crossed (SBX).
-      mutation_prob: per-gene probability of polynomial mutation.
-      eta_c: SBX distribution index (larger: children nearer their parents).
-      eta_m: polynomial-mutation distribution index.
-    """
-
-    crossover_prob: float = 0.9
-    mutation_prob: float = 1.0 / 7.0
-    eta_c: float = 20.0
-    eta_m: float = 20.0
 
 
 class GAState(NamedTuple):
@@ -69,173 +38,6 @@ class GAState(NamedTuple):
     fitness: jax.Array
     generation: jax.Array
 
-
-def effective_fitness(fitness, fallen=None):
-    """The fitness the GA ranks by: NaN becomes +inf, a fallen gait is pushed behind.
-
-    Rule: a NaN fitness (a broken rollout) is +inf, so it is never selected over a finite
-    one nor kept as an elite. A fallen individual gets ``fitness + FALL_PENALTY`` with
-    ``FALL_PENALTY = 1e6``. The Tchebycheff values of upright gaits are bounded well below
-    that: the weights are at most 1 and the objectives are physically bounded (vibration a few
-    g, velocity and WSM a few hundred mm/s and mm), so ``|F - m| < ~1e3``. Hence a fallen gait
-    never beats an upright one with a finite fitness, while among fallen gaits the scalar still
-    ranks them (at the float32 resolution near 1e6, 0.0625).
-
-    Args:
-      fitness: raw scalarised fitness, shape (...), minimised.
-      fallen: optional bool array broadcastable to ``fitness``; True where the gait fell.
-
-    Returns:
-      Effective fitness, shape of ``fitness``; never NaN.
-    """
-    fitness = jnp.asarray(fitness)
-    if fallen is not None:
-        fitness = jnp.where(jnp.asarray(fallen), fitness + FALL_PENALTY, fitness)
-    return jnp.where(jnp.isnan(fitness), jnp.inf, fitness)
-
-
-def tournament_select(key, fitness, n, size=2):
-    """Tournament selection (minimising), NSGA-II style: contestants drawn without repeats.
-
-    Each random permutation of the population is cut into ``P // size`` tournaments of
-    distinct individuals; as many permutations as needed give ``n`` tournaments. So with
-    ``n = P`` and ``size = 2`` every individual enters exactly two tournaments: the best is
-    picked exactly twice and the worst never. Ties go to a random contestant.
-
-    Args:
-      key: a ``jax.random`` key.
-      fitness: fitness, shape (P,), minimised; NaN counts as +inf.
-      n: number of winners (static Python int).
-      size: contestants per tournament (static Python int, ``1 <= size <= P``).
-
-    Returns:
-      Indices of the winners into ``fitness``, int32 shape (n,).
-    """
-    num = fitness.shape[0]
-    if not 1 <= size <= num:
-        raise ValueError(f"tournament size must be in [1, {num}], got {size}")
-    per_perm = num // size
-    num_perms = -(-n // per_perm)
-    keys = jax.random.split(key, num_perms)
-    perms = jax.vmap(lambda k: jax.random.permutation(k, num))(keys)
-    contestants = perms[:, :per_perm * size].reshape(-1, size)[:n]
-    fit = effective_fitness(fitness)[contestants]
-    winner = jnp.argmin(fit, axis=1)
-    return jnp.take_along_axis(contestants, winner[:, None], axis=1)[:, 0].astype(jnp.int32)
-
-
-def _sbx_betaq(rand, alpha, eta):
-    """Inverse CDF of the bounded SBX spread factor (NSGA-II ``realcross``)."""
-    expo = 1.0 / (eta + 1.0)
-    low = jnp.power(rand * alpha, expo)
-    high = jnp.power(1.0 / (2.0 - rand * alpha), expo)
-    return jnp.where(rand <= 1.0 / alpha, low, high)
-
-
-def sbx_crossover(key, a, b, lower, upper, eta, prob):
-    """Bounded simulated binary crossover (Deb & Agrawal), as in NSGA-II's ``realcross``.
-
-    Pair ``i`` is ``(a[i], b[i])``. With probability ``prob`` a pair is crossed; then each gene
-    is crossed with probability 0.5, otherwise copied. A crossed gene with parents
-    ``y1 <= y2`` draws one uniform number and from it two spread factors, one per side, each
-    from the SBX distribution truncated so that the child stays in its bound; the children are
-    ``0.5 (y1 + y2) -+ 0.5 betaq (y2 - y1)``, clipped to the bounds, and given to ``a`` and
-    ``b`` in random order. Far from the bounds both spread factors are equal, so the children
-    keep the parents' mean and ``beta = |c_a - c_b| / |a - b|`` follows the SBX density.
-    Genes with ``|a - b| < 1e-14`` are copied. Parents on a bound give finite children.
-
-    Args:
-      key: a ``jax.random`` key.
-      a: first parents, shape (P, D), inside ``[lower, upper]``.
-      b: second parents, shape (P, D), inside ``[lower, upper]``.
-      lower: lower bounds, shape (D,).
-      upper: upper bounds, shape (D,).
-      eta: distribution index eta_c (scalar, may be traced), > 0.
-      prob: per-pair crossover probability (scalar, may be traced).
-
-    Returns:
-      ``(child_a, child_b)``, each shape (P, D), inside ``[lower, upper]``.
-    """
-    a = jnp.asarray(a)
-    b = jnp.asarray(b)
-    lower = jnp.asarray(lower, a.dtype)
-    upper = jnp.asarray(upper, a.dtype)
-    eta = jnp.asarray(eta, a.dtype)
-    # One draw for all four uniforms (pair, gene, spread, swap): cheaper to compile.
-    u = jax.random.uniform(key, (4,) + a.shape, a.dtype)
-    do_pair = u[0, :, :1] < prob
-    do_gene = u[1] < 0.5
-    rand = u[2]
-    swap = u[3] < 0.5
-
-    y1 = jnp.minimum(a, b)
-    y2 = jnp.maximum(a, b)
-    diff = y2 - y1
-    differ = diff >= _SBX_EPS
-    safe_diff = jnp.where(differ, diff, 1.0)
-    # Spread factor at which a child would reach its bound; >= 1 for parents in the bounds.
-    beta_lo = 1.0 + 2.0 * jnp.maximum(y1 - lower, 0.0) / safe_diff
-    beta_hi = 1.0 + 2.0 * jnp.maximum(upper - y2, 0.0) / safe_diff
-    alpha_lo = 2.0 - jnp.power(beta_lo, -(eta + 1.0))
-    alpha_hi = 2.0 - jnp.power(beta_hi, -(eta + 1.0))
-    mid = 0.5 * (y1 + y2)
-    c1 = mid - 0.5 * _sbx_betaq(rand, alpha_lo, eta) * diff
-    c2 = mid + 0.5 * _sbx_betaq(rand, alpha_hi, eta) * diff
-    c1 = jnp.clip(c1, lower, upper)
-    c2 = jnp.clip(c2, lower, upper)
-
-    crossed = do_pair & do_gene & differ
-    child_a = jnp.where(crossed, jnp.where(swap, c2, c1), a)
-    child_b = jnp.where(crossed, jnp.where(swap, c1, c2), b)
-    return child_a, child_b
-
-
-def polynomial_mutation(key, x, lower, upper, eta, prob):
-    """Bounded polynomial mutation (Deb), as in NSGA-II's ``real_mutate_ind``.
-
-    Each gene mutates with probability ``prob``: with ``u`` uniform and
-    ``d1 = (x - lower) / (upper - lower)``, ``d2 = (upper - x) / (upper - lower)``,
-
-        u <= 0.5:  dq = (2u + (1 - 2u)(1 - d1)^(eta+1))^(1/(eta+1)) - 1
-        u >  0.5:  dq = 1 - (2(1 - u) + 2(u - 0.5)(1 - d2)^(eta+1))^(1/(eta+1))
-
-    and ``x' = x + dq (upper - lower)``, clipped. The bounds make the perturbation shrink
-    towards a near bound, so the result is always inside; a gene exactly on a bound stays there
-    when ``u`` points outwards.
-
-    Args:
-      key: a ``jax.random`` key.
-      x: individuals, shape (P, D), inside ``[lower, upper]``.
-      lower: lower bounds, shape (D,).
-      upper: upper bounds, shape (D,).
-      eta: distribution index eta_m (scalar, may be traced), >= 0.
-      prob: per-gene mutation probability (scalar, may be traced).
-
-    Returns:
-      Mutated individuals, shape (P, D), inside ``[lower, upper]``.
-    """
-    x = jnp.asarray(x)
-    lower = jnp.asarray(lower, x.dtype)
-    upper = jnp.asarray(upper, x.dtype)
-    eta = jnp.asarray(eta, x.dtype)
-    draws = jax.random.uniform(key, (2,) + x.shape, x.dtype)
-    do = draws[0] < prob
-    u = draws[1]
-
-    span = upper - lower
-    safe_span = jnp.where(span > 0, span, 1.0)
-    y = jnp.clip(x, lower, upper)
-    # 1 - d1 and 1 - d2, clipped: under jit the division may round d2 = 1 to 1 + 1 ulp, and a
-    # negative base of the fractional power would give NaN.
-    xy_lo = jnp.clip(1.0 - (y - lower) / safe_span, 0.0, 1.0)
-    xy_hi = jnp.clip(1.0 - (upper - y) / safe_span, 0.0, 1.0)
-    expo = 1.0 / (eta + 1.0)
-    val_lo = 2.0 * u + (1.0 - 2.0 * u) * jnp.power(xy_lo, eta + 1.0)
-    val_hi = 2.0 * (1.0 - u) + 2.0 * (u - 0.5) * jnp.power(xy_hi, eta + 1.0)
-    dq = jnp.where(u <= 0.5, jnp.power(jnp.maximum(val_lo, 0.0), expo) - 1.0,
-                   1.0 - jnp.power(jnp.maximum(val_hi, 0.0), expo))
-    mutated = jnp.clip(y + dq * span, lower, upper)
-    return jnp.where(do, mutated, x)
 
 
 def init(key, population, lower=LOWER, upper=UPPER, repair_fn=genome.repair):
@@ -266,15 +68,13 @@ def ask(key, state, params, lower=LOWER, upper=UPPER, repair_fn=genome.repair):
     """The next genomes to evaluate.
 
     Generation 0 (``state.generation == 0``, straight from :func:`init`): the initial
-    population itself, unchanged. Later: P parents by binary tournament on
-    ``state.fitness``, paired in order (ceil(P/2) pairs; the last child is dropped for odd
-    P), SBX, polynomial mutation, then :func:`genome.clip` to ``[lower, upper]`` and
-    ``repair_fn``.
+    population itself, unchanged. Later: :func:`mjx_gait.operators.breed` on
+    ``state.fitness`` (tournament, SBX, polynomial mutation, clip, ``repair_fn``).
 
     Args:
       key: a ``jax.random`` key.
       state: the current :class:`GAState`.
-      params: :class:`GAParams` (fields may be traced).
+      params: :class:`mjx_gait.operators.GAParams` (fields may be traced).
       lower: lower bounds, shape (7,).
       upper: upper bounds, shape (7,).
       repair_fn: maps (P, 7) box-feasible genomes to feasible ones.
@@ -282,19 +82,9 @@ def ask(key, state, params, lower=LOWER, upper=UPPER, repair_fn=genome.repair):
     Returns:
       Children, shape (P, 7), feasible.
     """
-    pop = state.population
-    num = pop.shape[0]
-    num_pairs = (num + 1) // 2
-    k_sel, k_cx, k_mut = jax.random.split(key, 3)
-    parents = pop[tournament_select(k_sel, state.fitness, 2 * num_pairs, size=2)]
-    child_a, child_b = sbx_crossover(
-        k_cx, parents[:num_pairs], parents[num_pairs:], lower, upper,
-        params.eta_c, params.crossover_prob)
-    children = jnp.concatenate([child_a, child_b])[:num]
-    children = polynomial_mutation(
-        k_mut, children, lower, upper, params.eta_m, params.mutation_prob)
-    children = repair_fn(genome.clip(children, lower, upper))
-    return jnp.where(state.generation == 0, pop, children)
+    children = operators.breed(key, state.population, state.fitness, params, lower, upper,
+                               repair_fn)
+    return jnp.where(state.generation == 0, state.population, children)
 
 
 def tell(state, children, fitness, elite=3, fallen=None):
@@ -333,3 +123,27 @@ def tell(state, children, fitness, elite=3, fallen=None):
         fitness=fit.at[worst_new].set(jnp.where(take_old, state.fitness[best_old], fit[worst_new])),
         generation=state.generation + 1,
     )
+
+
+def make(cfg) -> Algorithm:
+    """``algorithm: tchebycheff_ga``: one GA per (seed, weight vector), population
+    ``cfg.ga.population``, operators and elitism from ``cfg.ga``."""
+    num_s, num_w = cfg.seeds, len(cfg.weight_matrix())
+    params, elite = cfg.ga.params(), cfg.ga.elite
+
+    def init_runs(key):
+        keys = jax.random.split(key, num_s * num_w)
+        return to_runs(jax.vmap(lambda k: init(k, cfg.ga.population))(keys), num_s, num_w)
+
+    def ask_runs(key, state):
+        children = per_weight(lambda k, s: ask(k, s, params))(split_runs(key, num_s, num_w),
+                                                              state)  # (S, W, P, 7)
+        return state, children.reshape(num_s, -1, genome.NUM_GENES), ()
+
+    def tell_runs(state, candidates, pending, scores):
+        children = candidates.reshape(state.population.shape)
+        fallen = scores.fallen.reshape(scores.fx.shape)
+        return per_weight(lambda s, c, fi, fa: tell(s, c, fi, elite, fa))(
+            state, children, scores.fx, fallen)
+
+    return Algorithm(init_runs, ask_runs, tell_runs)

@@ -18,7 +18,7 @@ and MOEA/D couples them through its neighbourhood:
   probability ``delta`` both parents are drawn uniformly (two distinct ones) from the pooled
   sub-populations of ``B(i)`` (T x P solutions), otherwise from the whole population (W x P);
   as in MOEA/D, mating is random and the pressure comes from replacement. Variation is the
-  project's: :func:`mjx_gait.ga.sbx_crossover`, :func:`mjx_gait.ga.polynomial_mutation`,
+  project's: :func:`mjx_gait.operators.sbx_crossover`, :func:`mjx_gait.operators.polynomial_mutation`,
   :func:`mjx_gait.genome.clip`, a repair;
 * replacement: a child's pool is ``B(i)`` (neighbour mating) or every subproblem (global
   mating), as in MOEA/D-DE. Among the subproblems of its pool where it is better (effective
@@ -41,7 +41,7 @@ mating pool of 150 solutions. ``T = W`` and ``delta`` of 0 make the mating globa
 **Scalarisation** is the caller's: :func:`tell` takes each child's effective fitness on every
 subproblem, ``g[i, k, j]`` (child k of subproblem i scored with weight vector j), so the run
 passes the same ``run.make_fitness(cfg)`` as the paper's GA (Tchebycheff to the fixed
-reference, or the normalised one), with :func:`mjx_gait.ga.effective_fitness` for falls and
+reference, or the normalised one), with :func:`mjx_gait.algorithm.effective_fitness` for falls and
 NaN. With a fixed reference the scalar of a member never changes, so the state stores it.
 (The original MOEA/D moves its ideal point z* to the best seen; the paper's reference
 F = (0, -150, -65) is fixed.)
@@ -65,7 +65,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_gait import ga, genome
+from mjx_gait import ga, genome, operators
+from mjx_gait.algorithm import Algorithm, effective_fitness
 from mjx_gait.genome import LOWER, UPPER
 
 DEFAULT_NEIGHBOURS = 5
@@ -76,16 +77,6 @@ DEFAULT_DELTA = 0.9
 
 DEFAULT_NR = 2
 """n_r: the most subproblems one child may compete in (Li & Zhang 2009)."""
-
-
-class MOEADParams(NamedTuple):
-    """Numeric MOEA/D hyper-parameters (may be traced).
-
-    Attributes:
-      delta: probability that a pair of parents is drawn from the neighbourhood, in [0, 1].
-    """
-
-    delta: float = DEFAULT_DELTA
 
 
 class MOEADState(NamedTuple):
@@ -153,7 +144,7 @@ def _draw_pair(key, size):
     return a, b
 
 
-def ask(key, state, neighbours, ga_params=ga.GAParams(), delta=DEFAULT_DELTA, lower=LOWER,
+def ask(key, state, neighbours, ga_params=operators.GAParams(), delta=DEFAULT_DELTA, lower=LOWER,
         upper=UPPER, repair_fn=genome.repair):
     """The next W x P genomes to evaluate, and which pairs mated in their neighbourhood.
 
@@ -167,7 +158,7 @@ def ask(key, state, neighbours, ga_params=ga.GAParams(), delta=DEFAULT_DELTA, lo
       key: a ``jax.random`` key.
       state: the current :class:`MOEADState`.
       neighbours: int32 (W, T) from :func:`neighbourhoods`.
-      ga_params: :class:`mjx_gait.ga.GAParams` (crossover/mutation settings).
+      ga_params: :class:`mjx_gait.operators.GAParams` (crossover/mutation settings).
       delta: neighbour-mating probability (may be traced).
       lower, upper: box bounds, shape (D,).
       repair_fn: maps box-feasible points to feasible ones.
@@ -193,13 +184,12 @@ def ask(key, state, neighbours, ga_params=ga.GAParams(), delta=DEFAULT_DELTA, lo
     idx = jnp.where(local[..., None], idx_nb, idx_all)  # (W, pairs, 2) into flat
     pa = flat[idx[..., 0]].reshape(-1, dim)
     pb = flat[idx[..., 1]].reshape(-1, dim)
-    ca, cb = ga.sbx_crossover(k_cx, pa, pb, lower, upper, ga_params.eta_c,
-                              ga_params.crossover_prob)
+    ca, cb = operators.sbx_crossover(k_cx, pa, pb, lower, upper, ga_params.eta_c,
+                                     ga_params.crossover_prob)
     children = jnp.concatenate([ca.reshape(num_w, num_pairs, dim),
                                 cb.reshape(num_w, num_pairs, dim)], axis=1)[:, :num_p]
-    children = ga.polynomial_mutation(k_mut, children.reshape(-1, dim), lower, upper,
-                                      ga_params.eta_m, ga_params.mutation_prob)
-    children = repair_fn(genome.clip(children, lower, upper)).reshape(num_w, num_p, dim)
+    children = operators.finish(k_mut, children.reshape(-1, dim), ga_params, lower, upper,
+                                repair_fn).reshape(num_w, num_p, dim)
     neighbour = jnp.concatenate([local, local], axis=1)[:, :num_p]
     first = state.generation == 0
     return jnp.where(first, pop, children), neighbour | first
@@ -219,7 +209,7 @@ def tell(key, state, children, g, neighbours, neighbour, n_r=DEFAULT_NR):
       state: the current :class:`MOEADState`.
       children: the evaluated genomes, shape (W, P, D) (from :func:`ask`).
       g: their **effective** fitness on every subproblem, shape (W, P, W), minimised, no NaN
-        (:func:`mjx_gait.ga.effective_fitness`).
+        (:func:`mjx_gait.algorithm.effective_fitness`).
       neighbours: int32 (W, T) from :func:`neighbourhoods`.
       neighbour: bool (W, P) from :func:`ask`.
       n_r: the most subproblems a child competes in (static Python int, >= 1).
@@ -269,3 +259,30 @@ def init_batch(key, seeds, num_weights, population, lower=LOWER, upper=UPPER,
     """S independent MOEA/D states, leading axis S (fields (S, W, P, ...))."""
     keys = jax.random.split(key, seeds)
     return jax.vmap(lambda k: init(k, num_weights, population, lower, upper, repair_fn))(keys)
+
+
+def make(cfg) -> Algorithm:
+    """``algorithm: moead``: one MOEA/D per seed on the W weight vectors, sub-populations of
+    ``cfg.ga.population``, T = min(moead.neighbours, W), ``moead.delta``, ``moead.n_r``;
+    shared: a child bred for one subproblem may be the best gait of another."""
+    weights = cfg.weight_matrix()
+    num_s, num_w, num_p = cfg.seeds, len(weights), cfg.ga.population
+    nb = neighbourhoods(weights, min(cfg.moead.neighbours, num_w))
+    params, delta, n_r = cfg.ga.params(), cfg.moead.delta, cfg.moead.n_r
+
+    def ask_seeds(key, state):
+        k_ask, k_tell = jax.random.split(key)
+        children, local = jax.vmap(lambda k, s: ask(k, s, nb, params, delta))(
+            jax.random.split(k_ask, num_s), state)  # (S, W, P, 7), (S, W, P)
+        return state, children.reshape(num_s, num_w * num_p, -1), (local, k_tell)
+
+    def tell_seeds(state, candidates, pending, scores):
+        local, k_tell = pending
+        g = effective_fitness(scores.fx, scores.fallen[:, None]).transpose(0, 2, 1).reshape(
+            num_s, num_w, num_p, num_w)  # child (i, k) on subproblem j
+        return jax.vmap(lambda k, s, c, gg, lo: tell(k, s, c, gg, nb, lo, n_r))(
+            jax.random.split(k_tell, num_s), state, candidates.reshape(state.population.shape),
+            g, local)
+
+    return Algorithm(lambda key: init_batch(key, num_s, num_w, num_p), ask_seeds, tell_seeds,
+                     shared=True)

@@ -9,7 +9,7 @@ Pareto front at once.
 Objectives are **minimised**, in the paper's space ``m = (f_a, -f_v, -f_wsm)`` (vibration g,
 minus velocity mm/s, minus wide stability margin mm); :func:`minimised` maps the reported
 (vibration, velocity, wsm) to it. The variation operators are the GA's own
-(:func:`mjx_gait.ga.sbx_crossover`, :func:`mjx_gait.ga.polynomial_mutation`, then
+(:func:`mjx_gait.operators.sbx_crossover`, :func:`mjx_gait.operators.polynomial_mutation`, then
 :func:`mjx_gait.genome.clip` and a repair), so the two optimisers differ only in selection.
 
 Everything is pure ``jax.numpy`` with static shapes: the sort builds the full (N, N)
@@ -31,7 +31,7 @@ Falls and broken rollouts: before sorting, a fallen gait's minimised objectives 
 is put at :data:`INVALID_VALUE` (1e30) in every coordinate. Upright objectives are bounded far
 below 1e6 (a few g, a few hundred mm/s and mm), so every upright gait dominates every fallen
 one, and every finite one dominates an invalid one; among fallen gaits the ranking of their
-objectives is kept. These are the rules of :func:`mjx_gait.ga.effective_fitness`, per
+objectives is kept. These are the rules of :func:`mjx_gait.algorithm.effective_fitness`, per
 coordinate.
 """
 
@@ -42,7 +42,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from mjx_gait import ga, genome, parallel
+from mjx_gait import ga, genome, operators
+from mjx_gait.algorithm import Algorithm
 from mjx_gait.genome import LOWER, UPPER
 from mjx_gait.scalarize import minimised  # (f_a, -f_v, -f_wsm)
 
@@ -52,13 +53,11 @@ FALL_OFFSET = 1e6
 INVALID_VALUE = 1e30
 """Every minimised objective of a gait with a NaN/inf objective, before sorting."""
 
-DEFAULT_PARAMS = ga.GAParams()
+DEFAULT_PARAMS = operators.GAParams()
 """The paper's operator settings: SBX 0.9 / eta_c 20, PM 1/7 per gene / eta_m 20."""
 
 DEFAULT_POPULATION = 570
 """P: 19 weight vectors x 30, the evaluations a generation of the paper's Tchebycheff sweep."""
-
-# Turns reported (vibration, velocity, wsm) into the minimised m = (f_a, -f_v, -f_wsm).
 
 
 class NSGA2State(NamedTuple):
@@ -216,7 +215,7 @@ def crowded_key(rank, crowding):
 
     It is the dense position in :func:`crowded_order`, so a tournament on it is Deb's
     crowded-comparison operator: lower rank wins, then larger crowding, exact ties at random
-    (in :func:`mjx_gait.ga.tournament_select`).
+    (in :func:`mjx_gait.operators.tournament_select`).
 
     Args:
       rank: int (N,).
@@ -295,13 +294,13 @@ def ask(key, state, params=DEFAULT_PARAMS, lower=LOWER, upper=UPPER, repair_fn=g
     """The next P genomes to evaluate.
 
     Generation 0: the initial population itself. Later: P parents by binary tournament with
-    the crowded-comparison operator (:func:`crowded_key`), then exactly :func:`mjx_gait.ga.ask`'s
-    pairing, SBX, polynomial mutation, clip and ``repair_fn``.
+    the crowded-comparison operator (:func:`crowded_key`), then the GA's pairing, SBX,
+    polynomial mutation, clip and ``repair_fn`` (:func:`mjx_gait.operators.breed`).
 
     Args:
       key: a ``jax.random`` key.
       state: the current :class:`NSGA2State`.
-      params: :class:`mjx_gait.ga.GAParams` (fields may be traced).
+      params: :class:`mjx_gait.operators.GAParams` (fields may be traced).
       lower: lower bounds, shape (D,).
       upper: upper bounds, shape (D,).
       repair_fn: maps (P, D) box-feasible points to feasible ones.
@@ -309,9 +308,9 @@ def ask(key, state, params=DEFAULT_PARAMS, lower=LOWER, upper=UPPER, repair_fn=g
     Returns:
       Children, shape (P, D).
     """
-    key_state = ga.GAState(state.population, crowded_key(state.rank, state.crowding),
-                           state.generation)
-    return ga.ask(key, key_state, params, lower, upper, repair_fn)
+    children = operators.breed(key, state.population, crowded_key(state.rank, state.crowding),
+                               params, lower, upper, repair_fn)
+    return jnp.where(state.generation == 0, state.population, children)
 
 
 def tell(state, children, objectives_reported, fallen=None, minimise=True):
@@ -350,8 +349,6 @@ def tell(state, children, objectives_reported, fallen=None, minimise=True):
     )
 
 
-# --- the generation step over S seeds ---------------------------------------------------------
-
 def init_batch(key, seeds, population=DEFAULT_POPULATION, lower=LOWER, upper=UPPER,
                repair_fn=genome.repair):
     """S independent NSGA-II states, leading axis S.
@@ -368,53 +365,19 @@ def init_batch(key, seeds, population=DEFAULT_POPULATION, lower=LOWER, upper=UPP
     return jax.vmap(lambda k: init(k, population, lower, upper, repair_fn))(keys)
 
 
-def make_nsga2_step(evaluate_fn, params=DEFAULT_PARAMS, lower=LOWER, upper=UPPER,
-                    repair_fn=genome.repair, shard: bool = False):
-    """`step(eval_params, carry, key) -> (carry, metrics)`, pure and jittable.
+def make(cfg) -> Algorithm:
+    """``algorithm: nsga2``: one NSGA-II per seed, population ``cfg.ga.population`` x W (the
+    evaluations of the per-weight GAs), operators from ``cfg.ga``; shared: every child
+    competes for every weight vector's best."""
+    num_s, num_p = cfg.seeds, cfg.ga.population * len(cfg.weight_matrix())
+    params = cfg.ga.params()
 
-    The calling convention of :func:`mjx_gait.optimizer.make_generation_step`: ``carry`` is an
-    :class:`NSGA2State` with leading axis S (:func:`init_batch`); sizes come from its shapes.
-    One call asks S x P children, evaluates them as one flat batch, and tells each seed.
+    def ask_seeds(key, state):
+        children = jax.vmap(lambda k, s: ask(k, s, params))(jax.random.split(key, num_s), state)
+        return state, children, ()
 
-    Args:
-      evaluate_fn: ``fn(params, genomes (N, 7)) -> EvalResult`` (objectives (N, 3) reported,
-        ``details.fallen`` (N,)), from :func:`mjx_gait.evaluate.make_evaluate_fn`.
-      params: :class:`mjx_gait.ga.GAParams`.
-      lower: lower bounds, shape (7,).
-      upper: upper bounds, shape (7,).
-      repair_fn: repair of box-feasible genomes.
-      shard: split the flat physics batch over every device
-        (:func:`mjx_gait.parallel.evaluate_batch`); False: one batch on one device.
+    def tell_seeds(state, candidates, pending, scores):
+        return jax.vmap(tell)(state, candidates, scores.objectives, scores.fallen)
 
-    Returns:
-      ``step``. Its ``metrics`` (arrays, leading axis S):
-        ``children`` (S, P, 7) the genomes evaluated this call; ``children_objectives``
-        (S, P, 3) their reported objectives; ``children_fallen`` (S, P);
-        ``population_objectives`` (S, P, 3) the survivors' minimised m; ``population_fallen``
-        (S, P); ``population_rank`` (S, P); ``front_size`` (S,) int32, upright survivors of
-        rank 0; ``fallen_share`` (S,) of the children.
-    """
-    def step(eval_params, carry: NSGA2State, key: jax.Array):
-        num_s, num_p = carry.rank.shape
-        keys = jax.random.split(key, num_s)
-        children = jax.vmap(lambda k, s: ask(k, s, params, lower, upper, repair_fn))(
-            keys, carry)  # (S, P, 7)
-        res = parallel.evaluate_batch(evaluate_fn, eval_params,
-                                      children.reshape(num_s * num_p, -1), shard)
-        obj = res.objectives.reshape(num_s, num_p, -1)
-        fallen = res.details.fallen.reshape(num_s, num_p)
-        new = jax.vmap(tell)(carry, children, obj, fallen)
-        upright_first = (new.rank == 0) & ~new.fallen & jnp.all(jnp.isfinite(new.objectives), -1)
-        metrics = {
-            "children": children,
-            "children_objectives": obj,
-            "children_fallen": fallen,
-            "population_objectives": new.objectives,
-            "population_fallen": new.fallen,
-            "population_rank": new.rank,
-            "front_size": jnp.sum(upright_first, axis=-1).astype(jnp.int32),
-            "fallen_share": jnp.mean(fallen, axis=-1),
-        }
-        return new, metrics
-
-    return step
+    return Algorithm(lambda key: init_batch(key, num_s, num_p), ask_seeds, tell_seeds,
+                     shared=True)

@@ -453,7 +453,7 @@ def _worst_world(res):
     """The trajectory of a robust run's best gait in the worst of the K worlds its generation
     last met (the final generation's draw, `eval.randomize`), by the run's f(x); with a caption.
     None for a nominal run. Returns (trajectory, the world in words, caption)."""
-    from mjx_gait import ga, optimizer, trajectory, worlds
+    from mjx_gait import algorithm, optimizer, trajectory, worlds
 
     cfg = res.config
     if cfg is None or not cfg.world_spec().active:
@@ -468,7 +468,7 @@ def _worst_world(res):
     objs = np.array([[float(t.objectives.vibration), float(t.objectives.velocity),
                       float(t.objectives.wsm)] for t in trajs])
     fell = np.array([bool(t.objectives.fallen) for t in trajs])
-    fx = np.asarray(ga.effective_fitness(fitness(objs, np.asarray(res.weights, np.float32)),
+    fx = np.asarray(algorithm.effective_fitness(fitness(objs, np.asarray(res.weights, np.float32)),
                                          fell))
     i = int(np.argmax(fx))
     parts = [f"{name} {float(np.asarray(a)[i]):.2f}" for name, a in

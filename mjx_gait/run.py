@@ -1,5 +1,6 @@
-"""The optimiser's command line and Python entry point: the paper's GA (or NSGA-II) on
-Tchebycheff weight vectors, one compiled call per generation.
+"""The optimiser's command line and Python entry point: any registered `algorithm:` (the
+paper's GA, NSGA-II, MOEA/D, CMA-ES, random search) on the Tchebycheff weight vectors, one
+compiled call per generation.
 
     python -m mjx_gait.run experiments/paper.yaml [--out DIR] [--set key=value ...]
     python -m mjx_gait.run --resume runs/paper-20261214-120000
@@ -38,7 +39,7 @@ import mujoco
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait import figures, ga, hypervolume, optimizer, parallel, physics, report, rundir
+from mjx_gait import algorithm, figures, hypervolume, optimizer, parallel, physics, report, rundir
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
 
@@ -160,7 +161,7 @@ def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: optimizer.Carry,
     report.write_seed_results(run_dir, names, weights, best.objectives, best.fx, best.genome)
     figures.plot_figures(run_dir, names, obj, best.objectives)
     figures.plot_convergence(run_dir, rundir.read_history(run_dir))
-    fell = np.min(best.fitness, axis=0) >= ga.FALL_PENALTY
+    fell = np.min(best.fitness, axis=0) >= algorithm.FALL_PENALTY
     hv = hypervolume.summary(obj, fell, *rundir.read_evaluated(run_dir))
     rundir.write_hypervolume(run_dir, hv)
     report.append_hypervolume(run_dir, hv)
@@ -276,7 +277,8 @@ def _enable_compilation_cache() -> None:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m mjx_gait.run",
-        description="Optimise the ERS-7 crawl gait with the paper's GA on Tchebycheff weights.")
+        description="Optimise the ERS-7 crawl gait on Tchebycheff weight vectors "
+                    f"(algorithm: {', '.join(optimizer.REGISTRY)}).")
     p.add_argument("config", nargs="?", help="YAML config (e.g. experiments/paper.yaml)")
     p.add_argument("--out", help="run directory (default runs/<name>-<timestamp>)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",

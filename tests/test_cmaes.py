@@ -9,7 +9,7 @@ import pytest
 
 from mjx_gait import cmaes
 from mjx_gait import config as config_lib
-from mjx_gait import ga, genome
+from mjx_gait import algorithm, genome
 
 
 W, P, GENS = 3, 10, 60
@@ -38,7 +38,7 @@ def _optimise(seed, generations=GENS, sigma=0.3):
             jax.random.split(k1, W), s)
         f = _quadratic(x)
         s = jax.vmap(lambda kk, ss, uu, ff: cmaes.tell(kk, ss, strategy, uu, ff, sigma))(
-            jax.random.split(k2, W), s, u, ga.effective_fitness(f))
+            jax.random.split(k2, W), s, u, algorithm.effective_fitness(f))
         return s, (x, f)
 
     state, (xs, fs) = jax.jit(lambda s, ks: jax.lax.scan(step, s, ks))(
@@ -84,7 +84,7 @@ def test_falls_and_nans_rank_last_and_repair_gives_feasible_genomes():
     f = jnp.arange(P, dtype=jnp.float32)
     fallen = jnp.zeros(P, bool).at[0].set(True)
     f = f.at[1].set(jnp.nan)
-    eff = ga.effective_fitness(f, fallen)
+    eff = algorithm.effective_fitness(f, fallen)
     new = cmaes.tell(jax.random.key(2), state, strategy, u, eff)
     ref = cmaes.tell(jax.random.key(2), state, strategy, u, eff.at[0].set(1e7).at[1].set(2e7))
     np.testing.assert_allclose(np.asarray(new.es.mean), np.asarray(ref.es.mean), atol=1e-6)

@@ -11,12 +11,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from mjx_gait import ga, genome
+from mjx_gait import algorithm, ga, genome, operators
 from mjx_gait.genome import LOWER, UPPER
 
 P = 30
 D = genome.NUM_GENES
-PARAMS = ga.GAParams()
+PARAMS = operators.GAParams()
 SPAN = UPPER - LOWER
 MID = (LOWER + UPPER) / 2
 
@@ -33,8 +33,8 @@ def counting(fn):
 
 
 # Module-level jitted operators with traced eta/prob: one compile per shape.
-sbx = jax.jit(ga.sbx_crossover)
-pm = jax.jit(ga.polynomial_mutation)
+sbx = jax.jit(operators.sbx_crossover)
+pm = jax.jit(operators.polynomial_mutation)
 ask = jax.jit(counting(ga.ask))
 tell = jax.jit(ga.tell, static_argnames="elite")
 init = jax.jit(ga.init, static_argnums=1)
@@ -89,17 +89,17 @@ def sphere(x):
 def test_effective_fitness():
     f = jnp.float32([1.0, jnp.nan, 3.0, jnp.nan, jnp.inf])
     fallen = jnp.array([False, False, True, True, False])
-    np.testing.assert_array_equal(ga.effective_fitness(f), [1, np.inf, 3, np.inf, np.inf])
+    np.testing.assert_array_equal(algorithm.effective_fitness(f), [1, np.inf, 3, np.inf, np.inf])
     np.testing.assert_array_equal(
-        ga.effective_fitness(f, fallen), [1, np.inf, 3 + ga.FALL_PENALTY, np.inf, np.inf])
+        algorithm.effective_fitness(f, fallen), [1, np.inf, 3 + algorithm.FALL_PENALTY, np.inf, np.inf])
     # A fallen gait with the best possible score loses to an upright one with a large score.
-    assert ga.effective_fitness(jnp.float32(0.0), True) > ga.effective_fitness(jnp.float32(999.0))
+    assert algorithm.effective_fitness(jnp.float32(0.0), True) > algorithm.effective_fitness(jnp.float32(999.0))
     # Among fallen gaits the scalar still ranks them.
-    assert ga.effective_fitness(jnp.float32(2.0), True) < ga.effective_fitness(jnp.float32(3.0), True)
+    assert algorithm.effective_fitness(jnp.float32(2.0), True) < algorithm.effective_fitness(jnp.float32(3.0), True)
 
 
 many_tournaments = jax.jit(
-    jax.vmap(ga.tournament_select, in_axes=(0, None, None, None)), static_argnums=(2, 3))
+    jax.vmap(operators.tournament_select, in_axes=(0, None, None, None)), static_argnums=(2, 3))
 
 
 def test_tournament_worst_never_best_twice():
@@ -133,7 +133,7 @@ def test_tournament_nan_and_fallen_lose_every_meeting():
     keys = jax.random.split(jax.random.key(5), 100)
     for fitness, want in [([np.nan, 1.0], 1), ([1.0, np.nan], 0), ([np.inf, 1e30], 1)]:
         assert np.all(np.asarray(many_tournaments(keys, jnp.float32(fitness), 1, 2)) == want)
-    upright_vs_fallen = ga.effective_fitness(jnp.float32([0.0, 900.0]), jnp.array([True, False]))
+    upright_vs_fallen = algorithm.effective_fitness(jnp.float32([0.0, 900.0]), jnp.array([True, False]))
     assert np.all(np.asarray(many_tournaments(keys, upright_vs_fallen, 1, 2)) == 1)
     # Ties (two NaNs) go to a random contestant.
     tie = np.asarray(many_tournaments(keys, jnp.float32([np.nan, np.nan]), 1, 2))
@@ -147,7 +147,7 @@ def test_tournament_nan_and_fallen_win_only_among_themselves():
     raw = jnp.arange(P, dtype=jnp.float32)
     for bad, fitness in [
         (np.arange(3), raw.at[:3].set(jnp.nan)),
-        (np.arange(10), ga.effective_fitness(raw, jnp.arange(P) < 10)),
+        (np.arange(10), algorithm.effective_fitness(raw, jnp.arange(P) < 10)),
     ]:
         idx = np.asarray(many_tournaments(keys, fitness, P, 2))
         p = len(bad) * (len(bad) - 1) / (P * (P - 1))
@@ -249,7 +249,7 @@ def test_sbx_and_pm_extreme_parents_with_and_without_jit():
                 assert np.all(np.isfinite(child))
                 assert np.all((child >= LOWER) & (child <= UPPER))
     for x in (lo, hi):
-        np.testing.assert_allclose(ga.polynomial_mutation(k2, x, LOWER, UPPER, 0.5, 1.0),
+        np.testing.assert_allclose(operators.polynomial_mutation(k2, x, LOWER, UPPER, 0.5, 1.0),
                                    pm(k2, x, LOWER, UPPER, 0.5, 1.0), rtol=1e-5, atol=1e-5)
 
 
@@ -354,14 +354,14 @@ def test_tell_fallen_never_survive_over_upright():
     # Every child fell, with raw scores better than any upright gait.
     new = tell(old, children, jnp.zeros(P), fallen=jnp.ones(P, bool))
     np.testing.assert_array_equal(np.sort(np.asarray(new.fitness))[:3], old_best)
-    assert np.sum(np.asarray(new.fitness) < ga.FALL_PENALTY) == 3
+    assert np.sum(np.asarray(new.fitness) < algorithm.FALL_PENALTY) == 3
     # Mixed: 20 fallen children with raw 0, 10 upright ones with raw fitness 50 (worse than
     # every old elite): the 3 worst children are fallen, and the upright elites replace them.
     fallen = jnp.arange(P) < 20
     raw = jnp.where(fallen, 0.0, 50.0)
     new = tell(old, children, raw, fallen=fallen)
     fit = np.asarray(new.fitness)
-    assert np.sum(fit >= ga.FALL_PENALTY) == 17
+    assert np.sum(fit >= algorithm.FALL_PENALTY) == 17
     np.testing.assert_array_equal(np.sort(fit)[:3], old_best)
     assert np.sum(fit == 50.0) == 10
 
@@ -369,7 +369,7 @@ def test_tell_fallen_never_survive_over_upright():
 def test_vmap_ask_tell_matches_loop():
     # Two runs with different seeds and different (traced) hyper-parameters.
     states = [evaluated_state(0), evaluated_state(1)]
-    params = [ga.GAParams(), ga.GAParams(crossover_prob=0.5, mutation_prob=0.3, eta_c=5.0, eta_m=3.0)]
+    params = [operators.GAParams(), operators.GAParams(crossover_prob=0.5, mutation_prob=0.3, eta_c=5.0, eta_m=3.0)]
     keys = jax.random.split(jax.random.key(11), 2)
     stack = lambda xs: jax.tree.map(lambda *v: jnp.stack([jnp.asarray(u) for u in v]), *xs)
 
@@ -390,10 +390,10 @@ def test_vmap_ask_tell_matches_loop():
 
 def test_ask_does_not_retrace_for_new_param_values():
     state = evaluated_state()
-    ask(jax.random.key(0), state, ga.GAParams(), LOWER, UPPER)
+    ask(jax.random.key(0), state, operators.GAParams(), LOWER, UPPER)
     before = TRACES["ask"]
-    ask(jax.random.key(1), state, ga.GAParams(0.5, 0.2, 3.0, 7.0), LOWER, UPPER)
-    ask(jax.random.key(2), evaluated_state(1), ga.GAParams(eta_c=2.0), LOWER, UPPER)
+    ask(jax.random.key(1), state, operators.GAParams(0.5, 0.2, 3.0, 7.0), LOWER, UPPER)
+    ask(jax.random.key(2), evaluated_state(1), operators.GAParams(eta_c=2.0), LOWER, UPPER)
     assert TRACES["ask"] == before
 
 

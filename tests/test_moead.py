@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mjx_gait import config as config_lib
-from mjx_gait import ga, moead, scalarize
+from mjx_gait import moead, operators, scalarize
 from mjx_gait.hypervolume import hypervolume
 
 
@@ -36,7 +36,7 @@ def test_ask_draws_parents_from_the_pool():
     pop = jnp.broadcast_to(((jnp.arange(num_w) + 0.5) / num_w)[:, None, None], (num_w, num_p, 1))
     state = moead.MOEADState(pop, jnp.zeros((num_w, num_p)), jnp.ones((), jnp.int32))
     nb = moead.neighbourhoods(np.arange(num_w, dtype=float)[:, None], 2)  # itself, next on a line
-    no_var = ga.GAParams(0.0, 0.0, 20.0, 20.0)
+    no_var = operators.GAParams(0.0, 0.0, 20.0, 20.0)
     for delta, local_only in ((1.0, True), (0.0, False)):
         seen = set()
         for s in range(20):
@@ -52,7 +52,7 @@ def test_ask_draws_parents_from_the_pool():
             assert any(j not in nb[i] for i, j in seen)
     # generation 0 returns the initial population unchanged
     st0 = moead.init(jax.random.key(0), num_w, num_p, lo, hi, lambda x: x)
-    c0, l0 = moead.ask(jax.random.key(1), st0, nb, ga.GAParams(), 0.9, lo, hi, lambda x: x)
+    c0, l0 = moead.ask(jax.random.key(1), st0, nb, operators.GAParams(), 0.9, lo, hi, lambda x: x)
     np.testing.assert_array_equal(np.asarray(c0), np.asarray(st0.population))
     assert bool(jnp.all(l0))
 
@@ -126,7 +126,7 @@ def _ours(keys, problem, weights, generations, neighbours, delta, n_r):
     point (0, ..., 0), all seeds in one jitted vmap."""
     nb = moead.neighbourhoods(weights, neighbours)
     w = jnp.asarray(weights)
-    params = ga.GAParams(0.9, 1 / D, 20.0, 20.0)
+    params = operators.GAParams(0.9, 1 / D, 20.0, 20.0)
     ident = lambda x: x  # noqa: E731
 
     def one(key):

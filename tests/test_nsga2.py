@@ -1,8 +1,5 @@
 """Tests of mjx_gait.nsga2: sorting, crowding, survival, falls, ZDT1, the jitted step."""
 
-import collections
-
-import chex
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -10,8 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from mjx_gait import ga, genome, nsga2
-from mjx_gait.evaluate import EvalResult
+from mjx_gait import genome, nsga2, operators
 from mjx_gait.hypervolume import hypervolume
 
 INF = np.inf
@@ -121,7 +117,7 @@ def test_tournament_prefers_lower_rank_then_crowding():
         rank=jnp.array([0, 0], jnp.int32), crowding=jnp.array([2.0, 1.0]),
         generation=jnp.ones((), jnp.int32))
     key = nsga2.crowded_key(state.rank, state.crowding)
-    wins = ga.tournament_select(jax.random.key(0), key, 64)
+    wins = operators.tournament_select(jax.random.key(0), key, 64)
     assert np.all(np.asarray(wins) == 0)
 
 
@@ -154,7 +150,7 @@ def run_zdt1(key):
     state = nsga2.init(k_init, ZDT_P, ZDT_LOWER, ZDT_UPPER, identity, num_objectives=2)
 
     def step(state, k):
-        children = nsga2.ask(k, state, ga.GAParams(mutation_prob=1.0 / ZDT_D), ZDT_LOWER,
+        children = nsga2.ask(k, state, operators.GAParams(mutation_prob=1.0 / ZDT_D), ZDT_LOWER,
                              ZDT_UPPER, identity)
         return nsga2.tell(state, children, zdt1(children), minimise=False), None
 
@@ -173,60 +169,24 @@ def test_zdt1_reaches_hypervolume():
 
 # --- the generation step ----------------------------------------------------------------------
 
-Details = collections.namedtuple("Details", "fallen")
-
-
-def fake_evaluate(params, genomes):
-    """Smooth stand-in for the physics: faster with A_FL and w_sw, shakier with w_sw; falls
-    when A_HL > 50."""
-    u = (genomes - genome.LOWER) / (genome.UPPER - genome.LOWER)
-    vib = 0.2 + u[:, 6] + 0.1 * u[:, 2]
-    vel = params * u[:, 0] * u[:, 6]
-    wsm = 60.0 * (1.0 - u[:, 0]) + 5.0 * u[:, 3]
-    return EvalResult(jnp.stack([vib, vel, wsm], 1), Details(genomes[:, genome.A_HL] > 50))
-
-
-def test_step_compiles_once_and_scans():
-    num_s, num_p = 2, 16
-    step = nsga2.make_nsga2_step(fake_evaluate)
-    traced = chex.assert_max_traces(step, n=1)
-    jitted = jax.jit(traced)
-    carry = nsga2.init_batch(jax.random.key(0), num_s, num_p)
-    params = jnp.float32(100.0)
-    keys = jax.random.split(jax.random.key(1), 4)
-    c = carry
-    for k in keys:
-        c, metrics = jitted(params, c, k)
-    assert metrics["children"].shape == (num_s, num_p, 7)
-    assert metrics["children_objectives"].shape == (num_s, num_p, 3)
-    assert metrics["population_objectives"].shape == (num_s, num_p, 3)
-    assert metrics["front_size"].shape == (num_s,)
-    assert np.all(np.asarray(c.generation) == 4)
-    assert np.all(genome.is_feasible(c.population))
-    assert np.all(np.asarray(metrics["front_size"]) >= 1)
-    # Upright gaits fill the population first: a fallen survivor means every upright one of
-    # parents + children was kept too (here few fall, so none survives).
-    assert not np.asarray(c.fallen).any()
-
-    # The same four generations in one lax.scan give the same state.
-    scanned, ms = jax.jit(lambda c0: jax.lax.scan(
-        lambda cc, k: nsga2.make_nsga2_step(fake_evaluate)(params, cc, k), c0, keys))(carry)
-    chex.assert_trees_all_close(scanned, c)
-    assert ms["front_size"].shape == (4, num_s)
-
-
 def test_step_with_the_physics():
-    # 2 seeds x 8 gaits of 0.3 s through MuJoCo C, 2 generations.
+    # 2 seeds x (2 weight vectors x 4) gaits of 0.3 s through MuJoCo C, 2 generations, through
+    # the one generation step (algorithm: nsga2).
+    from mjx_gait import config as config_lib
+    from mjx_gait import optimizer
     from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
+    cfg = config_lib.apply_overrides({}, ["algorithm=nsga2", "seeds=2", "ga.population=4",
+                                          "ga.elite=1", "scalarize.weights=[[0,1,0],[0,0,1]]"])
     fn, params = make_evaluate_fn(make_timing(0.3), "mujoco")
-    step = jax.jit(nsga2.make_nsga2_step(fn))
-    carry = nsga2.init_batch(jax.random.key(0), 2, 8)
+    step = jax.jit(optimizer.make_generation_step(cfg, fn, shard=False))
+    carry = optimizer.init_carry(cfg)
     for g in range(2):
-        carry, metrics = step(params, carry, jax.random.key(1 + g))
-    obj = np.asarray(metrics["children_objectives"])
+        carry, metrics = step(params, carry, optimizer.generation_key(cfg, g))
+    obj = np.asarray(metrics["evaluated_objectives"])
+    state = carry.state
     assert obj.shape == (2, 8, 3) and np.isfinite(obj).all()
-    assert np.all(genome.is_feasible(carry.population))
+    assert np.all(genome.is_feasible(state.population))
     # the survivors' objectives are the minimised m of evaluated gaits
-    m = np.asarray(carry.objectives)
-    assert np.isfinite(m).all() and np.all(np.asarray(carry.generation) == 2)
+    m = np.asarray(state.objectives)
+    assert np.isfinite(m).all() and np.all(np.asarray(state.generation) == 2)

@@ -82,7 +82,6 @@ BAD = [
     (["eval.quantile=1.5"], "eval.quantile"),
     (["eval.fall_rule=most"], "eval.fall_rule"),
     (["eval.resample=never"], "eval.resample"),
-    (["algorithm=nsga2", "eval.randomize={friction: [0.5, 1]}"], "eval.randomize"),
 ]
 
 
