@@ -9,22 +9,22 @@ weight vector.
 
 Algorithms (every one evaluates G x 19 x Pw gaits per seed, the same physics and backend):
   tchebycheff  the paper's GA: 19 weight vectors T1..T19 x Pw, eq. 2 Tchebycheff in mixed
-               units, elitism 3; the package's own step, `mjx_gait.optimizer.make_generation_step`.
-  normalized   the same GA on the normalised Tchebycheff of `mjx_gait.normalize` (objectives
+               units, elitism 3; the package's own step, `mjx_gait.opt.optimizer.make_generation_step`.
+  normalized   the same GA on the normalised Tchebycheff of `mjx_gait.opt.normalize` (objectives
                scaled between an ideal and a nadir point: `--normalize initial` estimates them
                per seed from the evaluated initial population, `defaults` uses DEFAULT_IDEAL /
                DEFAULT_NADIR); built here from ga.ask / ga.tell.
-  nsga2        our NSGA-II (`mjx_gait.nsga2`), one population of P = 19 x Pw.
-  pymoo        pymoo's NSGA-II on `mjx_gait.pymoo_problem.GaitProblem`, P = 19 x Pw, SBX 0.9 /
+  nsga2        our NSGA-II (`mjx_gait.opt.nsga2`), one population of P = 19 x Pw.
+  pymoo        pymoo's NSGA-II on `mjx_gait.opt.pymoo_problem.GaitProblem`, P = 19 x Pw, SBX 0.9 /
                eta 20, PM 1/7 / eta 20 (as ours), duplicates eliminated (pymoo's default); one
                seed after the other (the JAX optimisers run all seeds in one batch).
-  moead        MOEA/D (`mjx_gait.moead`) on the 19 weight vectors, sub-populations of Pw,
+  moead        MOEA/D (`mjx_gait.opt.moead`) on the 19 weight vectors, sub-populations of Pw,
                neighbourhood T = 5, delta 0.9, n_r 2; the package's step (`algorithm: moead`).
-  cmaes        one CMA-ES (evosax, `mjx_gait.cmaes`) per weight vector, population Pw, sigma
+  cmaes        one CMA-ES (evosax, `mjx_gait.opt.cmaes`) per weight vector, population Pw, sigma
                0.3 box widths; the package's step (`algorithm: cmaes`).
   (`ga` is accepted for `tchebycheff`.)
 
-Per seed the score is the exact hypervolume (`mjx_gait.hypervolume`, reference HV_REFERENCE =
+Per seed the score is the exact hypervolume (`mjx_gait.opt.hypervolume`, reference HV_REFERENCE =
 (2 g, 0 mm/s, 0 mm) on m = (f_a, -f_v, -f_wsm)) of the non-dominated set of ALL upright gaits
 the run evaluated, and of the set it returns (the 19 bests for a scalarised GA, the upright
 first front of the final population for NSGA-II). Table: mean ± std over seeds, wall time
@@ -71,9 +71,10 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from mjx_gait import config as config_lib  # noqa: E402
-from mjx_gait import algorithm, ga, genome, normalize, nsga2, operators, physics, scalarize  # noqa: E402
-from mjx_gait import hypervolume as hv  # noqa: E402
-from mjx_gait import optimizer  # noqa: E402
+from mjx_gait.opt import algorithm, ga, normalize, nsga2, operators, scalarize  # noqa: E402
+from mjx_gait.sim import genome, physics  # noqa: E402
+from mjx_gait.opt import hypervolume as hv  # noqa: E402
+from mjx_gait.opt import optimizer  # noqa: E402
 from mjx_gait.evaluate import make_evaluate_fn, make_timing  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -260,7 +261,7 @@ def run_pymoo(s):
     from pymoo.optimize import minimize
 
     from mjx_gait.evaluate import Evaluator
-    from mjx_gait.pymoo_problem import GaitProblem, GaitRepair
+    from mjx_gait.opt.pymoo_problem import GaitProblem, GaitRepair
 
     num_p = 19 * s["population_per_weight"]
     evaluator = Evaluator(s["seconds"], s["backend"])

@@ -25,7 +25,7 @@ import jax
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait import genome, model, objectives
+from mjx_gait.sim import genome, model, objectives
 from mjx_gait.evaluate import Evaluator
 
 BEFORE = dict(paw="sphere", servo="position", contact="mujoco", wsm="hull",
@@ -124,7 +124,7 @@ def diagnose(genome_text: str, seconds: float = 6.0) -> str:
     import mujoco
     import mujoco.rollout
 
-    from mjx_gait import cpg, physics
+    from mjx_gait.sim import cpg, physics
     from mjx_gait.evaluate import make_timing
 
     g = genome.parse_genome(genome_text)

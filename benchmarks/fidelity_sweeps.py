@@ -30,7 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from fidelity_study import ALTERNATIVES, LADDER, _SECTION  # noqa: E402
 
 from mjx_gait import config as config_lib  # noqa: E402
-from mjx_gait import report, run, rundir  # noqa: E402
+from mjx_gait import run  # noqa: E402
+from mjx_gait.app import report, rundir  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -33,10 +33,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from mjx_gait import config as config_lib  # noqa: E402
-from mjx_gait import genome as genome_lib  # noqa: E402
-from mjx_gait import optimizer  # noqa: E402
-from mjx_gait import scalarize  # noqa: E402
-from mjx_gait import worlds  # noqa: E402
+from mjx_gait.sim import genome as genome_lib  # noqa: E402
+from mjx_gait.opt import optimizer  # noqa: E402
+from mjx_gait.opt import scalarize  # noqa: E402
+from mjx_gait.sim import worlds  # noqa: E402
 from mjx_gait.evaluate import make_evaluate_fn, make_timing, make_world_evaluate_fn  # noqa: E402
 
 EVAL_SEED = 16_064  # the unseen worlds' seed (no run uses it)

@@ -30,8 +30,9 @@ def measure(seeds: int, seconds: float, backend: str, repeats: int, population: 
     import jax
 
     from mjx_gait import config as config_lib
-    from mjx_gait import physics
-    from mjx_gait import optimizer, parallel
+    from mjx_gait.sim import physics
+    from mjx_gait.opt import optimizer
+    from mjx_gait.sim import parallel
     from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
     cfg = config_lib.apply_overrides({}, [f"seeds={seeds}", f"eval.seconds={seconds}",

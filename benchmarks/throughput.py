@@ -65,7 +65,7 @@ def append_results(rows: list[list]) -> None:
 def _genomes(n: int):
     import jax
 
-    from mjx_gait import genome
+    from mjx_gait.sim import genome
     return genome.random_feasible(jax.random.key(0), n)
 
 
@@ -83,7 +83,7 @@ def measure_row(backend: str, n: int, seconds: float, repeats: int, unroll: int 
     import jax
     import numpy as np
 
-    from mjx_gait import model, physics
+    from mjx_gait.sim import model, physics
     from mjx_gait.evaluate import Evaluator, make_timing
 
     x = _genomes(n)
@@ -97,7 +97,7 @@ def measure_row(backend: str, n: int, seconds: float, repeats: int, unroll: int 
         import mujoco
         import mujoco.rollout
 
-        from mjx_gait import model
+        from mjx_gait.sim import model
         ctrl = np.asarray(physics.controls(x, timing), np.float64)
         m = model.load(dataclasses.replace(options, timestep_s=timing.timestep_s))
         d = mujoco.MjData(m)
@@ -157,7 +157,7 @@ def measure_generation(seconds: float) -> dict:
     import jax
 
     from mjx_gait import config as config_lib
-    from mjx_gait import optimizer
+    from mjx_gait.opt import optimizer
     from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
     cfg = config_lib.apply_overrides({}, [f"eval.seconds={seconds}"])

@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from mjx_gait import model
+from mjx_gait.sim import model
 from mjx_gait.evaluate import Evaluator
 
 # (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw): stand, slow, medium, fast, asymmetric...

@@ -22,8 +22,8 @@ overrides parse `value` as YAML and go through the same checks.
     cpg: {knee_lift: amplitude, knee_swing_deg: 30}          # knee flexion in swing
     scalarize: {weights: paper, reference: [0, -150, -65], normalized: false,
                 ideal: [0, -150, -65], nadir: [1.5, 0, 100]}
-    moead: {neighbours: 5, delta: 0.9, n_r: 2}   # algorithm: moead (mjx_gait/moead.py)
-    cmaes: {sigma: 0.3}                          # algorithm: cmaes (mjx_gait/cmaes.py)
+    moead: {neighbours: 5, delta: 0.9, n_r: 2}   # algorithm: moead (mjx_gait/opt/moead.py)
+    cmaes: {sigma: 0.3}                          # algorithm: cmaes (mjx_gait/opt/cmaes.py)
 """
 
 from __future__ import annotations
@@ -37,7 +37,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mjx_gait import cpg, model, normalize, objectives, operators, optimizer, scalarize, worlds
+from mjx_gait.opt import normalize, operators, optimizer, scalarize
+from mjx_gait.sim import cpg, model, objectives, worlds
 
 
 class ConfigError(ValueError):
@@ -55,14 +56,14 @@ class GAConfig:
     eta_m: float = 20.0
 
     def params(self):
-        """The operator settings as :class:`mjx_gait.operators.GAParams`."""
+        """The operator settings as :class:`mjx_gait.opt.operators.GAParams`."""
         return operators.GAParams(self.crossover_prob, self.mutation_prob, self.eta_c,
                                   self.eta_m)
 
 
 @dataclasses.dataclass(frozen=True)
 class RandomizeConfig:
-    """Uniform ranges of the randomised worlds (`mjx_gait.worlds`); None: nominal."""
+    """Uniform ranges of the randomised worlds (`mjx_gait.sim.worlds`); None: nominal."""
 
     friction: tuple | None = None  # paw-floor sliding friction coefficient (dimensionless)
     mass_scale: tuple | None = None  # x the trunk's mass and inertia
@@ -121,7 +122,7 @@ class ScalarizeConfig:
 
 @dataclasses.dataclass(frozen=True)
 class MOEADConfig:
-    # algorithm: moead (mjx_gait/moead.py): W subproblems (the weight vectors) of ga.population
+    # algorithm: moead (mjx_gait/opt/moead.py): W subproblems (the weight vectors) of ga.population
     # each; neighbourhood size T = min(neighbours, W) (itself included), neighbour-mating
     # probability delta, the most subproblems one child may replace in (n_r). Variation: the
     # ga.* operators (ga.elite is unused: each subproblem keeps its P best).
@@ -132,13 +133,13 @@ class MOEADConfig:
 
 @dataclasses.dataclass(frozen=True)
 class CMAESConfig:
-    # algorithm: cmaes (mjx_gait/cmaes.py): one CMA-ES (evosax) per weight vector, population
+    # algorithm: cmaes (mjx_gait/opt/cmaes.py): one CMA-ES (evosax) per weight vector, population
     # ga.population; sigma is the initial step size in units of each gene's box width.
     sigma: float = 0.3
 
 
 ALGORITHMS = tuple(optimizer.REGISTRY)
-"""The `algorithm` choices (:data:`mjx_gait.optimizer.REGISTRY`)."""
+"""The `algorithm` choices (:data:`mjx_gait.opt.optimizer.REGISTRY`)."""
 
 
 @dataclasses.dataclass(frozen=True)

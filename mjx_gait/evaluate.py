@@ -24,9 +24,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_gait import cpg, model, objectives, physics, scalarize
-from mjx_gait import genome as genome_lib
-from mjx_gait import worlds as worlds_lib
+from mjx_gait.sim import cpg, model, objectives, physics
+from mjx_gait.sim import genome as genome_lib
+from mjx_gait.sim import worlds as worlds_lib
 
 
 class WorldSpread(NamedTuple):
@@ -63,14 +63,14 @@ def aggregate_worlds(per_world: objectives.Measures,
       (Measures with batch shape (N,), WorldSpread).
     """
     obj = per_world.stacked()  # (N, K, 3)
-    bad = obj * scalarize.SIGNS  # larger is worse in every column (the minimised m)
-    worst = jnp.max(bad, axis=1) * scalarize.SIGNS
+    bad = obj * objectives.SIGNS  # larger is worse in every column (the minimised m)
+    worst = jnp.max(bad, axis=1) * objectives.SIGNS
     if spec.aggregate == "mean":
         agg = jnp.mean(obj, axis=1)
     elif spec.aggregate == "worst":
         agg = worst
     else:
-        agg = jnp.quantile(bad, 1.0 - spec.quantile, axis=1) * scalarize.SIGNS
+        agg = jnp.quantile(bad, 1.0 - spec.quantile, axis=1) * objectives.SIGNS
     fell = per_world.fallen
     rate = jnp.mean(fell.astype(jnp.float32), axis=1)
     if spec.fall_rule == "any":

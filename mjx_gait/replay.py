@@ -2,10 +2,10 @@
 
 Oliveira, Santos, Costa, Rocha, Ferreira, "Multiobjective Optimization of a Quadruped Robot
 Locomotion using a Genetic Algorithm": the paper judges its gaits by three numbers; this
-command lets one *see* them. The simulation is :mod:`mjx_gait.trajectory` (exactly the run's
-evaluation, every state kept), the frames :mod:`mjx_gait.render` (offscreen OpenGL, a camera
+command lets one *see* them. The simulation is :mod:`mjx_gait.app.trajectory` (exactly the run's
+evaluation, every state kept), the frames :mod:`mjx_gait.app.render` (offscreen OpenGL, a camera
 tracking the torso over the checker floor, 0.1 m squares; the objectives on the frames), the
-file :mod:`mjx_gait.video`; this module is the command line and the interactive viewer.
+file :mod:`mjx_gait.app.video`; this module is the command line and the interactive viewer.
 
 Command line::
 
@@ -34,12 +34,12 @@ import sys
 import time
 from collections.abc import Sequence
 
-from mjx_gait import genome as genome_lib
-from mjx_gait import model
-from mjx_gait.render import FrameRenderer, ReplayError, tracking_camera
-from mjx_gait.rundir import RunDirError, load_result
-from mjx_gait.trajectory import FULL_STATE, Trajectory, format_stats, gait_stats, simulate
-from mjx_gait.video import (check_output, clip_header, default_name, default_suffix,
+from mjx_gait.sim import genome as genome_lib
+from mjx_gait.sim import model
+from mjx_gait.app.render import FrameRenderer, ReplayError, tracking_camera
+from mjx_gait.app.rundir import RunDirError, load_result
+from mjx_gait.app.trajectory import FULL_STATE, Trajectory, format_stats, gait_stats, simulate
+from mjx_gait.app.video import (check_output, clip_header, default_name, default_suffix,
                             objectives_line, render_clip)
 
 # ---------------------------------------------------------------------------------------------

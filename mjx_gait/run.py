@@ -12,9 +12,9 @@ From Python (a notebook)::
                      progress_fn=lambda done, m: print(done, m["best_fx"][:3]))
     result.objectives, result.fx, result.genomes    # per weight vector, best over seeds
 
-The pure generation step is :mod:`mjx_gait.optimizer`; the files of the run directory are
-:mod:`mjx_gait.rundir`; tables and the HTML report :mod:`mjx_gait.report`, figures
-:mod:`mjx_gait.figures`; devices and hosts :mod:`mjx_gait.parallel`. This module loops:
+The pure generation step is :mod:`mjx_gait.opt.optimizer`; the files of the run directory are
+:mod:`mjx_gait.app.rundir`; tables and the HTML report :mod:`mjx_gait.app.report`, figures
+:mod:`mjx_gait.app.figures`; devices and hosts :mod:`mjx_gait.sim.parallel`. This module loops:
 step, history, checkpoint, progress; then the outputs.
 
 Run directory: config.yaml (resolved), run.json (backend, device, versions), history.jsonl,
@@ -39,7 +39,9 @@ import mujoco
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait import algorithm, figures, hypervolume, optimizer, parallel, physics, report, rundir
+from mjx_gait.app import figures, report, rundir
+from mjx_gait.opt import algorithm, hypervolume, optimizer
+from mjx_gait.sim import parallel, physics
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
 
@@ -48,15 +50,15 @@ class RunResult:
     """What :func:`run` returns (as pymoo's ``minimize`` returns a ``Result``).
 
     Attributes:
-      run_dir: the run directory (every file of :mod:`mjx_gait.rundir`).
+      run_dir: the run directory (every file of :mod:`mjx_gait.app.rundir`).
       names: W weight-vector names (T1..T19 for the paper's).
       weights: (W, 3) (w_a, w_v, w_wsm).
       genomes, objectives, fx: per weight vector, the best gait over seeds: (W, 7) genes
         (degrees x6, rad/s), (W, 3) (vibration g, velocity mm/s, wsm mm), (W,) f(x).
       genomes_per_seed, objectives_per_seed, fx_per_seed: the same per seed, leading axis S.
       history: ``history.jsonl`` parsed, one dict per (generation, weight vector).
-      hypervolume: ``hypervolume.json`` (:func:`mjx_gait.hypervolume.summary`).
-      carry: the final optimiser state (:class:`mjx_gait.optimizer.Carry`).
+      hypervolume: ``hypervolume.json`` (:func:`mjx_gait.opt.hypervolume.summary`).
+      carry: the final optimiser state (:class:`mjx_gait.opt.optimizer.Carry`).
     """
 
     run_dir: Path

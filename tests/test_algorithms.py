@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from mjx_gait import config as config_lib
-from mjx_gait import genome, optimizer
+from mjx_gait.opt import optimizer
+from mjx_gait.sim import genome
 from mjx_gait.evaluate import EvalResult, WorldSpread, make_evaluate_fn, make_timing
 
 ALGORITHMS = tuple(optimizer.REGISTRY)

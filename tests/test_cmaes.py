@@ -1,4 +1,4 @@
-"""Tests of mjx_gait.cmaes (evosax's CMA-ES per weight vector): a quadratic per weight vector,
+"""Tests of mjx_gait.opt.cmaes (evosax's CMA-ES per weight vector): a quadratic per weight vector,
 the box, determinism, and `python -m mjx_gait.run --set algorithm=cmaes` with resume."""
 
 
@@ -7,9 +7,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_gait import cmaes
+from mjx_gait.opt import cmaes
 from mjx_gait import config as config_lib
-from mjx_gait import algorithm, genome
+from mjx_gait.opt import algorithm
+from mjx_gait.sim import genome
 
 
 W, P, GENS = 3, 10, 60

@@ -1,4 +1,4 @@
-"""Tests of mjx_gait.cpg: the Hopf CPG's crawl gait and its joint-target map (docs/design.md#the-cpg).
+"""Tests of mjx_gait.sim.cpg: the Hopf CPG's crawl gait and its joint-target map (docs/design.md#the-cpg).
 
 The gait checks run one vmapped, jitted batch of 16 random feasible genomes (docs/design.md#the-problem, eq. 4),
 w_sw spread over 1..12 rad/s with both ends included, for 40 s at 1 ms: at least three lift-offs
@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjx_gait import cpg
+from mjx_gait.sim import cpg
 
 DT_S = 1e-3
 DURATION_S = 40.0

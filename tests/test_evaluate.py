@@ -12,7 +12,7 @@ import jax
 import numpy as np
 import pytest
 
-from mjx_gait import genome, objectives, physics
+from mjx_gait.sim import genome, objectives, physics
 from mjx_gait.evaluate import Evaluator
 
 SECONDS = 3.0
@@ -146,7 +146,7 @@ def test_large_mjx_vmap_does_not_hang_on_cpu():
     code = (
         "import mjx_gait, numpy as np, jax\n"
         "from mjx_gait.evaluate import Evaluator\n"
-        "x = np.asarray(mjx_gait.genome.random_feasible(jax.random.key(1), 300))\n"
+        "x = np.asarray(mjx_gait.sim.genome.random_feasible(jax.random.key(1), 300))\n"
         "r = Evaluator(0.06, backend='mjx', ramp_s=0.05, hold_s=0.0)(x)\n"
         "print(int(np.isfinite(np.asarray(r.objectives)).all()))\n"
     )

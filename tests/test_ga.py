@@ -1,4 +1,4 @@
-"""Tests of mjx_gait.ga: operators (tournament, SBX, PM), init/ask/tell, and a GA run."""
+"""Tests of mjx_gait.opt.ga: operators (tournament, SBX, PM), init/ask/tell, and a GA run."""
 
 import collections
 import functools
@@ -11,8 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from mjx_gait import algorithm, ga, genome, operators
-from mjx_gait.genome import LOWER, UPPER
+from mjx_gait.opt import algorithm, ga, operators
+from mjx_gait.sim import genome
+from mjx_gait.sim.genome import LOWER, UPPER
 
 P = 30
 D = genome.NUM_GENES

@@ -1,4 +1,4 @@
-"""Tests of mjx_gait.genome: boxes, clip, repair and feasibility (paper eqs. 3-5)."""
+"""Tests of mjx_gait.sim.genome: boxes, clip, repair and feasibility (paper eqs. 3-5)."""
 
 import jax
 import jax.numpy as jnp
@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from mjx_gait import genome
-from mjx_gait.genome import GENES, LOWER, UPPER
+from mjx_gait.sim import genome
+from mjx_gait.sim.genome import GENES, LOWER, UPPER
 
 # One batch shape for every property, so each jitted function compiles once.
 BATCH = 16

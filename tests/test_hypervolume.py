@@ -1,4 +1,4 @@
-"""Tests of mjx_gait.hypervolume: hand-computed volumes, inclusion-exclusion, filtering."""
+"""Tests of mjx_gait.opt.hypervolume: hand-computed volumes, inclusion-exclusion, filtering."""
 
 import itertools
 
@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from mjx_gait import hypervolume as hv
+from mjx_gait.opt import hypervolume as hv
 
 REF = np.array([2.0, 0.0, 0.0])  # a reference of our own (not HV_REFERENCE)
 

@@ -1,9 +1,14 @@
-"""README's layout table names every module of the package, and only modules that exist."""
+"""README's layout table names every module of the package, and only modules that exist; the
+layers import downwards only (sim <- opt <- app, the top-level entry points and config above)."""
 
+import ast
 import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+PKG = ROOT / "mjx_gait"
+LAYERS = ("sim", "opt", "app")
+TOP = ("config", "evaluate", "run", "replay")  # the entry points and the run configuration
 
 
 def _layout_rows():
@@ -13,44 +18,66 @@ def _layout_rows():
     return [line for line in section.splitlines() if line.startswith("| `")]
 
 
+def _modules():
+    return {p.relative_to(ROOT).as_posix() for p in PKG.rglob("*.py")
+            if p.name != "__init__.py"}
+
+
 def test_readme_layout_lists_every_module():
     named = set()
     for row in _layout_rows():
         first = row.split("|")[1]
         named |= set(re.findall(r"`([^`]+)`", first))
-    modules = {f"mjx_gait/{p.name}" for p in (ROOT / "mjx_gait").glob("*.py")
-               if p.name != "__init__.py"}
-    listed = {n for n in named if n.startswith("mjx_gait/")}
+    modules = _modules()
+    listed = {n for n in named if n.startswith("mjx_gait/") and n.endswith(".py")}
     assert modules - listed == set(), f"modules missing from README's layout: {modules - listed}"
     assert listed - modules == set(), f"README lists modules that do not exist: {listed - modules}"
     for path in named:
         assert (ROOT / path.rstrip("/")).exists(), f"README's layout names a missing path {path}"
 
 
-CORE = ("genome", "cpg", "model", "worlds", "physics", "objectives", "evaluate", "scalarize",
-        "normalize", "ga", "nsga2", "moead", "cmaes", "optimizer", "parallel")
-APP = ("run", "rundir", "report", "figures", "replay", "trajectory", "render", "video")
+def test_every_module_is_in_a_layer_or_at_the_top():
+    for path in _modules():
+        parts = Path(path).parts
+        assert (len(parts) == 3 and parts[1] in LAYERS) or (
+            len(parts) == 2 and Path(parts[1]).stem in TOP), f"{path}: not in a layer"
 
 
-def _imported_modules(path: Path) -> set:
-    import ast
-
+def _imported(path: Path) -> set:
+    """The mjx_gait modules `path` imports, as 'sim.physics', 'config', ..."""
     names = set()
     for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.ImportFrom) and node.module:
-            if node.module == "mjx_gait":
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("mjx_gait"):
+            mod = node.module.split(".")[1:]
+            if len(mod) == 0:
                 names |= {a.name for a in node.names}
-            elif node.module.startswith("mjx_gait."):
-                names.add(node.module.split(".")[1])
+            elif len(mod) == 1 and mod[0] in LAYERS:
+                names |= {f"{mod[0]}.{a.name}" for a in node.names}
+            else:
+                names.add(".".join(mod[:2]))
         elif isinstance(node, ast.Import):
-            names |= {a.name.split(".")[1] for a in node.names if a.name.startswith("mjx_gait.")}
+            names |= {".".join(a.name.split(".")[1:3]) for a in node.names
+                      if a.name.startswith("mjx_gait.")}
     return names
 
 
-def test_the_pure_core_imports_no_app_module():
-    for mod in CORE:
-        bad = _imported_modules(ROOT / "mjx_gait" / f"{mod}.py") & set(APP)
-        assert not bad, f"mjx_gait/{mod}.py imports app modules {bad}"
+def _layer(name: str) -> int:
+    """sim and evaluate (the simulation's one call, at the top as `python -m
+    mjx_gait.evaluate`) 0, opt 1, app, config, run and replay 2."""
+    head = name.split(".")[0]
+    return {"sim": 0, "evaluate": 0, "opt": 1}.get(head, 2)
+
+
+def test_layers_import_downwards_only():
+    """The pure JAX core (sim/ and evaluate, opt/) imports no app module, config or CLI;
+    the simulation imports nothing of the optimisers."""
+    for path in _modules():
+        rel = Path(path).relative_to("mjx_gait").with_suffix("")
+        here = _layer(".".join(rel.parts))
+        if here == 2:
+            continue
+        for name in _imported(ROOT / path):
+            assert _layer(name) <= here, f"{path} imports {name}, a layer above it"
 
 
 def test_importing_any_module_starts_no_jax_backend():
@@ -60,8 +87,8 @@ def test_importing_any_module_starts_no_jax_backend():
     import sys
 
     code = ("import importlib, pkgutil, mjx_gait\n"
-            "for m in pkgutil.iter_modules(mjx_gait.__path__):\n"
-            "    importlib.import_module('mjx_gait.' + m.name)\n"
+            "for m in pkgutil.walk_packages(mjx_gait.__path__, 'mjx_gait.'):\n"
+            "    importlib.import_module(m.name)\n"
             "from jax._src import xla_bridge\n"
             "assert not xla_bridge._backends, 'a module started a JAX backend at import'\n")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)

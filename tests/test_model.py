@@ -3,7 +3,7 @@
 import mujoco
 import numpy as np
 
-from mjx_gait import model
+from mjx_gait.sim import model
 
 
 def test_actuator_order_and_sensor_layout():

@@ -1,4 +1,4 @@
-"""Tests of mjx_gait.moead: neighbourhoods, replacement rules, pymoo's MOEA/D on ZDT1 / DTLZ2 at
+"""Tests of mjx_gait.opt.moead: neighbourhoods, replacement rules, pymoo's MOEA/D on ZDT1 / DTLZ2 at
 equal budget, and `python -m mjx_gait.run --set algorithm=moead` with resume."""
 
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from mjx_gait import config as config_lib
-from mjx_gait import moead, operators, scalarize
-from mjx_gait.hypervolume import hypervolume
+from mjx_gait.opt import moead, operators, scalarize
+from mjx_gait.opt.hypervolume import hypervolume
 
 
 

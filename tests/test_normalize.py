@@ -1,11 +1,11 @@
-"""Tests of mjx_gait.normalize: the normalised Tchebycheff and the ideal/nadir estimate."""
+"""Tests of mjx_gait.opt.normalize: the normalised Tchebycheff and the ideal/nadir estimate."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_gait import normalize, scalarize
+from mjx_gait.opt import normalize, scalarize
 
 
 def test_defaults_are_documented_points():

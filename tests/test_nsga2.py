@@ -1,4 +1,4 @@
-"""Tests of mjx_gait.nsga2: sorting, crowding, survival, falls, ZDT1, the jitted step."""
+"""Tests of mjx_gait.opt.nsga2: sorting, crowding, survival, falls, ZDT1, the jitted step."""
 
 import jax
 import jax.numpy as jnp
@@ -7,8 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from mjx_gait import genome, nsga2, operators
-from mjx_gait.hypervolume import hypervolume
+from mjx_gait.opt import nsga2, operators
+from mjx_gait.sim import genome
+from mjx_gait.opt.hypervolume import hypervolume
 
 INF = np.inf
 rank_fn = jax.jit(nsga2.non_dominated_rank)
@@ -173,7 +174,7 @@ def test_step_with_the_physics():
     # 2 seeds x (2 weight vectors x 4) gaits of 0.3 s through MuJoCo C, 2 generations, through
     # the one generation step (algorithm: nsga2).
     from mjx_gait import config as config_lib
-    from mjx_gait import optimizer
+    from mjx_gait.opt import optimizer
     from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
     cfg = config_lib.apply_overrides({}, ["algorithm=nsga2", "seeds=2", "ga.population=4",

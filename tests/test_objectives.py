@@ -4,8 +4,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_gait import model, objectives
-from mjx_gait.objectives import stability_margin
+from mjx_gait.sim import model, objectives
+from mjx_gait.sim.objectives import stability_margin
 
 SQUARE = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])  # LF RF LH RH order
 

@@ -1,4 +1,4 @@
-"""Tests of mjx_gait.pymoo_problem: pymoo's NSGA-II runs on the gait problem."""
+"""Tests of mjx_gait.opt.pymoo_problem: pymoo's NSGA-II runs on the gait problem."""
 
 import numpy as np
 import pytest
@@ -10,8 +10,9 @@ from pymoo.operators.crossover.sbx import SBX  # noqa: E402
 from pymoo.operators.mutation.pm import PM  # noqa: E402
 from pymoo.optimize import minimize  # noqa: E402
 
-from mjx_gait import genome, nsga2  # noqa: E402
-from mjx_gait.pymoo_problem import GaitProblem, GaitRepair  # noqa: E402
+from mjx_gait.opt import nsga2  # noqa: E402
+from mjx_gait.sim import genome  # noqa: E402
+from mjx_gait.opt.pymoo_problem import GaitProblem, GaitRepair  # noqa: E402
 
 
 def test_repair_makes_box_points_feasible():

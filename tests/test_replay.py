@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from mjx_gait import model, render, replay, report, rundir, trajectory, video
+from mjx_gait import replay
+from mjx_gait.app import render, report, rundir, trajectory, video
+from mjx_gait.sim import model
 from mjx_gait.evaluate import evaluate
-from mjx_gait.genome import GENES
-from mjx_gait.scalarize import PAPER_REFERENCE, PAPER_WEIGHTS
+from mjx_gait.sim.genome import GENES
+from mjx_gait.opt.scalarize import PAPER_REFERENCE, PAPER_WEIGHTS
 
 GENOME = np.array([45, 40, 50, 5, -5, 15, 11], np.float32)  # the README's fast gait
 

@@ -1,4 +1,4 @@
-"""Tests of mjx_gait.report on synthetic data (the paper's own Table 1); no physics."""
+"""Tests of mjx_gait.app.report on synthetic data (the paper's own Table 1); no physics."""
 
 import csv
 import math
@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from mjx_gait import figures, report
-from mjx_gait.genome import GENES, LOWER, UPPER
-from mjx_gait.scalarize import PAPER_NAMES, PAPER_REFERENCE, PAPER_WEIGHTS, paper_table
+from mjx_gait.app import figures, report
+from mjx_gait.sim.genome import GENES, LOWER, UPPER
+from mjx_gait.opt.scalarize import PAPER_NAMES, PAPER_REFERENCE, PAPER_WEIGHTS, paper_table
 
 TABLE = paper_table()
 NAMES = [row.name for row in TABLE]

@@ -1,4 +1,4 @@
-"""Tests of mjx_gait.report.write_html on synthetic run directories."""
+"""Tests of mjx_gait.app.report.write_html on synthetic run directories."""
 
 import html.parser
 import io
@@ -8,8 +8,8 @@ from urllib.parse import unquote, urlparse
 import numpy as np
 import pytest
 
-from mjx_gait import figures, render, report
-from mjx_gait.scalarize import PAPER_REFERENCE, PAPER_WEIGHTS, paper_table
+from mjx_gait.app import figures, render, report
+from mjx_gait.opt.scalarize import PAPER_REFERENCE, PAPER_WEIGHTS, paper_table
 
 TABLE = paper_table()
 NAMES = [row.name for row in TABLE]

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from mjx_gait import config as config_lib
-from mjx_gait import optimizer
+from mjx_gait.opt import optimizer
 from mjx_gait import run as run_lib
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
@@ -188,7 +188,7 @@ def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path):
     assert result.names == ["W1", "W2", "W3"] and result.objectives.shape == (3, 3)
     assert result.genomes_per_seed.shape == (1, 3, 7) and result.run_dir == full
     assert len(result.history) == gens * 3
-    from mjx_gait import rundir
+    from mjx_gait.app import rundir
     for row, obj, fx, gen in zip(rundir.load_results(full), result.objectives, result.fx,
                                  result.genomes):  # the file says what the object holds
         np.testing.assert_allclose(row.objectives, obj, rtol=1e-5)

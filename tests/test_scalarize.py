@@ -1,4 +1,4 @@
-"""Golden tests of mjx_gait.scalarize against the paper's Table 1 (and its errata)."""
+"""Golden tests of mjx_gait.opt.scalarize against the paper's Table 1 (and its errata)."""
 
 import re
 
@@ -7,8 +7,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_gait import scalarize
-from mjx_gait.scalarize import PAPER_NAMES, PAPER_REFERENCE, PAPER_WEIGHTS
+from mjx_gait.opt import scalarize
+from mjx_gait.opt.scalarize import PAPER_NAMES, PAPER_REFERENCE, PAPER_WEIGHTS
 
 TABLE = {row.name: row for row in scalarize.paper_table()}
 CONSISTENT = [n for n, r in TABLE.items() if r.note.startswith("consistent")]

@@ -16,9 +16,11 @@ SCRIPT = r"""
 import json, sys
 import jax, jax.numpy as jnp, numpy as np
 import mjx_gait
-from mjx_gait import config as config_lib, model, optimizer, parallel
+from mjx_gait import config as config_lib
+from mjx_gait.opt import optimizer
+from mjx_gait.sim import model, parallel
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
-from mjx_gait.parallel import evaluate_batch
+from mjx_gait.sim.parallel import evaluate_batch
 
 # 2 seeds x 3 weight vectors x population 5 = 30 gaits: not a multiple of 4, so padded to 32
 cfg = config_lib.apply_overrides({}, [

@@ -12,7 +12,9 @@ import numpy as np
 import pytest
 
 from mjx_gait import config as config_lib
-from mjx_gait import evaluate, model, objectives, optimizer, worlds
+from mjx_gait import evaluate
+from mjx_gait.opt import optimizer
+from mjx_gait.sim import model, objectives, worlds
 from mjx_gait import run as run_lib
 from mjx_gait.evaluate import make_evaluate_fn, make_timing, make_world_evaluate_fn
 
@@ -215,7 +217,7 @@ def test_nominal_run_keeps_its_results_csv_and_checkpoint_layout(tmp_path):
     run_lib.run(cfg, tmp_path, video=False, log=open("/dev/null", "w"))
     with open(tmp_path / "results.csv") as fh:
         header = next(csv.reader(fh))
-    from mjx_gait import rundir
+    from mjx_gait.app import rundir
     assert tuple(header) == rundir.RESULTS_HEADER
 
 
@@ -265,7 +267,7 @@ def test_report_shows_each_best_in_its_worst_world(tmp_path):
                  "roughness_mm: 5}"]
     cfg = config_lib.apply_overrides({}, overrides)
     run_lib.run(cfg, tmp_path, video=False, log=open("/dev/null", "w"))
-    from mjx_gait import report, rundir, trajectory
+    from mjx_gait.app import report, rundir, trajectory
 
     row = rundir.load_results(tmp_path)[0]
     traj, world, caption = report._worst_world(row)

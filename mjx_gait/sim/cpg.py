@@ -60,7 +60,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from mjx_gait.genome import A_FL, A_HL, K_FL, K_HL, NUM_GENES, O_FL, O_HL, W_SW
+from mjx_gait.sim.genome import A_FL, A_HL, K_FL, K_HL, NUM_GENES, O_FL, O_HL, W_SW
 
 # Oscillator constants (docs/design.md#the-cpg).
 ALPHA = 10.0

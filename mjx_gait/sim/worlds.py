@@ -40,7 +40,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from mjx_gait import model
+from mjx_gait.sim import model
 
 AGGREGATES = ("mean", "worst", "quantile")
 FALL_RULES = ("any", "aggregate")

@@ -17,8 +17,8 @@ from collections.abc import Sequence
 import numpy as np
 from PIL import Image, features
 
-from mjx_gait.render import FrameRenderer, ReplayError, render_frames
-from mjx_gait.trajectory import Trajectory
+from mjx_gait.app.render import FrameRenderer, ReplayError, render_frames
+from mjx_gait.app.trajectory import Trajectory
 
 VIDEO_SUFFIXES = (".gif", ".mp4", ".webp")
 """Video formats by extension: GIF and animated WebP (Pillow), MP4 (H.264 through ffmpeg)."""

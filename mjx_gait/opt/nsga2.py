@@ -9,15 +9,15 @@ Pareto front at once.
 Objectives are **minimised**, in the paper's space ``m = (f_a, -f_v, -f_wsm)`` (vibration g,
 minus velocity mm/s, minus wide stability margin mm); :func:`minimised` maps the reported
 (vibration, velocity, wsm) to it. The variation operators are the GA's own
-(:func:`mjx_gait.operators.sbx_crossover`, :func:`mjx_gait.operators.polynomial_mutation`, then
-:func:`mjx_gait.genome.clip` and a repair), so the two optimisers differ only in selection.
+(:func:`mjx_gait.opt.operators.sbx_crossover`, :func:`mjx_gait.opt.operators.polynomial_mutation`, then
+:func:`mjx_gait.sim.genome.clip` and a repair), so the two optimisers differ only in selection.
 
 Everything is pure ``jax.numpy`` with static shapes: the sort builds the full (N, N)
 domination matrix and peels fronts in a ``lax.while_loop`` (O(N^2) memory and O(N^2) work per
 front; N = 2P = 1140 is 1.3 M booleans), so ``ask``/``tell`` jit, vmap over seeds and run
 inside ``lax.scan``.
 
-Life cycle, as :mod:`mjx_gait.ga` (generation 0 evaluates the random population)::
+Life cycle, as :mod:`mjx_gait.opt.ga` (generation 0 evaluates the random population)::
 
     state = init(key, population)
     for _ in range(num_generations + 1):
@@ -31,7 +31,7 @@ Falls and broken rollouts: before sorting, a fallen gait's minimised objectives 
 is put at :data:`INVALID_VALUE` (1e30) in every coordinate. Upright objectives are bounded far
 below 1e6 (a few g, a few hundred mm/s and mm), so every upright gait dominates every fallen
 one, and every finite one dominates an invalid one; among fallen gaits the ranking of their
-objectives is kept. These are the rules of :func:`mjx_gait.algorithm.effective_fitness`, per
+objectives is kept. These are the rules of :func:`mjx_gait.opt.algorithm.effective_fitness`, per
 coordinate.
 """
 
@@ -42,10 +42,11 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from mjx_gait import ga, genome, operators
-from mjx_gait.algorithm import Algorithm
-from mjx_gait.genome import LOWER, UPPER
-from mjx_gait.scalarize import minimised  # (f_a, -f_v, -f_wsm)
+from mjx_gait.opt import ga, operators
+from mjx_gait.sim import genome
+from mjx_gait.opt.algorithm import Algorithm
+from mjx_gait.sim.genome import LOWER, UPPER
+from mjx_gait.opt.scalarize import minimised  # (f_a, -f_v, -f_wsm)
 
 FALL_OFFSET = 1e6
 """Added to each minimised objective of a fallen gait before sorting (see module docstring)."""
@@ -215,7 +216,7 @@ def crowded_key(rank, crowding):
 
     It is the dense position in :func:`crowded_order`, so a tournament on it is Deb's
     crowded-comparison operator: lower rank wins, then larger crowding, exact ties at random
-    (in :func:`mjx_gait.operators.tournament_select`).
+    (in :func:`mjx_gait.opt.operators.tournament_select`).
 
     Args:
       rank: int (N,).
@@ -295,12 +296,12 @@ def ask(key, state, params=DEFAULT_PARAMS, lower=LOWER, upper=UPPER, repair_fn=g
 
     Generation 0: the initial population itself. Later: P parents by binary tournament with
     the crowded-comparison operator (:func:`crowded_key`), then the GA's pairing, SBX,
-    polynomial mutation, clip and ``repair_fn`` (:func:`mjx_gait.operators.breed`).
+    polynomial mutation, clip and ``repair_fn`` (:func:`mjx_gait.opt.operators.breed`).
 
     Args:
       key: a ``jax.random`` key.
       state: the current :class:`NSGA2State`.
-      params: :class:`mjx_gait.operators.GAParams` (fields may be traced).
+      params: :class:`mjx_gait.opt.operators.GAParams` (fields may be traced).
       lower: lower bounds, shape (D,).
       upper: upper bounds, shape (D,).
       repair_fn: maps (P, D) box-feasible points to feasible ones.

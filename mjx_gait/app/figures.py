@@ -17,7 +17,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from mjx_gait.scalarize import OBJECTIVE_LABELS, OBJECTIVES, paper_rows
+from mjx_gait.opt.scalarize import OBJECTIVE_LABELS, OBJECTIVES, paper_rows
 
 FIGURES = {
     # file stem: (weight vectors shown, (y objective, x objective) or None for 3-D, title)

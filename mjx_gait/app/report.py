@@ -5,16 +5,16 @@ Locomotion using a Genetic Algorithm". The paper reports, per weight vector T1..
 objectives of the best gait and its Tchebycheff value f(x) (Table 1). This module writes the
 same table for our run, beside the paper's numbers:
 
-* :func:`write_results` -> ``results.csv`` (through :mod:`mjx_gait.rundir`), ``results.md``
+* :func:`write_results` -> ``results.csv`` (through :mod:`mjx_gait.app.rundir`), ``results.md``
   (Table 1 form, agreement with the paper, the genomes);
 * :func:`write_seed_results` -> ``results_seeds.csv`` and an "Over seeds" section of
   ``results.md`` (call it after :func:`write_results`, which rewrites ``results.md``);
 * :func:`append_hypervolume` -> a "Hypervolume" section of ``results.md``;
 * :func:`write_html` -> ``report.html`` (the table beside the paper's, the figures of
-  :mod:`mjx_gait.figures`, and a clip of each weight vector's best gait in ``videos/``).
+  :mod:`mjx_gait.app.figures`, and a clip of each weight vector's best gait in ``videos/``).
 
 Objective arrays are ``(..., 3)`` with columns (vibration g, velocity mm/s, wsm mm) as
-reported (all positive), genomes ``(..., 7)`` in the order of :data:`mjx_gait.genome.GENES`
+reported (all positive), genomes ``(..., 7)`` in the order of :data:`mjx_gait.sim.genome.GENES`
 (degrees, rad/s).
 """
 
@@ -32,11 +32,11 @@ import numpy as np
 from PIL import features
 
 from mjx_gait import config as config_lib
-from mjx_gait import figures as figures_lib
-from mjx_gait import rundir
-from mjx_gait.genome import GENES, UNITS as GENE_UNITS
-from mjx_gait.rundir import RESULTS_HEADER
-from mjx_gait.scalarize import (OBJECTIVE_LABELS, OBJECTIVES, PAPER_NAMES, PAPER_REFERENCE,
+from mjx_gait.app import figures as figures_lib
+from mjx_gait.app import rundir
+from mjx_gait.sim.genome import GENES, UNITS as GENE_UNITS
+from mjx_gait.app.rundir import RESULTS_HEADER
+from mjx_gait.opt.scalarize import (OBJECTIVE_LABELS, OBJECTIVES, PAPER_NAMES, PAPER_REFERENCE,
                                 PAPER_WEIGHTS, paper_rows, paper_table)
 
 _UNIT_LABELS = list(OBJECTIVE_LABELS.values())
@@ -144,8 +144,8 @@ def _md_table(header, rows):
 def write_results(run_dir, names, weights, objectives, fx, genomes, reference, spread=None):
     """Writes ``results.csv`` and ``results.md``: the best gait per weight vector.
 
-    ``results.csv`` has the header :data:`mjx_gait.rundir.RESULTS_HEADER` (plus
-    :data:`mjx_gait.rundir.SPREAD_HEADER` with `spread`) and one row per weight vector,
+    ``results.csv`` has the header :data:`mjx_gait.app.rundir.RESULTS_HEADER` (plus
+    :data:`mjx_gait.app.rundir.SPREAD_HEADER` with `spread`) and one row per weight vector,
     numbers with 6 significant digits. ``results.md`` holds the table in the form of the
     paper's Table 1 (ours beside the paper's numbers where the row's name is a paper name
     T1..T19 *and* its weights are the paper's, else '—'), a note on the paper rows whose
@@ -158,7 +158,7 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference, s
       weights: weights (W, 3), columns (w_a, w_v, w_wsm).
       objectives: best objectives (W, 3), columns (vibration g, velocity mm/s, wsm mm).
       fx: their Tchebycheff values f(x), shape (W,), mixed units as in the paper.
-      genomes: the best genomes (W, 7), order of :data:`mjx_gait.genome.GENES` (deg, rad/s).
+      genomes: the best genomes (W, 7), order of :data:`mjx_gait.sim.genome.GENES` (deg, rad/s).
       reference: reference point F (3,) on (vibration, -velocity, -wsm): (g, mm/s, mm).
       spread: None, or (W, 7) the spread over randomised worlds: appended to ``results.csv``
         as the columns :data:`SPREAD_HEADER` (absent without it, so a nominal run's file is
@@ -270,7 +270,7 @@ def _agreement_lines(names, objectives) -> list[str]:
 def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, seeds=None):
     """Writes ``results_seeds.csv`` and the "Over seeds" section of ``results.md``.
 
-    ``results_seeds.csv`` has the header :data:`mjx_gait.rundir.SEED_RESULTS_HEADER`, one row per (weight
+    ``results_seeds.csv`` has the header :data:`mjx_gait.app.rundir.SEED_RESULTS_HEADER`, one row per (weight
     vector, seed), weight-vector major. If S > 1 the section "Over seeds" (mean ± sample std,
     ddof = 1, of each objective and f(x) per weight vector, non-finite seeds left out) is
     appended to ``results.md``, replacing one written before; with S == 1 only the csv is
@@ -282,7 +282,7 @@ def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, s
       weights: weights (W, 3), columns (w_a, w_v, w_wsm).
       objectives_s: best objectives per seed (S, W, 3): (vibration g, velocity mm/s, wsm mm).
       fx_s: their f(x), shape (S, W).
-      genomes_s: best genomes per seed (S, W, 7), order of :data:`mjx_gait.genome.GENES`.
+      genomes_s: best genomes per seed (S, W, 7), order of :data:`mjx_gait.sim.genome.GENES`.
       seeds: S seed labels for the ``seed`` column; default ``0..S-1``.
 
     Raises:
@@ -347,7 +347,7 @@ def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, s
 
 
 def append_hypervolume(run_dir, hv: dict) -> None:
-    """Appends the "Hypervolume" section (:func:`mjx_gait.hypervolume.summary`) to results.md."""
+    """Appends the "Hypervolume" section (:func:`mjx_gait.opt.hypervolume.summary`) to results.md."""
     ref = ", ".join(f"{v:g}" for v in hv["reference"])
     lines = ["", "## Hypervolume", "",
              "Exact 3-D hypervolume (moocore) of non-dominated sets in the minimised space "
@@ -453,7 +453,9 @@ def _worst_world(res):
     """The trajectory of a robust run's best gait in the worst of the K worlds its generation
     last met (the final generation's draw, `eval.randomize`), by the run's f(x); with a caption.
     None for a nominal run. Returns (trajectory, the world in words, caption)."""
-    from mjx_gait import algorithm, optimizer, trajectory, worlds
+    from mjx_gait.app import trajectory
+    from mjx_gait.opt import algorithm, optimizer
+    from mjx_gait.sim import worlds
 
     cfg = res.config
     if cfg is None or not cfg.world_spec().active:
@@ -489,7 +491,8 @@ def _render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
     worlds, the same gait in its worst world; returns ({name: file}, {name: (file, caption)},
     notes)."""
     # MuJoCo rendering; imported only when videos are wanted
-    from mjx_gait import model, render, trajectory, video as video_lib
+    from mjx_gait.app import render, trajectory, video as video_lib
+    from mjx_gait.sim import model
 
     clips, worst, notes = {}, {}, []
     try:
@@ -542,7 +545,7 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
     The page is self-contained apart from files of the run directory, which it references by
     relative paths (so it can be moved or opened offline with the directory): the results
     table in Table-1 form with the paper's numbers beside ours (from ``results.csv`` and
-    :func:`mjx_gait.scalarize.paper_table`), the genomes, the figures of
+    :func:`mjx_gait.opt.scalarize.paper_table`), the genomes, the figures of
     :data:`REPORT_FIGURES` that exist, links to :data:`REPORT_LINKS` that exist and, with
     ``video``, one clip per weight vector of its best gait re-simulated with MuJoCo C
     (:mod:`mjx_gait.replay`) in ``run_dir/videos/<name>.webp`` (or ``.gif``, ``.mp4``),

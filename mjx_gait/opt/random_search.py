@@ -1,5 +1,5 @@
 """Random search: every generation, W x P fresh genomes per seed, uniform in the box and
-repaired (:func:`mjx_gait.genome.random_feasible`), with no memory beyond the best so far.
+repaired (:func:`mjx_gait.sim.genome.random_feasible`), with no memory beyond the best so far.
 
 The baseline an optimiser has to beat at the same evaluations; shared, so each of a seed's
 candidates competes for every weight vector's best (the generation step keeps the bests).
@@ -10,8 +10,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from mjx_gait import genome
-from mjx_gait.algorithm import Algorithm
+from mjx_gait.sim import genome
+from mjx_gait.opt.algorithm import Algorithm
 
 
 class RandomState(NamedTuple):

@@ -3,7 +3,7 @@
 An :class:`Algorithm` is three pure functions closed over its settings (as optax's
 factories), batched over the run's S seeds (and, for per-weight algorithms, W weight
 vectors): ``init``, ``ask``, ``tell``. The generation step that drives them, and keeps the
-best-so-far, is written once in :mod:`mjx_gait.optimizer`; the registry of names is there too.
+best-so-far, is written once in :mod:`mjx_gait.opt.optimizer`; the registry of names is there too.
 docs/design.md ("The optimiser interface") says why this shape.
 """
 

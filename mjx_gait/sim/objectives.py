@@ -18,6 +18,9 @@ import jax.numpy as jnp
 import numpy as np
 
 OBJECTIVES = ("vibration", "velocity", "wsm")
+SIGNS = np.array([1.0, -1.0, -1.0], dtype=np.float32)
+"""Signs turning (vibration, velocity, wsm) as reported into the paper's minimised m (larger is
+worse in every column)."""
 G = 9.81  # m/s^2 per g
 
 #: A sample whose torso origin (hip-axis height, nominally ~0.146 m) is below this has fallen:

@@ -16,7 +16,7 @@ from __future__ import annotations
 import moocore
 import numpy as np
 
-from mjx_gait import normalize, scalarize
+from mjx_gait.opt import normalize, scalarize
 
 HV_REFERENCE = np.array([2.0, 0.0, 100.0], dtype=np.float64)
 """Reference point (3,) on m: 2 g of vibration, 0 mm/s, a WSM of -100 mm. The paper's WSM

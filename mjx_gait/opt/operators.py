@@ -1,6 +1,6 @@
 """Variation operators of the real-coded GAs: tournament, SBX, polynomial mutation, repair.
 
-Shared by :mod:`mjx_gait.ga`, :mod:`mjx_gait.nsga2` and :mod:`mjx_gait.moead`. The operators
+Shared by :mod:`mjx_gait.opt.ga`, :mod:`mjx_gait.opt.nsga2` and :mod:`mjx_gait.opt.moead`. The operators
 follow Deb's NSGA-II C code (``realcross``, ``real_mutate_ind``, ``tournament``); the
 distribution indices, which the paper does not give, default to 20. Sizes (population, number
 of selections) are static Python ints; the numbers in :class:`GAParams` may be traced, so every
@@ -12,8 +12,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from mjx_gait import genome
-from mjx_gait.algorithm import effective_fitness
+from mjx_gait.sim import genome
+from mjx_gait.opt.algorithm import effective_fitness
 
 # Parents closer than this (in gene units) are equal for SBX, as in the NSGA-II code.
 _SBX_EPS = 1e-14

@@ -21,7 +21,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_gait.objectives import OBJECTIVES  # column order; units (g, mm/s, mm)
+from mjx_gait.sim.objectives import OBJECTIVES, SIGNS  # column order; units (g, mm/s, mm)
 
 OBJECTIVE_UNITS = ("g", "mm/s", "mm")
 
@@ -29,8 +29,6 @@ OBJECTIVE_LABELS = {name: f"{label} ({unit})" for name, label, unit in
                     zip(OBJECTIVES, ("vibration", "velocity", "WSM"), OBJECTIVE_UNITS)}
 """Column / axis labels with units: {"vibration": "vibration (g)", ...}."""
 
-SIGNS = np.array([1.0, -1.0, -1.0], dtype=np.float32)
-"""Signs turning (vibration, velocity, wsm) as reported into the paper's minimised m."""
 
 PAPER_REFERENCE = np.array([0.0, -150.0, -65.0], dtype=np.float32)
 """Reference point F (3,) on the minimised vector (f_a, -f_v, -f_wsm): (g, mm/s, mm)."""

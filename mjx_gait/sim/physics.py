@@ -34,7 +34,7 @@ import numpy as np
 with contextlib.redirect_stdout(io.StringIO()):
     from mujoco import mjx
 
-from mjx_gait import cpg, model, worlds as worlds_lib
+from mjx_gait.sim import cpg, model, worlds as worlds_lib
 
 CPG_DT_S = 1e-3  # the CPG is integrated at 1 ms (docs/design.md#the-cpg); physics steps are multiples of it
 

@@ -1,7 +1,7 @@
 """The gait problem for pymoo: a vectorised ``Problem`` and the eq. 4 repair.
 
 pymoo (Blank & Deb, "pymoo: Multi-Objective Optimization in Python", IEEE Access 8, 2020) is
-the reference implementation our own NSGA-II (:mod:`mjx_gait.nsga2`) is compared with in
+the reference implementation our own NSGA-II (:mod:`mjx_gait.opt.nsga2`) is compared with in
 ``benchmarks/compare.py``. This module only adapts the problem; pymoo's algorithms run
 unchanged on the host and call :class:`GaitProblem` once per generation with the whole
 population, which goes through our physics as one batch.
@@ -12,8 +12,8 @@ population, which goes through our physics as one batch.
     res = minimize(problem, NSGA2(pop_size=570, repair=GaitRepair()), ("n_gen", 50), seed=0)
 
 Objectives are minimised, ``F = m = (f_a, -f_v, -f_wsm)`` (g, mm/s, mm). A fallen gait gets
-:data:`mjx_gait.nsga2.FALL_OFFSET` added to each objective and a gait with a NaN objective
-:data:`mjx_gait.nsga2.INVALID_VALUE` in all, the same rule as our NSGA-II, so every upright
+:data:`mjx_gait.opt.nsga2.FALL_OFFSET` added to each objective and a gait with a NaN objective
+:data:`mjx_gait.opt.nsga2.INVALID_VALUE` in all, the same rule as our NSGA-II, so every upright
 gait dominates every fallen one.
 
 Requires the ``compare`` extra (``pip install -e '.[compare]'``).
@@ -29,7 +29,8 @@ import numpy as np
 from pymoo.core.problem import Problem
 from pymoo.core.repair import Repair
 
-from mjx_gait import genome, nsga2, parallel
+from mjx_gait.opt import nsga2
+from mjx_gait.sim import genome, parallel
 from mjx_gait.evaluate import Evaluator
 
 
@@ -39,7 +40,7 @@ def _clip_repair(x):
 
 
 class GaitRepair(Repair):
-    """Clip to the box (eq. 5), then the eq. 4 repair (:func:`mjx_gait.genome.repair`)."""
+    """Clip to the box (eq. 5), then the eq. 4 repair (:func:`mjx_gait.sim.genome.repair`)."""
 
     def _do(self, problem, X, **kwargs):
         x = np.asarray(X, dtype=np.float64)
@@ -52,7 +53,7 @@ class GaitProblem(Problem):
     Args:
       seconds: gait duration of one evaluation (s).
       backend: physics backend, 'auto', 'mjx' or 'mujoco'.
-      options: optional :class:`mjx_gait.model.PhysicsOptions`.
+      options: optional :class:`mjx_gait.sim.model.PhysicsOptions`.
       batch_size: every call is padded (copies of the first row, dropped afterwards) to a
         multiple of this many genomes, so a generation whose offspring count varies (pymoo
         drops duplicates) does not recompile the evaluation. None: no padding.

@@ -20,8 +20,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_gait import scalarize
-from mjx_gait.scalarize import minimised  # (f_a, -f_v, -f_wsm)
+from mjx_gait.opt import scalarize
+from mjx_gait.opt.scalarize import minimised  # (f_a, -f_v, -f_wsm)
 
 # Turns reported (vibration, velocity, wsm) into m = (f_a, -f_v, -f_wsm).
 
@@ -56,7 +56,7 @@ def normalized_tchebycheff(f, weights, ideal=DEFAULT_IDEAL, nadir=DEFAULT_NADIR)
       that would hide progress beyond the ideal), dimensionless, shape the broadcast of the
       leading axes; 0 at the ideal, ``max_i w_i`` at the nadir, negative only for a point
       better than the ideal in every weighted objective. NaN in, NaN out (the GA's
-      :func:`mjx_gait.algorithm.effective_fitness` makes that +inf). All weights 0: -inf.
+      :func:`mjx_gait.opt.algorithm.effective_fitness` makes that +inf). All weights 0: -inf.
     """
     ideal = jnp.asarray(ideal, jnp.float32)
     nadir = jnp.asarray(nadir, jnp.float32)

@@ -27,7 +27,7 @@ def _xml_path() -> Path:
             return Path(str(res))
     except ModuleNotFoundError:
         pass
-    return Path(__file__).resolve().parent.parent / "assets" / "ers7.xml"
+    return Path(__file__).resolve().parents[2] / "assets" / "ers7.xml"
 
 
 XML_PATH = _xml_path()
@@ -105,7 +105,7 @@ class PhysicsOptions:
       rough_floor_mm: 0 (the XML's flat plane) or the height h (mm) of a rough floor: a height
         field `TERRAIN_NAME` over the walking area whose surface lies between z = -h and 0, the
         plane lowered to z = -h under it. Its heights are flat (z = 0) until a world sets
-        them (`mjx_gait.worlds`); the rolled-out worlds always set them.
+        them (`mjx_gait.sim.worlds`); the rolled-out worlds always set them.
     """
 
     timestep_s: float | None = None

@@ -6,7 +6,7 @@ platform cannot be unloaded from a process) and the first that renders is used. 
 EGL needs ``libegl1 libegl-mesa0 libgl1-mesa-dri``, OSMesa ``libosmesa6``.
 :class:`FrameRenderer` draws states from a camera that tracks the torso over the checker floor
 (0.1 m squares), with lines of text on the frames; :func:`render_frames` turns a
-:class:`mjx_gait.trajectory.Trajectory` into frames. Video files: :mod:`mjx_gait.video`.
+:class:`mjx_gait.app.trajectory.Trajectory` into frames. Video files: :mod:`mjx_gait.app.video`.
 """
 
 from __future__ import annotations
@@ -24,8 +24,8 @@ import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from mjx_gait import model, objectives
-from mjx_gait.trajectory import FULL_STATE, Trajectory
+from mjx_gait.sim import model, objectives
+from mjx_gait.app.trajectory import FULL_STATE, Trajectory
 
 GL_BACKENDS = ("egl", "osmesa")
 """Offscreen OpenGL platforms tried, in this order, when ``MUJOCO_GL`` is unset."""

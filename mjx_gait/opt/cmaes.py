@@ -14,9 +14,9 @@ Initial mean: uniform in the box (a random start per run, like the GA's random p
 initial step size ``sigma`` box widths (default 0.3).
 
 **Box and eq. 4.** At ask a sample ``u`` is mapped to genome units, clipped to the box
-(:func:`mjx_gait.genome.clip`) and repaired (``repair_fn``, :func:`mjx_gait.genome.repair`);
+(:func:`mjx_gait.sim.genome.clip`) and repaired (``repair_fn``, :func:`mjx_gait.sim.genome.repair`);
 that genome is what gets evaluated. CMA-ES is told the **sample** ``u`` with the f(x) of the
-genome evaluated from it (:func:`mjx_gait.algorithm.effective_fitness` for falls and NaN): clip and
+genome evaluated from it (:func:`mjx_gait.opt.algorithm.effective_fitness` for falls and NaN): clip and
 repair are part of the objective, so the distribution's update is the unconstrained one on a
 function that is flat outside the feasible set. The mean may then leave the box in a direction
 where the optimum is on a bound (where f no longer changes); every evaluated genome is
@@ -46,9 +46,9 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from mjx_gait import genome
-from mjx_gait.algorithm import Algorithm, effective_fitness, per_weight, split_runs
-from mjx_gait.genome import LOWER, UPPER
+from mjx_gait.sim import genome
+from mjx_gait.opt.algorithm import Algorithm, effective_fitness, per_weight, split_runs
+from mjx_gait.sim.genome import LOWER, UPPER
 
 DEFAULT_SIGMA = 0.3
 """Initial step size, in box widths."""
@@ -138,7 +138,7 @@ def tell(key, state, strategy, samples, fitness, sigma=DEFAULT_SIGMA):
       strategy: from :func:`make_strategy`.
       samples: (P, D) box-normalised samples from :func:`ask`.
       fitness: (P,) effective fitness of the genomes evaluated for them, minimised, no NaN
-        (:func:`mjx_gait.algorithm.effective_fitness`).
+        (:func:`mjx_gait.opt.algorithm.effective_fitness`).
       sigma: the ``sigma`` of :func:`init`.
 
     Returns:

@@ -5,7 +5,7 @@ One generation: ``ask`` (the algorithm's candidates for every seed x weight vect
 batch through the physics with the generation's worlds, the scalarised value f(x) per weight
 vector (the paper's Tchebycheff, or the normalised one), ``tell``, and the best gait so far per
 (seed, weight vector). ``step(eval_params, carry, key) -> (carry, metrics)`` is pure and jitted
-once; :mod:`mjx_gait.run` loops over it, :mod:`mjx_gait.rundir` checkpoints it::
+once; :mod:`mjx_gait.run` loops over it, :mod:`mjx_gait.app.rundir` checkpoints it::
 
     >>> carry = optimizer.init_carry(cfg)
     >>> step = jax.jit(optimizer.make_generation_step(cfg, evaluate_fn))
@@ -23,9 +23,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_gait import (cmaes, ga, genome, moead, normalize, nsga2, parallel, random_search,
-                      scalarize, worlds)
-from mjx_gait.algorithm import Algorithm, Scores, effective_fitness
+from mjx_gait.opt import cmaes, ga, moead, normalize, nsga2, random_search, scalarize
+from mjx_gait.sim import genome, parallel, worlds
+from mjx_gait.opt.algorithm import Algorithm, Scores, effective_fitness
 
 REGISTRY = {
     "tchebycheff_ga": ga.make,  # the paper: one GA per (seed, weight vector)
@@ -39,7 +39,7 @@ evaluations a generation."""
 
 
 def make_algorithm(cfg) -> Algorithm:
-    """The :class:`mjx_gait.algorithm.Algorithm` named by ``cfg.algorithm``."""
+    """The :class:`mjx_gait.opt.algorithm.Algorithm` named by ``cfg.algorithm``."""
     return REGISTRY[cfg.algorithm](cfg)
 
 

@@ -18,8 +18,8 @@ and MOEA/D couples them through its neighbourhood:
   probability ``delta`` both parents are drawn uniformly (two distinct ones) from the pooled
   sub-populations of ``B(i)`` (T x P solutions), otherwise from the whole population (W x P);
   as in MOEA/D, mating is random and the pressure comes from replacement. Variation is the
-  project's: :func:`mjx_gait.operators.sbx_crossover`, :func:`mjx_gait.operators.polynomial_mutation`,
-  :func:`mjx_gait.genome.clip`, a repair;
+  project's: :func:`mjx_gait.opt.operators.sbx_crossover`, :func:`mjx_gait.opt.operators.polynomial_mutation`,
+  :func:`mjx_gait.sim.genome.clip`, a repair;
 * replacement: a child's pool is ``B(i)`` (neighbour mating) or every subproblem (global
   mating), as in MOEA/D-DE. Among the subproblems of its pool where it is better (effective
   fitness, strictly) than the worst member, it competes in at most ``n_r`` taken in a random
@@ -41,12 +41,12 @@ mating pool of 150 solutions. ``T = W`` and ``delta`` of 0 make the mating globa
 **Scalarisation** is the caller's: :func:`tell` takes each child's effective fitness on every
 subproblem, ``g[i, k, j]`` (child k of subproblem i scored with weight vector j), so the run
 passes the same ``run.make_fitness(cfg)`` as the paper's GA (Tchebycheff to the fixed
-reference, or the normalised one), with :func:`mjx_gait.algorithm.effective_fitness` for falls and
+reference, or the normalised one), with :func:`mjx_gait.opt.algorithm.effective_fitness` for falls and
 NaN. With a fixed reference the scalar of a member never changes, so the state stores it.
 (The original MOEA/D moves its ideal point z* to the best seen; the paper's reference
 F = (0, -150, -65) is fixed.)
 
-Life cycle, as :mod:`mjx_gait.ga` (generation 0 evaluates the random sub-populations)::
+Life cycle, as :mod:`mjx_gait.opt.ga` (generation 0 evaluates the random sub-populations)::
 
     state = init(key, W, P)
     nb = neighbourhoods(weights, T)
@@ -65,9 +65,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_gait import ga, genome, operators
-from mjx_gait.algorithm import Algorithm, effective_fitness
-from mjx_gait.genome import LOWER, UPPER
+from mjx_gait.opt import ga, operators
+from mjx_gait.sim import genome
+from mjx_gait.opt.algorithm import Algorithm, effective_fitness
+from mjx_gait.sim.genome import LOWER, UPPER
 
 DEFAULT_NEIGHBOURS = 5
 """T: subproblems in a neighbourhood (the weight vector itself included)."""
@@ -158,7 +159,7 @@ def ask(key, state, neighbours, ga_params=operators.GAParams(), delta=DEFAULT_DE
       key: a ``jax.random`` key.
       state: the current :class:`MOEADState`.
       neighbours: int32 (W, T) from :func:`neighbourhoods`.
-      ga_params: :class:`mjx_gait.operators.GAParams` (crossover/mutation settings).
+      ga_params: :class:`mjx_gait.opt.operators.GAParams` (crossover/mutation settings).
       delta: neighbour-mating probability (may be traced).
       lower, upper: box bounds, shape (D,).
       repair_fn: maps box-feasible points to feasible ones.
@@ -209,7 +210,7 @@ def tell(key, state, children, g, neighbours, neighbour, n_r=DEFAULT_NR):
       state: the current :class:`MOEADState`.
       children: the evaluated genomes, shape (W, P, D) (from :func:`ask`).
       g: their **effective** fitness on every subproblem, shape (W, P, W), minimised, no NaN
-        (:func:`mjx_gait.algorithm.effective_fitness`).
+        (:func:`mjx_gait.opt.algorithm.effective_fitness`).
       neighbours: int32 (W, T) from :func:`neighbourhoods`.
       neighbour: bool (W, P) from :func:`ask`.
       n_r: the most subproblems a child competes in (static Python int, >= 1).

@@ -13,8 +13,8 @@ A run directory holds (all written by :func:`mjx_gait.run.run`):
 * ``results.csv`` -- the best gait per weight vector (:data:`RESULTS_HEADER`, the one reader:
   :func:`load_results`); ``results_seeds.csv`` -- per (weight vector, seed);
   ``hypervolume.json``;
-* ``results.md``, figures and ``report.html`` -- built by :mod:`mjx_gait.report` and
-  :mod:`mjx_gait.figures`.
+* ``results.md``, figures and ``report.html`` -- built by :mod:`mjx_gait.app.report` and
+  :mod:`mjx_gait.app.figures`.
 
 Units: objectives (vibration g, velocity mm/s, wsm mm); genomes degrees x6 and rad/s.
 """
@@ -33,8 +33,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait.genome import GENES
-from mjx_gait.objectives import OBJECTIVES
+from mjx_gait.sim.genome import GENES
+from mjx_gait.sim.objectives import OBJECTIVES
 
 RESULTS_HEADER = ("name", "w_a", "w_v", "w_wsm", *OBJECTIVES, "fx", *GENES)
 """Columns of ``results.csv``."""

@@ -1,9 +1,9 @@
 """Re-simulation of one gait with MuJoCo C, keeping every physics state, and what it shows.
 
-A replay runs exactly the evaluation of :mod:`mjx_gait.physics` (same model and timestep, the
-same stand-to-gait ramp and hold, the same CPG targets from :func:`mjx_gait.physics.controls`,
+A replay runs exactly the evaluation of :mod:`mjx_gait.sim.physics` (same model and timestep, the
+same stand-to-gait ramp and hold, the same CPG targets from :func:`mjx_gait.sim.physics.controls`,
 the same initial state as the MuJoCo C backend) and keeps every state, for rendering
-(:mod:`mjx_gait.render`) and for :func:`gait_stats`: paws down, slip, sway, roll and pitch.
+(:mod:`mjx_gait.app.render`) and for :func:`gait_stats`: paws down, slip, sway, roll and pitch.
 
 Units: time s, lengths m in states and mm in the statistics, angles degrees, forces N.
 """
@@ -17,9 +17,9 @@ import mujoco.rollout
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait import genome as genome_lib
-from mjx_gait import model, objectives, physics
-from mjx_gait import worlds as worlds_lib
+from mjx_gait.sim import genome as genome_lib
+from mjx_gait.sim import model, objectives, physics
+from mjx_gait.sim import worlds as worlds_lib
 from mjx_gait.evaluate import make_timing
 
 FULL_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -40,7 +40,7 @@ class Trajectory:
         state at time i * timestep_s (row 0 the initial stand).
       sensordata: (num_steps + 1, nsensordata) sensor data of the same rows (row 0: at the
         initial state).
-      objectives: the objectives of this replay, as :func:`mjx_gait.objectives.compute` gives
+      objectives: the objectives of this replay, as :func:`mjx_gait.sim.objectives.compute` gives
         them on its 30 ms samples (scalars: vibration g, velocity mm/s, wsm mm, ...).
     """
 
@@ -66,7 +66,7 @@ class Trajectory:
         return self.timing.num_steps * self.timing.timestep_s
 
     def fields(self) -> dict:
-        """Sensor data split into the fields of :data:`mjx_gait.model.FIELD_SHAPES`, per row."""
+        """Sensor data split into the fields of :data:`mjx_gait.sim.model.FIELD_SHAPES`, per row."""
         return model.split_sensordata(self.sensordata, model.sensor_slices(self.m))
 
 
@@ -85,12 +85,12 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
     """Re-simulates one genome's evaluation with MuJoCo C, keeping every state.
 
     Args:
-      genome: (7,) feasible genome (degrees x6, rad/s), order of :data:`mjx_gait.genome.GENES`.
+      genome: (7,) feasible genome (degrees x6, rad/s), order of :data:`mjx_gait.sim.genome.GENES`.
       seconds: gait duration (s) after the 0.75 s settle (ramp + hold).
       timestep_ms: physics step (ms) when no `cfg` is given; None keeps the model's (2 ms).
       cfg: the run's config (robot variant, knee rule, objective definitions, timestep).
       world: None: the nominal robot and floor; or ``(draw, i)``: world i of a
-        :class:`mjx_gait.worlds.Worlds` draw of `cfg`'s ``eval.randomize`` (its friction,
+        :class:`mjx_gait.sim.worlds.Worlds` draw of `cfg`'s ``eval.randomize`` (its friction,
         trunk mass, servo strength and floor), as the run's C backend rolls it out.
 
     Returns:
@@ -132,7 +132,7 @@ def gait_stats(traj: Trajectory) -> dict:
     Returns:
       A dict:
         ``paws_down_share``: (5,) share of the gait's steps with 0..4 paws in contact (normal
-          force above :data:`mjx_gait.objectives.CONTACT_FORCE_N`);
+          force above :data:`mjx_gait.sim.objectives.CONTACT_FORCE_N`);
         ``contact_share``: (4,) share of steps each paw (LF, RF, LH, RH) is in contact;
         ``stance_speed_median_mm_s``, ``stance_speed_mean_mm_s``, ``stance_speed_p90_mm_s``:
           horizontal paw speed (mm/s) over the steps a paw stays in contact (slip; 0 = no slip);

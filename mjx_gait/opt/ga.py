@@ -3,7 +3,7 @@ polynomial mutation, elitism.
 
 Oliveira et al. §4-5: binary tournament, simulated binary crossover (probability 0.9),
 polynomial mutation (probability 1/7 per gene), elitism of 3, population 30, 50 generations;
-the operators are :mod:`mjx_gait.operators`. Fitness is minimised. Generation 0 evaluates the
+the operators are :mod:`mjx_gait.opt.operators`. Fitness is minimised. Generation 0 evaluates the
 random population itself (the first :func:`ask` returns it); every later round breeds one
 generation from the last told one::
 
@@ -11,7 +11,7 @@ generation from the last told one::
     children = ask(key_g, state, params)           # (P, 7)
     state = tell(state, children, f(children))     # generation += 1
 
-:func:`make` puts it behind the :class:`mjx_gait.algorithm.Algorithm` interface.
+:func:`make` puts it behind the :class:`mjx_gait.opt.algorithm.Algorithm` interface.
 """
 
 from typing import NamedTuple
@@ -19,9 +19,10 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from mjx_gait import genome, operators
-from mjx_gait.algorithm import Algorithm, effective_fitness, per_weight, split_runs, to_runs
-from mjx_gait.genome import LOWER, UPPER
+from mjx_gait.opt import operators
+from mjx_gait.sim import genome
+from mjx_gait.opt.algorithm import Algorithm, effective_fitness, per_weight, split_runs, to_runs
+from mjx_gait.sim.genome import LOWER, UPPER
 
 
 class GAState(NamedTuple):
@@ -68,13 +69,13 @@ def ask(key, state, params, lower=LOWER, upper=UPPER, repair_fn=genome.repair):
     """The next genomes to evaluate.
 
     Generation 0 (``state.generation == 0``, straight from :func:`init`): the initial
-    population itself, unchanged. Later: :func:`mjx_gait.operators.breed` on
+    population itself, unchanged. Later: :func:`mjx_gait.opt.operators.breed` on
     ``state.fitness`` (tournament, SBX, polynomial mutation, clip, ``repair_fn``).
 
     Args:
       key: a ``jax.random`` key.
       state: the current :class:`GAState`.
-      params: :class:`mjx_gait.operators.GAParams` (fields may be traced).
+      params: :class:`mjx_gait.opt.operators.GAParams` (fields may be traced).
       lower: lower bounds, shape (7,).
       upper: upper bounds, shape (7,).
       repair_fn: maps (P, 7) box-feasible genomes to feasible ones.
