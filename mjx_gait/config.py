@@ -4,26 +4,18 @@ Every key is known: an unknown key, a wrong type or an out-of-range value is a `
 whose one-line message names the key (dotted path) and what is wrong. `--set key=value`
 overrides parse `value` as YAML and go through the same checks.
 
-    name: paper                # run name, used for runs/<name>-<timestamp>/
-    algorithm: tchebycheff_ga  # or nsga2, moead, cmaes, random (optimizer.REGISTRY)
-    seed: 0                    # base PRNG seed
-    seeds: 1                   # independent GA runs per weight vector
-    ga: {population: 30, generations: 50, elite: 3, crossover_prob: 0.9,
-         mutation_prob: 0.142857, eta_c: 20, eta_m: 20}
-    eval: {seconds: 12,        # measured gait duration (s)
-           worlds: 1,          # K randomised worlds per genome (docs/robust.md)
-           randomize: {friction: [lo, hi], mass_scale: [lo, hi], servo_scale: [lo, hi],
-                       roughness_mm: 0},    # uniform draws per world; absent: nominal
-           aggregate: mean, quantile: 0.1,   # mean | worst | quantile over the K worlds
-           fall_rule: any, resample: generation}  # any | aggregate; generation | fixed
-    physics: {backend: auto, timestep_ms: null, unroll: 1,   # null: the model's timestep
-              paw: webots, servo: webots, contact: mujoco}  # the simulated robot
-    measure: {wsm: contact, accelerometer: webots}           # objective definitions
-    cpg: {knee_lift: amplitude, knee_swing_deg: 30}          # knee flexion in swing
-    scalarize: {weights: paper, reference: [0, -150, -65], normalized: false,
-                ideal: [0, -150, -65], nadir: [1.5, 0, 100]}
-    moead: {neighbours: 5, delta: 0.9, n_r: 2}   # algorithm: moead (mjx_gait/opt/moead.py)
-    cmaes: {sigma: 0.3}                          # algorithm: cmaes (mjx_gait/opt/cmaes.py)
+Sections and the types they are (the defaults live in those types, nowhere else; print them
+all with ``python -c "from mjx_gait import config; print(config.dump(config.Config()))"``):
+
+    name, algorithm, seed, seeds      # algorithm: a name of mjx_gait.opt.optimizer.REGISTRY
+    ga:        mjx_gait.opt.ga.GAOptions (sizes of every algorithm, the GA's operators)
+    eval:      EvalConfig: seconds, and the randomised worlds (mjx_gait.sim.worlds.WorldSpec)
+    physics:   PhysicsConfig: backend, timestep, unroll, and mjx_gait.sim.model.PhysicsOptions
+    measure:   mjx_gait.sim.objectives.MeasureOptions
+    cpg:       CpgConfig: the knee rule of mjx_gait.sim.cpg
+    scalarize: ScalarizeConfig: weights, reference, the normalised Tchebycheff's ideal / nadir
+    moead:     mjx_gait.opt.moead.MOEADOptions
+    cmaes:     mjx_gait.opt.cmaes.CMAESOptions
 """
 
 from __future__ import annotations
@@ -37,7 +29,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mjx_gait.opt import normalize, operators, optimizer, scalarize
+from mjx_gait.opt import cmaes as cmaes_lib
+from mjx_gait.opt import ga as ga_lib
+from mjx_gait.opt import moead as moead_lib
+from mjx_gait.opt import normalize, optimizer, scalarize
 from mjx_gait.sim import cpg, model, objectives, worlds
 
 
@@ -45,20 +40,8 @@ class ConfigError(ValueError):
     """A bad configuration; str(e) is one line naming the key."""
 
 
-@dataclasses.dataclass(frozen=True)
-class GAConfig:
-    population: int = 30
-    generations: int = 50
-    elite: int = 3
-    crossover_prob: float = 0.9
-    mutation_prob: float = 1.0 / 7.0
-    eta_c: float = 20.0
-    eta_m: float = 20.0
-
-    def params(self):
-        """The operator settings as :class:`mjx_gait.opt.operators.GAParams`."""
-        return operators.GAParams(self.crossover_prob, self.mutation_prob, self.eta_c,
-                                  self.eta_m)
+_SPEC = worlds.WorldSpec()  # the defaults of eval.* (one nominal world)
+_ROBOT = model.PhysicsOptions()  # the defaults of physics.paw / servo / contact
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,18 +51,18 @@ class RandomizeConfig:
     friction: tuple | None = None  # paw-floor sliding friction coefficient (dimensionless)
     mass_scale: tuple | None = None  # x the trunk's mass and inertia
     servo_scale: tuple | None = None  # x the servos' kp and torque limit
-    roughness_mm: float = 0.0  # rough floor: node heights uniform in [-h, 0] mm
+    roughness_mm: float = _SPEC.roughness_mm  # rough floor: node heights uniform in [-h, 0] mm
 
 
 @dataclasses.dataclass(frozen=True)
 class EvalConfig:
     seconds: float = 12.0
-    worlds: int = 1  # K randomised worlds per genome, in the same physics batch
+    worlds: int = _SPEC.count  # K randomised worlds per genome, in the same physics batch
     randomize: RandomizeConfig = RandomizeConfig()
-    aggregate: str = "mean"  # over the K worlds: mean | worst | quantile (bad side)
-    quantile: float = 0.1  # q for aggregate: quantile
-    fall_rule: str = "any"  # any: fallen in any world is fallen | aggregate (worlds.WorldSpec)
-    resample: str = "generation"  # new worlds every generation | fixed for the whole run
+    aggregate: str = _SPEC.aggregate  # over the K worlds: mean | worst | quantile (bad side)
+    quantile: float = _SPEC.quantile  # q for aggregate: quantile
+    fall_rule: str = _SPEC.fall_rule  # any | aggregate (worlds.WorldSpec)
+    resample: str = _SPEC.resample  # new worlds every generation | fixed for the whole run
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,24 +72,16 @@ class PhysicsConfig:
     unroll: int = 1  # MJX: steps unrolled per scan iteration (a GPU latency knob)
     # The simulated robot (docs/fidelity.md): paw collision "sphere" | "webots", servo law
     # "position" | "webots", contact "mujoco" | "webots".
-    paw: str = "webots"
-    servo: str = "webots"
-    contact: str = "mujoco"
-
-
-@dataclasses.dataclass(frozen=True)
-class MeasureConfig:
-    # docs/fidelity.md: wsm "contact" (the paper's: paws in contact) | "hull" (all 4 paws);
-    # accelerometer "webots" (mean over each 30 ms, as the paper's simulator) | "instant".
-    wsm: str = "contact"
-    accelerometer: str = "webots"
+    paw: str = _ROBOT.paw
+    servo: str = _ROBOT.servo
+    contact: str = _ROBOT.contact
 
 
 @dataclasses.dataclass(frozen=True)
 class CpgConfig:
     # knee flexion in swing: "amplitude" (A / 2, the group's raw oscillator) | "fixed"
-    knee_lift: str = "amplitude"
-    knee_swing_deg: float = 30.0  # flexion at mid-swing (degrees) when knee_lift is "fixed"
+    knee_lift: str = cpg.KNEE_LIFT
+    knee_swing_deg: float = cpg.KNEE_SWING_DEG  # flexion at mid-swing when knee_lift is "fixed"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -120,24 +95,6 @@ class ScalarizeConfig:
     nadir: tuple = tuple(float(v) for v in normalize.DEFAULT_NADIR)  # g, -mm/s, -mm
 
 
-@dataclasses.dataclass(frozen=True)
-class MOEADConfig:
-    # algorithm: moead (mjx_gait/opt/moead.py): W subproblems (the weight vectors) of ga.population
-    # each; neighbourhood size T = min(neighbours, W) (itself included), neighbour-mating
-    # probability delta, the most subproblems one child may replace in (n_r). Variation: the
-    # ga.* operators (ga.elite is unused: each subproblem keeps its P best).
-    neighbours: int = 5
-    delta: float = 0.9
-    n_r: int = 2
-
-
-@dataclasses.dataclass(frozen=True)
-class CMAESConfig:
-    # algorithm: cmaes (mjx_gait/opt/cmaes.py): one CMA-ES (evosax) per weight vector, population
-    # ga.population; sigma is the initial step size in units of each gene's box width.
-    sigma: float = 0.3
-
-
 ALGORITHMS = tuple(optimizer.REGISTRY)
 """The `algorithm` choices (:data:`mjx_gait.opt.optimizer.REGISTRY`)."""
 
@@ -149,14 +106,14 @@ class Config:
     algorithm: str = "tchebycheff_ga"
     seed: int = 0
     seeds: int = 1
-    ga: GAConfig = GAConfig()
+    ga: ga_lib.GAOptions = ga_lib.GAOptions()
     eval: EvalConfig = EvalConfig()
     physics: PhysicsConfig = PhysicsConfig()
-    measure: MeasureConfig = MeasureConfig()
+    measure: objectives.MeasureOptions = objectives.MeasureOptions()
     cpg: CpgConfig = CpgConfig()
     scalarize: ScalarizeConfig = ScalarizeConfig()
-    moead: MOEADConfig = MOEADConfig()
-    cmaes: CMAESConfig = CMAESConfig()
+    moead: moead_lib.MOEADOptions = moead_lib.MOEADOptions()
+    cmaes: cmaes_lib.CMAESOptions = cmaes_lib.CMAESOptions()
 
     # Derived views -------------------------------------------------------------------------
     def weight_matrix(self) -> np.ndarray:
@@ -188,9 +145,8 @@ class Config:
     def eval_options(self):
         """The `evaluate.EvalOptions` of this config (knee rule, objective definitions)."""
         from mjx_gait import evaluate  # evaluate imports the physics backends
-        return evaluate.EvalOptions(
-            measure=objectives.MeasureOptions(self.measure.wsm, self.measure.accelerometer),
-            knee_lift=self.cpg.knee_lift, knee_swing_deg=self.cpg.knee_swing_deg)
+        return evaluate.EvalOptions(measure=self.measure, knee_lift=self.cpg.knee_lift,
+                                    knee_swing_deg=self.cpg.knee_swing_deg)
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -206,17 +162,17 @@ class Config:
         return d
 
 
-_SECTIONS = {"ga": GAConfig, "eval": EvalConfig, "physics": PhysicsConfig,
-             "measure": MeasureConfig, "cpg": CpgConfig, "scalarize": ScalarizeConfig,
-             "moead": MOEADConfig, "cmaes": CMAESConfig}
+_SECTIONS = {"ga": ga_lib.GAOptions, "eval": EvalConfig, "physics": PhysicsConfig,
+             "measure": objectives.MeasureOptions, "cpg": CpgConfig,
+             "scalarize": ScalarizeConfig, "moead": moead_lib.MOEADOptions,
+             "cmaes": cmaes_lib.CMAESOptions}
+"""The sections; those of the library (ga, measure, moead, cmaes) validate themselves."""
 #: Keys that take one of a few words.
 _CHOICES = {
     "physics.backend": ("auto", "mjx", "mujoco"),
     "physics.paw": model.PAWS,
     "physics.servo": model.SERVOS,
     "physics.contact": model.CONTACTS,
-    "measure.wsm": objectives.WSM_DEFINITIONS,
-    "measure.accelerometer": objectives.ACCELEROMETERS,
     "cpg.knee_lift": cpg.KNEE_LIFTS,
     "eval.aggregate": worlds.AGGREGATES,
     "eval.fall_rule": worlds.FALL_RULES,
@@ -340,7 +296,10 @@ def from_dict(raw: Any) -> Config:
             else:
                 kind = type(fields[k].default)
                 kw[k] = _scalar(key, v, kind)
-        vals[sec] = cls(**kw)
+        try:
+            vals[sec] = cls(**kw)
+        except ValueError as e:  # the library's own check, "key: what, got value"
+            raise ConfigError(f"{sec}.{e}") from None
     cfg = Config(**vals)
     _check_ranges(cfg)
     return cfg
@@ -357,17 +316,6 @@ def _check_ranges(c: Config) -> None:
     need(c.seeds >= 1, "seeds", "must be >= 1", c.seeds)
     need(c.algorithm in ALGORITHMS, "algorithm", f"must be one of {', '.join(ALGORITHMS)}",
          c.algorithm)
-    g = c.ga
-    need(g.population >= 2, "ga.population", "must be >= 2", g.population)
-    need(g.generations >= 1, "ga.generations", "must be >= 1", g.generations)
-    need(0 <= g.elite < g.population, "ga.elite",
-         f"must be >= 0 and < ga.population ({g.population})", g.elite)
-    for k in ("crossover_prob", "mutation_prob"):
-        v = getattr(g, k)
-        need(0.0 <= v <= 1.0, f"ga.{k}", "must be in [0, 1]", v)
-    for k in ("eta_c", "eta_m"):
-        v = getattr(g, k)
-        need(v > 0, f"ga.{k}", "must be > 0", v)
     need(c.eval.seconds > 0, "eval.seconds", "must be > 0 (seconds)", c.eval.seconds)
     need(c.eval.seconds <= 600, "eval.seconds", "must be <= 600 s", c.eval.seconds)
     e = c.eval
@@ -399,11 +347,6 @@ def _check_ranges(c: Config) -> None:
             need(min(row) >= 0, f"scalarize.weights[{i}]", "weights must be >= 0", list(row))
             need(abs(sum(row) - 1.0) <= 1e-3, f"scalarize.weights[{i}]",
                  "weights must sum to 1", list(row))
-    need(c.moead.neighbours >= 1, "moead.neighbours", "must be >= 1", c.moead.neighbours)
-    need(0.0 <= c.moead.delta <= 1.0, "moead.delta", "must be in [0, 1]", c.moead.delta)
-    need(c.moead.n_r >= 1, "moead.n_r", "must be >= 1", c.moead.n_r)
-    need(0.0 < c.cmaes.sigma <= 1.0, "cmaes.sigma", "must be in (0, 1] (box widths)",
-         c.cmaes.sigma)
 
 
 def load(path: str | Path, overrides: list[str] = ()) -> Config:

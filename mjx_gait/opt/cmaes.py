@@ -1,46 +1,25 @@
 """CMA-ES per weight vector on the gene box, through evosax.
 
-Hansen & Ostermeier, "Completely Derandomized Self-Adaptation in Evolution Strategies", ECJ
-9(2), 2001; Hansen, "The CMA Evolution Strategy: A Tutorial", arXiv:1604.00772. The strategy
-itself is evosax's ``CMA_ES`` (Lange, "evosax: JAX-based Evolution Strategies", GECCO 2023;
-default learning rates of the tutorial, negative weights); this module only puts it on the
-gait problem: one independent CMA-ES per (seed, weight vector), population P each (the GA's
-30, so 19 x 30 = 570 evaluations a generation, the paper's budget), minimising the same
-scalar as the GA.
-
-**Coordinates.** The search distribution lives in box-normalised units
-``u = (x - lower) / (upper - lower)``, so one ``sigma`` suits genes in degrees and in rad/s.
-Initial mean: uniform in the box (a random start per run, like the GA's random population);
-initial step size ``sigma`` box widths (default 0.3).
-
-**Box and eq. 4.** At ask a sample ``u`` is mapped to genome units, clipped to the box
-(:func:`mjx_gait.sim.genome.clip`) and repaired (``repair_fn``, :func:`mjx_gait.sim.genome.repair`);
-that genome is what gets evaluated. CMA-ES is told the **sample** ``u`` with the f(x) of the
-genome evaluated from it (:func:`mjx_gait.opt.algorithm.effective_fitness` for falls and NaN): clip and
-repair are part of the objective, so the distribution's update is the unconstrained one on a
-function that is flat outside the feasible set. The mean may then leave the box in a direction
-where the optimum is on a bound (where f no longer changes); every evaluated genome is
-feasible. Two alternatives were tried on the quadratic of ``tests/test_cmaes.py`` (one optimum
-outside the box) and rejected: clipping the mean back into the box after each tell diverged
-(the clipped mean adds the same outward step to the evolution path every generation, and the
-step size grew without bound); telling the repaired points instead of the samples ("repair and
-inject") stalled short of the constrained optimum (clipped steps look short to the step-size
-control, which then shrinks).
-
-Life cycle (no separate initial population: every generation is ask, evaluate, tell)::
+Hansen & Ostermeier, ECJ 9(2), 2001; Hansen, "The CMA Evolution Strategy: A Tutorial",
+arXiv:1604.00772. The strategy is evosax's ``CMA_ES`` (Lange, GECCO 2023); this module puts it
+on the gait problem: one CMA-ES per (seed, weight vector), population P, minimising the run's
+f(x), in box-normalised genes ``u = (x - lower) / (upper - lower)`` (initial mean uniform in
+the box, step ``sigma`` box widths). A sample is clipped and repaired before it is evaluated;
+CMA-ES is told the unclipped sample with that f(x) (docs/design.md says why, and which two
+alternatives failed). Every generation is ask, evaluate, tell::
 
     strategy = make_strategy(P)
     state = init(key, strategy, sigma)
-    for _ in range(num_generations):
-        genomes, samples, state = ask(k1, state, strategy)  # (P, 7) genome units, (P, 7) u
-        state = tell(k2, state, strategy, samples, effective_fitness(f(genomes)))
+    genomes, samples, state = ask(k1, state, strategy)  # (P, 7) genome units, (P, 7) u
+    state = tell(k2, state, strategy, samples, effective_fitness(f(genomes)))
 
-:func:`init`, :func:`ask` and :func:`tell` are pure; vmap them over seeds and weight vectors
-(the ``strategy`` object is static: the closure of the step).
+:func:`init`, :func:`ask` and :func:`tell` are pure; :func:`make` vmaps them over seeds and
+weight vectors (the ``strategy`` object is static: the closure of the step).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, NamedTuple
 
 import jax
@@ -50,8 +29,19 @@ from mjx_gait.sim import genome
 from mjx_gait.opt.algorithm import Algorithm, effective_fitness, per_weight, split_runs
 from mjx_gait.sim.genome import LOWER, UPPER
 
-DEFAULT_SIGMA = 0.3
-"""Initial step size, in box widths."""
+@dataclasses.dataclass(frozen=True)
+class CMAESOptions:
+    """CMA-ES's settings (the config's ``cmaes:`` section).
+
+    Attributes:
+      sigma: initial step size in units of each gene's box width, in (0, 1].
+    """
+
+    sigma: float = 0.3
+
+    def __post_init__(self):
+        if not 0.0 < self.sigma <= 1.0:
+            raise ValueError(f"sigma: must be in (0, 1] (box widths), got {self.sigma!r}")
 
 
 class CMAESState(NamedTuple):
@@ -74,7 +64,7 @@ def make_strategy(population, num_dims=genome.NUM_GENES):
     return CMA_ES(population_size=population, solution=jnp.zeros((num_dims,), jnp.float32))
 
 
-def strategy_params(strategy, sigma=DEFAULT_SIGMA):
+def strategy_params(strategy, sigma=CMAESOptions.sigma):
     """The strategy's default parameters with initial step size ``sigma`` (box widths)."""
     return strategy.default_params.replace(std_init=jnp.asarray(sigma, jnp.float32))
 
@@ -90,7 +80,7 @@ def _to_genome(u, lower, upper):
     return lower + u * (upper - lower)
 
 
-def init(key, strategy, sigma=DEFAULT_SIGMA):
+def init(key, strategy, sigma=CMAESOptions.sigma):
     """A fresh CMA-ES: mean uniform in the box, step size ``sigma`` box widths.
 
     Args:
@@ -108,7 +98,7 @@ def init(key, strategy, sigma=DEFAULT_SIGMA):
     return CMAESState(es=es, generation=jnp.zeros((), jnp.int32))
 
 
-def ask(key, state, strategy, sigma=DEFAULT_SIGMA, lower=LOWER, upper=UPPER,
+def ask(key, state, strategy, sigma=CMAESOptions.sigma, lower=LOWER, upper=UPPER,
         repair_fn=genome.repair):
     """P samples and the feasible genomes evaluated for them.
 
@@ -129,7 +119,7 @@ def ask(key, state, strategy, sigma=DEFAULT_SIGMA, lower=LOWER, upper=UPPER,
     return genomes, samples, state._replace(es=es)
 
 
-def tell(key, state, strategy, samples, fitness, sigma=DEFAULT_SIGMA):
+def tell(key, state, strategy, samples, fitness, sigma=CMAESOptions.sigma):
     """Updates the distribution from the samples and the effective fitness of their genomes.
 
     Args:
@@ -150,7 +140,7 @@ def tell(key, state, strategy, samples, fitness, sigma=DEFAULT_SIGMA):
     return CMAESState(es=es, generation=state.generation + 1)
 
 
-def init_batch(key, seeds, num_weights, population, sigma=DEFAULT_SIGMA):
+def init_batch(key, seeds, num_weights, population, sigma=CMAESOptions.sigma):
     """S x W independent CMA-ES states, fields with leading (S, W)."""
     strategy = make_strategy(population)
     keys = jax.random.split(key, seeds * num_weights)

@@ -5,44 +5,19 @@ TEC 11(6), 2007; Li & Zhang, "Multiobjective Optimization Problems With Complica
 Sets, MOEA/D and NSGA-II", IEEE TEC 13(2), 2009 (MOEA/D-DE: neighbour-mating probability
 ``delta`` and replacement limit ``n_r``).
 
-**Layout.** The subproblems are the run's own W weight vectors (the paper's T1..T19), not an
-interpolated set: the results are read per weight vector, and interpolating the paper's 19
-(which are not a simplex lattice: T16..T19 are interior points) to 570 would change what is
-being optimised. To spend the paper's budget (W x P = 19 x 30 = 570 evaluations a generation)
-each subproblem keeps a **sub-population of P** solutions, exactly the GA's 19 populations,
-and MOEA/D couples them through its neighbourhood:
-
-* neighbourhood ``B(i)``: the ``T`` weight vectors nearest to ``w_i`` (Euclidean, ``w_i``
-  itself first), :func:`neighbourhoods`;
-* mating: every subproblem breeds P children in ceil(P/2) SBX pairs. Per pair, with
-  probability ``delta`` both parents are drawn uniformly (two distinct ones) from the pooled
-  sub-populations of ``B(i)`` (T x P solutions), otherwise from the whole population (W x P);
-  as in MOEA/D, mating is random and the pressure comes from replacement. Variation is the
-  project's: :func:`mjx_gait.opt.operators.sbx_crossover`, :func:`mjx_gait.opt.operators.polynomial_mutation`,
-  :func:`mjx_gait.sim.genome.clip`, a repair;
-* replacement: a child's pool is ``B(i)`` (neighbour mating) or every subproblem (global
-  mating), as in MOEA/D-DE. Among the subproblems of its pool where it is better (effective
-  fitness, strictly) than the worst member, it competes in at most ``n_r`` taken in a random
-  order; every subproblem then keeps the P best of its members and the children competing in
-  it (children win ties). So each subproblem's best never gets worse.
-
-With P = 1 this is the classic one-solution-per-subproblem MOEA/D, except that a generation
-breeds all W children from the same population and then replaces (generational, so the step
-is one static-shape batch), where the original updates after each child (steady state).
-``tests/test_moead.py`` compares that case with pymoo's MOEA/D on ZDT1 and DTLZ2.
-
-**Defaults.** ``delta = 0.9`` and ``n_r = 2`` are Li & Zhang 2009's (the 2007 original mates
-only in the neighbourhood, ``delta = 1``, and replaces every neighbour it improves,
-``n_r = T``). Their ``T = 20`` is for 300-600 subproblems of one solution each; here a
-subproblem is a sub-population of 30 and there are only 19, so the default is ``T = 5``: a
-paper weight vector and its 4 nearest (distance <= about 0.35, its lattice neighbours), a
-mating pool of 150 solutions. ``T = W`` and ``delta`` of 0 make the mating global.
+The subproblems are the run's own W weight vectors, each with a sub-population of P (the
+GA's 19 populations of 30, the paper's budget), coupled through neighbourhoods ``B(i)`` of the
+T nearest weight vectors (:func:`neighbourhoods`): per SBX pair, with probability ``delta``
+both parents from the pooled sub-populations of ``B(i)``, else from the whole population
+(:func:`ask`); a child competes in at most ``n_r`` subproblems of its pool where it beats the
+worst member, and every subproblem keeps its P best (:func:`tell`). docs/design.md gives the
+reasons for this layout and for the defaults (:class:`MOEADOptions`); with P = 1 it is the
+classic generational MOEA/D, which ``tests/test_moead.py`` compares with pymoo's.
 
 **Scalarisation** is the caller's: :func:`tell` takes each child's effective fitness on every
 subproblem, ``g[i, k, j]`` (child k of subproblem i scored with weight vector j), so the run
-passes the same ``run.make_fitness(cfg)`` as the paper's GA (Tchebycheff to the fixed
-reference, or the normalised one), with :func:`mjx_gait.opt.algorithm.effective_fitness` for falls and
-NaN. With a fixed reference the scalar of a member never changes, so the state stores it.
+passes the same f(x) as to every algorithm (:func:`mjx_gait.opt.optimizer.make_fitness`), with
+:func:`mjx_gait.opt.algorithm.effective_fitness` for falls and NaN. With a fixed reference the scalar of a member never changes, so the state stores it.
 (The original MOEA/D moves its ideal point z* to the best seen; the paper's reference
 F = (0, -150, -65) is fixed.)
 
@@ -59,6 +34,7 @@ Life cycle, as :mod:`mjx_gait.opt.ga` (generation 0 evaluates the random sub-pop
 
 from __future__ import annotations
 
+import dataclasses
 from typing import NamedTuple
 
 import jax
@@ -70,14 +46,28 @@ from mjx_gait.sim import genome
 from mjx_gait.opt.algorithm import Algorithm, effective_fitness
 from mjx_gait.sim.genome import LOWER, UPPER
 
-DEFAULT_NEIGHBOURS = 5
-"""T: subproblems in a neighbourhood (the weight vector itself included)."""
+@dataclasses.dataclass(frozen=True)
+class MOEADOptions:
+    """MOEA/D's settings (the config's ``moead:`` section; defaults: module docstring).
 
-DEFAULT_DELTA = 0.9
-"""Probability that a pair's parents come from the neighbourhood (Li & Zhang 2009)."""
+    Attributes:
+      neighbours: T, subproblems in a neighbourhood (the weight vector itself included); the
+        run uses min(T, W).
+      delta: probability that a pair's parents come from the neighbourhood, in [0, 1].
+      n_r: the most subproblems one child may compete in, >= 1.
+    """
 
-DEFAULT_NR = 2
-"""n_r: the most subproblems one child may compete in (Li & Zhang 2009)."""
+    neighbours: int = 5
+    delta: float = 0.9
+    n_r: int = 2
+
+    def __post_init__(self):
+        if self.neighbours < 1:
+            raise ValueError(f"neighbours: must be >= 1, got {self.neighbours!r}")
+        if not 0.0 <= self.delta <= 1.0:
+            raise ValueError(f"delta: must be in [0, 1], got {self.delta!r}")
+        if self.n_r < 1:
+            raise ValueError(f"n_r: must be >= 1, got {self.n_r!r}")
 
 
 class MOEADState(NamedTuple):
@@ -145,7 +135,7 @@ def _draw_pair(key, size):
     return a, b
 
 
-def ask(key, state, neighbours, ga_params=operators.GAParams(), delta=DEFAULT_DELTA, lower=LOWER,
+def ask(key, state, neighbours, ga_params=operators.GAParams(), delta=MOEADOptions.delta, lower=LOWER,
         upper=UPPER, repair_fn=genome.repair):
     """The next W x P genomes to evaluate, and which pairs mated in their neighbourhood.
 
@@ -196,7 +186,7 @@ def ask(key, state, neighbours, ga_params=operators.GAParams(), delta=DEFAULT_DE
     return jnp.where(first, pop, children), neighbour | first
 
 
-def tell(key, state, children, g, neighbours, neighbour, n_r=DEFAULT_NR):
+def tell(key, state, children, g, neighbours, neighbour, n_r=MOEADOptions.n_r):
     """Neighbourhood replacement with the ``n_r`` limit (module docstring).
 
     Generation 0 (``state.generation == 0``): each subproblem keeps its own evaluated children.

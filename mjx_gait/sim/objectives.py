@@ -53,10 +53,11 @@ class MeasureOptions:
 
     def __post_init__(self):
         if self.wsm not in WSM_DEFINITIONS:
-            raise ValueError(f"wsm: must be one of {WSM_DEFINITIONS}, got {self.wsm!r}")
-        if self.accelerometer not in ACCELEROMETERS:
             raise ValueError(
-                f"accelerometer: must be one of {ACCELEROMETERS}, got {self.accelerometer!r}")
+                f"wsm: must be one of {', '.join(WSM_DEFINITIONS)}, got {self.wsm!r}")
+        if self.accelerometer not in ACCELEROMETERS:
+            raise ValueError(f"accelerometer: must be one of {', '.join(ACCELEROMETERS)}, "
+                             f"got {self.accelerometer!r}")
 
 
 class Measures(NamedTuple):
@@ -85,10 +86,6 @@ class Measures(NamedTuple):
     def stacked(self) -> jax.Array:
         """(..., 3) array (vibration, velocity, wsm), the order of OBJECTIVES."""
         return jnp.stack([self.vibration, self.velocity, self.wsm], axis=-1)
-
-
-Objectives = Measures
-"""The former name of :class:`Measures` (kept for existing code)."""
 
 
 def _cross(o, a, b):
