@@ -60,7 +60,7 @@ def _read_bests(run_dir: Path) -> dict:
 
 
 def _summary(per) -> dict:
-    """Per-genome statistics over the worlds of an (N, K) Objectives."""
+    """Per-genome statistics over the worlds of an (N, K) Measures."""
     vib, vel, wsm = (np.asarray(getattr(per, k), np.float64) for k in
                      ("vibration", "velocity", "wsm"))
     fell = np.asarray(per.fallen)

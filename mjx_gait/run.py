@@ -39,7 +39,7 @@ import mujoco
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait.app import figures, report, rundir
+from mjx_gait.app import figures, page, report, rundir
 from mjx_gait.opt import algorithm, hypervolume, optimizer
 from mjx_gait.sim import parallel, physics
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
@@ -167,7 +167,7 @@ def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: optimizer.Carry,
     hv = hypervolume.summary(obj, fell, *rundir.read_evaluated(run_dir))
     rundir.write_hypervolume(run_dir, hv)
     report.append_hypervolume(run_dir, hv)
-    report.write_html(run_dir, video=video, log=log)
+    page.write_html(run_dir, video=video, log=log)
     return hv
 
 

@@ -370,9 +370,12 @@ def test_tell_fallen_never_survive_over_upright():
 def test_vmap_ask_tell_matches_loop():
     # Two runs with different seeds and different (traced) hyper-parameters.
     states = [evaluated_state(0), evaluated_state(1)]
-    params = [operators.GAParams(), operators.GAParams(crossover_prob=0.5, mutation_prob=0.3, eta_c=5.0, eta_m=3.0)]
+    params = [operators.GAParams(),
+              operators.GAParams(crossover_prob=0.5, mutation_prob=0.3, eta_c=5.0, eta_m=3.0)]
     keys = jax.random.split(jax.random.key(11), 2)
-    stack = lambda xs: jax.tree.map(lambda *v: jnp.stack([jnp.asarray(u) for u in v]), *xs)
+
+    def stack(xs):
+        return jax.tree.map(lambda *v: jnp.stack([jnp.asarray(u) for u in v]), *xs)
 
     @jax.jit
     @jax.vmap

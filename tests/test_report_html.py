@@ -1,4 +1,4 @@
-"""Tests of mjx_gait.app.report.write_html on synthetic run directories."""
+"""Tests of mjx_gait.app.page.write_html on synthetic run directories."""
 
 import html.parser
 import io
@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from mjx_gait.app import figures, render, report
+from mjx_gait.app import page as page_lib
 from mjx_gait.opt.scalarize import PAPER_REFERENCE, PAPER_WEIGHTS, paper_table
 
 TABLE = paper_table()
@@ -70,7 +71,7 @@ def make_run(path, names=NAMES, plots=True):
 
 def test_html_without_video(tmp_path):
     run = make_run(tmp_path / "run")
-    page = report.write_html(run, video=False)
+    page = page_lib.write_html(run, video=False)
     assert page == run / "report.html"
     files = assert_refs_exist(page)
     for f in ("fig2a.png", "fig2b.png", "fig2c.png", "fig3.png", "convergence.png",
@@ -87,19 +88,19 @@ def test_html_without_video(tmp_path):
 
 def test_html_skips_missing_plots(tmp_path):
     run = make_run(tmp_path / "run", plots=False)
-    page = report.write_html(run, video=False)
+    page = page_lib.write_html(run, video=False)
     assert "img" not in refs_of(page).tags
     assert_refs_exist(page)
 
 
 def test_html_needs_results(tmp_path):
     with pytest.raises(FileNotFoundError, match="results.csv"):
-        report.write_html(tmp_path, video=False)
+        page_lib.write_html(tmp_path, video=False)
 
 
 def test_html_with_clips(tmp_path):
     run = make_run(tmp_path / "run", names=["T2", "T3"], plots=False)
-    page = report.write_html(run, video=True, seconds=0.3, fps=5, width=96, height=72,
+    page = page_lib.write_html(run, video=True, seconds=0.3, fps=5, width=96, height=72,
                              video_format="gif", log=io.StringIO())
     files = assert_refs_exist(page)
     assert "videos/T2.gif" in files and "videos/T3.gif" in files
@@ -108,7 +109,7 @@ def test_html_with_clips(tmp_path):
 
 def test_html_default_clip_format(tmp_path):
     run = make_run(tmp_path / "run", names=["T2"], plots=False)
-    page = report.write_html(run, seconds=0.2, fps=5, width=96, height=72, log=io.StringIO())
+    page = page_lib.write_html(run, seconds=0.2, fps=5, width=96, height=72, log=io.StringIO())
     files = assert_refs_exist(page)
     assert [f for f in files if f.startswith("videos/")] in (["videos/T2.webp"],
                                                              ["videos/T2.gif"])
@@ -121,7 +122,7 @@ def test_html_without_gl_still_written(tmp_path, monkeypatch):
     monkeypatch.setattr(render, "FrameRenderer", no_gl)
     run = make_run(tmp_path / "run", names=["T2"], plots=False)
     log = io.StringIO()
-    page = report.write_html(run, video=True, seconds=0.3, log=log)
+    page = page_lib.write_html(run, video=True, seconds=0.3, log=log)
     assert "no offscreen OpenGL (test)" in page.read_text()
     assert "no gait videos" in log.getvalue()
     assert_refs_exist(page)

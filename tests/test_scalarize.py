@@ -93,14 +93,3 @@ def test_tchebycheff_broadcasts_and_jits():
     # The reference point itself scores 0 under every weight vector.
     at_ref = scalarize.tchebycheff(jnp.float32([0, 150, 65]), PAPER_WEIGHTS)
     np.testing.assert_array_equal(at_ref, np.zeros(19))
-
-
-def test_weighted_sum():
-    # W = (0.2, 0.8, 0) on T4's objectives: 0.2 * (0.1058 - 0) + 0.8 * (-125.1315 + 150)
-    # + 0 = 0.02116 + 19.8948 = 19.91596.
-    got = scalarize.weighted_sum(jnp.float32(TABLE["T4"].objectives), PAPER_WEIGHTS[3])
-    np.testing.assert_allclose(got, 19.91596, rtol=1e-6)
-    batch = scalarize.weighted_sum(jnp.zeros((4, 1, 3)), PAPER_WEIGHTS)
-    assert batch.shape == (4, 19)
-    # Beating the reference in a weighted objective lowers the sum below 0.
-    assert float(scalarize.weighted_sum(jnp.float32([0, 200, 65]), PAPER_WEIGHTS[1])) == -50.0

@@ -267,10 +267,11 @@ def test_report_shows_each_best_in_its_worst_world(tmp_path):
                  "roughness_mm: 5}"]
     cfg = config_lib.apply_overrides({}, overrides)
     run_lib.run(cfg, tmp_path, video=False, log=open("/dev/null", "w"))
-    from mjx_gait.app import report, rundir, trajectory
+    from mjx_gait.app import clips, rundir, trajectory
+    from mjx_gait.app import page as page_lib
 
     row = rundir.load_results(tmp_path)[0]
-    traj, world, caption = report._worst_world(row)
+    traj, world, caption = clips.worst_world(row)
     assert "worst of the 3 worlds" in caption and "floor roughness 5 mm" in caption
     assert traj.m.nhfield == 1  # simulated on the rough floor of that world
     spec = cfg.world_spec()
@@ -279,8 +280,8 @@ def test_report_shows_each_best_in_its_worst_world(tmp_path):
     velocities = [float(trajectory.simulate(row.genome, 0.3, None, cfg, world=(draw, i))
                         .objectives.velocity) for i in range(3)]
     assert float(traj.objectives.velocity) == pytest.approx(min(velocities), abs=1e-6)  # T = w_v
-    page = report.write_html(tmp_path, video=True, seconds=0.2, fps=5, width=96, height=72,
-                             video_format="gif", log=open("/dev/null", "w"))
+    page = page_lib.write_html(tmp_path, video=True, seconds=0.2, fps=5, width=96, height=72,
+                               video_format="gif", log=open("/dev/null", "w"))
     text = page.read_text()
     assert "videos/W1.gif" in text and "videos/W1_worst.gif" in text
     assert (tmp_path / "videos" / "W1_worst.gif").stat().st_size > 0

@@ -84,23 +84,6 @@ def tchebycheff(f, weights, reference=PAPER_REFERENCE):
     return jnp.max(jnp.asarray(weights) * dist, axis=-1)
 
 
-def weighted_sum(f, weights, reference=PAPER_REFERENCE):
-    """Weighted sum of the distances above the reference point, minimised.
-
-    Args:
-      f: objectives, shape (..., 3), columns (vibration g, velocity mm/s, wsm mm) as reported.
-      weights: weights, shape (..., 3), broadcast against ``f``.
-      reference: reference point on (f_a, -f_v, -f_wsm), shape (3,) or broadcastable.
-
-    Returns:
-      ``sum_i w_i (m_i - reference_i)`` with ``m = (f_a, -f_v, -f_wsm)``; shape as for
-      :func:`tchebycheff`. Signed: a point better than the reference in a weighted objective
-      lowers the sum.
-    """
-    diff = minimised(f) - jnp.asarray(reference)
-    return jnp.sum(jnp.asarray(weights) * diff, axis=-1)
-
-
 class PaperRow(NamedTuple):
     """One row of the paper's Table 1.
 
