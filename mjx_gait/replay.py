@@ -2,8 +2,9 @@
 
 Oliveira, Santos, Costa, Rocha, Ferreira, "Multiobjective Optimization of a Quadruped Robot
 Locomotion using a Genetic Algorithm": the paper judges its gaits by three numbers; this
-command lets one *see* them. The simulation is :mod:`mjx_gait.app.trajectory` (exactly the run's
-evaluation, every state kept), the frames :mod:`mjx_gait.app.render` (offscreen OpenGL, a camera
+command lets one *see* them. The simulation is :mod:`mjx_gait.app.trajectory` (the run's
+evaluation with every state kept; its objectives agree with the run's to about 1e-5, not to
+the bit), the frames :mod:`mjx_gait.app.render` (offscreen OpenGL, a camera
 tracking the torso over the checker floor, 0.1 m squares; the objectives on the frames), the
 file :mod:`mjx_gait.app.video`; this module is the command line and the interactive viewer.
 

@@ -1,9 +1,12 @@
 """Re-simulation of one gait with MuJoCo C, keeping every physics state, and what it shows.
 
-A replay runs exactly the evaluation of :mod:`mjx_gait.sim.physics` (same model and timestep, the
+A replay runs the evaluation of :mod:`mjx_gait.sim.physics` (same model and timestep, the
 same stand-to-gait ramp and hold, the same CPG targets from :func:`mjx_gait.sim.physics.controls`,
 the same initial state as the MuJoCo C backend) and keeps every state, for rendering
 (:mod:`mjx_gait.app.render`) and for :func:`gait_stats`: paws down, slip, sway, roll and pitch.
+Its objectives agree with the run's results.csv to about 1e-5 relative, not to the bit: the
+float32 targets and measures are computed outside the run's compiled batch, and XLA's rounding
+depends on that batch (a 2 s quick run: 7 of 19 rows equal to the CSV's 6 digits).
 
 Units: time s, lengths m in states and mm in the statistics, angles degrees, forces N.
 """
