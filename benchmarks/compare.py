@@ -9,22 +9,22 @@ weight vector.
 
 Algorithms (every one evaluates G x 19 x Pw gaits per seed, the same physics and backend):
   tchebycheff  the paper's GA: 19 weight vectors T1..T19 x Pw, eq. 2 Tchebycheff in mixed
-               units, elitism 3; the package's own step, `mjx_gait.optimizer.make_generation_step`.
-  normalized   the same GA on the normalised Tchebycheff of `mjx_gait.normalize` (objectives
+               units, elitism 3; the package's own step, `mjx_gait.opt.optimizer.make_generation_step`.
+  normalized   the same GA on the normalised Tchebycheff of `mjx_gait.opt.normalize` (objectives
                scaled between an ideal and a nadir point: `--normalize initial` estimates them
                per seed from the evaluated initial population, `defaults` uses DEFAULT_IDEAL /
                DEFAULT_NADIR); built here from ga.ask / ga.tell.
-  nsga2        our NSGA-II (`mjx_gait.nsga2`), one population of P = 19 x Pw.
-  pymoo        pymoo's NSGA-II on `mjx_gait.pymoo_problem.GaitProblem`, P = 19 x Pw, SBX 0.9 /
+  nsga2        our NSGA-II (`mjx_gait.opt.nsga2`), one population of P = 19 x Pw.
+  pymoo        pymoo's NSGA-II on `mjx_gait.opt.pymoo_problem.GaitProblem`, P = 19 x Pw, SBX 0.9 /
                eta 20, PM 1/7 / eta 20 (as ours), duplicates eliminated (pymoo's default); one
                seed after the other (the JAX optimisers run all seeds in one batch).
-  moead        MOEA/D (`mjx_gait.moead`) on the 19 weight vectors, sub-populations of Pw,
+  moead        MOEA/D (`mjx_gait.opt.moead`) on the 19 weight vectors, sub-populations of Pw,
                neighbourhood T = 5, delta 0.9, n_r 2; the package's step (`algorithm: moead`).
-  cmaes        one CMA-ES (evosax, `mjx_gait.cmaes`) per weight vector, population Pw, sigma
+  cmaes        one CMA-ES (evosax, `mjx_gait.opt.cmaes`) per weight vector, population Pw, sigma
                0.3 box widths; the package's step (`algorithm: cmaes`).
   (`ga` is accepted for `tchebycheff`.)
 
-Per seed the score is the exact hypervolume (`mjx_gait.hypervolume`, reference HV_REFERENCE =
+Per seed the score is the exact hypervolume (`mjx_gait.opt.hypervolume`, reference HV_REFERENCE =
 (2 g, 0 mm/s, 0 mm) on m = (f_a, -f_v, -f_wsm)) of the non-dominated set of ALL upright gaits
 the run evaluated, and of the set it returns (the 19 bests for a scalarised GA, the upright
 first front of the final population for NSGA-II). Table: mean ± std over seeds, wall time
@@ -71,9 +71,10 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from mjx_gait import config as config_lib  # noqa: E402
-from mjx_gait import ga, genome, normalize, nsga2, physics, scalarize  # noqa: E402
-from mjx_gait import hypervolume as hv  # noqa: E402
-from mjx_gait import optimizer  # noqa: E402
+from mjx_gait.opt import algorithm, ga, normalize, nsga2, operators, scalarize  # noqa: E402
+from mjx_gait.sim import genome, physics  # noqa: E402
+from mjx_gait.opt import hypervolume as hv  # noqa: E402
+from mjx_gait.opt import optimizer  # noqa: E402
 from mjx_gait.evaluate import make_evaluate_fn, make_timing  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -151,7 +152,7 @@ def make_normalized_step(cfg, evaluate_fn, mode="initial"):
     estimated from the generation-0 batch (`mode="initial"`) or the defaults. (The run CLI's
     `scalarize.normalized` uses fixed ideal/nadir from the config, i.e. `mode="defaults"`.)"""
     weights = jnp.asarray(cfg.weight_matrix())
-    params = ga.GAParams(cfg.ga.crossover_prob, cfg.ga.mutation_prob, cfg.ga.eta_c, cfg.ga.eta_m)
+    params = operators.GAParams(cfg.ga.crossover_prob, cfg.ga.mutation_prob, cfg.ga.eta_c, cfg.ga.eta_m)
     elite = cfg.ga.elite
     over_runs = lambda f: jax.vmap(jax.vmap(f))  # noqa: E731
 
@@ -205,7 +206,7 @@ def _timed_loop(step, eval_params, carry, keys, name):
 def _bests_upright(best):
     """Objectives (S, W, 3) of the per-weight bests, NaN where the best fell."""
     obj = np.asarray(best.objectives, np.float64).copy()
-    obj[np.asarray(best.fitness) >= ga.FALL_PENALTY / 2] = np.nan
+    obj[np.asarray(best.fitness) >= algorithm.FALL_PENALTY / 2] = np.nan
     return obj
 
 
@@ -234,18 +235,20 @@ def run_scalarised(s, evaluate_fn, eval_params, normalized, algorithm="tchebyche
 
 
 def run_nsga2(s, evaluate_fn, eval_params):
-    num_s, num_p = s["seeds"], 19 * s["population_per_weight"]
+    """One NSGA-II per seed (population 19 x population_per_weight), the package's step."""
+    cfg = _cfg(s, "nsga2")
+    num_s = cfg.seeds
     sink = Sink()
-    step = jax.jit(nsga2.make_nsga2_step(recording(evaluate_fn, sink), ga.GAParams()))
-    base = jax.random.key(s["seed"])
-    carry = nsga2.init_batch(jax.random.fold_in(base, 0), num_s, num_p)
-    keys = [jax.random.fold_in(base, 1 + g) for g in range(s["generations"])]
+    step = jax.jit(optimizer.make_generation_step(cfg, recording(evaluate_fn, sink), shard=False))
+    carry = optimizer.init_carry(cfg)
+    keys = [optimizer.generation_key(cfg, g) for g in range(cfg.ga.generations)]
     t0 = time.perf_counter()
     carry, times = _timed_loop(step, eval_params, carry, keys, "nsga2")
     wall = time.perf_counter() - t0
     obj, fallen = sink.per_seed(num_s)
-    m = np.asarray(carry.objectives, np.float64)
-    keep = (np.asarray(carry.rank) == 0) & ~np.asarray(carry.fallen)
+    state = carry.state
+    m = np.asarray(state.objectives, np.float64)
+    keep = (np.asarray(state.rank) == 0) & ~np.asarray(state.fallen)
     returned = np.where(keep[..., None], m * scalarize.SIGNS, np.nan)  # reported form
     return {"objectives": obj, "fallen": fallen, "returned": returned, "wall": wall,
             "times": times}
@@ -258,7 +261,7 @@ def run_pymoo(s):
     from pymoo.optimize import minimize
 
     from mjx_gait.evaluate import Evaluator
-    from mjx_gait.pymoo_problem import GaitProblem, GaitRepair
+    from mjx_gait.opt.pymoo_problem import GaitProblem, GaitRepair
 
     num_p = 19 * s["population_per_weight"]
     evaluator = Evaluator(s["seconds"], s["backend"])
@@ -375,7 +378,7 @@ def per_weight_f(result, weights=scalarize.PAPER_WEIGHTS, reference=scalarize.PA
     m = obj * np.array([1.0, -1.0, -1.0])
     f = np.max(np.asarray(weights, np.float64)[None, None] *
                np.abs(np.asarray(reference, np.float64) - m[:, :, None, :]), -1)  # (S, n, W)
-    f = np.where(np.isfinite(f), f, np.inf) + np.where(fal, ga.FALL_PENALTY, 0.0)[..., None]
+    f = np.where(np.isfinite(f), f, np.inf) + np.where(fal, algorithm.FALL_PENALTY, 0.0)[..., None]
     return f.min(axis=1)
 
 

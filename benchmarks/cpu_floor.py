@@ -37,7 +37,8 @@ def main(argv=None) -> int:
     import numpy as np
 
     from mjx_gait import config as config_lib
-    from mjx_gait import optimizer, physics
+    from mjx_gait.opt import optimizer
+    from mjx_gait.sim import physics
     from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
     cfg = config_lib.apply_overrides({}, [f"eval.seconds={args.seconds}",

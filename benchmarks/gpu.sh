@@ -101,7 +101,7 @@ case "${1:-throughput}" in
     timeout 150 python3 -m pytest -q -x tests/test_warp.py 2>&1 | tail -5 | tee "$OUT/test_warp.txt" || true
     timeout 60 python3 - <<'PY' 2>&1 | tee "$OUT/warp_determinism.txt" || true
 import numpy as np, jax
-from mjx_gait import genome
+from mjx_gait.sim import genome
 from mjx_gait.evaluate import Evaluator
 x = genome.random_feasible(jax.random.key(3), 570)
 ev = Evaluator(4.0, backend="warp")

@@ -4,27 +4,18 @@ Every key is known: an unknown key, a wrong type or an out-of-range value is a `
 whose one-line message names the key (dotted path) and what is wrong. `--set key=value`
 overrides parse `value` as YAML and go through the same checks.
 
-    name: paper                # run name, used for runs/<name>-<timestamp>/
-    algorithm: tchebycheff_ga  # or nsga2 (population ga.population x W per seed), moead, cmaes
-    seed: 0                    # base PRNG seed
-    seeds: 1                   # independent GA runs per weight vector
-    ga: {population: 30, generations: 50, elite: 3, crossover_prob: 0.9,
-         mutation_prob: 0.142857, eta_c: 20, eta_m: 20}
-    eval: {seconds: 12,        # measured gait duration (s)
-           worlds: 1,          # K randomised worlds per genome (docs/robust.md)
-           randomize: {friction: [lo, hi], mass_scale: [lo, hi], servo_scale: [lo, hi],
-                       roughness_mm: 0},    # uniform draws per world; absent: nominal
-           aggregate: mean, quantile: 0.1,   # mean | worst | quantile over the K worlds
-           fall_rule: any, resample: generation}  # any | aggregate; generation | fixed
-    physics: {backend: auto, timestep_ms: null, unroll: 1,   # null: the model's timestep
-              chunk: null,     # gaits per compiled chunk (device-count-independent results)
-              paw: webots, servo: webots, contact: mujoco}  # the simulated robot
-    measure: {wsm: contact, accelerometer: webots}           # objective definitions
-    cpg: {knee_lift: amplitude, knee_swing_deg: 30}          # knee flexion in swing
-    scalarize: {weights: paper, reference: [0, -150, -65], normalized: false,
-                ideal: [0, -150, -65], nadir: [1.5, 0, 100]}
-    moead: {neighbours: 5, delta: 0.9, n_r: 2}   # algorithm: moead (mjx_gait/moead.py)
-    cmaes: {sigma: 0.3}                          # algorithm: cmaes (mjx_gait/cmaes.py)
+Sections and the types they are (the defaults live in those types, nowhere else; print them
+all with ``python -c "from mjx_gait import config; print(config.dump(config.Config()))"``):
+
+    name, algorithm, seed, seeds      # algorithm: a name of mjx_gait.opt.optimizer.REGISTRY
+    ga:        mjx_gait.opt.ga.GAOptions (sizes of every algorithm, the GA's operators)
+    eval:      EvalConfig: seconds, and the randomised worlds (mjx_gait.sim.worlds.WorldSpec)
+    physics:   PhysicsConfig: backend, timestep, unroll, and mjx_gait.sim.model.PhysicsOptions
+    measure:   mjx_gait.sim.objectives.MeasureOptions
+    cpg:       CpgConfig: the knee rule of mjx_gait.sim.cpg
+    scalarize: ScalarizeConfig: weights, reference, the normalised Tchebycheff's ideal / nadir
+    moead:     mjx_gait.opt.moead.MOEADOptions
+    cmaes:     mjx_gait.opt.cmaes.CMAESOptions
 """
 
 from __future__ import annotations
@@ -38,7 +29,11 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mjx_gait import cpg, model, normalize, objectives, scalarize, worlds
+from mjx_gait.opt import cmaes as cmaes_lib
+from mjx_gait.opt import ga as ga_lib
+from mjx_gait.opt import moead as moead_lib
+from mjx_gait.opt import normalize, optimizer, scalarize
+from mjx_gait.sim import cpg, model, objectives, worlds
 
 
 class ConfigError(ValueError):
@@ -74,36 +69,33 @@ def _yaml_load(text: str):
     return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: no arbitrary objects
 
 
-@dataclasses.dataclass(frozen=True)
-class GAConfig:
-    population: int = 30
-    generations: int = 50
-    elite: int = 3
-    crossover_prob: float = 0.9
-    mutation_prob: float = 1.0 / 7.0
-    eta_c: float = 20.0
-    eta_m: float = 20.0
+#: `physics.chunk: auto` on a CPU: gaits per chunk (MJX on this 2-core CPU: 120 gaits of 1 s
+#: in chunks of 30 or 60 took 9.1 / 8.8 s against 12.9 s as one batch; docs/design.md).
+CHUNK_CPU = 64
+
+_SPEC = worlds.WorldSpec()  # the defaults of eval.* (one nominal world)
+_ROBOT = model.PhysicsOptions()  # the defaults of physics.paw / servo / contact
 
 
 @dataclasses.dataclass(frozen=True)
 class RandomizeConfig:
-    """Uniform ranges of the randomised worlds (`mjx_gait.worlds`); None: nominal."""
+    """Uniform ranges of the randomised worlds (`mjx_gait.sim.worlds`); None: nominal."""
 
     friction: tuple | None = None  # paw-floor sliding friction coefficient (dimensionless)
     mass_scale: tuple | None = None  # x the trunk's mass and inertia
     servo_scale: tuple | None = None  # x the servos' kp and torque limit
-    roughness_mm: float = 0.0  # rough floor: node heights uniform in [-h, 0] mm
+    roughness_mm: float = _SPEC.roughness_mm  # rough floor: node heights uniform in [-h, 0] mm
 
 
 @dataclasses.dataclass(frozen=True)
 class EvalConfig:
     seconds: float = 12.0
-    worlds: int = 1  # K randomised worlds per genome, in the same physics batch
+    worlds: int = _SPEC.count  # K randomised worlds per genome, in the same physics batch
     randomize: RandomizeConfig = RandomizeConfig()
-    aggregate: str = "mean"  # over the K worlds: mean | worst | quantile (bad side)
-    quantile: float = 0.1  # q for aggregate: quantile
-    fall_rule: str = "any"  # any: fallen in any world is fallen | aggregate (worlds.WorldSpec)
-    resample: str = "generation"  # new worlds every generation | fixed for the whole run
+    aggregate: str = _SPEC.aggregate  # over the K worlds: mean | worst | quantile (bad side)
+    quantile: float = _SPEC.quantile  # q for aggregate: quantile
+    fall_rule: str = _SPEC.fall_rule  # any | aggregate (worlds.WorldSpec)
+    resample: str = _SPEC.resample  # new worlds every generation | fixed for the whole run
 
 
 @dataclasses.dataclass(frozen=True)
@@ -111,29 +103,23 @@ class PhysicsConfig:
     backend: str = "auto"
     timestep_ms: float | None = None
     unroll: int = 1  # MJX: steps unrolled per scan iteration (a GPU latency knob)
-    # MJX/Warp: gaits per compiled chunk program (results independent of the device count,
-    # parallel.evaluate_batch); null: the batch split evenly over the devices
-    chunk: int | None = None
+    # MJX/Warp: the physics in chunks of this many gaits, one one-device program each, so that
+    # results do not depend on the device count (docs/design.md#reproducibility); null: the
+    # batch split evenly over the devices in one program; auto: CHUNK_CPU on a CPU (where it
+    # costs nothing, measured), null on a GPU (where it costs latency, not yet measured)
+    chunk: int | str | None = "auto"
     # The simulated robot (docs/fidelity.md): paw collision "sphere" | "webots", servo law
     # "position" | "webots", contact "mujoco" | "webots".
-    paw: str = "webots"
-    servo: str = "webots"
-    contact: str = "mujoco"
-
-
-@dataclasses.dataclass(frozen=True)
-class MeasureConfig:
-    # docs/fidelity.md: wsm "contact" (the paper's: paws in contact) | "hull" (all 4 paws);
-    # accelerometer "webots" (mean over each 30 ms, as the paper's simulator) | "instant".
-    wsm: str = "contact"
-    accelerometer: str = "webots"
+    paw: str = _ROBOT.paw
+    servo: str = _ROBOT.servo
+    contact: str = _ROBOT.contact
 
 
 @dataclasses.dataclass(frozen=True)
 class CpgConfig:
     # knee flexion in swing: "amplitude" (A / 2, the group's raw oscillator) | "fixed"
-    knee_lift: str = "amplitude"
-    knee_swing_deg: float = 30.0  # flexion at mid-swing (degrees) when knee_lift is "fixed"
+    knee_lift: str = cpg.KNEE_LIFT
+    knee_swing_deg: float = cpg.KNEE_SWING_DEG  # flexion at mid-swing when knee_lift is "fixed"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,46 +133,25 @@ class ScalarizeConfig:
     nadir: tuple = tuple(float(v) for v in normalize.DEFAULT_NADIR)  # g, -mm/s, -mm
 
 
-@dataclasses.dataclass(frozen=True)
-class MOEADConfig:
-    # algorithm: moead (mjx_gait/moead.py): W subproblems (the weight vectors) of ga.population
-    # each; neighbourhood size T = min(neighbours, W) (itself included), neighbour-mating
-    # probability delta, the most subproblems one child may replace in (n_r). Variation: the
-    # ga.* operators (ga.elite is unused: each subproblem keeps its P best).
-    neighbours: int = 5
-    delta: float = 0.9
-    n_r: int = 2
-
-
-@dataclasses.dataclass(frozen=True)
-class CMAESConfig:
-    # algorithm: cmaes (mjx_gait/cmaes.py): one CMA-ES (evosax) per weight vector, population
-    # ga.population; sigma is the initial step size in units of each gene's box width.
-    sigma: float = 0.3
-
-
-ALGORITHMS = ("tchebycheff_ga", "nsga2", "moead", "cmaes")
-"""The `algorithm` choices: the paper's GA per weight vector; one NSGA-II per seed
-(population ga.population x W); MOEA/D on the W weight vectors; one CMA-ES per weight vector."""
+ALGORITHMS = tuple(optimizer.REGISTRY)
+"""The `algorithm` choices (:data:`mjx_gait.opt.optimizer.REGISTRY`)."""
 
 
 @dataclasses.dataclass(frozen=True)
 class Config:
     name: str = "run"
-    # tchebycheff_ga: the paper (one GA per weight vector); nsga2: one NSGA-II per seed with
-    # population ga.population x W (the same evaluations per generation); moead, cmaes: see
-    # MOEADConfig, CMAESConfig (the same evaluations per generation too).
+    # a name of optimizer.REGISTRY; every one spends seeds x W x ga.population gaits a generation
     algorithm: str = "tchebycheff_ga"
     seed: int = 0
     seeds: int = 1
-    ga: GAConfig = GAConfig()
+    ga: ga_lib.GAOptions = ga_lib.GAOptions()
     eval: EvalConfig = EvalConfig()
     physics: PhysicsConfig = PhysicsConfig()
-    measure: MeasureConfig = MeasureConfig()
+    measure: objectives.MeasureOptions = objectives.MeasureOptions()
     cpg: CpgConfig = CpgConfig()
     scalarize: ScalarizeConfig = ScalarizeConfig()
-    moead: MOEADConfig = MOEADConfig()
-    cmaes: CMAESConfig = CMAESConfig()
+    moead: moead_lib.MOEADOptions = moead_lib.MOEADOptions()
+    cmaes: cmaes_lib.CMAESOptions = cmaes_lib.CMAESOptions()
 
     # Derived views -------------------------------------------------------------------------
     def weight_matrix(self) -> np.ndarray:
@@ -199,6 +164,17 @@ class Config:
         if self.scalarize.weights == "paper":
             return list(scalarize.PAPER_NAMES)
         return [f"W{i + 1}" for i in range(len(self.scalarize.weights))]
+
+    def physics_chunk(self, platform: str, processes: int = 1) -> int | None:
+        """The chunk size `physics.chunk` means on this platform ("cpu", "gpu", ...) and
+        process count: None (one program for the batch) or gaits per chunk (one host only)."""
+        chunk = self.physics.chunk
+        if chunk == "auto":
+            return CHUNK_CPU if platform == "cpu" and processes == 1 else None
+        if chunk is not None and processes > 1:
+            raise ConfigError(f"physics.chunk: {chunk} needs one host, this run has "
+                              f"{processes} processes (set physics.chunk: null)")
+        return chunk
 
     def physics_options(self):
         """The `model.PhysicsOptions` of this config (timestep, robot variants)."""
@@ -218,9 +194,8 @@ class Config:
     def eval_options(self):
         """The `evaluate.EvalOptions` of this config (knee rule, objective definitions)."""
         from mjx_gait import evaluate  # evaluate imports the physics backends
-        return evaluate.EvalOptions(
-            measure=objectives.MeasureOptions(self.measure.wsm, self.measure.accelerometer),
-            knee_lift=self.cpg.knee_lift, knee_swing_deg=self.cpg.knee_swing_deg)
+        return evaluate.EvalOptions(measure=self.measure, knee_lift=self.cpg.knee_lift,
+                                    knee_swing_deg=self.cpg.knee_swing_deg)
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -236,17 +211,17 @@ class Config:
         return d
 
 
-_SECTIONS = {"ga": GAConfig, "eval": EvalConfig, "physics": PhysicsConfig,
-             "measure": MeasureConfig, "cpg": CpgConfig, "scalarize": ScalarizeConfig,
-             "moead": MOEADConfig, "cmaes": CMAESConfig}
+_SECTIONS = {"ga": ga_lib.GAOptions, "eval": EvalConfig, "physics": PhysicsConfig,
+             "measure": objectives.MeasureOptions, "cpg": CpgConfig,
+             "scalarize": ScalarizeConfig, "moead": moead_lib.MOEADOptions,
+             "cmaes": cmaes_lib.CMAESOptions}
+"""The sections; those of the library (ga, measure, moead, cmaes) validate themselves."""
 #: Keys that take one of a few words.
 _CHOICES = {
     "physics.backend": ("auto", "mjx", "warp", "mujoco"),
     "physics.paw": model.PAWS,
     "physics.servo": model.SERVOS,
     "physics.contact": model.CONTACTS,
-    "measure.wsm": objectives.WSM_DEFINITIONS,
-    "measure.accelerometer": objectives.ACCELEROMETERS,
     "cpg.knee_lift": cpg.KNEE_LIFTS,
     "eval.aggregate": worlds.AGGREGATES,
     "eval.fall_rule": worlds.FALL_RULES,
@@ -368,11 +343,14 @@ def from_dict(raw: Any) -> Config:
             elif sec == "physics" and k == "timestep_ms":
                 kw[k] = None if v is None else _scalar(key, v, float)
             elif sec == "physics" and k == "chunk":
-                kw[k] = None if v is None else _scalar(key, v, int)
+                kw[k] = v if v is None or v == "auto" else _scalar(key, v, int)
             else:
                 kind = type(fields[k].default)
                 kw[k] = _scalar(key, v, kind)
-        vals[sec] = cls(**kw)
+        try:
+            vals[sec] = cls(**kw)
+        except ValueError as e:  # the library's own check, "key: what, got value"
+            raise ConfigError(f"{sec}.{e}") from None
     cfg = Config(**vals)
     _check_ranges(cfg)
     return cfg
@@ -389,17 +367,6 @@ def _check_ranges(c: Config) -> None:
     need(c.seeds >= 1, "seeds", "must be >= 1", c.seeds)
     need(c.algorithm in ALGORITHMS, "algorithm", f"must be one of {', '.join(ALGORITHMS)}",
          c.algorithm)
-    g = c.ga
-    need(g.population >= 2, "ga.population", "must be >= 2", g.population)
-    need(g.generations >= 1, "ga.generations", "must be >= 1", g.generations)
-    need(0 <= g.elite < g.population, "ga.elite",
-         f"must be >= 0 and < ga.population ({g.population})", g.elite)
-    for k in ("crossover_prob", "mutation_prob"):
-        v = getattr(g, k)
-        need(0.0 <= v <= 1.0, f"ga.{k}", "must be in [0, 1]", v)
-    for k in ("eta_c", "eta_m"):
-        v = getattr(g, k)
-        need(v > 0, f"ga.{k}", "must be > 0", v)
     need(c.eval.seconds > 0, "eval.seconds", "must be > 0 (seconds)", c.eval.seconds)
     need(c.eval.seconds >= SAMPLE_S, "eval.seconds",
          f"must be at least one {SAMPLE_S * 1e3:g} ms sensor sample", c.eval.seconds)
@@ -412,8 +379,6 @@ def _check_ranges(c: Config) -> None:
     need(e.worlds == 1 or spec_randomized, "eval.worlds",
          "worlds > 1 need eval.randomize (with nothing randomised the worlds are identical)",
          e.worlds)
-    need(not spec_randomized or c.algorithm == "tchebycheff_ga", "eval.randomize",
-         "randomised worlds are implemented for algorithm tchebycheff_ga only", c.algorithm)
     for key, allowed in _CHOICES.items():
         sec, k = key.split(".")
         v = getattr(getattr(c, sec), k)
@@ -421,8 +386,9 @@ def _check_ranges(c: Config) -> None:
     need(0.0 <= c.cpg.knee_swing_deg <= 90.0, "cpg.knee_swing_deg", "must be in 0..90 degrees",
          c.cpg.knee_swing_deg)
     need(1 <= c.physics.unroll <= 64, "physics.unroll", "must be in 1..64", c.physics.unroll)
-    if c.physics.chunk is not None:
-        need(c.physics.chunk >= 1, "physics.chunk", "must be >= 1 or null", c.physics.chunk)
+    if c.physics.chunk not in (None, "auto"):
+        need(c.physics.chunk >= 1, "physics.chunk", "must be >= 1, auto or null",
+             c.physics.chunk)
     dt = c.physics.timestep_ms
     if dt is not None:
         need(dt > 0 and abs(dt - round(dt)) < 1e-9, "physics.timestep_ms",
@@ -439,11 +405,6 @@ def _check_ranges(c: Config) -> None:
             need(min(row) >= 0, f"scalarize.weights[{i}]", "weights must be >= 0", list(row))
             need(abs(sum(row) - 1.0) <= 1e-3, f"scalarize.weights[{i}]",
                  "weights must sum to 1", list(row))
-    need(c.moead.neighbours >= 1, "moead.neighbours", "must be >= 1", c.moead.neighbours)
-    need(0.0 <= c.moead.delta <= 1.0, "moead.delta", "must be in [0, 1]", c.moead.delta)
-    need(c.moead.n_r >= 1, "moead.n_r", "must be >= 1", c.moead.n_r)
-    need(0.0 < c.cmaes.sigma <= 1.0, "cmaes.sigma", "must be in (0, 1] (box widths)",
-         c.cmaes.sigma)
 
 
 def load(path: str | Path, overrides: list[str] = ()) -> Config:

@@ -1,5 +1,6 @@
-"""The optimiser's command line and Python entry point: the paper's GA (or NSGA-II) on
-Tchebycheff weight vectors, one compiled call per generation.
+"""The optimiser's command line and Python entry point: any registered `algorithm:` (the
+paper's GA, NSGA-II, MOEA/D, CMA-ES, random search) on the Tchebycheff weight vectors, one
+compiled call per generation.
 
     python -m mjx_gait.run experiments/paper.yaml [--out DIR] [--set key=value ...]
     python -m mjx_gait.run --resume runs/paper-20261214-120000
@@ -11,9 +12,9 @@ From Python (a notebook)::
                      progress_fn=lambda done, m: print(done, m["best_fx"][:3]))
     result.objectives, result.fx, result.genomes    # per weight vector, best over seeds
 
-The pure generation step is :mod:`mjx_gait.optimizer`; the files of the run directory are
-:mod:`mjx_gait.rundir`; tables and the HTML report :mod:`mjx_gait.report`, figures
-:mod:`mjx_gait.figures`; devices and hosts :mod:`mjx_gait.parallel`. This module loops:
+The pure generation step is :mod:`mjx_gait.opt.optimizer`; the files of the run directory are
+:mod:`mjx_gait.app.rundir`; tables and the HTML report :mod:`mjx_gait.app.report`, figures
+:mod:`mjx_gait.app.figures`; devices and hosts :mod:`mjx_gait.sim.parallel`. This module loops:
 step, history, checkpoint, progress; then the outputs.
 
 Run directory: config.yaml (resolved), run.json (backend, device, versions), history.jsonl,
@@ -26,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import datetime
 import os
 import sys
@@ -38,8 +40,9 @@ import mujoco
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait import (figures, ga, hypervolume, optimizer, parallel, physics, report, rundir,
-                      safeio)
+from mjx_gait.app import figures, page, report, rundir, safeio
+from mjx_gait.opt import algorithm, hypervolume, optimizer
+from mjx_gait.sim import parallel, physics
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
 
@@ -48,15 +51,15 @@ class RunResult:
     """What :func:`run` returns (as pymoo's ``minimize`` returns a ``Result``).
 
     Attributes:
-      run_dir: the run directory (every file of :mod:`mjx_gait.rundir`).
+      run_dir: the run directory (every file of :mod:`mjx_gait.app.rundir`).
       names: W weight-vector names (T1..T19 for the paper's).
       weights: (W, 3) (w_a, w_v, w_wsm).
       genomes, objectives, fx: per weight vector, the best gait over seeds: (W, 7) genes
         (degrees x6, rad/s), (W, 3) (vibration g, velocity mm/s, wsm mm), (W,) f(x).
       genomes_per_seed, objectives_per_seed, fx_per_seed: the same per seed, leading axis S.
       history: ``history.jsonl`` parsed, one dict per (generation, weight vector).
-      hypervolume: ``hypervolume.json`` (:func:`mjx_gait.hypervolume.summary`).
-      carry: the final optimiser state (:class:`mjx_gait.optimizer.Carry`).
+      hypervolume: ``hypervolume.json`` (:func:`mjx_gait.opt.hypervolume.summary`).
+      carry: the final optimiser state (:class:`mjx_gait.opt.optimizer.Carry`).
     """
 
     run_dir: Path
@@ -161,11 +164,11 @@ def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: optimizer.Carry,
     report.write_seed_results(run_dir, names, weights, best.objectives, best.fx, best.genome)
     figures.plot_figures(run_dir, names, obj, best.objectives)
     figures.plot_convergence(run_dir, rundir.read_history(run_dir))
-    fell = np.min(best.fitness, axis=0) >= ga.FALL_PENALTY
+    fell = np.min(best.fitness, axis=0) >= algorithm.FALL_PENALTY
     hv = hypervolume.summary(obj, fell, *rundir.read_evaluated(run_dir))
     rundir.write_hypervolume(run_dir, hv)
     report.append_hypervolume(run_dir, hv)
-    report.write_html(run_dir, video=video, log=log)
+    page.write_html(run_dir, video=video, log=log)
     return hv
 
 
@@ -190,12 +193,19 @@ def _compiled_step(cfg: config_lib.Config, backend: str):
     # compiled for several, every device would call the host rollout, which serialises them
     # and times out XLA's cross-device rendezvous.
     shard = backend in ("mjx", "warp")
+    chunk = cfg.physics_chunk(jax.default_backend(), jax.process_count()) if shard else None
+    t = time.perf_counter()
+    if chunk is not None:  # three calls a generation, compiled at the first (ChunkedStep)
+        step = optimizer.ChunkedStep(cfg, evaluate_fn, eval_params, chunk)
+        shard = False  # the carry stays on one device
+        _COMPILED.clear()
+        _COMPILED[k] = (step, eval_params, timing, options, shard)
+        return (*_COMPILED[k], math.nan)  # nan: compiled in the first generation
     carry, key = optimizer.init_carry(cfg), optimizer.generation_key(cfg, 0)
     if shard:
         eval_params, carry, key = (parallel.replicate(a) for a in (eval_params, carry, key))
     step = jax.jit(optimizer.make_generation_step(cfg, evaluate_fn, shard=shard),
                    out_shardings=parallel.replicated_sharding() if shard else None)
-    t = time.perf_counter()
     step = step.lower(eval_params, carry, key).compile()  # one shape: compile once
     _COMPILED.clear()
     _COMPILED[k] = (step, eval_params, timing, options, shard)
@@ -275,9 +285,13 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
         k = optimizer.generation_key(cfg, g)
         return parallel.replicate(k) if shard else k
 
-    print(f"{run_dir}: generation step compiled in {compile_s:.1f} s"
-          if compile_s is not None else f"{run_dir}: generation step compiled before, reused",
-          file=log)
+    if compile_s is None:
+        print(f"{run_dir}: generation step compiled before, reused", file=log)
+    elif math.isnan(compile_s):
+        print(f"{run_dir}: physics in chunks of {cfg.physics_chunk(jax.default_backend())} "
+              "gaits (physics.chunk), compiled in the first generation", file=log)
+    else:
+        print(f"{run_dir}: generation step compiled in {compile_s:.1f} s", file=log)
     if jax.process_count() > 1:  # hosts compile at their own pace; run the first step together
         parallel.barrier("mjx_gait-compiled")
     progress_fn = progress_fn or Progress(total, done, names, stream=log)
@@ -320,7 +334,8 @@ def _enable_compilation_cache() -> None:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m mjx_gait.run",
-        description="Optimise the ERS-7 crawl gait with the paper's GA on Tchebycheff weights.")
+        description="Optimise the ERS-7 crawl gait on Tchebycheff weight vectors "
+                    f"(algorithm: {', '.join(optimizer.REGISTRY)}).")
     p.add_argument("config", nargs="?", help="YAML config (e.g. experiments/paper.yaml)")
     p.add_argument("--out", help="run directory (default runs/<name>-<timestamp>)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",

@@ -10,7 +10,9 @@ import pytest
 
 from mjx_gait import config as config_lib
 from mjx_gait import evaluate as evaluate_lib
-from mjx_gait import physics, replay, rundir
+from mjx_gait import replay
+from mjx_gait.app import rundir
+from mjx_gait.sim import physics
 from mjx_gait import run as run_lib
 
 ROOT = Path(__file__).resolve().parent.parent

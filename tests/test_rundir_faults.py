@@ -29,7 +29,8 @@ import numpy as np
 import pytest
 
 from mjx_gait import config as config_lib
-from mjx_gait import physics, rundir, safeio
+from mjx_gait.app import rundir, safeio
+from mjx_gait.sim import physics
 from mjx_gait import run as run_lib
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -356,7 +357,8 @@ def test_a_real_kill_9_mid_checkpoint_and_a_second_writer(ref, tmp_path, capsys)
     out = tmp_path / "run"
     code = textwrap.dedent(f"""
         import os, signal, sys
-        from mjx_gait import run, safeio
+        from mjx_gait import run
+        from mjx_gait.app import safeio
         real, n = safeio.atomic_file, [0]
         import contextlib
         @contextlib.contextmanager

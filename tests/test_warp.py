@@ -9,7 +9,7 @@ import jax
 import numpy as np
 import pytest
 
-from mjx_gait import model, physics, worlds
+from mjx_gait.sim import model, physics, worlds
 from mjx_gait.evaluate import Evaluator, make_timing, make_world_evaluate_fn
 
 pytestmark = pytest.mark.skipif(not physics.warp_available(),

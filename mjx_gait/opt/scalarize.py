@@ -21,7 +21,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_gait.objectives import OBJECTIVES  # column order; units (g, mm/s, mm)
+from mjx_gait.sim.objectives import OBJECTIVES, SIGNS  # column order; units (g, mm/s, mm)
 
 OBJECTIVE_UNITS = ("g", "mm/s", "mm")
 
@@ -29,8 +29,6 @@ OBJECTIVE_LABELS = {name: f"{label} ({unit})" for name, label, unit in
                     zip(OBJECTIVES, ("vibration", "velocity", "WSM"), OBJECTIVE_UNITS)}
 """Column / axis labels with units: {"vibration": "vibration (g)", ...}."""
 
-SIGNS = np.array([1.0, -1.0, -1.0], dtype=np.float32)
-"""Signs turning (vibration, velocity, wsm) as reported into the paper's minimised m."""
 
 PAPER_REFERENCE = np.array([0.0, -150.0, -65.0], dtype=np.float32)
 """Reference point F (3,) on the minimised vector (f_a, -f_v, -f_wsm): (g, mm/s, mm)."""
@@ -84,23 +82,6 @@ def tchebycheff(f, weights, reference=PAPER_REFERENCE):
     """
     dist = jnp.abs(jnp.asarray(reference) - minimised(f))
     return jnp.max(jnp.asarray(weights) * dist, axis=-1)
-
-
-def weighted_sum(f, weights, reference=PAPER_REFERENCE):
-    """Weighted sum of the distances above the reference point, minimised.
-
-    Args:
-      f: objectives, shape (..., 3), columns (vibration g, velocity mm/s, wsm mm) as reported.
-      weights: weights, shape (..., 3), broadcast against ``f``.
-      reference: reference point on (f_a, -f_v, -f_wsm), shape (3,) or broadcastable.
-
-    Returns:
-      ``sum_i w_i (m_i - reference_i)`` with ``m = (f_a, -f_v, -f_wsm)``; shape as for
-      :func:`tchebycheff`. Signed: a point better than the reference in a weighted objective
-      lowers the sum.
-    """
-    diff = minimised(f) - jnp.asarray(reference)
-    return jnp.sum(jnp.asarray(weights) * diff, axis=-1)
 
 
 class PaperRow(NamedTuple):

@@ -5,48 +5,23 @@ TEC 11(6), 2007; Li & Zhang, "Multiobjective Optimization Problems With Complica
 Sets, MOEA/D and NSGA-II", IEEE TEC 13(2), 2009 (MOEA/D-DE: neighbour-mating probability
 ``delta`` and replacement limit ``n_r``).
 
-**Layout.** The subproblems are the run's own W weight vectors (the paper's T1..T19), not an
-interpolated set: the results are read per weight vector, and interpolating the paper's 19
-(which are not a simplex lattice: T16..T19 are interior points) to 570 would change what is
-being optimised. To spend the paper's budget (W x P = 19 x 30 = 570 evaluations a generation)
-each subproblem keeps a **sub-population of P** solutions, exactly the GA's 19 populations,
-and MOEA/D couples them through its neighbourhood:
-
-* neighbourhood ``B(i)``: the ``T`` weight vectors nearest to ``w_i`` (Euclidean, ``w_i``
-  itself first), :func:`neighbourhoods`;
-* mating: every subproblem breeds P children in ceil(P/2) SBX pairs. Per pair, with
-  probability ``delta`` both parents are drawn uniformly (two distinct ones) from the pooled
-  sub-populations of ``B(i)`` (T x P solutions), otherwise from the whole population (W x P);
-  as in MOEA/D, mating is random and the pressure comes from replacement. Variation is the
-  project's: :func:`mjx_gait.ga.sbx_crossover`, :func:`mjx_gait.ga.polynomial_mutation`,
-  :func:`mjx_gait.genome.clip`, a repair;
-* replacement: a child's pool is ``B(i)`` (neighbour mating) or every subproblem (global
-  mating), as in MOEA/D-DE. Among the subproblems of its pool where it is better (effective
-  fitness, strictly) than the worst member, it competes in at most ``n_r`` taken in a random
-  order; every subproblem then keeps the P best of its members and the children competing in
-  it (children win ties). So each subproblem's best never gets worse.
-
-With P = 1 this is the classic one-solution-per-subproblem MOEA/D, except that a generation
-breeds all W children from the same population and then replaces (generational, so the step
-is one static-shape batch), where the original updates after each child (steady state).
-``tests/test_moead.py`` compares that case with pymoo's MOEA/D on ZDT1 and DTLZ2.
-
-**Defaults.** ``delta = 0.9`` and ``n_r = 2`` are Li & Zhang 2009's (the 2007 original mates
-only in the neighbourhood, ``delta = 1``, and replaces every neighbour it improves,
-``n_r = T``). Their ``T = 20`` is for 300-600 subproblems of one solution each; here a
-subproblem is a sub-population of 30 and there are only 19, so the default is ``T = 5``: a
-paper weight vector and its 4 nearest (distance <= about 0.35, its lattice neighbours), a
-mating pool of 150 solutions. ``T = W`` and ``delta`` of 0 make the mating global.
+The subproblems are the run's own W weight vectors, each with a sub-population of P (the
+GA's 19 populations of 30, the paper's budget), coupled through neighbourhoods ``B(i)`` of the
+T nearest weight vectors (:func:`neighbourhoods`): per SBX pair, with probability ``delta``
+both parents from the pooled sub-populations of ``B(i)``, else from the whole population
+(:func:`ask`); a child competes in at most ``n_r`` subproblems of its pool where it beats the
+worst member, and every subproblem keeps its P best (:func:`tell`). docs/design.md gives the
+reasons for this layout and for the defaults (:class:`MOEADOptions`); with P = 1 it is the
+classic generational MOEA/D, which ``tests/test_moead.py`` compares with pymoo's.
 
 **Scalarisation** is the caller's: :func:`tell` takes each child's effective fitness on every
 subproblem, ``g[i, k, j]`` (child k of subproblem i scored with weight vector j), so the run
-passes the same ``run.make_fitness(cfg)`` as the paper's GA (Tchebycheff to the fixed
-reference, or the normalised one), with :func:`mjx_gait.ga.effective_fitness` for falls and
-NaN. With a fixed reference the scalar of a member never changes, so the state stores it.
+passes the same f(x) as to every algorithm (:func:`mjx_gait.opt.optimizer.make_fitness`), with
+:func:`mjx_gait.opt.algorithm.effective_fitness` for falls and NaN. With a fixed reference the scalar of a member never changes, so the state stores it.
 (The original MOEA/D moves its ideal point z* to the best seen; the paper's reference
 F = (0, -150, -65) is fixed.)
 
-Life cycle, as :mod:`mjx_gait.ga` (generation 0 evaluates the random sub-populations)::
+Life cycle, as :mod:`mjx_gait.opt.ga` (generation 0 evaluates the random sub-populations)::
 
     state = init(key, W, P)
     nb = neighbourhoods(weights, T)
@@ -59,33 +34,40 @@ Life cycle, as :mod:`mjx_gait.ga` (generation 0 evaluates the random sub-populat
 
 from __future__ import annotations
 
+import dataclasses
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_gait import ga, genome
-from mjx_gait.genome import LOWER, UPPER
+from mjx_gait.opt import ga, operators
+from mjx_gait.sim import genome
+from mjx_gait.opt.algorithm import Algorithm, effective_fitness
+from mjx_gait.sim.genome import LOWER, UPPER
 
-DEFAULT_NEIGHBOURS = 5
-"""T: subproblems in a neighbourhood (the weight vector itself included)."""
-
-DEFAULT_DELTA = 0.9
-"""Probability that a pair's parents come from the neighbourhood (Li & Zhang 2009)."""
-
-DEFAULT_NR = 2
-"""n_r: the most subproblems one child may compete in (Li & Zhang 2009)."""
-
-
-class MOEADParams(NamedTuple):
-    """Numeric MOEA/D hyper-parameters (may be traced).
+@dataclasses.dataclass(frozen=True)
+class MOEADOptions:
+    """MOEA/D's settings (the config's ``moead:`` section; defaults: module docstring).
 
     Attributes:
-      delta: probability that a pair of parents is drawn from the neighbourhood, in [0, 1].
+      neighbours: T, subproblems in a neighbourhood (the weight vector itself included); the
+        run uses min(T, W).
+      delta: probability that a pair's parents come from the neighbourhood, in [0, 1].
+      n_r: the most subproblems one child may compete in, >= 1.
     """
 
-    delta: float = DEFAULT_DELTA
+    neighbours: int = 5
+    delta: float = 0.9
+    n_r: int = 2
+
+    def __post_init__(self):
+        if self.neighbours < 1:
+            raise ValueError(f"neighbours: must be >= 1, got {self.neighbours!r}")
+        if not 0.0 <= self.delta <= 1.0:
+            raise ValueError(f"delta: must be in [0, 1], got {self.delta!r}")
+        if self.n_r < 1:
+            raise ValueError(f"n_r: must be >= 1, got {self.n_r!r}")
 
 
 class MOEADState(NamedTuple):
@@ -153,7 +135,7 @@ def _draw_pair(key, size):
     return a, b
 
 
-def ask(key, state, neighbours, ga_params=ga.GAParams(), delta=DEFAULT_DELTA, lower=LOWER,
+def ask(key, state, neighbours, ga_params=operators.GAParams(), delta=MOEADOptions.delta, lower=LOWER,
         upper=UPPER, repair_fn=genome.repair):
     """The next W x P genomes to evaluate, and which pairs mated in their neighbourhood.
 
@@ -167,7 +149,7 @@ def ask(key, state, neighbours, ga_params=ga.GAParams(), delta=DEFAULT_DELTA, lo
       key: a ``jax.random`` key.
       state: the current :class:`MOEADState`.
       neighbours: int32 (W, T) from :func:`neighbourhoods`.
-      ga_params: :class:`mjx_gait.ga.GAParams` (crossover/mutation settings).
+      ga_params: :class:`mjx_gait.opt.operators.GAParams` (crossover/mutation settings).
       delta: neighbour-mating probability (may be traced).
       lower, upper: box bounds, shape (D,).
       repair_fn: maps box-feasible points to feasible ones.
@@ -193,19 +175,18 @@ def ask(key, state, neighbours, ga_params=ga.GAParams(), delta=DEFAULT_DELTA, lo
     idx = jnp.where(local[..., None], idx_nb, idx_all)  # (W, pairs, 2) into flat
     pa = flat[idx[..., 0]].reshape(-1, dim)
     pb = flat[idx[..., 1]].reshape(-1, dim)
-    ca, cb = ga.sbx_crossover(k_cx, pa, pb, lower, upper, ga_params.eta_c,
-                              ga_params.crossover_prob)
+    ca, cb = operators.sbx_crossover(k_cx, pa, pb, lower, upper, ga_params.eta_c,
+                                     ga_params.crossover_prob)
     children = jnp.concatenate([ca.reshape(num_w, num_pairs, dim),
                                 cb.reshape(num_w, num_pairs, dim)], axis=1)[:, :num_p]
-    children = ga.polynomial_mutation(k_mut, children.reshape(-1, dim), lower, upper,
-                                      ga_params.eta_m, ga_params.mutation_prob)
-    children = repair_fn(genome.clip(children, lower, upper)).reshape(num_w, num_p, dim)
+    children = operators.finish(k_mut, children.reshape(-1, dim), ga_params, lower, upper,
+                                repair_fn).reshape(num_w, num_p, dim)
     neighbour = jnp.concatenate([local, local], axis=1)[:, :num_p]
     first = state.generation == 0
     return jnp.where(first, pop, children), neighbour | first
 
 
-def tell(key, state, children, g, neighbours, neighbour, n_r=DEFAULT_NR):
+def tell(key, state, children, g, neighbours, neighbour, n_r=MOEADOptions.n_r):
     """Neighbourhood replacement with the ``n_r`` limit (module docstring).
 
     Generation 0 (``state.generation == 0``): each subproblem keeps its own evaluated children.
@@ -219,7 +200,7 @@ def tell(key, state, children, g, neighbours, neighbour, n_r=DEFAULT_NR):
       state: the current :class:`MOEADState`.
       children: the evaluated genomes, shape (W, P, D) (from :func:`ask`).
       g: their **effective** fitness on every subproblem, shape (W, P, W), minimised, no NaN
-        (:func:`mjx_gait.ga.effective_fitness`).
+        (:func:`mjx_gait.opt.algorithm.effective_fitness`).
       neighbours: int32 (W, T) from :func:`neighbourhoods`.
       neighbour: bool (W, P) from :func:`ask`.
       n_r: the most subproblems a child competes in (static Python int, >= 1).
@@ -269,3 +250,30 @@ def init_batch(key, seeds, num_weights, population, lower=LOWER, upper=UPPER,
     """S independent MOEA/D states, leading axis S (fields (S, W, P, ...))."""
     keys = jax.random.split(key, seeds)
     return jax.vmap(lambda k: init(k, num_weights, population, lower, upper, repair_fn))(keys)
+
+
+def make(cfg) -> Algorithm:
+    """``algorithm: moead``: one MOEA/D per seed on the W weight vectors, sub-populations of
+    ``cfg.ga.population``, T = min(moead.neighbours, W), ``moead.delta``, ``moead.n_r``;
+    shared: a child bred for one subproblem may be the best gait of another."""
+    weights = cfg.weight_matrix()
+    num_s, num_w, num_p = cfg.seeds, len(weights), cfg.ga.population
+    nb = neighbourhoods(weights, min(cfg.moead.neighbours, num_w))
+    params, delta, n_r = cfg.ga.params(), cfg.moead.delta, cfg.moead.n_r
+
+    def ask_seeds(key, state):
+        k_ask, k_tell = jax.random.split(key)
+        children, local = jax.vmap(lambda k, s: ask(k, s, nb, params, delta))(
+            jax.random.split(k_ask, num_s), state)  # (S, W, P, 7), (S, W, P)
+        return state, children.reshape(num_s, num_w * num_p, -1), (local, k_tell)
+
+    def tell_seeds(state, candidates, pending, scores):
+        local, k_tell = pending
+        g = effective_fitness(scores.fx, scores.fallen[:, None]).transpose(0, 2, 1).reshape(
+            num_s, num_w, num_p, num_w)  # child (i, k) on subproblem j
+        return jax.vmap(lambda k, s, c, gg, lo: tell(k, s, c, gg, nb, lo, n_r))(
+            jax.random.split(k_tell, num_s), state, candidates.reshape(state.population.shape),
+            g, local)
+
+    return Algorithm(lambda key: init_batch(key, num_s, num_w, num_p), ask_seeds, tell_seeds,
+                     shared=True)

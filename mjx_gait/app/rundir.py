@@ -13,11 +13,11 @@ A run directory holds (all written by :func:`mjx_gait.run.run`):
 * ``results.csv`` -- the best gait per weight vector (:data:`RESULTS_HEADER`, the one reader:
   :func:`load_results`); ``results_seeds.csv`` -- per (weight vector, seed);
   ``hypervolume.json``;
-* ``results.md``, figures and ``report.html`` -- built by :mod:`mjx_gait.report` and
-  :mod:`mjx_gait.figures`;
+* ``results.md``, figures and ``report.html`` -- built by :mod:`mjx_gait.app.report`,
+  :mod:`mjx_gait.app.page` and :mod:`mjx_gait.app.figures`;
 * ``run.lock`` -- held (``flock``) by the process writing the directory (:func:`lock`).
 
-Crash safety (:mod:`mjx_gait.safeio`): every file is written atomically (temp, fsync,
+Crash safety (:mod:`mjx_gait.app.safeio`): every file is written atomically (temp, fsync,
 rename), history lines are appended all-or-nothing and a torn last line is dropped on read.
 The checkpoint carries a schema number, the generation count, a digest of its arrays and the
 resolved config (and its fingerprint); :func:`resume_state` checks all of them, the history
@@ -41,9 +41,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait import safeio
-from mjx_gait.genome import GENES
-from mjx_gait.objectives import OBJECTIVES
+from mjx_gait.app import safeio
+from mjx_gait.sim.genome import GENES
+from mjx_gait.sim.objectives import OBJECTIVES
 
 RESULTS_HEADER = ("name", "w_a", "w_v", "w_wsm", *OBJECTIVES, "fx", *GENES)
 """Columns of ``results.csv``."""

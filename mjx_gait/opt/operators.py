@@ -1,27 +1,10 @@
-"""Real-coded GA as pure array operations: tournament, SBX, polynomial mutation, elitism.
+"""Variation operators of the real-coded GAs: tournament, SBX, polynomial mutation, repair.
 
-Oliveira, Santos, Costa, Rocha, Ferreira, "Multiobjective Optimization of a Quadruped Robot
-Locomotion using a Genetic Algorithm", §4-5: random initial population, binary tournament
-selection, simulated binary crossover (probability 0.9), polynomial mutation (probability 1/7
-per gene), elitism of 3, population 30, 50 generations. The operators follow Deb's NSGA-II C
-code (``realcross``, ``real_mutate_ind``, ``tournament``); the distribution indices, which
-the paper does not give, default to 20.
-
-Fitness is minimised. Everything is pure ``jax.numpy``: structural sizes (population,
-elite count, number of selections) are static Python ints, while the numeric
-hyper-parameters in :class:`GAParams` may be traced, so ``ask``/``tell`` can be jitted and
-vmapped over seeds, weight vectors and hyper-parameters alike.
-
-Life cycle (generation 0 is the unevaluated initial population)::
-
-    state = init(key, population)            # fitness +inf, generation 0
-    for _ in range(num_generations + 1):
-        key, sub = jax.random.split(key)
-        children = ask(sub, state, params, LOWER, UPPER)  # generation 0: the initial population
-        state = tell(state, children, evaluate(children))  # generation += 1
-
-So the first ``ask``/``tell`` round evaluates the random population, and every later round
-breeds one generation from the last told one.
+Shared by :mod:`mjx_gait.opt.ga`, :mod:`mjx_gait.opt.nsga2` and :mod:`mjx_gait.opt.moead`. The operators
+follow Deb's NSGA-II C code (``realcross``, ``real_mutate_ind``, ``tournament``); the
+distribution indices, which the paper does not give, default to 20. Sizes (population, number
+of selections) are static Python ints; the numbers in :class:`GAParams` may be traced, so every
+operator jits and vmaps over seeds, weight vectors and hyper-parameters alike.
 """
 
 from typing import NamedTuple
@@ -29,11 +12,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from mjx_gait import genome
-from mjx_gait.genome import LOWER, UPPER
-
-FALL_PENALTY = 1e6
-"""Added to the fitness of a fallen gait (see :func:`effective_fitness`)."""
+from mjx_gait.sim import genome
+from mjx_gait.opt.algorithm import effective_fitness
 
 # Parents closer than this (in gene units) are equal for SBX, as in the NSGA-II code.
 _SBX_EPS = 1e-14
@@ -53,45 +33,6 @@ class GAParams(NamedTuple):
     mutation_prob: float = 1.0 / 7.0
     eta_c: float = 20.0
     eta_m: float = 20.0
-
-
-class GAState(NamedTuple):
-    """GA state of one run (add leading batch axes for vmapped runs).
-
-    Attributes:
-      population: genomes, shape (P, 7), genome units.
-      fitness: effective fitness of ``population``, shape (P,), minimised; +inf before the
-        first :func:`tell`.
-      generation: int32 scalar, number of :func:`tell` calls so far (0: not evaluated yet).
-    """
-
-    population: jax.Array
-    fitness: jax.Array
-    generation: jax.Array
-
-
-def effective_fitness(fitness, fallen=None):
-    """The fitness the GA ranks by: NaN becomes +inf, a fallen gait is pushed behind.
-
-    Rule: a NaN fitness (a broken rollout) is +inf, so it is never selected over a finite
-    one nor kept as an elite. A fallen individual gets ``fitness + FALL_PENALTY`` with
-    ``FALL_PENALTY = 1e6``. The Tchebycheff values of upright gaits are bounded well below
-    that: the weights are at most 1 and the objectives are physically bounded (vibration a few
-    g, velocity and WSM a few hundred mm/s and mm), so ``|F - m| < ~1e3``. Hence a fallen gait
-    never beats an upright one with a finite fitness, while among fallen gaits the scalar still
-    ranks them (at the float32 resolution near 1e6, 0.0625).
-
-    Args:
-      fitness: raw scalarised fitness, shape (...), minimised.
-      fallen: optional bool array broadcastable to ``fitness``; True where the gait fell.
-
-    Returns:
-      Effective fitness, shape of ``fitness``; never NaN.
-    """
-    fitness = jnp.asarray(fitness)
-    if fallen is not None:
-        fitness = jnp.where(jnp.asarray(fallen), fitness + FALL_PENALTY, fitness)
-    return jnp.where(jnp.isnan(fitness), jnp.inf, fitness)
 
 
 def tournament_select(key, fitness, n, size=2):
@@ -238,98 +179,31 @@ def polynomial_mutation(key, x, lower, upper, eta, prob):
     return jnp.where(do, mutated, x)
 
 
-def init(key, population, lower=LOWER, upper=UPPER, repair_fn=genome.repair):
-    """A random, not yet evaluated, population.
-
-    Args:
-      key: a ``jax.random`` key.
-      population: population size P (static Python int).
-      lower: lower bounds, shape (7,).
-      upper: upper bounds, shape (7,).
-      repair_fn: maps (P, 7) box-feasible genomes to feasible ones.
+def finish(key, children, params, lower, upper, repair_fn=genome.repair):
+    """Polynomial mutation of crossed children (N, D), then clip to the box and ``repair_fn``.
 
     Returns:
-      A :class:`GAState` with genomes uniform in the box then repaired, fitness +inf and
-      generation 0. The first :func:`ask` returns this population so that it gets evaluated.
+      Feasible children, shape (N, D).
     """
-    lower = jnp.asarray(lower, jnp.float32)
-    upper = jnp.asarray(upper, jnp.float32)
-    x = jax.random.uniform(key, (population, lower.shape[0]), jnp.float32, lower, upper)
-    return GAState(
-        population=repair_fn(x),
-        fitness=jnp.full((population,), jnp.inf, jnp.float32),
-        generation=jnp.zeros((), jnp.int32),
-    )
+    children = polynomial_mutation(key, children, lower, upper, params.eta_m,
+                                   params.mutation_prob)
+    return repair_fn(genome.clip(children, lower, upper))
 
 
-def ask(key, state, params, lower=LOWER, upper=UPPER, repair_fn=genome.repair):
-    """The next genomes to evaluate.
-
-    Generation 0 (``state.generation == 0``, straight from :func:`init`): the initial
-    population itself, unchanged. Later: P parents by binary tournament on
-    ``state.fitness``, paired in order (ceil(P/2) pairs; the last child is dropped for odd
-    P), SBX, polynomial mutation, then :func:`genome.clip` to ``[lower, upper]`` and
-    ``repair_fn``.
-
-    Args:
-      key: a ``jax.random`` key.
-      state: the current :class:`GAState`.
-      params: :class:`GAParams` (fields may be traced).
-      lower: lower bounds, shape (7,).
-      upper: upper bounds, shape (7,).
-      repair_fn: maps (P, 7) box-feasible genomes to feasible ones.
+def breed(key, pop, fitness, params, lower, upper, repair_fn=genome.repair):
+    """P children of the population ``pop`` (P, D) ranked by ``fitness`` (P,), minimised:
+    P parents by binary tournament, paired in order (ceil(P/2) pairs; the last child is
+    dropped for odd P), SBX, then :func:`finish`.
 
     Returns:
-      Children, shape (P, 7), feasible.
+      Children, shape (P, D), feasible.
     """
-    pop = state.population
     num = pop.shape[0]
     num_pairs = (num + 1) // 2
     k_sel, k_cx, k_mut = jax.random.split(key, 3)
-    parents = pop[tournament_select(k_sel, state.fitness, 2 * num_pairs, size=2)]
+    parents = pop[tournament_select(k_sel, fitness, 2 * num_pairs, size=2)]
     child_a, child_b = sbx_crossover(
         k_cx, parents[:num_pairs], parents[num_pairs:], lower, upper,
         params.eta_c, params.crossover_prob)
     children = jnp.concatenate([child_a, child_b])[:num]
-    children = polynomial_mutation(
-        k_mut, children, lower, upper, params.eta_m, params.mutation_prob)
-    children = repair_fn(genome.clip(children, lower, upper))
-    return jnp.where(state.generation == 0, pop, children)
-
-
-def tell(state, children, fitness, elite=3, fallen=None):
-    """Generational replacement with elitism.
-
-    The children replace the population, except that the ``k``-th best old individual takes
-    the slot of the ``k``-th worst child if it is strictly better (effective fitness,
-    ``k = 1..elite``). Pairing the sorted elites with the reverse-sorted worst children this way
-    keeps exactly the ``elite`` best of those ``2 * elite`` individuals (children win ties), and
-    leaves every child in place when no elite is better. So the best fitness never gets worse,
-    and on the first call (old fitness +inf) the evaluated children are all kept as they are.
-
-    Args:
-      state: the current :class:`GAState`.
-      children: the genomes that were evaluated (normally from :func:`ask`), shape (P, 7).
-      fitness: their raw fitness, shape (P,), minimised; NaN allowed.
-      elite: number of elites (static Python int, ``0 <= elite <= P``).
-      fallen: optional bool array (P,), True where the gait fell (see
-        :func:`effective_fitness`).
-
-    Returns:
-      The next :class:`GAState`, generation incremented.
-    """
-    fit = effective_fitness(fitness, fallen).astype(state.fitness.dtype)
-    num = fit.shape[0]
-    if not 0 <= elite <= num:
-        raise ValueError(f"elite must be in [0, {num}], got {elite}")
-    if elite == 0:
-        return GAState(children, fit, state.generation + 1)
-    best_old = jnp.argsort(state.fitness, stable=True)[:elite]
-    worst_new = jnp.argsort(-fit, stable=True)[:elite]
-    take_old = state.fitness[best_old] < fit[worst_new]
-    return GAState(
-        population=children.at[worst_new].set(jnp.where(
-            take_old[:, None], state.population[best_old], children[worst_new])),
-        fitness=fit.at[worst_new].set(jnp.where(take_old, state.fitness[best_old], fit[worst_new])),
-        generation=state.generation + 1,
-    )
+    return finish(k_mut, children, params, lower, upper, repair_fn)
