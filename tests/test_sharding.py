@@ -1,7 +1,12 @@
-"""Scale-out on fake CPU devices: the physics batch is split, results match one device.
+"""Same seed, same results on 1, 2 or 4 devices with MJX (`physics.chunk`, issue 26).
 
-Each case runs in a fresh process: the device count is fixed when JAX starts
-(XLA_FLAGS=--xla_force_host_platform_device_count=N).
+Each case is a fresh `python -m mjx_gait.run` on N fake CPU devices (the device count is fixed
+when JAX starts: XLA_FLAGS=--xla_force_host_platform_device_count=N) with the MJX backend and
+`physics.chunk: 8`: 2 seeds x 3 weight vectors x population 5 = 30 gaits a generation, so 4
+chunks, the last one padded (30 -> 32); on 4 devices one chunk each, on 2 devices two each.
+The evaluated objectives (every gait of every generation) and results.csv must be bitwise
+equal. A cheap stand-in also checks how the one-program path (`physics.chunk: null`) splits a
+batch over 4 devices.
 """
 
 import json
@@ -12,74 +17,81 @@ import sys
 import numpy as np
 import pytest
 
-SCRIPT = r"""
-import json, sys
+SWEEP = ["name=shard", "seed=5", "seeds=2", "ga.population=5", "ga.elite=1",
+         "ga.generations=2", "eval.seconds=0.15", "scalarize.weights=[[1,0,0],[0,1,0],[0,0,1]]",
+         # the XML's paw spheres: the fewest contacts, the fastest MJX compile
+         "physics.backend=mjx", "physics.paw=sphere", "physics.chunk=8"]
+
+SPLIT = r"""
+import json
 import jax, jax.numpy as jnp, numpy as np
 import mjx_gait
-from mjx_gait import config as config_lib
-from mjx_gait.opt import optimizer
-from mjx_gait.sim import model, parallel
-from mjx_gait.evaluate import make_evaluate_fn, make_timing
-from mjx_gait.sim.parallel import evaluate_batch
-
-# 2 seeds x 3 weight vectors x population 5 = 30 gaits: not a multiple of 4, so padded to 32
-cfg = config_lib.apply_overrides({}, [
-    "ga.population=5", "ga.elite=1", "seeds=2", "eval.seconds=0.15",
-    "scalarize.weights=[[1,0,0],[0,1,0],[0,0,1]]"])
-timing = make_timing(cfg.eval.seconds, ramp_s=0.05, hold_s=0.0)
-# the XML's paw spheres: the fewest contacts, the fastest MJX compile; sharding is model-blind
-fn, params = make_evaluate_fn(timing, "mjx", model.PhysicsOptions(paw="sphere"))
-params = parallel.replicate(params)
-step = jax.jit(optimizer.make_generation_step(cfg, fn), out_shardings=parallel.replicated_sharding())
-carry = optimizer.init_carry(cfg)
-for g in range(2):
-    carry, m = step(params, carry, optimizer.generation_key(cfg, g))
-out = {"devices": jax.device_count(),
-       "best_f": np.asarray(carry.best.fx).tolist(),
-       "population": np.asarray(carry.state.population).tolist()}
-sharding, padded = parallel.batch_layout(30)
-out["padded"] = padded
-if sharding is not None:
-    flat = np.asarray(carry.state.population).reshape(-1, 7)
-    # how evaluate_batch splits a batch, seen through a cheap stand-in for the physics: each
-    # device gets 8 of the 32 rows (and reports how many it got)
-    x = np.concatenate([flat, flat[: padded - len(flat)]])  # 32 rows: no padding inside
-    toy = lambda p, g: (2.0 * g, jnp.full(g.shape[:1], g.shape[0]))  # noqa: E731
-    doubled, rows = jax.jit(lambda g: evaluate_batch(toy, (), g))(x)
-    out["shard_shape"] = list(doubled.sharding.shard_shape(doubled.shape))
-    out["num_shards"] = len(doubled.sharding.device_set)
-    out["rows_per_device"] = np.asarray(rows).tolist()
-    out["doubled_ok"] = bool(np.allclose(np.asarray(doubled), 2.0 * x))
-print(json.dumps(out))
+from mjx_gait.sim import parallel
+x = np.arange(32 * 7, dtype=np.float32).reshape(32, 7)
+toy = lambda p, g: (2.0 * g, jnp.full(g.shape[:1], g.shape[0]))  # noqa: E731
+doubled, rows = jax.jit(lambda g: parallel.evaluate_batch(toy, (), g))(x)
+print(json.dumps({"shard_shape": list(doubled.sharding.shard_shape(doubled.shape)),
+                  "num_shards": len(doubled.sharding.device_set),
+                  "rows_per_device": np.asarray(rows).tolist(),
+                  "doubled_ok": bool(np.allclose(np.asarray(doubled), 2.0 * x)),
+                  "padded": parallel.batch_layout(30)[1]}))
 """
 
 
-def _run(num_devices):
+def _env(devices: int) -> dict:
     env = dict(os.environ)
-    env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={num_devices}"
-    p = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True,
-                       timeout=900, env=env)
+    env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={devices}"
+    env["JAX_PLATFORMS"] = "cpu"
+    return env
+
+
+def _run(tmp_path, devices: int):
+    out = tmp_path / f"d{devices}"
+    cfg = tmp_path / "shard.yaml"
+    cfg.write_text("name: shard\n")
+    cmd = [sys.executable, "-m", "mjx_gait.run", str(cfg), "--out", str(out), "--no-video"]
+    for o in SWEEP:
+        cmd += ["--set", o]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=900, env=_env(devices))
     assert p.returncode == 0, p.stderr[-3000:]
-    return json.loads(p.stdout.strip().splitlines()[-1])
+    assert "chunks of 8 gaits" in p.stderr, p.stderr[-2000:]
+    with np.load(out / "evaluated.npz") as z:
+        evaluated = {k: z[k] for k in z.files}
+    return evaluated, (out / "results.csv").read_bytes()
 
 
 @pytest.fixture(scope="module")
-def results():
-    return _run(1), _run(4)
+def runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("shard")
+    return {d: _run(tmp, d) for d in (1, 4, 2)}
 
 
-def test_physics_batch_is_split_over_four_devices(results):
-    _, four = results
-    assert four["devices"] == 4 and four["padded"] == 32
-    assert four["num_shards"] == 4 and four["shard_shape"] == [8, 7]
-    assert four["rows_per_device"] == [8] * 32 and four["doubled_ok"]
+@pytest.mark.parametrize("devices", [4, 2])
+def test_mjx_results_bitwise_equal_on_any_device_count(runs, devices):
+    one_eval, one_csv = runs[1]
+    other_eval, other_csv = runs[devices]
+    assert one_eval.keys() == other_eval.keys()
+    for k in one_eval:
+        assert one_eval[k].shape == other_eval[k].shape, k
+        assert np.array_equal(one_eval[k], other_eval[k], equal_nan=True), (
+            k, np.nanmax(np.abs(one_eval[k].astype(float) - other_eval[k].astype(float))))
+    # the gaits really were evaluated (not a constant stand-in): they differ from each other
+    obj = one_eval[next(k for k in one_eval if "objectives" in k)]
+    assert obj.shape[-1] == 3 and np.unique(obj[..., 1]).size > 10
+    assert one_csv == other_csv
 
 
-def test_four_devices_match_one(results):
-    """Same seed -> same GA trajectory. Not bit-exact: XLA partitions and fuses the per-world
-    computation differently per device count, so float32 results may differ in the last bits;
-    over a 0.2 s rollout that stays far below 1e-3 relative."""
-    one, four = results
-    assert one["devices"] == 1 and one["padded"] == 30
-    np.testing.assert_allclose(four["best_f"], one["best_f"], rtol=1e-3, atol=1e-4)
-    np.testing.assert_allclose(four["population"], one["population"], rtol=1e-4, atol=1e-3)
+def test_one_program_path_splits_the_batch_over_four_devices():
+    p = subprocess.run([sys.executable, "-c", SPLIT], capture_output=True, text=True,
+                       timeout=300, env=_env(4))
+    assert p.returncode == 0, p.stderr[-3000:]
+    r = json.loads(p.stdout.strip().splitlines()[-1])
+    assert r["num_shards"] == 4 and r["shard_shape"] == [8, 7] and r["padded"] == 32
+    assert r["rows_per_device"] == [8] * 32 and r["doubled_ok"]
+
+
+def test_chunk_layout_depends_on_the_batch_only():
+    from mjx_gait.sim import parallel
+    assert parallel.chunk_layout(30, 8) == (8, 4)
+    assert parallel.chunk_layout(30, 64) == (30, 1)
+    assert parallel.chunk_layout(1, 8) == (1, 1)
