@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from mjx_gait import experiments
 from mjx_gait.opt import cmaes as cmaes_lib
 from mjx_gait.opt import ga as ga_lib
 from mjx_gait.opt import moead as moead_lib
@@ -352,12 +353,16 @@ def _check_ranges(c: Config) -> None:
 def load(path: str | Path, overrides: list[str] = ()) -> Config:
     """Reads and validates a YAML config, applying `key=value` overrides (value parsed as YAML).
 
+    `path` is a file or the name of a shipped experiment (``quick``, ``paper``: see
+    :mod:`mjx_gait.experiments`).
+
     Raises:
       ConfigError: one line naming the file or key.
     """
-    path = Path(path)
+    path = experiments.find(path)
     if not path.is_file():
-        raise ConfigError(f"{path}: config file not found")
+        raise ConfigError(f"{path}: config file not found (shipped experiments: "
+                          f"{', '.join(experiments.names())})")
     try:
         raw = yaml.safe_load(path.read_text())
     except yaml.YAMLError as e:
@@ -382,17 +387,27 @@ def apply_overrides(raw: Any, overrides: list[str] = ()) -> Config:
             value = yaml.safe_load(text)
         except yaml.YAMLError:
             raise ConfigError(f"--set {key}: value {text!r} is not valid YAML") from None
-        parts = key.strip().split(".")
-        if len(parts) == 1:
-            raw[parts[0]] = value
-        elif len(parts) == 2:
-            sec = raw.setdefault(parts[0], {})
-            if not isinstance(sec, dict):
-                raise ConfigError(f"{parts[0]}: must be a mapping, got {sec!r}")
-            sec[parts[1]] = value
-        else:
-            raise ConfigError(f"--set {key}: keys are at most two levels deep (section.key)")
+        _set_dotted(raw, key.strip(), value)
     return from_dict(raw)
+
+
+def _set_dotted(raw: dict, key: str, value) -> None:
+    """Sets ``raw[a][b][c] = value`` for ``key = "a.b.c"`` (any depth), creating missing
+    mappings (copies: the caller's nested dicts are not changed). Unknown keys are left to
+    :func:`from_dict`, which names them."""
+    parts = key.split(".")
+    if not all(parts):
+        raise ConfigError(f"--set {key}: empty key part")
+    node = raw
+    for i, part in enumerate(parts[:-1]):
+        child = node.get(part)
+        if child is None:
+            child = {}
+        elif not isinstance(child, dict):
+            raise ConfigError(f"{'.'.join(parts[:i + 1])}: must be a mapping, got {child!r}")
+        node[part] = child = dict(child)
+        node = child
+    node[parts[-1]] = value
 
 
 def dump(cfg: Config) -> str:

@@ -13,7 +13,6 @@ Command line, for one genome (A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw in degrees and 
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import functools
 import json
@@ -24,6 +23,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from mjx_gait import cli
+from mjx_gait.opt import scalarize
 from mjx_gait.sim import cpg, model, objectives, physics
 from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import worlds as worlds_lib
@@ -247,22 +248,34 @@ def evaluate(genomes, seconds: float = 12.0, backend: str = "auto",
                              eval_options)(genomes)
 
 
+#: Units of the measures `_main` prints (text and --json).
+UNITS = {"vibration": "g", "velocity": "mm/s", "wsm": "mm", "wsm_min": "mm", "fallen": "bool",
+         "fx": "mixed (max_i W_i |F_i - m_i| on m = (f_a g, -f_v mm/s, -f_WSM mm))"}
+
+
+def _parse_weights(text: str) -> tuple[str | None, np.ndarray]:
+    """``--weights``: a paper name (T1..T19) or three numbers W_a,W_v,W_wsm -> (name, (3,))."""
+    if text.strip() in scalarize.PAPER_NAMES:
+        i = list(scalarize.PAPER_NAMES).index(text.strip())
+        return text.strip(), np.asarray(scalarize.PAPER_WEIGHTS[i], np.float64)
+    try:
+        w = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        w = np.array([])
+    if w.shape != (3,) or not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ValueError(f"--weights: expected T1..T19 or three non-negative numbers "
+                         f"W_a,W_v,W_wsm, got {text!r}")
+    return None, w
+
+
 def _main(argv=None) -> int:
-    p = argparse.ArgumentParser(
-        prog="python -m mjx_gait.evaluate",
-        description="Evaluate one CPG genome on the simulated ERS-7 and print its objectives.",
-    )
-    p.add_argument("--genome", required=True,
-                   help="A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw (degrees x6, rad/s)")
-    p.add_argument("--seconds", type=float, default=12.0, help="gait duration (s), default 12")
-    p.add_argument("--backend", default="auto", choices=physics.BACKENDS,
-                   help="physics: auto (MJX on GPU, MuJoCo C on CPU), mjx or mujoco")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    args = p.parse_args(argv)
+    args = cli.evaluate_parser(  # the parser lives in mjx_gait.cli (fast --help)
+        prog="python -m mjx_gait.evaluate").parse_args(argv)
     try:
         x = genome_lib.parse_genome(args.genome)
         if not args.seconds > 0 or not np.isfinite(args.seconds):
             raise ValueError(f"--seconds: must be a positive number, got {args.seconds}")
+        weights = None if args.weights is None else _parse_weights(args.weights)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -272,15 +285,27 @@ def _main(argv=None) -> int:
         "vibration": float(d.vibration[0]),
         "velocity": float(d.velocity[0]),
         "wsm": float(d.wsm[0]),
+        "wsm_min": float(d.wsm_min[0]),
         "fallen": bool(d.fallen[0]),
     }
+    if weights is not None:
+        f = np.array([out["vibration"], out["velocity"], out["wsm"]])
+        out["fx"] = float(scalarize.tchebycheff(f, weights[1]))
+        out["weights"] = [float(v) for v in weights[1]]
+        if weights[0]:
+            out["weights_name"] = weights[0]
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps({**out, "genome": [float(v) for v in x], "seconds": args.seconds,
+                          "units": {k: UNITS[k] for k in out if k in UNITS}}))
     else:
         print(f"vibration {out['vibration']:.4f} g")
         print(f"velocity  {out['velocity']:.2f} mm/s")
-        print(f"wsm       {out['wsm']:.2f} mm (min {float(d.wsm_min[0]):.2f} mm)")
+        print(f"wsm       {out['wsm']:.2f} mm (min {out['wsm_min']:.2f} mm)")
         print(f"fallen    {out['fallen']}")
+        if weights is not None:
+            print(f"f(x)      {out['fx']:.4f} for W = "
+                  + (f"{weights[0]} " if weights[0] else "")
+                  + "(" + ", ".join(f"{v:g}" for v in weights[1]) + ")")
     return 0
 
 

@@ -25,8 +25,6 @@ report.html (+ videos/ unless --no-video).
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
 import datetime
 import os
 import sys
@@ -38,41 +36,16 @@ import jax
 import mujoco
 import numpy as np
 
+from mjx_gait import cli
 from mjx_gait import config as config_lib
-from mjx_gait.app import figures, page, report, rundir
+from mjx_gait.app import figures, page, report, results, rundir
 from mjx_gait.opt import algorithm, hypervolume, optimizer
 from mjx_gait.sim import parallel, physics
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
 
-@dataclasses.dataclass(frozen=True)
-class RunResult:
-    """What :func:`run` returns (as pymoo's ``minimize`` returns a ``Result``).
-
-    Attributes:
-      run_dir: the run directory (every file of :mod:`mjx_gait.app.rundir`).
-      names: W weight-vector names (T1..T19 for the paper's).
-      weights: (W, 3) (w_a, w_v, w_wsm).
-      genomes, objectives, fx: per weight vector, the best gait over seeds: (W, 7) genes
-        (degrees x6, rad/s), (W, 3) (vibration g, velocity mm/s, wsm mm), (W,) f(x).
-      genomes_per_seed, objectives_per_seed, fx_per_seed: the same per seed, leading axis S.
-      history: ``history.jsonl`` parsed, one dict per (generation, weight vector).
-      hypervolume: ``hypervolume.json`` (:func:`mjx_gait.opt.hypervolume.summary`).
-      carry: the final optimiser state (:class:`mjx_gait.opt.optimizer.Carry`).
-    """
-
-    run_dir: Path
-    names: list
-    weights: np.ndarray
-    genomes: np.ndarray
-    objectives: np.ndarray
-    fx: np.ndarray
-    genomes_per_seed: np.ndarray
-    objectives_per_seed: np.ndarray
-    fx_per_seed: np.ndarray
-    history: list
-    hypervolume: dict
-    carry: optimizer.Carry
+# i23: RunResult moved to mjx_gait.app.results (beside load_run, which returns one too)
+RunResult = results.RunResult
 
 
 def _fmt_time(s: float) -> str:
@@ -263,7 +236,8 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
     return RunResult(run_dir=run_dir, names=names, weights=cfg.weight_matrix(), genomes=gen,
                      objectives=obj, fx=fx, genomes_per_seed=best.genome,
                      objectives_per_seed=best.objectives, fx_per_seed=best.fx,
-                     history=rundir.read_history(run_dir), hypervolume=hv, carry=carry)
+                     history=rundir.read_history(run_dir), hypervolume=hv, carry=carry,
+                     config=cfg)
 
 
 def _enable_compilation_cache() -> None:
@@ -276,18 +250,18 @@ def _enable_compilation_cache() -> None:
         pass
 
 
+def _generations_done(run_dir: Path) -> int:
+    """Generations in ``run_dir/checkpoint.npz`` (0 without one); reads one scalar."""
+    try:
+        with np.load(run_dir / "checkpoint.npz") as z:
+            return int(z["generations_done"])
+    except (OSError, KeyError, ValueError):
+        return 0
+
+
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(
-        prog="python -m mjx_gait.run",
-        description="Optimise the ERS-7 crawl gait on Tchebycheff weight vectors "
-                    f"(algorithm: {', '.join(optimizer.REGISTRY)}).")
-    p.add_argument("config", nargs="?", help="YAML config (e.g. experiments/paper.yaml)")
-    p.add_argument("--out", help="run directory (default runs/<name>-<timestamp>)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a config key, value parsed as YAML (e.g. ga.generations=5)")
-    p.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
-    p.add_argument("--no-video", action="store_true",
-                   help="skip rendering the gait clips of report.html")
+    # i23: the parser lives in mjx_gait.cli (no JAX import before --help)
+    p = cli.run_parser(prog="python -m mjx_gait.run")
     args = p.parse_args(argv)
     try:
         if args.resume:
@@ -299,6 +273,15 @@ def main(argv=None) -> int:
             cfg = config_lib.load(run_dir / "config.yaml", args.overrides)
             if args.overrides:
                 raise config_lib.ConfigError("--set: a resumed run keeps its config")
+            # i23: a finished run says so and exits (--rerender rewrites its outputs)
+            if (not args.rerender and _generations_done(run_dir) >= cfg.ga.generations
+                    and (run_dir / "report.html").is_file()):
+                print(f"{run_dir}: already finished ({cfg.ga.generations} generations), "
+                      "nothing to do (--rerender rewrites its outputs and clips)",
+                      file=sys.stderr)
+                return 0
+        elif args.rerender:
+            raise config_lib.ConfigError("--rerender: only with --resume DIR")
         else:
             if not args.config:
                 raise config_lib.ConfigError("CONFIG: a config file is required (or --resume)")

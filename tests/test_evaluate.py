@@ -118,8 +118,31 @@ def test_cli_json_has_exactly_the_keys():
              "--backend", "mujoco", "--json")
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout)
-    assert set(out) == {"vibration", "velocity", "wsm", "fallen"}
-    assert out["fallen"] is False and out["velocity"] > 0
+    assert set(out) == {"vibration", "velocity", "wsm", "wsm_min", "fallen", "genome", "seconds",
+                        "units"}
+    assert out["fallen"] is False and out["velocity"] > 0 and out["wsm_min"] <= out["wsm"]
+    assert out["units"] == {"vibration": "g", "velocity": "mm/s", "wsm": "mm", "wsm_min": "mm",
+                            "fallen": "bool"}
+
+
+def test_cli_weights_give_fx_in_text_and_json():
+    """--weights T2 (a paper name) or three numbers: f(x) = max_i W_i |F_i - m_i| as printed."""
+    g = ",".join(f"{v:g}" for v in GENOMES[FAST])
+    p = _cli("--genome", g, "--seconds", "1", "--backend", "mujoco", "--json", "--weights",
+             "0.2,0.8,0")
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    m = np.array([out["vibration"], -out["velocity"], -out["wsm"]])
+    want = np.max(np.array([0.2, 0.8, 0]) * np.abs(np.array([0, -150, -65]) - m))
+    assert out["fx"] == pytest.approx(want, rel=1e-5) and out["weights"] == [0.2, 0.8, 0]
+    assert "fx" in out["units"]
+    p = _cli("--genome", g, "--seconds", "1", "--backend", "mujoco", "--weights", "T2")
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[2].startswith("wsm") and "(min " in lines[2]
+    assert lines[-1].startswith("f(x)") and "T2" in lines[-1]
+    p = _cli("--genome", g, "--weights", "1,2")
+    assert p.returncode == 2 and "--weights" in p.stderr
 
 
 @pytest.mark.parametrize("text,word", [

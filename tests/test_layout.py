@@ -8,7 +8,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "mjx_gait"
 LAYERS = ("sim", "opt", "app")
-TOP = ("config", "evaluate", "run", "replay")  # the entry points and the run configuration
+TOP = ("config", "evaluate", "run", "replay", "cli", "__main__")  # entry points, the config
 
 
 def _layout_rows():
@@ -62,10 +62,11 @@ def _imported(path: Path) -> set:
 
 
 def _layer(name: str) -> int:
-    """sim and evaluate (the simulation's one call, at the top as `python -m
-    mjx_gait.evaluate`) 0, opt 1, app, config, run and replay 2."""
+    """sim, cli (argparse only: it names the commands by string) and experiments (data) 0;
+    opt and evaluate (the simulation's one call, at the top as `python -m mjx_gait.evaluate`,
+    which prints f(x) of opt.scalarize) 1; app, config, run and replay 2."""
     head = name.split(".")[0]
-    return {"sim": 0, "evaluate": 0, "opt": 1}.get(head, 2)
+    return {"sim": 0, "cli": 0, "experiments": 0, "opt": 1, "evaluate": 1}.get(head, 2)
 
 
 def test_layers_import_downwards_only():

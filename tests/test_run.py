@@ -48,7 +48,22 @@ def test_set_overrides_reach_every_key():
     assert cfg.scalarize.reference == (0.0, -100.0, -60.0)
 
 
+def test_set_reaches_any_depth_and_keeps_the_rest():
+    cfg = config_lib.load("quick", ["eval.randomize.friction=[0.5,1]", "eval.worlds=2",
+                                    "eval.randomize.roughness_mm=2"])
+    assert cfg.eval.randomize.friction == (0.5, 1.0) and cfg.eval.randomize.roughness_mm == 2
+    assert cfg.eval.worlds == 2 and cfg.eval.seconds == 4  # quick.yaml's, untouched
+    raw = {"eval": {"randomize": {"mass_scale": [0.9, 1.1]}}, "ga": {"population": 8}}
+    cfg = config_lib.apply_overrides(raw, ["eval.randomize.friction=[0.8,1.2]", "eval.worlds=2"])
+    assert cfg.eval.randomize.mass_scale == (0.9, 1.1)  # a sibling of the override is kept
+    assert raw["eval"]["randomize"] == {"mass_scale": [0.9, 1.1]}  # the caller's dict unchanged
+
+
 BAD = [
+    (["eval.randomize.friction=[2,1]"], "eval.randomize.friction"),
+    (["eval.randomize.frict=[1,2]"], "eval.randomize.frict"),
+    (["eval.seconds.x=1"], "eval.seconds"),
+    (["eval..seconds=1"], "eval..seconds"),
     (["ga.populaton=30"], "ga.populaton"),
     (["bogus=1"], "bogus"),
     (["ga.population=thirty"], "ga.population"),
@@ -173,7 +188,7 @@ def _rows(path):
         return list(csv.DictReader(fh))
 
 
-def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path):
+def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path, capsys):
     """The Python API's run (progress callback, result object) and a killed-then-resumed CLI
     run of the same config write the same results."""
     gens = 6
@@ -233,6 +248,13 @@ def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path):
     assert "resuming at generation" in err
     assert _rows(part / "results.csv") == rows
     assert (part / "history.jsonl").read_text().count("\n") == gens * 3
+    # resuming the finished run says so in one line and rewrites nothing
+    before = {f.name: f.stat().st_mtime_ns for f in part.iterdir()}
+    capsys.readouterr()
+    assert run_lib.main(["--resume", str(part)]) == 0
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "already finished" in err and "--rerender" in err
+    assert {f.name: f.stat().st_mtime_ns for f in part.iterdir()} == before
 
 
 @pytest.mark.parametrize("extra", [["algorithm=nsga2"], ["scalarize.normalized=true"]])

@@ -248,3 +248,17 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
     tmp.write_text("\n".join(parts), encoding="utf-8")
     tmp.replace(out)
     return out
+
+
+def main(argv=None) -> int:
+    """``mjx-gait report RUN_DIR [--no-video]``: rewrites the run's report.html (exit 2 when
+    RUN_DIR has no results.csv)."""
+    from mjx_gait import cli
+
+    args = cli.report_parser().parse_args(argv)
+    run_dir = pathlib.Path(args.run_dir)
+    if not (run_dir / "results.csv").is_file():
+        print(f"error: {run_dir}: no results.csv: not a finished run directory", file=sys.stderr)
+        return 2
+    print(f"{write_html(run_dir, video=not args.no_video)} written", file=sys.stderr)
+    return 0
