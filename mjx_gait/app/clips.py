@@ -3,6 +3,7 @@ rendered into ``run_dir/videos``, and for a run over randomised worlds the same 
 worst world of its last generation."""
 
 import re
+import time
 
 import jax
 import numpy as np
@@ -77,8 +78,17 @@ def render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
         return clips, worst, [f"Gait videos were not rendered: {e}"]
     videos = run_dir / "videos"
     videos.mkdir(exist_ok=True)
+    t_start = t_first = time.perf_counter()
+    print(f"report: rendering {len(rows)} clips ({seconds:g} s of gait each, {fps:g} fps, "
+          f"{width}x{height})", file=log, flush=True)
     with renderer:
-        for r in rows:
+        for k, r in enumerate(rows):
+            if k:  # i23: one progress line per clip; the ETA leaves out the first clip's
+                took = time.perf_counter() - t_start  # one-off set-up (JAX, GL)
+                t_first = t_first if k > 1 else took
+                each = (took - t_first) / (k - 1) if k > 1 else took
+                print(f"report: clip {k}/{len(rows)} done, {took:.0f} s, ETA "
+                      f"{each * (len(rows) - k):.0f} s", file=log, flush=True)
             res = results.get(r["name"])
             if res is None or not np.all(np.isfinite(res.genome)):
                 notes.append(f"{r['name']}: no genome, no clip")

@@ -44,7 +44,8 @@ td.paper, th.paper { background: #f7f7fb; color: #555; font-style: italic; }
 .meta, .note { color: #555; font-size: 0.9em; }
 .figs, .clips { display: flex; flex-wrap: wrap; gap: 1em; }
 figure { margin: 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
-.figs figure { width: 560px; } .clips figure { width: 320px; }
+.figs figure { width: 560px; } .clips figure { width: 480px; }
+.clips figure img { width: 480px; }
 figcaption { font-size: 0.8em; color: #444; }
 """
 
@@ -100,7 +101,7 @@ def _html_genome_table(rows):
 
 
 def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
-               fps: float = 15.0, width: int = 320, height: int = 240,
+               fps: float = 10.0, width: int = 320, height: int = 240,
                video_format: str | None = None, log=None) -> pathlib.Path:
     """Writes ``run_dir/report.html``: the results beside the paper's, the plots and the gaits.
 
@@ -119,7 +120,8 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
       video: render the clips.
       seconds: clip length (s of gait, after the 0.75 s settle, which is simulated but not
         shown); None: :data:`mjx_gait.app.clips.CLIP_SECONDS` (4 s).
-      fps: clip frames per second.
+      fps: clip frames per second (10: a crawl gait's cycle is >= 1 s, and a clip costs ~2/3
+        of one at 15).
       width: clip width (px).
       height: clip height (px).
       video_format: ``"webp"`` (animated WebP shown as an image: ~0.3 MB per 4 s clip at

@@ -158,8 +158,10 @@ class FrameRenderer:
     Args:
       width: frame width (px).
       height: frame height (px).
-      fast: trade quality for speed (about 3x faster with Mesa's software rasteriser): a
-        1024 px shadow map instead of the model's 4096 and no multisampling.
+      fast: trade quality for speed (about 4x faster with Mesa's software rasteriser): a
+        1024 px shadow map instead of the model's 4096, no multisampling and no floor
+        reflection (an extra pass of the whole scene, about a quarter of a frame's time; the
+        shadow, which shows the paws' contacts, stays).
       m: the model of the states it will draw (default: the default robot); a trajectory must
         be drawn by a renderer of its own model (`Trajectory.m`: same geoms, same floor).
 
@@ -180,6 +182,7 @@ class FrameRenderer:
         if fast:
             m.vis.quality.shadowsize = min(int(m.vis.quality.shadowsize), 1024)
             m.vis.quality.offsamples = 0
+            m.mat_reflectance[:] = 0.0
         # A light fixed in the world casts shadows only in a model-sized box around its
         # position, so a gait that walks a metre loses its shadow (which shows the paws'
         # contacts). Here such lights follow the robot's centre of mass instead.
@@ -198,7 +201,7 @@ class FrameRenderer:
         # Renderer's own __del__ fails then).
         self._finalizer = weakref.finalize(self, self.renderer.close)
         self.width, self.height = width, height
-        self._font = _font(max(10, height // 26))
+        self._font = _font(max(12, height // 26))  # 12 px: a 320x240 clip's overlay reads
 
     def close(self) -> None:
         """Frees the GL context."""

@@ -108,10 +108,11 @@ def write_video(frames, path, fps: float) -> pathlib.Path:
             pal[0].save(tmp, format="GIF", save_all=True, append_images=pal[1:], loop=0,
                         duration=_frame_durations(len(pal), fps), optimize=False)
         else:
-            # Lossy animated WebP: about 1/3 of the GIF's size, full colour.
+            # Lossy animated WebP: about 1/3 of the GIF's size, full colour; method 2 encodes
+            # in half the time of 4 for files ~6 % larger.
             images[0].save(tmp, format="WEBP", save_all=True, append_images=images[1:], loop=0,
                            duration=_frame_durations(len(images), fps, 1), quality=65,
-                           method=4)
+                           method=2)
     else:
         exe = ffmpeg_exe()
         if exe is None:
