@@ -268,9 +268,19 @@ def test_agreement_with_the_paper(tmp_path):
     scaled = report.agreement(NAMES, paper * np.array([5.0, 1.0, 0.5]))
     assert scaled["vibration"]["median_ratio"] == pytest.approx(5.0)
     assert scaled["wsm"]["median_ratio"] == pytest.approx(0.5)
-    flipped = report.agreement(NAMES, -paper)  # every order reversed
+    assert scaled["wsm"]["median_difference"] == pytest.approx(np.median(-0.5 * paper[:, 2]))
+    flipped = report.agreement(NAMES, -paper)  # every order reversed, every sign flipped
     assert flipped["velocity"]["spearman"] == pytest.approx(-1.0)
+    # no ratio across a sign change: none of the velocity rows keep their sign
+    assert flipped["velocity"]["ratio_rows"] == 0 and np.isnan(flipped["velocity"]["median_ratio"])
+    assert flipped["velocity"]["median_difference"] == pytest.approx(np.median(-2 * paper[:, 1]))
+    mixed = paper.copy()
+    mixed[:3, 2] *= -1  # three WSM rows change sign: the ratio is over the other 16
+    m = report.agreement(NAMES, mixed)["wsm"]
+    assert m["ratio_rows"] == int(np.sum(paper[3:, 2] != 0)) and m["median_ratio"] == 1.0
     assert report.spearman([1, 2, 2, 3], [10, 20, 20, 30]) == pytest.approx(1.0)  # ties
     assert np.isnan(report.spearman([1, 2], [1, 2]))
     report.write_results(tmp_path, NAMES, weights, paper, fx, genomes, PAPER_REFERENCE)
-    assert "## Agreement with the paper" in (tmp_path / "results.md").read_text()
+    md = (tmp_path / "results.md").read_text()
+    assert "## Agreement with the paper" in md and "median ours - paper" in md
+    assert "| velocity | 1.00 | +0 mm/s | 1.00 (n = 19) |" in md

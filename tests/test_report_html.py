@@ -8,7 +8,7 @@ from urllib.parse import unquote, urlparse
 import numpy as np
 import pytest
 
-from mjx_gait.app import figures, render, report
+from mjx_gait.app import figures, render, report, rundir
 from mjx_gait.app import page as page_lib
 from mjx_gait.opt.scalarize import PAPER_REFERENCE, PAPER_WEIGHTS, paper_table
 
@@ -22,10 +22,12 @@ class _Refs(html.parser.HTMLParser):
 
     def __init__(self):
         super().__init__()
-        self.refs, self.tags = [], set()
+        self.refs, self.tags, self.script_srcs = [], set(), []
 
     def handle_starttag(self, tag, attrs):
         self.tags.add(tag)
+        if tag == "script":
+            self.script_srcs += [v for k, v in attrs if k == "src"]
         for key, value in attrs:
             if (tag, key) in {("img", "src"), ("video", "src"), ("source", "src"),
                               ("a", "href"), ("link", "href"), ("script", "src")}:
@@ -51,7 +53,7 @@ def assert_refs_exist(page):
         target = page.parent / unquote(u.path)
         assert target.is_file(), f"{ref!r} -> {target} missing"
         files.append(unquote(u.path))
-    assert "script" not in parsed.tags
+    assert parsed.script_srcs == []  # scripts are inline: one offline page
     return files
 
 
@@ -130,3 +132,32 @@ def test_html_without_gl_still_written(tmp_path, monkeypatch):
     assert "no offscreen OpenGL (test)" in page.read_text()
     assert "no gait videos" in log.getvalue()
     assert_refs_exist(page)
+
+
+def test_html_holds_every_section_of_results_md(tmp_path):
+    """report.html has each "## " section results.md has (agreement, over seeds,
+    hypervolume), with its numbers, and the objective-space view names every row."""
+    run = make_run(tmp_path / "run", plots=False)
+    objectives = np.stack([row.objectives for row in TABLE])
+    rng = np.random.default_rng(0)
+    obj_s = objectives[None] * rng.uniform(0.9, 1.1, (2, len(NAMES), 3))
+    report.write_seed_results(run, NAMES, PAPER_WEIGHTS, obj_s, rng.uniform(0, 1, (2, 19)),
+                              np.tile(GENOME, (2, 19, 1)))
+    hv = {"reference": [1.0, 0.0, 0.0], "bests": 123.4, "evaluated_all": 234.5,
+          "evaluated_per_seed": [200.0, 210.0]}
+    rundir.write_hypervolume(run, hv)
+    report.append_hypervolume(run, hv)
+    md = (run / "results.md").read_text()
+    text = page_lib.write_html(run, video=False).read_text()
+    headings = [ln[3:] for ln in md.splitlines() if ln.startswith("## ")]
+    assert {"Agreement with the paper", "Over seeds", "Hypervolume"} <= set(headings)
+    for h in headings:
+        assert f"<h2>{h}</h2>" in text, h
+    assert "every gait evaluated: 234.5 (per seed 205.0 ± 7.1)" in text
+    assert "<td>velocity</td><td>1.00</td><td>+0 mm/s</td><td>1.00 (n = 19)</td>" in text
+    seeds_md = md[md.index("## Over seeds"):]
+    seeds_row = next(ln for ln in seeds_md.splitlines() if ln.startswith("| T2 |"))
+    assert "±" in seeds_row
+    assert "<td>" + "</td><td>".join(c.strip() for c in seeds_row.strip("|").split("|")) in text
+    for name in NAMES:
+        assert f"data-name='{name}'" in text

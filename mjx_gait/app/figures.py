@@ -155,7 +155,11 @@ def _plot_2d(ax, shown, yx, ours, paper, seeds):
 
 
 def _plot_3d(ax, shown, ours, paper, seeds):
-    """Draws the three-objective panel (x vibration, y velocity, z WSM)."""
+    """Draws the three-objective panel (x vibration, y velocity, z WSM).
+
+    Only our points are labelled: the paper's T16-T19 lie within a few mm/s and mm of each
+    other, so their labels overlapped; each paper square has its row's colour and a dotted
+    line to our point of the same name, and the legend names the colours."""
     for name, colour, i in shown:
         p = paper.get(name)
         if seeds is not None:
@@ -173,7 +177,6 @@ def _plot_3d(ax, shown, ours, paper, seeds):
             q = p.objectives
             ax.scatter([q[0]], [q[1]], [q[2]], s=46, marker="s", facecolors="none",
                        edgecolors=colour, linewidths=1.3, depthshade=False)
-            ax.text(q[0], q[1], q[2], "  " + name, fontsize=7, color=colour, fontstyle="italic")
             if have_ours:
                 ax.plot([o[0], q[0]], [o[1], q[1]], [o[2], q[2]], color=colour, lw=0.7, ls=":",
                         alpha=0.7)
@@ -183,15 +186,20 @@ def _plot_3d(ax, shown, ours, paper, seeds):
     ax.tick_params(labelsize=7)
 
 
-def _legend(ax, with_seeds):
+def _legend(ax, with_seeds, names_colours=None):
+    """The markers' legend; with `names_colours` [(name, colour)] (the 3-D panel, whose paper
+    points are unlabelled) one colour swatch per name too."""
     from matplotlib.lines import Line2D
 
     handles = [
         Line2D([], [], marker="o", ls="", color="grey", markeredgecolor="black",
                markeredgewidth=0.5, label="ours: best (bold label)"),
         Line2D([], [], marker="s", ls="", markerfacecolor="none", markeredgecolor="grey",
-               markeredgewidth=1.3, label="paper Table 1 (italic label)"),
+               markeredgewidth=1.3,
+               label="paper Table 1" + (" (italic label)" if names_colours is None else "")),
     ]
+    handles += [Line2D([], [], marker="s", ls="", color=c, label=n)
+                for n, c in names_colours or ()]
     if with_seeds:
         handles.append(Line2D([], [], marker="o", ls="", color="grey", alpha=0.3,
                               label="ours: best of each seed"))
@@ -261,7 +269,8 @@ def figures(names, objectives, objectives_s=None) -> dict:
             fig = Figure(figsize=(6.4, 4.8), layout="constrained")
             ax = fig.add_subplot()
             labels = _plot_2d(ax, shown, yx, ours, paper, seeds)
-        _legend(ax, seeds is not None)
+        _legend(ax, seeds is not None,
+                None if yx is not None else [(n, c) for n, c, _ in shown])
         ax.set_title(title, fontsize=10)
         if yx is not None:
             _place_labels(ax, labels)

@@ -1,5 +1,7 @@
-"""``report.html``: the results beside the paper's Table 1, the genomes, the figures and the
-gait clips of a run directory, one self-contained page (no JavaScript, no external resources).
+"""``report.html``: the results beside the paper's Table 1, the agreement with the paper, the
+hypervolume, the genomes, the figures, the gait clips and an interactive objective-space view
+(inline SVG and a few lines of vanilla JavaScript) of a run directory: one offline page, no
+external resources.
 """
 
 import html
@@ -10,16 +12,19 @@ import sys
 import time
 from urllib.parse import quote
 
+import numpy as np
 from PIL import features
 
 from mjx_gait import config as config_lib
 from mjx_gait.app import clips as clips_lib
 from mjx_gait.app import figures as figures_lib
 from mjx_gait.app import rundir
-from mjx_gait.app.report import (_DASH, _MD_FORMAT, _UNIT_LABELS, _fixed, _fmt_weight, _fx_note,
-                                 _inconsistent_note, _inconsistent_rows, _paper_cells)
+from mjx_gait.app.report import (_DASH, _MD_FORMAT, _UNIT_LABELS, AGREEMENT_HEADER,
+                                 AGREEMENT_NOTE, _fixed, _fmt_weight, _fx_note,
+                                 _inconsistent_note, _inconsistent_rows, _paper_cells,
+                                 agreement_rows, hypervolume_lines)
 from mjx_gait.app.rundir import RESULTS_HEADER
-from mjx_gait.opt.scalarize import OBJECTIVES, PAPER_REFERENCE
+from mjx_gait.opt.scalarize import OBJECTIVE_LABELS, OBJECTIVES, PAPER_REFERENCE, paper_rows
 from mjx_gait.sim.genome import GENES
 from mjx_gait.sim.genome import UNITS as GENE_UNITS
 
@@ -47,6 +52,10 @@ figure { margin: 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
 .figs figure { width: 560px; } .clips figure { width: 480px; }
 .clips figure img { width: 480px; }
 figcaption { font-size: 0.8em; color: #444; }
+#space { max-width: 100%; height: auto; } #space .frame { fill: #fafafa; stroke: #bbb; }
+#space .ttl { font-size: 12px; font-weight: 600; } #space .lbl { font-size: 11px; }
+#space .tick { font-size: 10px; fill: #555; } #space .pt { cursor: pointer; }
+#space .pt.on { stroke: #000; stroke-width: 2.5; } #sel img { width: 480px; }
 """
 
 
@@ -98,6 +107,198 @@ def _html_genome_table(rows):
     body = ["<tr><td>" + html.escape(r["name"]) + "</td>"
             + "".join(f"<td>{_fixed(r[g], 2)}</td>" for g in GENES) + "</tr>" for r in rows]
     return "<table>\n" + head + "</tr>\n" + "\n".join(body) + "\n</table>"
+
+
+
+def _html_agreement(rows) -> list[str]:
+    """results.md's "Agreement with the paper" section as HTML (nothing under 3 paper rows)."""
+    n, table = agreement_rows([r["name"] for r in rows],
+                              np.array([[r[k] for k in OBJECTIVES] for r in rows]).reshape(-1, 3))
+    if not n:
+        return []
+    head = "<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in AGREEMENT_HEADER) + "</tr>"
+    body = ["<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>"
+            for row in table]
+    return ["<h2>Agreement with the paper</h2>",
+            f"<p class='note'>Over the {n} rows that are the paper's: "
+            f"{html.escape(AGREEMENT_NOTE)}</p>",
+            "<table>\n" + head + "\n" + "\n".join(body) + "\n</table>"]
+
+
+def _html_hypervolume(run_dir) -> list[str]:
+    """results.md's "Hypervolume" section from ``hypervolume.json`` (nothing without it)."""
+    path = pathlib.Path(run_dir) / "hypervolume.json"
+    try:
+        hv = json.loads(path.read_text())
+        note, items = hypervolume_lines(hv)
+    except (OSError, ValueError, KeyError, TypeError):
+        return []
+    return ["<h2>Hypervolume</h2>", f"<p class='note'>{html.escape(note)}</p>",
+            "<ul>" + "".join(f"<li>{html.escape(i)}</li>" for i in items) + "</ul>"]
+
+
+def _html_md_section(run_dir, heading: str) -> list[str]:
+    """A "## heading" section of ``results.md`` (paragraphs and one table, as
+    :mod:`mjx_gait.app.report` writes them) as HTML; nothing if absent."""
+    path = pathlib.Path(run_dir) / "results.md"
+    text = path.read_text(encoding="utf-8") if path.is_file() else ""
+    start = text.find(f"\n## {heading}\n")
+    if start < 0:
+        return []
+    body = text[start + len(heading) + 5:]
+    body = body[:body.find("\n## ")] if "\n## " in body else body
+    out, table = [f"<h2>{html.escape(heading)}</h2>"], []
+    for line in body.splitlines() + [""]:
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if not all(set(c) <= set("-: ") for c in cells):
+                tag = "th" if not table else "td"
+                table.append("<tr>" + "".join(f"<{tag}>{html.escape(c)}</{tag}>"
+                                              for c in cells) + "</tr>")
+            continue
+        if table:
+            out.append("<table>\n" + "\n".join(table) + "\n</table>")
+            table = []
+        if line.strip():
+            out.append(f"<p class='note'>{html.escape(line.strip())}</p>")
+    return out
+
+
+#: The interactive view's panels: (x objective, y objective, title), the paper's Fig. 2a-c axes.
+SPACE_PANELS = (("vibration", "velocity", "Fig. 2a axes: velocity vs vibration"),
+                ("wsm", "vibration", "Fig. 2b axes: vibration vs WSM"),
+                ("wsm", "velocity", "Fig. 2c axes: velocity vs WSM"))
+_PANEL_W, _PANEL_H, _MARGIN = 360, 280, 46
+
+_SPACE_SCRIPT = """
+(function () {
+  var data = JSON.parse(document.getElementById('gait-data').textContent);
+  var space = document.getElementById('space');
+  var label = document.getElementById('sel-name');
+  var clip = document.getElementById('sel-clip');
+  function select(name) {
+    var g = data[name];
+    if (!g) { return; }
+    space.setAttribute('data-selected', name);
+    document.querySelectorAll('#space .pt').forEach(function (e) {
+      e.classList.toggle('on', e.getAttribute('data-name') === name);
+    });
+    label.textContent = g.caption;
+    if (!clip) { return; }
+    if (g.clip) { clip.src = g.clip; clip.hidden = false; }
+    else { clip.removeAttribute('src'); clip.hidden = true; }
+  }
+  document.querySelectorAll('#space .pt').forEach(function (e) {
+    var name = e.getAttribute('data-name');
+    e.addEventListener('click', function () { select(name); });
+    e.addEventListener('mouseenter', function () { select(name); });
+  });
+  // report.html#select=T2 clicks T2's point on load (a link to a gait; the browser test)
+  var m = location.hash.match(/^#select=(.+)$/);
+  if (m) {
+    var want = decodeURIComponent(m[1]);
+    var pts = document.querySelectorAll('#space .pt');
+    for (var i = 0; i < pts.length; i++) {
+      if (pts[i].getAttribute('data-name') === want) {
+        pts[i].dispatchEvent(new MouseEvent('click', {bubbles: true}));
+        break;
+      }
+    }
+  }
+})();
+"""
+
+
+def _axis(values):
+    """(lo, hi, log) of an axis through `values` (log when positive and spanning > 10x)."""
+    v = np.asarray([x for x in values if math.isfinite(x)], np.float64)
+    if len(v) == 0:
+        return 0.0, 1.0, False
+    log = bool(np.all(v > 0) and v.max() / v.min() > 10)
+    if log:
+        v = np.log10(v)
+    lo, hi = float(v.min()), float(v.max())
+    pad = 0.08 * (hi - lo) if hi > lo else 1.0
+    return lo - pad, hi + pad, log
+
+
+def _panel_svg(rows, paper, x_key, y_key, title, colours):
+    """One projection as an SVG <g>: our points (circles) and the paper's (hollow squares),
+    each with a <title> and data-name, the axes labelled with their ranges."""
+    def values(key, i):
+        ours = [r[key] for r in rows]
+        theirs = [paper[r["name"]].objectives[i] for r in rows if r["name"] in paper]
+        return ours + [float(t) for t in theirs]
+    ix, iy = OBJECTIVES.index(x_key), OBJECTIVES.index(y_key)
+    (x0, x1, xlog), (y0, y1, ylog) = _axis(values(x_key, ix)), _axis(values(y_key, iy))
+    m, w, h = _MARGIN, _PANEL_W - _MARGIN - 10, _PANEL_H - _MARGIN - 24
+
+    def px(v, lo, hi, log, span):
+        v = math.log10(v) if log else v
+        return (v - lo) / (hi - lo) * span
+
+    def fmt(v, log):
+        return f"{10 ** v:.3g}" if log else f"{v:.3g}"
+
+    out = [f"<text x='{m}' y='14' class='ttl'>{html.escape(title)}</text>",
+           f"<rect x='{m}' y='24' width='{w}' height='{h}' class='frame'/>",
+           f"<text x='{m}' y='{24 + h + 14}' class='tick'>{fmt(x0, xlog)}</text>",
+           f"<text x='{m + w}' y='{24 + h + 14}' class='tick' text-anchor='end'>"
+           f"{fmt(x1, xlog)}</text>",
+           f"<text x='{m + w / 2}' y='{24 + h + 30}' class='lbl' text-anchor='middle'>"
+           f"{html.escape(OBJECTIVE_LABELS[x_key])}{' [log]' if xlog else ''}</text>",
+           f"<text x='{m - 4}' y='{24 + h}' class='tick' text-anchor='end'>{fmt(y0, ylog)}</text>",
+           f"<text x='{m - 4}' y='34' class='tick' text-anchor='end'>{fmt(y1, ylog)}</text>",
+           f"<text transform='translate(12 {24 + h / 2}) rotate(-90)' class='lbl' "
+           f"text-anchor='middle'>{html.escape(OBJECTIVE_LABELS[y_key])}"
+           f"{' [log]' if ylog else ''}</text>"]
+    for r in rows:
+        name, colour = r["name"], colours[r["name"]]
+        attr = f"class='pt' data-name='{html.escape(name, quote=True)}'"
+        p = paper.get(name)
+        if p is not None and all(math.isfinite(float(v)) for v in p.objectives):
+            qx = m + px(float(p.objectives[ix]), x0, x1, xlog, w)
+            qy = 24 + h - px(float(p.objectives[iy]), y0, y1, ylog, h)
+            out.append(f"<rect {attr} x='{qx - 4:.1f}' y='{qy - 4:.1f}' width='8' height='8' "
+                       f"fill='none' stroke='{colour}'><title>{html.escape(name)} (paper)"
+                       "</title></rect>")
+        if math.isfinite(r[x_key]) and math.isfinite(r[y_key]):
+            cx = m + px(r[x_key], x0, x1, xlog, w)
+            cy = 24 + h - px(r[y_key], y0, y1, ylog, h)
+            out.append(f"<circle {attr} cx='{cx:.1f}' cy='{cy:.1f}' r='5' fill='{colour}'>"
+                       f"<title>{html.escape(name)} (ours)</title></circle>")
+    return "\n".join(out)
+
+
+def _objective_space(rows, clips, captions):
+    """The interactive objective-space view: three projections as inline SVG, a panel naming
+    the selected gait and playing its clip, and the few lines of script that select."""
+    if not rows:
+        return ""
+    paper = paper_rows()
+    palette = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
+               "#7f7f7f", "#bcbd22", "#17becf"]
+    colours = {r["name"]: palette[i % len(palette)] for i, r in enumerate(rows)}
+    panels = [f"<g transform='translate({k * _PANEL_W} 0)'>"
+              + _panel_svg(rows, paper, *spec, colours) + "</g>"
+              for k, spec in enumerate(SPACE_PANELS)]
+    data = {r["name"]: {"clip": clips.get(r["name"]), "caption": captions[r["name"]]}
+            for r in rows}
+    return "\n".join([
+        "<h2>Objective space</h2>",
+        "<p class='note'>Our best gait of each weight vector (dots) and the paper's Table 1 "
+        "(squares), on the axes of Fig. 2a-c. Hover or click a point: it is named below"
+        + (" and its clip plays." if clips else ".") + "</p>",
+        f"<div id='space-view'><svg id='space' width='{len(SPACE_PANELS) * _PANEL_W}' "
+        f"height='{_PANEL_H}' role='img' aria-label='objective space'>",
+        *panels, "</svg>",
+        "<div id='sel'><p id='sel-name' class='note'>No gait selected.</p>"
+        + ("<img id='sel-clip' alt='clip of the selected gait' hidden>" if clips else "")
+        + "</div></div>",
+        "<script type='application/json' id='gait-data'>"
+        + json.dumps(data).replace("</", "<\\/") + "</script>",
+        f"<script>{_SPACE_SCRIPT}</script>",
+    ])
 
 
 def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
@@ -192,6 +393,11 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
         return (f"<img src='{src(rel)}' width='{width}' height='{height}' "
                 f"alt='{html.escape(alt, quote=True)}'>")
 
+    def caption(r):
+        return (f"{r['name']}: w = ({_fmt_weight(r['w_a'])}, {_fmt_weight(r['w_v'])}, "
+                f"{_fmt_weight(r['w_wsm'])}); vibration {_fixed(r['vibration'], 3)} g, "
+                f"velocity {_fixed(r['velocity'], 1)} mm/s, WSM {_fixed(r['wsm'], 1)} mm")
+
     title = f"mjx_gait run {run_dir.resolve().name}"
     parts = [
         "<!DOCTYPE html>",
@@ -206,10 +412,14 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
         parts.append("<p class='meta'>Files: " + " · ".join(
             f"<a href='{src(n)}'>{html.escape(n)}</a>" for n in links) + "</p>")
     parts += [
+        _objective_space(rows, clips, {r["name"]: caption(r) for r in rows}),
         "<h2>Best gait per weight vector, beside the paper's Table 1</h2>",
         f"<p class='note'>{html.escape(_fx_note(reference))}</p>",
         _html_results_table(rows, clips),
         f"<p class='note'>{html.escape(_inconsistent_note())}</p>",
+        *_html_agreement(rows),
+        *_html_md_section(run_dir, "Over seeds"),
+        *_html_hypervolume(run_dir),
         "<h2>Genomes</h2>",
         _html_genome_table(rows),
     ]
@@ -233,9 +443,7 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
                 rel = clips.get(r["name"])
                 if rel is None:
                     continue
-                cap = (f"{r['name']}: w = ({_fmt_weight(r['w_a'])}, {_fmt_weight(r['w_v'])}, "
-                       f"{_fmt_weight(r['w_wsm'])}); vibration {_fixed(r['vibration'], 3)} g, "
-                       f"velocity {_fixed(r['velocity'], 1)} mm/s, WSM {_fixed(r['wsm'], 1)} mm")
+                cap = caption(r)
                 parts.append(f"<figure id='gait-{html.escape(r['name'], quote=True)}'>"
                              f"{media(rel, r['name'] + ' gait')}"
                              f"<figcaption>{html.escape(cap)}</figcaption></figure>")

@@ -25,8 +25,8 @@ import numpy as np
 
 from mjx_gait.app import rundir
 from mjx_gait.sim.genome import GENES, UNITS as GENE_UNITS
-from mjx_gait.opt.scalarize import (OBJECTIVE_LABELS, OBJECTIVES, PAPER_NAMES, PAPER_WEIGHTS,
-                                    paper_rows, paper_table)
+from mjx_gait.opt.scalarize import (OBJECTIVE_LABELS, OBJECTIVE_UNITS, OBJECTIVES, PAPER_NAMES,
+                                    PAPER_WEIGHTS, paper_rows, paper_table)
 
 _UNIT_LABELS = list(OBJECTIVE_LABELS.values())
 
@@ -225,9 +225,11 @@ def spearman(a, b) -> float:
 def agreement(names, objectives) -> dict:
     """How a run's best objectives follow the paper's Table 1 over the rows both have.
 
-    Returns {objective: {"spearman": rho over the rows, "median_ratio": median of ours /
-    paper}} for vibration, velocity and WSM, and "rows": how many rows were compared (rows
-    whose name is a paper name T1..T19).
+    Returns {objective: {"spearman": rho over the rows, "median_difference": median of ours -
+    paper (the objective's unit; signed: > 0 ours larger), "median_ratio": median of ours /
+    paper over the rows where both have the same sign (a ratio across a sign change reads as
+    nothing; NaN if there are none), "ratio_rows": how many rows that was}} for vibration,
+    velocity and WSM, and "rows": how many rows were compared (names T1..T19).
     """
     paper = paper_rows()
     idx = [i for i, n in enumerate(names) if n in paper]
@@ -235,25 +237,47 @@ def agreement(names, objectives) -> dict:
     theirs = np.array([paper[names[i]].objectives for i in idx], np.float64).reshape(-1, 3)
     out = {"rows": len(idx)}
     for k, name in enumerate(OBJECTIVES):
+        diff = ours[:, k] - theirs[:, k]
+        diff = diff[np.isfinite(diff)]
+        same = (np.sign(ours[:, k]) == np.sign(theirs[:, k])) & (theirs[:, k] != 0)
         with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = ours[:, k] / theirs[:, k]
+            ratio = ours[same, k] / theirs[same, k]
         ratio = ratio[np.isfinite(ratio)]
         out[name] = {"spearman": spearman(ours[:, k], theirs[:, k]),
-                     "median_ratio": float(np.median(ratio)) if len(ratio) else float("nan")}
+                     "median_difference": float(np.median(diff)) if len(diff) else float("nan"),
+                     "median_ratio": float(np.median(ratio)) if len(ratio) else float("nan"),
+                     "ratio_rows": int(len(ratio))}
     return out
 
 
-def _agreement_lines(names, objectives) -> list[str]:
+AGREEMENT_NOTE = ("Spearman rank correlation of our best objectives with Table 1's (1: the "
+                  "same order of the rows), the median difference ours - paper (signed, in "
+                  "the objective's unit) and the median ratio ours / paper over the rows "
+                  "where both have the same sign (1: the same scale; n: those rows).")
+"""What the agreement table's columns mean (results.md and report.html)."""
+
+AGREEMENT_HEADER = ["objective", "Spearman rho", "median ours - paper", "median ours / paper"]
+
+
+def agreement_rows(names, objectives) -> tuple[int, list[list[str]]]:
+    """(rows compared, the agreement table's rows as text); 0 rows when fewer than 3 match."""
     a = agreement(names, objectives)
     if a["rows"] < 3:
+        return 0, []
+    units = dict(zip(OBJECTIVES, OBJECTIVE_UNITS))
+    return a["rows"], [
+        [k, _fixed(a[k]["spearman"], 2),
+         f"{a[k]['median_difference']:+.3g} {units[k]}",
+         f"{_fixed(a[k]['median_ratio'], 2)} (n = {a[k]['ratio_rows']})"] for k in OBJECTIVES]
+
+
+def _agreement_lines(names, objectives) -> list[str]:
+    n, rows = agreement_rows(names, objectives)
+    if not n:
         return []
-    rows = [[k, _fixed(a[k]["spearman"], 2), _fixed(a[k]["median_ratio"], 2)]
-            for k in OBJECTIVES]
     return ["## Agreement with the paper", "",
-            f"Over the {a['rows']} rows that are the paper's: Spearman rank correlation of our "
-            "best objectives with Table 1's (1: the same order of the rows) and the median of "
-            "ours / paper (1: the same scale).", "",
-            _md_table(["objective", "Spearman rho", "median ours / paper"], rows), ""]
+            f"Over the {n} rows that are the paper's: {AGREEMENT_NOTE}", "",
+            _md_table(AGREEMENT_HEADER, rows), ""]
 
 
 def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, seeds=None):
@@ -335,17 +359,23 @@ def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, s
     md_path.write_text(text + ("\n" if not text.endswith("\n\n") else "") + "\n".join(section))
 
 
-def append_hypervolume(run_dir, hv: dict) -> None:
-    """Appends the "Hypervolume" section (:func:`mjx_gait.opt.hypervolume.summary`) to results.md."""
+def hypervolume_lines(hv: dict) -> tuple[str, list[str]]:
+    """(the note, the items) of the "Hypervolume" section (results.md and report.html)."""
     ref = ", ".join(f"{v:g}" for v in hv["reference"])
-    lines = ["", "## Hypervolume", "",
-             "Exact 3-D hypervolume (moocore) of non-dominated sets in the minimised space "
-             f"m = (vibration g, -velocity mm/s, -WSM mm), reference point ({ref}); fallen gaits "
-             "excluded.", "",
-             f"- the best gait of each weight vector: {hv['bests']:.1f}"]
+    note = ("Exact 3-D hypervolume (moocore) of non-dominated sets in the minimised space "
+            f"m = (vibration g, -velocity mm/s, -WSM mm), reference point ({ref}); fallen gaits "
+            "excluded.")
+    items = [f"the best gait of each weight vector: {hv['bests']:.1f}"]
     if "evaluated_all" in hv:
         per = np.asarray(hv["evaluated_per_seed"])
         spread = f" (per seed {per.mean():.1f} ± {per.std(ddof=1):.1f})" if len(per) > 1 else ""
-        lines.append(f"- every gait evaluated: {hv['evaluated_all']:.1f}{spread}")
+        items.append(f"every gait evaluated: {hv['evaluated_all']:.1f}{spread}")
+    return note, items
+
+
+def append_hypervolume(run_dir, hv: dict) -> None:
+    """Appends the "Hypervolume" section (:func:`mjx_gait.opt.hypervolume.summary`) to results.md."""
+    note, items = hypervolume_lines(hv)
+    lines = ["", "## Hypervolume", "", note, "", *(f"- {i}" for i in items)]
     with open(pathlib.Path(run_dir) / "results.md", "a") as fh:
         fh.write("\n".join(lines) + "\n")
