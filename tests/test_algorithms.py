@@ -4,6 +4,7 @@ worse, feasible candidates, lax.scan equal to the loop, and randomised worlds th
 physics."""
 
 import collections
+import importlib.util
 
 import chex
 import jax
@@ -16,7 +17,11 @@ from mjx_gait.opt import optimizer
 from mjx_gait.sim import genome
 from mjx_gait.evaluate import EvalResult, WorldSpread, make_evaluate_fn, make_timing
 
-ALGORITHMS = tuple(optimizer.REGISTRY)
+_NO_EVOSAX = pytest.mark.skip(reason="cmaes needs evosax: pip install -e '.[compare]'")
+ALGORITHMS = tuple(
+    pytest.param(n, marks=_NO_EVOSAX)
+    if n == "cmaes" and importlib.util.find_spec("evosax") is None else n
+    for n in optimizer.REGISTRY)
 SMALL = ["ga.population=6", "ga.elite=2", "seeds=2",
          "scalarize.weights=[[1,0,0],[0,1,0],[0,0,1],[0.4,0.3,0.3]]"]
 Details = collections.namedtuple("Details", "fallen")

@@ -7,10 +7,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_gait.opt import cmaes
-from mjx_gait import config as config_lib
-from mjx_gait.opt import algorithm
-from mjx_gait.sim import genome
+pytest.importorskip("evosax", reason="CMA-ES needs evosax: pip install -e '.[compare]'")
+
+from mjx_gait.opt import cmaes  # noqa: E402
+from mjx_gait import config as config_lib  # noqa: E402
+from mjx_gait.opt import algorithm  # noqa: E402
+from mjx_gait.sim import genome  # noqa: E402
 
 
 W, P, GENS = 3, 10, 60

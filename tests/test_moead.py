@@ -165,6 +165,7 @@ def test_matches_pymoo_moead_at_equal_budget(name):
     """One solution per subproblem, T = 10, delta = 0.9, n_r = T (pymoo replaces every
     neighbour it improves), N subproblems x 40 generations each: mean hypervolume over 3 seeds
     within 6 % of pymoo's (measured: ZDT1 ours 0.850 vs 0.816, DTLZ2 0.702 vs 0.701, 5 seeds)."""
+    pytest.importorskip("pymoo", reason="the comparison needs pymoo: pip install -e '.[compare]'")
     from pymoo.util.ref_dirs import get_reference_directions
 
     if name == "zdt1":
