@@ -101,7 +101,7 @@ def test_html_needs_results(tmp_path):
 
 
 def test_html_with_clips(tmp_path):
-    run = make_run(tmp_path / "run", names=["T2", "T3"], plots=False)
+    run = make_run(tmp_path / "run", names=["T2", "T3", "T4"], plots=False)
     log = io.StringIO()
     page = page_lib.write_html(run, video=True, seconds=0.3, fps=5, width=96, height=72,
                                video_format="gif", log=log)
@@ -109,8 +109,9 @@ def test_html_with_clips(tmp_path):
     assert "videos/T2.gif" in files and "videos/T3.gif" in files
     assert "href='#gait-T2'" in page.read_text()
     lines = log.getvalue().splitlines()  # a line before the clips, one per clip with an ETA
-    assert lines[0].startswith("report: rendering 2 clips")
-    assert lines[1].startswith("report: clip 1/2 done") and "ETA" in lines[1]
+    assert lines[0].startswith("report: rendering 3 clips")
+    assert lines[1].startswith("report: clip 1/3 done")
+    assert lines[2].startswith("report: clip 2/3 done") and ", ETA " in lines[2]
 
 
 def test_html_default_clip_format(tmp_path):

@@ -83,12 +83,13 @@ def render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
           f"{width}x{height})", file=log, flush=True)
     with renderer:
         for k, r in enumerate(rows):
-            if k:  # i23: one progress line per clip; the ETA leaves out the first clip's
-                took = time.perf_counter() - t_start  # one-off set-up (JAX, GL)
+            if k:  # i23: one progress line per clip; the ETA, from the second on, leaves out
+                took = time.perf_counter() - t_start  # the first clip's one-off set-up (JAX)
                 t_first = t_first if k > 1 else took
-                each = (took - t_first) / (k - 1) if k > 1 else took
-                print(f"report: clip {k}/{len(rows)} done, {took:.0f} s, ETA "
-                      f"{each * (len(rows) - k):.0f} s", file=log, flush=True)
+                eta = (f", ETA {(took - t_first) / (k - 1) * (len(rows) - k):.0f} s" if k > 1
+                       else " (with the one-off set-up)")
+                print(f"report: clip {k}/{len(rows)} done, {took:.0f} s{eta}", file=log,
+                      flush=True)
             res = results.get(r["name"])
             if res is None or not np.all(np.isfinite(res.genome)):
                 notes.append(f"{r['name']}: no genome, no clip")

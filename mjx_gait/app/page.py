@@ -309,11 +309,14 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
     The page is self-contained apart from files of the run directory, which it references by
     relative paths (so it can be moved or opened offline with the directory): the results
     table in Table-1 form with the paper's numbers beside ours (from ``results.csv`` and
-    :func:`mjx_gait.opt.scalarize.paper_table`), the genomes, the figures of
+    :func:`mjx_gait.opt.scalarize.paper_table`), the agreement with the paper, results.md's
+    "Over seeds" section, the hypervolume (``hypervolume.json``), the objective-space view
+    (inline SVG; hovering or clicking a point names its gait and plays its clip; ``#select=T2``
+    in the URL clicks T2 on load), the genomes, the figures of
     :data:`REPORT_FIGURES` that exist, links to :data:`REPORT_LINKS` that exist and, with
     ``video``, one clip per weight vector of its best gait re-simulated with MuJoCo C
     (:mod:`mjx_gait.replay`) in ``run_dir/videos/<name>.webp`` (or ``.gif``, ``.mp4``),
-    rewritten on every call. No JavaScript, no external resources. If no clip can be
+    rewritten on every call. Its only script is inline; no external resources. If no clip can be
     rendered (e.g. no offscreen OpenGL), the page says why and is still written.
 
     Args:
