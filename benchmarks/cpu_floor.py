@@ -82,9 +82,15 @@ def main(argv=None) -> int:
             for a in range(0, n, sim.group):
                 runner.rollout(sim.m, datas, state0[a:a + sim.group], ctrl[a:a + sim.group])
             floor_s.append(time.perf_counter() - t)
+    direct_s = []  # the backend's host rollout called directly, outside the compiled step
+    for _ in range(2):
+        t = time.perf_counter()
+        inner(sim, ctrl)
+        direct_s.append(time.perf_counter() - t)
     res = {"cpu": _cpu(), "cores": os.cpu_count(), "n": n, "seconds": args.seconds,
            "steps_per_eval": timing.num_steps, "generation_s": min(gen_s),
-           "host_rollout_s": min(host_s[-args.generations:]), "floor_s": min(floor_s)}
+           "host_rollout_s": min(host_s[-args.generations:]), "floor_s": min(floor_s),
+           "host_rollout_direct_s": min(direct_s)}
     res["ratio"] = res["generation_s"] / res["floor_s"]
     res["outside_host_rollout_s"] = res["generation_s"] - res["host_rollout_s"]
     res["host_over_floor_s"] = res["host_rollout_s"] - res["floor_s"]
@@ -94,7 +100,8 @@ def main(argv=None) -> int:
           f"floor {res['floor_s']:.2f} s ({n * timing.num_steps / res['floor_s']:,.0f} steps/s)")
     print(f"  generation / floor = {res['ratio']:.3f}; outside the host rollout (targets, "
           f"transfer, objectives, GA) {res['outside_host_rollout_s']:.2f} s; host rollout over "
-          f"the floor (sample gather, float casts) {res['host_over_floor_s']:.2f} s")
+          f"the floor (sample gather, float casts) {res['host_over_floor_s']:.2f} s; the same "
+          f"host rollout called directly {res['host_rollout_direct_s']:.2f} s")
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
     return 0
