@@ -45,13 +45,14 @@ def main(argv=None) -> int:
                                           "physics.backend=mujoco"])
     options = cfg.physics_options()
     timing = make_timing(cfg.eval.seconds, options)
-    host_s, ctrl_seen = [], []
+    host_s, host_cpu, ctrl_seen = [], [], []
     inner = physics.MujocoSim.rollout
 
     def timed(self, ctrl, worlds=None):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = inner(self, ctrl, worlds)
         host_s.append(time.perf_counter() - t)
+        host_cpu.append(time.process_time() - c)
         ctrl_seen.append(np.asarray(ctrl))
         return out
 
@@ -61,13 +62,15 @@ def main(argv=None) -> int:
     carry = optimizer.init_carry(cfg)
     carry, _ = step(params, carry, optimizer.generation_key(cfg, 0))  # compile + generation 0
     jax.block_until_ready(carry)
-    gen_s = []
+    gen_s, gen_cpu = [], []
     host_s.clear()
+    host_cpu.clear()
     for g in range(1, args.generations + 1):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         carry, _ = step(params, carry, optimizer.generation_key(cfg, g))
         jax.block_until_ready(carry)
         gen_s.append(time.perf_counter() - t)
+        gen_cpu.append(time.process_time() - c)
 
     # the floor: the last generation's targets, one mujoco.rollout call, nothing else
     sim = physics.MujocoSim(timing, options)
@@ -75,22 +78,29 @@ def main(argv=None) -> int:
     n = ctrl.shape[0]
     datas = [mujoco.MjData(sim.m) for _ in range(sim.nthread)]
     state0 = np.tile(sim.state0, (n, 1))
-    floor_s = []
+    floor_s, floor_cpu = [], []
     with mujoco.rollout.Rollout(nthread=sim.nthread) as runner:
         for _ in range(2):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             for a in range(0, n, sim.group):
                 runner.rollout(sim.m, datas, state0[a:a + sim.group], ctrl[a:a + sim.group])
             floor_s.append(time.perf_counter() - t)
-    direct_s = []  # the backend's host rollout called directly, outside the compiled step
+            floor_cpu.append(time.process_time() - c)
+    direct_s, direct_cpu = [], []  # the backend's host rollout, outside the compiled step
     for _ in range(2):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         inner(sim, ctrl)
         direct_s.append(time.perf_counter() - t)
+        direct_cpu.append(time.process_time() - c)
     res = {"cpu": _cpu(), "cores": os.cpu_count(), "n": n, "seconds": args.seconds,
            "steps_per_eval": timing.num_steps, "generation_s": min(gen_s),
            "host_rollout_s": min(host_s[-args.generations:]), "floor_s": min(floor_s),
-           "host_rollout_direct_s": min(direct_s)}
+           "host_rollout_direct_s": min(direct_s),
+           # CPU seconds (all threads of this process): what the work costs, whatever else
+           # runs on the machine
+           "generation_cpu_s": min(gen_cpu), "host_rollout_cpu_s": min(host_cpu[-args.generations:]),
+           "floor_cpu_s": min(floor_cpu), "host_rollout_direct_cpu_s": min(direct_cpu)}
+    res["cpu_ratio"] = res["generation_cpu_s"] / res["floor_cpu_s"]
     res["ratio"] = res["generation_s"] / res["floor_s"]
     res["outside_host_rollout_s"] = res["generation_s"] - res["host_rollout_s"]
     res["host_over_floor_s"] = res["host_rollout_s"] - res["floor_s"]
@@ -102,6 +112,9 @@ def main(argv=None) -> int:
           f"transfer, objectives, GA) {res['outside_host_rollout_s']:.2f} s; host rollout over "
           f"the floor (sample gather, float casts) {res['host_over_floor_s']:.2f} s; the same "
           f"host rollout called directly {res['host_rollout_direct_s']:.2f} s")
+    print(f"  CPU seconds: generation {res['generation_cpu_s']:.2f}, host rollout "
+          f"{res['host_rollout_cpu_s']:.2f}, direct {res['host_rollout_direct_cpu_s']:.2f}, floor "
+          f"{res['floor_cpu_s']:.2f}: generation / floor = {res['cpu_ratio']:.3f}")
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
     return 0

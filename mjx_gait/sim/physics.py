@@ -525,15 +525,28 @@ class MujocoSim:
         total = ctrl.shape[0]
         out = np.empty((total, len(self.sample_index), self.m.nsensordata), np.float32)
         with self._lock, mujoco.rollout.Rollout(nthread=self.nthread) as runner:
+            state, sensors = self._buffers(min(total, self.group), ctrl.shape[1])
             for a in range(0, total, self.group):
                 b = min(total, a + self.group)
                 m = self.m if worlds is None else [models[i % nw] for i in range(a, b)]
-                _, sensordata = runner.rollout(
-                    m, self._datas, np.tile(self.state0, (b - a, 1)), ctrl[a:b])
-                out[a:b] = sensordata[:, self.sample_index]
+                runner.rollout(m, self._datas, np.tile(self.state0, (b - a, 1)), ctrl[a:b],
+                               state=state[:b - a], sensordata=sensors[:b - a])
+                out[a:b] = sensors[:b - a, self.sample_index]
         if worlds is None:
             return out
         return out.reshape((num, nw) + out.shape[1:])
+
+
+    def _buffers(self, rows: int, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """`mujoco.rollout`'s per-step state and sensor outputs for `rows` rollouts, kept and
+        reused from call to call (fresh ones cost page faults on a few hundred MB each call).
+        Only the samples are read out of them."""
+        shape = (rows, steps)
+        if getattr(self, "_buf_shape", None) != shape:
+            nstate = mujoco.mj_stateSize(self.m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+            self._buf = (np.empty(shape + (nstate,)), np.empty(shape + (self.m.nsensordata,)))
+            self._buf_shape = shape
+        return self._buf
 
 
 def rollout_callback(sim: MujocoSim, ctrl: jax.Array) -> jax.Array:
