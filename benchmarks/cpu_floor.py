@@ -40,6 +40,7 @@ def main(argv=None) -> int:
     from mjx_gait.opt import optimizer
     from mjx_gait.sim import physics
     from mjx_gait.evaluate import make_evaluate_fn, make_timing
+    from throughput import _cpu_model  # benchmarks/ (this script's folder)
 
     cfg = config_lib.apply_overrides({}, [f"eval.seconds={args.seconds}",
                                           "physics.backend=mujoco"])
@@ -92,7 +93,7 @@ def main(argv=None) -> int:
         inner(sim, ctrl)
         direct_s.append(time.perf_counter() - t)
         direct_cpu.append(time.process_time() - c)
-    res = {"cpu": _cpu(), "cores": os.cpu_count(), "n": n, "seconds": args.seconds,
+    res = {"cpu": _cpu_model(), "cores": os.cpu_count(), "n": n, "seconds": args.seconds,
            "steps_per_eval": timing.num_steps, "generation_s": min(gen_s),
            "host_rollout_s": min(host_s[-args.generations:]), "floor_s": min(floor_s),
            "host_rollout_direct_s": min(direct_s),
@@ -118,16 +119,6 @@ def main(argv=None) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
     return 0
-
-
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "cpu"
 
 
 if __name__ == "__main__":

@@ -61,8 +61,11 @@ def test_walks_forward_and_stands(mjx_eval):
 
 def test_backends_agree(mjx_eval, c_eval):
     """MJX (float32) against MuJoCo C (float64) from the same state, same targets."""
-    a = mjx_eval(GENOMES).details
-    b = c_eval(GENOMES).details
+    check_agreement(mjx_eval(GENOMES).details, c_eval(GENOMES).details)
+
+
+def check_agreement(a, b):
+    """Measures `a` of a float32 backend (MJX, Warp) against `b` of MuJoCo C (float64)."""
     vel_a, vel_b = np.asarray(a.velocity), np.asarray(b.velocity)
     # float32 against float64 over 3 s of contact-rich gait: a gait's contacts amplify the
     # rounding differently on each CPU (XLA's float32 code differs), most on the fastest genome,

@@ -15,41 +15,17 @@ from mjx_gait.evaluate import Evaluator, make_timing, make_world_evaluate_fn
 pytestmark = pytest.mark.skipif(not physics.warp_available(),
                                 reason="warp-lang not installed (pip install -e '.[warp]')")
 
-SECONDS = 3.0
-#: the genomes of tests/test_evaluate.py: standing, slow, medium, fast, fastest, odd ones
-GENOMES = np.array([
-    [1, 1, 30, 30, 0, 0, 6],
-    [20, 20, 40, 20, 0, 5, 3],
-    [30, 30, 45, 15, 0, 10, 6],
-    [45, 40, 50, 5, -5, 15, 11],
-    [55, 50, 65, 10, -10, 10, 12],
-    [40, 20, 60, 30, -15, 0, 8],
-    [15, 45, 40, 5, 5, 15, 9],
-    [35, 35, 55, 25, -8, 12, 4],
-], dtype=np.float32)
-
+# the MJX-vs-C check's genomes (3 s), its MuJoCo C evaluator and its tolerances
+from test_evaluate import GENOMES, SECONDS, c_eval, check_agreement  # noqa: E402, F401
 
 @pytest.fixture(scope="module")
 def warp_eval():
     return Evaluator(SECONDS, backend="warp")
 
 
-@pytest.fixture(scope="module")
-def c_eval():
-    return Evaluator(SECONDS, backend="mujoco")
-
-
-def test_warp_agrees_with_mujoco_c(warp_eval, c_eval):
+def test_warp_agrees_with_mujoco_c(warp_eval, c_eval):  # noqa: F811
     """The tolerances of tests/test_evaluate.py's MJX-vs-C check (float32 against float64)."""
-    a, b = warp_eval(GENOMES).details, c_eval(GENOMES).details
-    vel_a, vel_b = np.asarray(a.velocity), np.asarray(b.velocity)
-    rel = np.abs(vel_a - vel_b) / np.maximum(np.abs(vel_b), 1e-6)
-    assert np.all(np.abs(vel_a - vel_b) <= np.maximum(5.0, 0.10 * np.abs(vel_b))), (vel_a, vel_b)
-    assert np.median(rel) <= 0.02, (vel_a, vel_b)
-    assert np.all(np.abs(np.asarray(a.wsm_hull) - np.asarray(b.wsm_hull)) <= 3.0)
-    assert np.all(np.abs(np.asarray(a.wsm) - np.asarray(b.wsm)) <= 5.0)
-    vib_a, vib_b = np.asarray(a.vibration), np.asarray(b.vibration)
-    assert np.all(np.abs(vib_a - vib_b) <= 0.15 * vib_b), (vib_a, vib_b)
+    check_agreement(warp_eval(GENOMES).details, c_eval(GENOMES).details)
 
 
 def test_buffers_are_sized_from_the_model():
