@@ -41,9 +41,9 @@ class ConfigError(ValueError):
     """A bad configuration; str(e) is one line naming the key."""
 
 
-#: The sensor sample period (s), `physics.Timing.sample_s`: a gait is at least one sample
-#: long and a physics step at most one.
-SAMPLE_S = 0.03
+#: The sensor sample period (s), `model.SAMPLE_S`: a gait is at least one sample long and a
+#: physics step at most one.
+SAMPLE_S = model.SAMPLE_S
 
 
 class _DuplicateKey(yaml.YAMLError):

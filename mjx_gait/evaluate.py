@@ -271,14 +271,13 @@ def _parse_weights(text: str) -> tuple[str | None, np.ndarray]:
 def _main(argv=None) -> int:
     args = cli.evaluate_parser(  # the parser lives in mjx_gait.cli (fast --help)
         prog="python -m mjx_gait.evaluate").parse_args(argv)
-    from mjx_gait import config as config_lib  # SAMPLE_S, the bounds of eval.seconds
     try:
         x = genome_lib.parse_genome(args.genome)
         if not args.seconds > 0 or not np.isfinite(args.seconds):
             raise ValueError(f"--seconds: must be a positive number, got {args.seconds}")
         # the bounds of eval.seconds (config): at least one sensor sample, at most 600 s
-        if not config_lib.SAMPLE_S <= args.seconds <= 600:
-            raise ValueError(f"--seconds: must be in [{config_lib.SAMPLE_S:g}, 600] s, got "
+        if not model.SAMPLE_S <= args.seconds <= 600:
+            raise ValueError(f"--seconds: must be in [{model.SAMPLE_S:g}, 600] s, got "
                              f"{args.seconds:g}")
         weights = None if args.weights is None else _parse_weights(args.weights)
     except ValueError as e:

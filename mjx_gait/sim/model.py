@@ -32,6 +32,9 @@ def _xml_path() -> Path:
 
 XML_PATH = _xml_path()
 
+#: The sensor sample period (s): the paper's 30 ms "sensorial cycle" (`physics.Timing.sample_s`).
+SAMPLE_S = 0.03
+
 LEGS = ("LF", "RF", "LH", "RH")
 JOINTS = ("J1", "J3")  # hip pitch, knee
 #: Actuator names in control order: index = 2 * leg + joint, matching cpg's (n, 4, 2) targets.

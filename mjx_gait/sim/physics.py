@@ -57,7 +57,7 @@ class Timing:
     """
 
     seconds: float = 12.0
-    sample_s: float = 0.03
+    sample_s: float = model.SAMPLE_S
     ramp_s: float = 0.5
     hold_s: float = 0.25
     timestep_s: float = 0.002
