@@ -24,7 +24,8 @@
 #                                       # s; meanwhile the GPU runs the MJX paper sweep (SWEEP_S).
 #                                       # Tabulate with compare.py --merge $OUT/cmp12-s*
 #
-# MuJoCo Warp (physics.backend: warp) needs warp-lang 1.19.0 (a 149 MB wheel, more than one
+# benchmarks/gpu-prepare.sh makes all of what follows here. MuJoCo Warp (physics.backend: warp)
+# needs warp-lang 1.19.0 (a 149 MB wheel, more than one
 # device call carries). Unpack the wheel, drop warp/examples and warp/tests, `tar c | xz -9e`
 # (98 MB), split that with ../shared/tools/split-for-carry.sh warp.tar.xz 41 62 into .part0 and
 # .part1 and carry one per call on the same warm machine (.part0 beside .whl, without the
