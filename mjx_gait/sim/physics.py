@@ -39,7 +39,7 @@ import numpy as np
 with contextlib.redirect_stdout(io.StringIO()):
     from mujoco import mjx
 
-from mjx_gait.sim import cpg, model, worlds as worlds_lib
+from mjx_gait.sim import cpg, model, mjwarp, worlds as worlds_lib
 
 CPG_DT_S = 1e-3  # the CPG is integrated at 1 ms (docs/design.md#the-cpg); physics steps are multiples of it
 
@@ -177,52 +177,6 @@ def webots_reference(target: jax.Array, q0: jax.Array, dt: float) -> jax.Array:
     return jnp.swapaxes(ref, 0, 1)
 
 
-class ContactOverflowError(RuntimeError):
-    """MuJoCo Warp ran out of contact or constraint buffer: a contact would have been dropped."""
-
-
-#: Most contacts one geom pair of these types can make (MuJoCo's and MuJoCo Warp's colliders
-#: against a plane or height field); types not listed count `_CONTACTS_OTHER`.
-_CONTACTS_PER_PAIR = {mujoco.mjtGeom.mjGEOM_SPHERE: 1, mujoco.mjtGeom.mjGEOM_ELLIPSOID: 1,
-                      mujoco.mjtGeom.mjGEOM_CAPSULE: 2, mujoco.mjtGeom.mjGEOM_CYLINDER: 4,
-                      mujoco.mjtGeom.mjGEOM_BOX: 8}
-_CONTACTS_OTHER = 8
-#: Constraint rows of one contact of condim 3: 4 in MuJoCo's pyramidal cone, 3 in the elliptic.
-_ROWS_PER_CONTACT = 4
-#: Per-world contact capacity for a height-field floor: several contacts per geom
-#: (MuJoCo Warp's hfield collider makes up to this many per pair).
-_CONTACTS_HFIELD = 8
-
-
-def contact_capacity(m: mujoco.MjModel) -> tuple[int, int]:
-    """(contacts, constraint rows) one world can need at most, from the model's geoms.
-
-    Every pair the collision filter admits (contype/conaffinity, not excluded, not the same
-    body) counts the most contacts its types can make; rows are `_ROWS_PER_CONTACT` a contact
-    plus one per limited joint and per equality (6). Used to size MuJoCo Warp's buffers so that
-    no contact can be dropped; `rollout_batch` still checks its overflow flags.
-    """
-    contacts = 0
-    for i in range(m.ngeom):
-        for j in range(i + 1, m.ngeom):
-            bi, bj = m.geom_bodyid[i], m.geom_bodyid[j]
-            if bi == bj or not ((m.geom_contype[i] & m.geom_conaffinity[j])
-                                or (m.geom_contype[j] & m.geom_conaffinity[i])):
-                continue
-            if m.body_weldid[bi] == m.body_weldid[bj]:
-                continue
-            types = {int(m.geom_type[i]), int(m.geom_type[j])}
-            other = types - {int(mujoco.mjtGeom.mjGEOM_PLANE), int(mujoco.mjtGeom.mjGEOM_HFIELD)}
-            if int(mujoco.mjtGeom.mjGEOM_HFIELD) in types:
-                contacts += _CONTACTS_HFIELD
-            elif len(other) == 1 and len(types) == 2:
-                contacts += _CONTACTS_PER_PAIR.get(next(iter(other)), _CONTACTS_OTHER)
-            else:
-                contacts += _CONTACTS_OTHER
-    rows = _ROWS_PER_CONTACT * contacts + int(np.sum(m.jnt_limited)) + 6 * m.neq
-    return max(contacts, 1), max(rows, 1)
-
-
 @dataclasses.dataclass(frozen=True)
 class MjxSim:
     """The MJX model and the common initial state (robot standing, paws on the floor).
@@ -268,98 +222,16 @@ def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None 
         put = functools.partial(mjx.put_model, device=dev)
         d0 = mjx.put_data(m, d, device=dev)
     elif impl == "warp":
-        check_warp()
-        kw = {} if options.warp_graph is None else {"graph_mode": _graph_mode(options.warp_graph)}
-        put = lambda mm: _quiet_warp(mjx.put_model(mm, device=dev, impl="warp", **kw))  # noqa: E731
+        mjwarp.check_warp()
+        kw = {} if options.warp_graph is None else {"graph_mode": mjwarp.graph_mode(options.warp_graph)}
+        put = lambda mm: mjwarp.quiet(mjx.put_model(mm, device=dev, impl="warp", **kw))  # noqa: E731
         nacon, njmax = (max(1, int(np.ceil(c * options.contact_buffer)))
-                        for c in contact_capacity(m))
+                        for c in mjwarp.contact_capacity(m))
         d0 = mjx.put_data(m, d, device=dev, impl="warp", naconmax=nacon, njmax=njmax)
     else:
         raise ValueError(f"impl: must be 'jax' or 'warp', got {impl!r}")
     return MjxSim(mx=put(m), mx_fast=put(fast), d0=d0, slices=model.sensor_slices(m),
                   timing=timing, targets=worlds_lib.Targets.of(m))
-
-
-def check_warp() -> None:
-    """Raises RuntimeError (one line) unless MJX's Warp implementation can be imported."""
-    from mujoco.mjx import warp as mjx_warp
-
-    if not mjx_warp.WARP_INSTALLED:
-        raise RuntimeError("physics.backend warp: warp-lang is not installed "
-                           "(pip install -e '.[warp]')")
-    warp = mjx_warp.warp
-    warp.config.log_level = max(warp.config.log_level, warp.LOG_WARNING)  # start, builds: stdout
-
-
-def _graph_mode(name: str):
-    from mujoco.mjx.warp import types as warp_types
-
-    modes = {"jax": "JAX", "warp": "WARP", "none": "NONE"}
-    if name not in modes or not hasattr(warp_types.GraphMode, modes[name]):
-        raise ValueError(f"warp_graph: must be one of {sorted(modes)}, got {name!r}")
-    return getattr(warp_types.GraphMode, modes[name])
-
-
-def _buffer_overflow_bits() -> int:
-    """MuJoCo Warp's overflow flags that mean a full buffer (a dropped contact or constraint),
-    not the solver's iteration limits or a bad acceleration."""
-    from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType
-
-    bits = 0
-    for flag in OverflowType:
-        if flag.name not in ("NONE", "ALL", "ITERATIONS", "LS_ITERATIONS", "BADQACC"):
-            bits |= int(flag)
-    return bits
-
-
-def _quiet_warp(mx: mjx.Model) -> mjx.Model:
-    """The Warp model with MuJoCo Warp's printed overflow warnings off: buffer overflows are
-    checked and reported by `rollout_batch`; the solver's iteration limit is normal here (the
-    model's 3 iterations, as MuJoCo C runs it)."""
-    opt = mx.opt.replace(_impl=mx.opt._impl.replace(warn_overflow=0))
-    return mx.replace(opt=opt)
-
-
-def _is_warp(d: mjx.Data) -> bool:
-    return type(d._impl).__name__ == "DataWarp"
-
-
-def _widen(d0: mjx.Data, worlds: int) -> mjx.Data:
-    """A Warp initial state (buffers for one world) with contact buffers for `worlds` worlds.
-
-    MuJoCo Warp keeps one contact buffer for the whole batch (`naconmax` across worlds); the
-    new rows take the value of the existing ones (0, or -1 for addresses). JAX data: unchanged.
-    """
-    if not _is_warp(d0) or worlds == 1:
-        return d0
-    impl = d0._impl
-    per_world = impl.naconmax
-    new = {}
-    for f in dataclasses.fields(impl):
-        a = getattr(impl, f.name)
-        if f.name.startswith("contact__") and getattr(a, "ndim", 0) and a.shape[0] == per_world:
-            new[f.name] = jnp.broadcast_to(a[:1], (per_world * worlds,) + a.shape[1:])
-    impl = dataclasses.replace(impl, naconmax=per_world * worlds, naccdmax=per_world * worlds,
-                               **new)
-    return d0.replace(_impl=impl)
-
-
-def _overflowed(d: mjx.Data) -> jax.Array:
-    """Warp: whether this world's step ran out of a buffer (MuJoCo Warp's overflow flags, or
-    more contacts than the buffer holds); JAX data: False."""
-    if not _is_warp(d):
-        return jnp.zeros((), bool)
-    return (jnp.any((d._impl.overflow & _buffer_overflow_bits()) != 0)
-            | jnp.any(d._impl.nacon > d._impl.naconmax))
-
-
-def _raise_overflow(flags) -> None:
-    flags = np.asarray(flags)
-    if flags.any():
-        raise ContactOverflowError(
-            f"MuJoCo Warp contact/constraint buffer overflow in {int(flags.sum())} of "
-            f"{flags.size} rollouts: a contact would have been dropped (physics.contact_buffer "
-            "scales the buffers)")
 
 
 def rollout_one(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1):
@@ -380,27 +252,19 @@ def rollout_one(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1)
     def fast_step(carry, u):
         d, bad = carry
         d = mjx.step(mx_fast, d.replace(ctrl=u))
-        return (d, bad | _overflowed(d)), None
+        return (d, bad | mjwarp.overflowed(d)), None
 
     def block(carry, u_block):
         """Steps through one block of targets; sensors only on its last step."""
         carry, _ = jax.lax.scan(fast_step, carry, u_block[:-1], unroll=unroll)
         d, bad = carry
         d = mjx.step(mx, d.replace(ctrl=u_block[-1]))
-        return (d, bad | _overflowed(d)), d.sensordata
+        return (d, bad | mjwarp.overflowed(d)), d.sensordata
 
     carry, start = block((d0, jnp.zeros((), bool)), ctrl[: timing.num_pre])
     blocks = ctrl[timing.num_pre :].reshape(timing.num_samples, timing.steps_per_sample, -1)
     (_, bad), data = jax.lax.scan(block, carry, blocks)
     return jnp.concatenate([start[None], data], axis=0), bad
-
-
-def _checked(sensors: jax.Array, bad: jax.Array) -> jax.Array:
-    """Sensor data with every overflowed rollout set to NaN (never selected), and a host
-    callback that raises `ContactOverflowError` when any overflowed (Warp only)."""
-    jax.debug.callback(_raise_overflow, bad)
-    mask = bad.reshape(bad.shape + (1,) * (sensors.ndim - bad.ndim))
-    return jnp.where(mask, jnp.nan, sensors)
 
 
 def rollout_batch(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1) -> jax.Array:
@@ -410,9 +274,9 @@ def rollout_batch(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 
     the batch is one set of N worlds (buffers widened to N).
     """
     mx, mx_fast, d0 = params
-    params = (mx, mx_fast, _widen(d0, ctrl.shape[0]))
+    params = (mx, mx_fast, mjwarp.widen(d0, ctrl.shape[0]))
     out, bad = jax.vmap(rollout_one, in_axes=(None, 0, None, None))(params, ctrl, timing, unroll)
-    return _checked(out, bad) if _is_warp(d0) else out
+    return mjwarp.checked(out, bad) if mjwarp.is_warp(d0) else out
 
 
 def rollout_worlds(params: tuple, ctrl: jax.Array, worlds: worlds_lib.Worlds,
@@ -436,28 +300,24 @@ def rollout_worlds(params: tuple, ctrl: jax.Array, worlds: worlds_lib.Worlds,
     mxb, axes = worlds_lib.mjx_model_fields(mx, worlds, targets)
     mfb, faxes = worlds_lib.mjx_model_fields(mx_fast, worlds, targets)
     nw = next(a.shape[0] for a in worlds if a is not None)
-    d0w = _widen(d0, ctrl.shape[0] * nw)
+    d0w = mjwarp.widen(d0, ctrl.shape[0] * nw)
 
     def one_world(m, mf):
         return jax.vmap(rollout_one, in_axes=(None, 0, None, None))((m, mf, d0w), ctrl, timing,
                                                                      unroll)
 
     out, bad = jax.vmap(one_world, in_axes=(axes, faxes))(mxb, mfb)  # (K, N, ...)
-    if _is_warp(d0):
-        out = _checked(out, bad)
+    if mjwarp.is_warp(d0):
+        out = mjwarp.checked(out, bad)
     return jnp.swapaxes(out, 0, 1)
 
 
 BACKENDS = ("auto", "mjx", "warp", "mujoco")
 
 
-def warp_available() -> bool:
-    """Whether MJX's Warp implementation imports (warp-lang installed)."""
-    try:
-        check_warp()
-    except (ImportError, RuntimeError):
-        return False
-    return True
+warp_available = mjwarp.warp_available
+ContactOverflowError = mjwarp.ContactOverflowError
+contact_capacity = mjwarp.contact_capacity
 
 
 def resolve_backend(backend: str) -> str:
@@ -470,7 +330,7 @@ def resolve_backend(backend: str) -> str:
             return "mujoco"
         return "warp" if jax.default_backend() == "gpu" and warp_available() else "mjx"
     if backend == "warp":
-        check_warp()
+        mjwarp.check_warp()
     return backend
 
 
