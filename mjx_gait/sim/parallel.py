@@ -1,11 +1,15 @@
 """Devices and hosts: how a physics batch is split, what is replicated, hosts in step.
 
-With the MJX backend the flat batch of gaits is split over every device (a 1-D mesh named
-"batch", `jax.shard_map`: each device runs the one-device program on its slice), padded to a
-multiple of the device count; the optimiser state (a few kB) is replicated. Several hosts join
-through `jax.distributed` (:func:`maybe_init_distributed`); they meet at a coordination-service
-barrier after compiling (:func:`barrier`). The MuJoCo C backend runs on one device (its host
-threads use every core already).
+Two ways to spread the MJX (or Warp) physics over devices:
+  - `ChunkedEvaluator` (`physics.chunk: N`): the batch in chunks of N gaits, each by one
+    one-device executable, chunk j on device j mod D: bitwise the same results on any device
+    count of one host (docs/design.md#reproducibility).
+  - `evaluate_batch` (`physics.chunk: null`): one program, the batch split over every device
+    (a 1-D mesh named "batch", `jax.shard_map`), padded to a multiple of the device count, the
+    optimiser state (a few kB) replicated; several hosts join through `jax.distributed`
+    (:func:`maybe_init_distributed`) and meet at a coordination-service barrier after
+    compiling (:func:`barrier`).
+The MuJoCo C backend runs on one device (its host threads use every core already).
 """
 
 from __future__ import annotations
