@@ -306,15 +306,6 @@ def _enable_compilation_cache() -> None:
         pass
 
 
-def _generations_done(run_dir: Path) -> int:
-    """Generations in ``run_dir/checkpoint.npz`` (0 without one); reads one scalar."""
-    try:
-        with np.load(run_dir / "checkpoint.npz") as z:
-            return int(z["generations_done"])
-    except (OSError, KeyError, ValueError):
-        return 0
-
-
 def main(argv=None) -> int:
     # i23: the parser lives in mjx_gait.cli (no JAX import before --help)
     p = cli.run_parser(prog="python -m mjx_gait.run")
@@ -331,7 +322,7 @@ def main(argv=None) -> int:
             if args.overrides:
                 raise config_lib.ConfigError("--set: a resumed run keeps its config")
             # i23: a finished run says so and exits (--rerender rewrites its outputs)
-            if (not args.rerender and _generations_done(run_dir) >= cfg.ga.generations
+            if (not args.rerender and rundir.generations_done(run_dir) >= cfg.ga.generations
                     and (run_dir / "report.html").is_file()):
                 print(f"{run_dir}: already finished ({cfg.ga.generations} generations), "
                       "nothing to do (--rerender rewrites its outputs and clips)",

@@ -330,6 +330,16 @@ def load_checkpoint(run_dir: Path, template, cfg: config_lib.Config | None = Non
     return jax.tree.unflatten(treedef, new), done
 
 
+def generations_done(run_dir: Path) -> int:
+    """The generation count recorded in ``checkpoint.npz`` (its meta record; reads nothing
+    else), 0 without a readable checkpoint. Not a validation: :func:`resume_state` is."""
+    try:
+        with np.load(Path(run_dir) / "checkpoint.npz") as z:
+            return int(json.loads(str(z["meta"]))["generations_done"])
+    except (OSError, KeyError, ValueError, TypeError):
+        return 0
+
+
 def save_evaluated(run_dir: Path, objectives: list, fallen: list) -> None:
     """Every gait evaluated so far: evaluated.npz with objectives (G, S, M, 3) and fallen
     (G, S, M), rewritten atomically after each generation (beside the checkpoint)."""
