@@ -34,6 +34,7 @@ import datetime
 import hashlib
 import io
 import json
+import zipfile
 from pathlib import Path
 
 import jax
@@ -336,8 +337,8 @@ def generations_done(run_dir: Path) -> int:
     try:
         with np.load(Path(run_dir) / "checkpoint.npz") as z:
             return int(json.loads(str(z["meta"]))["generations_done"])
-    except (OSError, KeyError, ValueError, TypeError):
-        return 0
+    except (OSError, KeyError, ValueError, TypeError, EOFError, zipfile.BadZipFile):
+        return 0  # missing or damaged: resume_state says what is wrong
 
 
 def save_evaluated(run_dir: Path, objectives: list, fallen: list) -> None:

@@ -72,18 +72,31 @@ def temp_path(path, keep_suffix: bool = False) -> Path:
 def atomic_file(path, mode: str = "w", keep_suffix: bool = False, **kw):
     """``with atomic_file(p, "wb") as fh: ...``: `fh` writes a temp file that replaces `p`
     (fsynced) when the block ends without an error; on an error the temp file is removed."""
-    with atomic_path(path, keep_suffix) as tmp, open(tmp, mode, **kw) as fh:
-        yield fh
+    path = Path(path)
+    tmp = temp_path(path, keep_suffix)
+    try:
+        with open(tmp, mode, **kw) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException as e:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        named = _named(e, path)
+        if named is e:
+            raise
+        raise named from None
+    _fsync_dir(path.parent)
 
 
 @contextlib.contextmanager
-def atomic_path(path, keep_suffix: bool = True):
+def atomic_path(path):
     """``with atomic_path(p) as tmp: writer(tmp)``: for writers that take a file name (and
     pick the format by its extension, as matplotlib and video encoders do): `tmp` keeps the
-    suffix; it replaces `p` (fsynced) when the block ends without an error, else it is
-    removed; an OSError comes out naming `p` (:func:`_named`)."""
+    suffix; it replaces `p` when the block ends without an error, else it is removed."""
     path = Path(path)
-    tmp = temp_path(path, keep_suffix)
+    tmp = temp_path(path, keep_suffix=True)
     try:
         yield tmp
         with open(tmp, "rb+") as fh:
