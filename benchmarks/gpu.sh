@@ -6,13 +6,6 @@
 # compare12 with cmaes also needs evosax and what it imports that the machine lacks: add
 # evosax==0.3.2 flax==0.12.8 msgpack rich pygments markdown-it-py mdurl treescope dotmap (the
 # versions of constraints.txt) to that download.
-#   bash benchmarks/gpu.sh throughput   # MJX at N = 570, 2280, 9120, 12 s gaits
-#   bash benchmarks/gpu.sh levers       # N = 570, 12 s: unroll 4, solver iterations 1 / ls 3
-#   bash benchmarks/gpu.sh paper        # experiments/paper.yaml end to end on the GPU (MJX)
-#   bash benchmarks/gpu.sh paper-cpu    # the same sweep, MuJoCo C backend on the host's cores
-#   bash benchmarks/gpu.sh all          # < 10 min: the sweep with the C backend on the host's
-#                                       # cores (CPU_S), then on the GPU (MJX, PAPER_S), timed out
-#   bash benchmarks/gpu.sh short        # < 5 min: the sweep's generation times, GPU then CPU
 #   bash benchmarks/gpu.sh sweeps       # the sweep on the GPU (MJX) and, at the same time, with
 #                                       # MuJoCo C on the host's cores, each for SWEEP_S seconds;
 #                                       # resumes runs/paper-gpu|cpu when they hold a checkpoint
@@ -60,13 +53,12 @@ tarfile.open(fileobj=sys.stdin.buffer, mode='r|xz').extractall('/tmp/site')" \
 fi
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader || true
 python3 -c "import jax, mujoco, mujoco.mjx; print('jax', jax.__version__, 'mujoco', mujoco.__version__, jax.devices())"
-tp() { python3 benchmarks/throughput.py --backends mjx --repeats 1 --no-csv --seconds 12 "$@"; }
 gpu_mem() {  # gpu_mem FILE: samples the GPU's used memory (MiB) every second into FILE
   while true; do nvidia-smi --query-gpu=memory.used --format=csv,noheader,nounits >> "$1"
     sleep 1; done
 }
 peak() { sort -n "$1" | tail -1; }
-case "${1:-throughput}" in
+case "${1:-figures-jax}" in
   figures-jax)  # MuJoCo C on the host's cores and MJX-JAX, N = 570, 2280, 9120, 12 s gaits
     timeout "${FIG_S:-300}" python3 benchmarks/throughput.py --backends baseline mjx \
       --repeats 1 --seconds 12 --n 570 2280 9120 --json "$OUT/figures_jax.json" \
@@ -112,34 +104,6 @@ print(f"warp twice, 570 gaits of 4 s: bitwise equal {np.array_equal(a, b)}, "
       f"rows differing {int(np.any(d > 0, axis=1).sum())}, max |diff| per objective {d.max(axis=0)}")
 PY
     ;;
-  throughput)
-    tp --n 570 2280 9120 --json "$OUT/throughput_gpu.json" 2>&1 | tee "$OUT/throughput_gpu.txt" ;;
-  levers)
-    tp --n 570 --unroll 4 --json "$OUT/lever_unroll4.json" 2>&1 | tee "$OUT/levers.txt"
-    tp --n 570 --iterations 1 --ls-iterations 3 --json "$OUT/lever_iter1.json" 2>&1 \
-      | tee -a "$OUT/levers.txt" ;;
-  paper)
-    time python3 -m mjx_gait.run experiments/paper.yaml --out runs/paper-gpu \
-      --no-video --set physics.backend=mjx 2> >(tee "$OUT/paper_gpu_stderr.txt" >&2)
-    cp runs/paper-gpu/results.md runs/paper-gpu/history.jsonl runs/paper-gpu/run.json "$OUT/" ;;
-  all)  # one device call of < 10 min: what fits of each, every part under its own timeout
-    ( timeout "${CPU_S:-300}" python3 -m mjx_gait.run experiments/paper.yaml --out runs/paper-cpu \
-        --no-video --set physics.backend=mujoco 2>&1 | tee "$OUT/paper_cpu_stderr.txt" ) || true
-    cp runs/paper-cpu/history.jsonl "$OUT/paper_cpu_history.jsonl" 2>/dev/null || true
-    tar czf "$OUT/paper_cpu_run.tgz" --exclude checkpoint.npz --exclude evaluated.npz \
-        -C runs paper-cpu 2>/dev/null || true
-    ( timeout "${PAPER_S:-230}" python3 -m mjx_gait.run experiments/paper.yaml --out runs/paper-gpu \
-        --no-video --set physics.backend=mjx 2>&1 | tee "$OUT/paper_gpu_stderr.txt" ) || true
-    cp runs/paper-gpu/history.jsonl "$OUT/paper_gpu_history.jsonl" 2>/dev/null || true
-    nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader || true ;;
-  short)  # < 5 min: generation times of the sweep on the GPU (MJX), then on the host's cores
-    ( timeout "${PAPER_S:-150}" python3 -m mjx_gait.run experiments/paper.yaml --out runs/paper-gpu \
-        --no-video --set physics.backend=mjx 2>&1 | tee "$OUT/paper_gpu_stderr.txt" ) || true
-    cp runs/paper-gpu/history.jsonl "$OUT/paper_gpu_history.jsonl" 2>/dev/null || true
-    nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader || true
-    ( timeout "${CPU_S:-90}" python3 -m mjx_gait.run experiments/paper.yaml --out runs/paper-cpu \
-        --no-video --set physics.backend=mujoco 2>&1 | tee "$OUT/paper_cpu_stderr.txt" ) || true
-    cp runs/paper-cpu/history.jsonl "$OUT/paper_cpu_history.jsonl" 2>/dev/null || true ;;
   sweeps)
     sweep() {  # name backend
       local d=runs/paper-$1 a
@@ -165,9 +129,4 @@ PY
     done
     wait
     nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader || true ;;
-  paper-cpu)
-    mkdir -p "$OUT/cpu"
-    time python3 -m mjx_gait.run experiments/paper.yaml --out runs/paper-cpu \
-      --no-video --set physics.backend=mujoco 2> >(tee "$OUT/paper_cpu_stderr.txt" >&2)
-    cp runs/paper-cpu/results.md runs/paper-cpu/history.jsonl "$OUT/cpu/" ;;
 esac

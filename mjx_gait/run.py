@@ -168,7 +168,6 @@ def _compiled_step(cfg: config_lib.Config, backend: str):
     # and times out XLA's cross-device rendezvous.
     shard = backend in ("mjx", "warp")
     chunk = cfg.physics_chunk(jax.default_backend(), jax.process_count()) if shard else None
-    t = time.perf_counter()
     if chunk is not None:  # three calls a generation, compiled at the first (ChunkedStep)
         step = optimizer.ChunkedStep(cfg, evaluate_fn, eval_params, chunk)
         shard = False  # the carry stays on one device
@@ -180,6 +179,7 @@ def _compiled_step(cfg: config_lib.Config, backend: str):
         eval_params, carry, key = (parallel.replicate(a) for a in (eval_params, carry, key))
     step = jax.jit(optimizer.make_generation_step(cfg, evaluate_fn, shard=shard),
                    out_shardings=parallel.replicated_sharding() if shard else None)
+    t = time.perf_counter()
     step = step.lower(eval_params, carry, key).compile()  # one shape: compile once
     _COMPILED.clear()
     _COMPILED[k] = (step, eval_params, timing, options, shard)
