@@ -31,7 +31,7 @@ from fidelity_study import ALTERNATIVES, LADDER, _SECTION  # noqa: E402
 
 from mjx_gait import config as config_lib  # noqa: E402
 from mjx_gait import run  # noqa: E402
-from mjx_gait.app import report, rundir  # noqa: E402
+from mjx_gait.app import report, results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -48,7 +48,7 @@ def sweep(name: str, settings: dict, args) -> dict:
     cfg = config_lib.load(ROOT / "experiments" / "paper.yaml", overrides)
     out = Path(args.out) / slug(name)
     if (out / "results.csv").exists():  # finished earlier: reuse it
-        rows = {r.name: r for r in rundir.load_results(out)}
+        rows = {r.name: r for r in results.load_results(out)}
         names = cfg.weight_names()
         objectives = np.array([rows[n].objectives for n in names])
         seconds = float("nan")

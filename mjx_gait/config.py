@@ -166,10 +166,14 @@ class Config:
             return list(scalarize.PAPER_NAMES)
         return [f"W{i + 1}" for i in range(len(self.scalarize.weights))]
 
-    def physics_chunk(self, platform: str, processes: int = 1) -> int | None:
-        """The chunk size `physics.chunk` means on this platform ("cpu", "gpu", ...) and
-        process count: None (one program for the batch) or gaits per chunk (one host only)."""
+    def physics_chunk(self, platform: str, processes: int = 1,
+                      backend: str = "mjx") -> int | None:
+        """The chunk size `physics.chunk` means for this (resolved) backend on this platform
+        ("cpu", "gpu", ...) and process count: None (one program for the batch) or gaits per
+        chunk (one host only). The MuJoCo C backend's physics is on the host: a CPU's."""
         chunk = self.physics.chunk
+        if backend == "mujoco":
+            platform = "cpu"
         if chunk == "auto":
             return CHUNK_CPU if platform == "cpu" and processes == 1 else None
         if chunk is not None and processes > 1:

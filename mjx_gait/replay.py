@@ -35,11 +35,16 @@ import re
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
 
 from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import model
+from mjx_gait.app import reproduce
 from mjx_gait.app.render import FrameRenderer, ReplayError, tracking_camera
-from mjx_gait.app.rundir import RunDirError, load_result
+from mjx_gait.app.results import load_result
+from mjx_gait.app.rundir import RunDirError
 from mjx_gait.app.trajectory import FULL_STATE, Trajectory, format_stats, gait_stats, simulate
 from mjx_gait.app.video import (check_output, clip_header, default_name, default_suffix,
                             objectives_line, render_clip)
@@ -151,6 +156,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-settle", action="store_true",
                    help="start the video at the gait start, not at the initial stand")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    p.add_argument("--exact", action="store_true",
+                   help="with RUN_DIR of an MJX/Warp run: re-run the run's evaluation of the "
+                        "gait (a compile of minutes on a CPU; always done for MuJoCo C runs)")
     p.add_argument("--viewer", action="store_true",
                    help="play it in MuJoCo's interactive viewer instead (needs a display)")
     return p
@@ -164,6 +172,41 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ReplayError, RunDirError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+
+
+def _origin(run_dir, name, cfg, seconds):
+    """(where the run scored `name`: a :class:`mjx_gait.app.reproduce.Origin`, its backend)
+    or (None, why not)."""
+    import json
+
+    if cfg is None or seconds is not None:
+        return None, "no config.yaml" if cfg is None else "--seconds differs from the run's"
+    try:
+        backend = json.loads((Path(run_dir) / "run.json").read_text())["backend"]
+        return reproduce.locate(run_dir, name, cfg), backend
+    except (OSError, ValueError, KeyError) as e:
+        return None, f"{Path(run_dir) / 'run.json'}: {e}"
+    except RunDirError as e:
+        return None, str(e)
+
+
+def _run_numbers(cfg, origin, backend: str, exact: bool) -> str:
+    """One line: the run's evaluation of the gait re-run (:mod:`mjx_gait.app.reproduce`)
+    against the run's numbers, or why it is not re-run."""
+    if origin is None:
+        return f"run's evaluation: not re-run ({backend})"
+    if backend != "mujoco" and not exact:
+        return (f"run's evaluation: not re-run ({backend} compiles for minutes on a CPU: "
+                "--exact re-runs it)")
+    try:
+        obj, fallen = reproduce.reevaluate(cfg, origin, backend)
+    except RunDirError as e:
+        return f"run's evaluation: not re-run ({e})"
+    same = "the run's numbers, bit for bit" if np.array_equal(obj, origin.objectives) else (
+        "DIFFERS from the run's " + objectives_line(*map(float, origin.objectives)))
+    return (f"run's evaluation re-run ({backend}, generation {origin.generation}, row "
+            f"{origin.index} of {origin.batch} in chunks of {origin.chunk}): "
+            f"{objectives_line(*map(float, obj))}{'  (fallen)' if fallen else ''}: {same}")
 
 
 def _safe_name(name: str) -> str:
@@ -216,12 +259,19 @@ def _main(args) -> int:
         renderer = FrameRenderer(args.width, args.height, args.fast,
                                  m=None if cfg is None else model.load(cfg.physics_options()))
 
-    traj = simulate(genome, seconds, timestep_ms, cfg)
+    origin, layout = None, (1, 0)
+    if args.run_dir is not None:  # the run's layout: its CPG targets, hence its physics
+        origin, backend = _origin(args.run_dir, name, cfg, args.seconds)
+        if origin is not None:
+            genome, layout = origin.genome, reproduce.layout(origin)
+    traj = simulate(genome, seconds, timestep_ms, cfg, layout=layout)
     o = traj.objectives
     replayed = objectives_line(float(o.vibration), float(o.velocity), float(o.wsm))
     if header is None:
         header = [f"{name}  " + ",".join(f"{v:g}" for v in genome), replayed]
     print(f"replayed {seconds:g} s: {replayed}{'  (fallen)' if bool(o.fallen) else ''}")
+    if args.run_dir is not None:
+        print(_run_numbers(cfg, origin, backend, args.exact))
     print(format_stats(gait_stats(traj)))
     if args.viewer:
         view(traj)

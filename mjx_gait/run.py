@@ -81,6 +81,10 @@ class Progress:
         self.stream.flush()
 
 
+def _chunk(cfg, backend: str) -> int | None:
+    return cfg.physics_chunk(jax.default_backend(), jax.process_count(), backend)
+
+
 def _run_info(cfg, backend, timing, options) -> dict:
     return {
         "algorithm": cfg.algorithm,
@@ -96,6 +100,9 @@ def _run_info(cfg, backend, timing, options) -> dict:
         "timestep_s": timing.timestep_s,
         "physics_steps_per_eval": timing.num_steps,
         "batch": cfg.seeds * len(cfg.weight_names()) * cfg.ga.population,
+        # gaits per physics chunk (None: one program for the batch); a replay re-evaluates a
+        # gait in this layout to get the run's numbers exactly (app/reproduce.py)
+        "physics_chunk": _chunk(cfg, backend),
         "model": {"paw": options.paw, "servo": options.servo, "contact": options.contact},
         "measure": {"wsm": cfg.measure.wsm, "accelerometer": cfg.measure.accelerometer},
         "cpg": {"knee_lift": cfg.cpg.knee_lift, "knee_swing_deg": cfg.cpg.knee_swing_deg},
@@ -167,9 +174,11 @@ def _compiled_step(cfg: config_lib.Config, backend: str):
     # compiled for several, every device would call the host rollout, which serialises them
     # and times out XLA's cross-device rendezvous.
     shard = backend in ("mjx", "warp")
-    chunk = cfg.physics_chunk(jax.default_backend(), jax.process_count()) if shard else None
+    chunk = _chunk(cfg, backend)
     if chunk is not None:  # three calls a generation, compiled at the first (ChunkedStep)
-        step = optimizer.ChunkedStep(cfg, evaluate_fn, eval_params, chunk)
+        # MuJoCo C: every chunk on the first device (one host rollout at a time)
+        step = optimizer.ChunkedStep(cfg, evaluate_fn, eval_params, chunk,
+                                     devices=None if shard else jax.local_devices()[:1])
         shard = False  # the carry stays on one device
         _COMPILED.clear()
         _COMPILED[k] = (step, eval_params, timing, options, shard)
@@ -262,7 +271,7 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
     if compile_s is None:
         print(f"{run_dir}: generation step compiled before, reused", file=log)
     elif math.isnan(compile_s):
-        print(f"{run_dir}: physics in chunks of {cfg.physics_chunk(jax.default_backend())} "
+        print(f"{run_dir}: physics in chunks of {_chunk(cfg, backend)} "
               "gaits (physics.chunk), compiled in the first generation", file=log)
     else:
         print(f"{run_dir}: generation step compiled in {compile_s:.1f} s", file=log)

@@ -11,7 +11,7 @@ import pytest
 from mjx_gait import config as config_lib
 from mjx_gait import evaluate as evaluate_lib
 from mjx_gait import replay
-from mjx_gait.app import rundir
+from mjx_gait.app import results, rundir
 from mjx_gait.sim import physics
 from mjx_gait import run as run_lib
 
@@ -117,7 +117,7 @@ def _run_dir_with_row(tmp_path, name, genome):
     d = tmp_path / "run"
     d.mkdir()
     rundir.write_config(d, config_lib.load(QUICK, TINY))
-    rundir.write_results_csv(d, [name], np.array([[0.0, 1.0, 0.0]]), np.array([[0.1, 50, 20]]),
+    results.write_results_csv(d, [name], np.array([[0.0, 1.0, 0.0]]), np.array([[0.1, 50, 20]]),
                              np.array([1.0]), np.array([genome], np.float32))
     return d
 

@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from mjx_gait import replay
-from mjx_gait.app import render, report, rundir, trajectory, video
+from mjx_gait.app import render, report, results, trajectory, video
 from mjx_gait.sim import model
 from mjx_gait.evaluate import evaluate
 from mjx_gait.sim.genome import GENES
@@ -189,7 +189,7 @@ def test_cli_replays_a_run_and_never_overwrites(tmp_path, monkeypatch, capsys):
 
 def test_results_rows_round_trip(tmp_path):
     run = make_run(tmp_path / "run")
-    rows = rundir.load_results(run)
+    rows = results.load_results(run)
     assert [r.name for r in rows] == ["T2", "T3"]
     np.testing.assert_allclose(rows[0].genome, GENOME)
     assert rows[0].seconds == 12.0 and rows[0].timestep_ms is None  # no config.yaml

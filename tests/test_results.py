@@ -10,7 +10,7 @@ import pytest
 
 import mjx_gait
 from mjx_gait import config as config_lib
-from mjx_gait.app import rundir
+from mjx_gait.app import results, rundir
 
 
 @pytest.fixture
@@ -23,9 +23,9 @@ def run_dir(tmp_path):
     gen_s = rng.uniform(1, 50, (3, 2, 7)).astype(np.float32)
     best = np.argmin(fx_s, axis=0)
     rundir.write_config(tmp_path, cfg)
-    rundir.write_results_csv(tmp_path, names, weights, obj_s[best, [0, 1]], fx_s[best, [0, 1]],
+    results.write_results_csv(tmp_path, names, weights, obj_s[best, [0, 1]], fx_s[best, [0, 1]],
                              gen_s[best, [0, 1]])
-    rundir.write_seed_results_csv(tmp_path, names, weights, obj_s, fx_s, gen_s, [0, 1, 2])
+    results.write_seed_results_csv(tmp_path, names, weights, obj_s, fx_s, gen_s, [0, 1, 2])
     rundir.start_history(tmp_path)
     rundir.append_history(tmp_path, [{"generation": 0, "name": n, "best_f": 1.0} for n in names])
     rundir.write_hypervolume(tmp_path, {"bests": 12.5})

@@ -203,8 +203,8 @@ def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path, capsy
     assert result.names == ["W1", "W2", "W3"] and result.objectives.shape == (3, 3)
     assert result.genomes_per_seed.shape == (1, 3, 7) and result.run_dir == full
     assert len(result.history) == gens * 3
-    from mjx_gait.app import rundir
-    for row, obj, fx, gen in zip(rundir.load_results(full), result.objectives, result.fx,
+    from mjx_gait.app import results
+    for row, obj, fx, gen in zip(results.load_results(full), result.objectives, result.fx,
                                  result.genomes):  # the file says what the object holds
         np.testing.assert_allclose(row.objectives, obj, rtol=1e-5)
         np.testing.assert_allclose(row.fx, fx, rtol=1e-5)

@@ -217,8 +217,8 @@ def test_nominal_run_keeps_its_results_csv_and_checkpoint_layout(tmp_path):
     run_lib.run(cfg, tmp_path, video=False, log=open("/dev/null", "w"))
     with open(tmp_path / "results.csv") as fh:
         header = next(csv.reader(fh))
-    from mjx_gait.app import rundir
-    assert tuple(header) == rundir.RESULTS_HEADER
+    from mjx_gait.app import results
+    assert tuple(header) == results.RESULTS_HEADER
 
 
 @pytest.mark.parametrize("rough", [False, True], ids=["flat", "rough"])
@@ -267,10 +267,10 @@ def test_report_shows_each_best_in_its_worst_world(tmp_path):
                  "roughness_mm: 5}"]
     cfg = config_lib.apply_overrides({}, overrides)
     run_lib.run(cfg, tmp_path, video=False, log=open("/dev/null", "w"))
-    from mjx_gait.app import clips, rundir, trajectory
+    from mjx_gait.app import clips, results, trajectory
     from mjx_gait.app import page as page_lib
 
-    row = rundir.load_results(tmp_path)[0]
+    row = results.load_results(tmp_path)[0]
     traj, world, caption = clips.worst_world(row)
     assert "worst of the 3 worlds" in caption and "floor roughness 5 mm" in caption
     assert traj.m.nhfield == 1  # simulated on the rough floor of that world

@@ -8,7 +8,7 @@ import time
 import jax
 import numpy as np
 
-from mjx_gait.app import rundir
+from mjx_gait.app import reproduce, results, rundir
 
 CLIP_SECONDS = 4.0
 """Default length (s of gait, after the settle) of the report's clips."""
@@ -56,6 +56,17 @@ def worst_world(res):
     return trajs[i], world, caption
 
 
+def _origins(run_dir, cfg) -> dict:
+    """Where the run scored each row (:func:`mjx_gait.app.reproduce.origins`), so that a clip
+    gets the run's CPG targets; {} for a directory without a checkpoint (a synthetic one)."""
+    if cfg is None:
+        return {}
+    try:
+        return reproduce.origins(run_dir, cfg)
+    except rundir.RunDirError:
+        return {}
+
+
 def render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
     """Renders each row's best gait into ``run_dir/videos`` and, for a run over randomised
     worlds, the same gait in its worst world; returns ({name: file}, {name: (file, caption)},
@@ -66,13 +77,14 @@ def render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
 
     clips, worst, notes = {}, {}, []
     try:
-        results = {r.name: r for r in rundir.load_results(run_dir)}
+        by_name = {r.name: r for r in results.load_results(run_dir)}
         if suffix == ".mp4" and video_lib.ffmpeg_exe() is None:
             raise render.ReplayError("MP4 needs ffmpeg (Debian: apt-get install ffmpeg, or "
                                      "pip install imageio-ffmpeg); use video_format='gif'")
-        cfg = next((r.config for r in results.values() if r.config is not None), None)
+        cfg = next((r.config for r in by_name.values() if r.config is not None), None)
         m = None if cfg is None else model.load(cfg.physics_options())  # the run's robot
         renderer = render.FrameRenderer(width, height, fast=True, m=m)
+        where = _origins(run_dir, cfg)
     except render.ReplayError as e:
         print(f"report: no gait videos: {e}", file=log)
         return clips, worst, [f"Gait videos were not rendered: {e}"]
@@ -90,12 +102,13 @@ def render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
                        else " (with the one-off set-up)")
                 print(f"report: clip {k}/{len(rows)} done, {took:.0f} s{eta}", file=log,
                       flush=True)
-            res = results.get(r["name"])
+            res = by_name.get(r["name"])
             if res is None or not np.all(np.isfinite(res.genome)):
                 notes.append(f"{r['name']}: no genome, no clip")
                 continue
             try:
-                traj = trajectory.simulate(res.genome, seconds, res.timestep_ms, res.config)
+                traj = trajectory.simulate(res.genome, seconds, res.timestep_ms, res.config,
+                                           layout=reproduce.layout(where.get(res.name)))
                 path = videos / clip_filename(res.name, suffix)
                 video_lib.render_clip(
                     traj, path, renderer, fps, start_s=traj.gait_start_s, seconds=seconds,

@@ -18,12 +18,12 @@ from PIL import features
 from mjx_gait import config as config_lib
 from mjx_gait.app import clips as clips_lib
 from mjx_gait.app import figures as figures_lib
-from mjx_gait.app import rundir, safeio
+from mjx_gait.app import results, safeio
 from mjx_gait.app.report import (_DASH, _MD_FORMAT, _UNIT_LABELS, AGREEMENT_HEADER,
                                  AGREEMENT_NOTE, _fixed, _fmt_weight, _fx_note,
                                  _inconsistent_note, _inconsistent_rows, _paper_cells,
                                  agreement_rows, hypervolume_lines)
-from mjx_gait.app.rundir import RESULTS_HEADER
+from mjx_gait.app.results import RESULTS_HEADER
 from mjx_gait.opt.scalarize import OBJECTIVE_LABELS, OBJECTIVES, PAPER_REFERENCE, paper_rows
 from mjx_gait.sim.genome import GENES
 from mjx_gait.sim.genome import UNITS as GENE_UNITS
@@ -59,7 +59,7 @@ figcaption { font-size: 0.8em; color: #444; }
 """
 
 
-def _row_cells(row: rundir.ResultRow) -> dict:
+def _row_cells(row: results.ResultRow) -> dict:
     """A results.csv row as {column: value} (the columns of :data:`RESULTS_HEADER`)."""
     values = (*row.weights, *row.objectives, row.fx, *row.genome)
     return {"name": row.name, **dict(zip(RESULTS_HEADER[1:], map(float, values)))}
@@ -354,7 +354,7 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
         video_format = "webp" if features.check("webp") else "gif"
     if video_format not in ("webp", "gif", "mp4"):
         raise ValueError(f"video_format must be 'webp', 'gif' or 'mp4', got {video_format!r}")
-    rows = [_row_cells(r) for r in rundir.load_results(run_dir)]
+    rows = [_row_cells(r) for r in results.load_results(run_dir)]
 
     clips, worst, notes = {}, {}, []
     if video:

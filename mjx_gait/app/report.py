@@ -23,7 +23,7 @@ import re
 
 import numpy as np
 
-from mjx_gait.app import rundir, safeio
+from mjx_gait.app import results, safeio
 from mjx_gait.sim.genome import GENES, UNITS as GENE_UNITS
 from mjx_gait.opt.scalarize import (OBJECTIVE_LABELS, OBJECTIVE_UNITS, OBJECTIVES, PAPER_NAMES,
                                     PAPER_WEIGHTS, paper_rows, paper_table)
@@ -133,8 +133,8 @@ def _md_table(header, rows):
 def write_results(run_dir, names, weights, objectives, fx, genomes, reference, spread=None):
     """Writes ``results.csv`` and ``results.md``: the best gait per weight vector.
 
-    ``results.csv`` has the header :data:`mjx_gait.app.rundir.RESULTS_HEADER` (plus
-    :data:`mjx_gait.app.rundir.SPREAD_HEADER` with `spread`) and one row per weight vector,
+    ``results.csv`` has the header :data:`mjx_gait.app.results.RESULTS_HEADER` (plus
+    :data:`mjx_gait.app.results.SPREAD_HEADER` with `spread`) and one row per weight vector,
     numbers with 6 significant digits. ``results.md`` holds the table in the form of the
     paper's Table 1 (ours beside the paper's numbers where the row's name is a paper name
     T1..T19 *and* its weights are the paper's, else '—'), a note on the paper rows whose
@@ -167,7 +167,7 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference, s
     weights, objectives, fx, genomes = a["weights"], a["objectives"], a["fx"], a["genomes"]
     reference = np.asarray(reference, np.float64).reshape(3)
 
-    rundir.write_results_csv(run_dir, names, weights, objectives, fx, genomes, spread)
+    results.write_results_csv(run_dir, names, weights, objectives, fx, genomes, spread)
 
     inconsistent = dict(_inconsistent_rows())
     rows = []
@@ -283,7 +283,7 @@ def _agreement_lines(names, objectives) -> list[str]:
 def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, seeds=None):
     """Writes ``results_seeds.csv`` and the "Over seeds" section of ``results.md``.
 
-    ``results_seeds.csv`` has the header :data:`mjx_gait.app.rundir.SEED_RESULTS_HEADER`, one row per (weight
+    ``results_seeds.csv`` has the header :data:`mjx_gait.app.results.SEED_RESULTS_HEADER`, one row per (weight
     vector, seed), weight-vector major. If S > 1 the section "Over seeds" (mean ± sample std,
     ddof = 1, of each objective and f(x) per weight vector, non-finite seeds left out) is
     appended to ``results.md``, replacing one written before; with S == 1 only the csv is
@@ -319,7 +319,7 @@ def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, s
     if len(seeds) != num_s:
         raise ValueError(f"seeds has {len(seeds)} labels for S = {num_s}")
 
-    rundir.write_seed_results_csv(run_dir, names, weights, obj, fx, gen, seeds)
+    results.write_seed_results_csv(run_dir, names, weights, obj, fx, gen, seeds)
 
     md_path = run_dir / "results.md"
     text = md_path.read_text() if md_path.exists() else "# Results\n"

@@ -19,9 +19,143 @@ from typing import Any
 
 import numpy as np
 
-from mjx_gait.app import rundir
+from mjx_gait import config as config_lib
+from mjx_gait.app import rundir, safeio
 from mjx_gait.sim.genome import GENES
 from mjx_gait.sim.objectives import OBJECTIVES
+
+
+RESULTS_HEADER = ("name", "w_a", "w_v", "w_wsm", *OBJECTIVES, "fx", *GENES)
+"""Columns of ``results.csv``."""
+
+#: Extra ``results.csv`` columns of a run over randomised worlds (``eval.randomize``): the
+#: best gait's std over its worlds, its worst world's value (max vibration, min velocity,
+#: min WSM) and the share of its worlds in which it fell; the objectives columns then hold
+#: the aggregate (``eval.aggregate``).
+SPREAD_HEADER = (*(f"{k}_std" for k in OBJECTIVES), *(f"{k}_worst" for k in OBJECTIVES),
+                 "fall_rate")
+
+SEED_RESULTS_HEADER = ("name", "seed", "w_a", "w_v", "w_wsm", *OBJECTIVES, "fx", *GENES)
+"""Columns of ``results_seeds.csv``."""
+
+
+
+def _g(v):
+    """CSV number: 6 significant digits (1/3 -> 0.333333)."""
+    return f"{float(v):.6g}"
+
+
+def _gene(v):
+    """CSV gene: 9 significant digits, enough to round-trip a float32 exactly, so a replay of a
+    results.csv row re-simulates the very genome that was scored."""
+    return f"{float(v):.9g}"
+
+
+def _write_csv(path, header, rows):
+    with safeio.atomic_file(path, "w", newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def write_results_csv(run_dir: Path, names, weights, objectives, fx, genomes,
+                      spread=None) -> None:
+    """``results.csv``: one row per weight vector (header :data:`RESULTS_HEADER`, plus
+    :data:`SPREAD_HEADER` given the (W, 7) `spread` of a run over randomised worlds), numbers
+    with 6 significant digits, genes with 9 (a float32 round-trips)."""
+    rows = [[name, *map(_g, weights[i]), *map(_g, objectives[i]), _g(fx[i]),
+             *map(_gene, genomes[i])] for i, name in enumerate(names)]
+    header = RESULTS_HEADER
+    if spread is not None:
+        spread = np.asarray(spread, np.float64).reshape(len(names), len(SPREAD_HEADER))
+        header = RESULTS_HEADER + SPREAD_HEADER
+        rows = [r + [_g(v) for v in spread[i]] for i, r in enumerate(rows)]
+    _write_csv(Path(run_dir) / "results.csv", header, rows)
+
+
+def write_seed_results_csv(run_dir: Path, names, weights, objectives_s, fx_s, genomes_s,
+                           seeds) -> None:
+    """``results_seeds.csv``: one row per (weight vector, seed), weight-vector major."""
+    _write_csv(Path(run_dir) / "results_seeds.csv", SEED_RESULTS_HEADER, [
+        [name, str(seeds[s]), *map(_g, weights[i]), *map(_g, objectives_s[s, i]),
+         _g(fx_s[s, i]), *map(_gene, genomes_s[s, i])]
+        for i, name in enumerate(names) for s in range(len(seeds))])
+
+
+@dataclasses.dataclass(frozen=True)
+class ResultRow:
+    """One row of a run's ``results.csv`` with the run's physics settings.
+
+    Attributes:
+      name: weight-vector name, e.g. "T2".
+      weights: (3,) (w_a, w_v, w_wsm).
+      objectives: (3,) vibration (g), velocity (mm/s), wsm (mm) found by the run.
+      fx: the row's Tchebycheff value f(x).
+      genome: (7,) float32, degrees x6 and rad/s.
+      seconds: the run's ``eval.seconds`` (s).
+      timestep_ms: the run's ``physics.timestep_ms`` (None: the model's).
+      config: the run's config (None: a run directory without config.yaml: the defaults).
+    """
+
+    name: str
+    weights: np.ndarray
+    objectives: np.ndarray
+    fx: float
+    genome: np.ndarray
+    seconds: float
+    timestep_ms: float | None
+    config: Any = None
+
+
+def load_results(run_dir) -> list[ResultRow]:
+    """All rows of ``run_dir/results.csv``, with ``run_dir/config.yaml``'s physics settings.
+
+    A run directory without ``config.yaml`` gets the defaults (12 s, the model's timestep).
+
+    Raises:
+      RunDirError: not a run directory, or a malformed results.csv or config.yaml.
+    """
+    run_dir = Path(run_dir)
+    csv_path = run_dir / "results.csv"
+    if not run_dir.is_dir():
+        raise rundir.RunDirError(f"{run_dir}: not a directory")
+    if not csv_path.is_file():
+        raise rundir.RunDirError(f"{run_dir}: not a finished run directory (no results.csv)")
+    seconds, timestep_ms, cfg = 12.0, None, None
+    if (run_dir / "config.yaml").is_file():
+        try:
+            cfg = config_lib.load(run_dir / "config.yaml")
+        except (ValueError, OSError) as e:
+            raise rundir.RunDirError(f"{run_dir / 'config.yaml'}: {e}") from None
+        seconds, timestep_ms = float(cfg.eval.seconds), cfg.physics.timestep_ms
+    rows = []
+    with open(csv_path, newline="") as fh:
+        for rec in csv.DictReader(fh):
+            try:
+                rows.append(ResultRow(
+                    name=rec["name"],
+                    weights=np.array([float(rec[k]) for k in ("w_a", "w_v", "w_wsm")]),
+                    objectives=np.array([float(rec[k]) for k in OBJECTIVES]),
+                    fx=float(rec["fx"]),
+                    genome=np.array([float(rec[g]) for g in GENES], np.float32),
+                    seconds=seconds, timestep_ms=timestep_ms, config=cfg))
+            except (KeyError, TypeError, ValueError) as e:
+                raise rundir.RunDirError(f"{csv_path}: malformed row {rec.get('name')!r} ({e})") from None
+    return rows
+
+
+def load_result(run_dir, name: str) -> ResultRow:
+    """The row ``name`` of a run's results (see :func:`load_results`).
+
+    Raises:
+      RunDirError: bad run directory or unknown name (the message lists the known ones).
+    """
+    rows = load_results(run_dir)
+    for row in rows:
+        if row.name == name:
+            return row
+    raise rundir.RunDirError(f"{run_dir}: no result named {name!r} (known: "
+                      f"{', '.join(r.name for r in rows) or 'none'})")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,9 +192,9 @@ class RunResult:
     config: Any = None
 
     @property
-    def rows(self) -> list[rundir.ResultRow]:
-        """``results.csv``'s rows (:class:`mjx_gait.app.rundir.ResultRow`), with the config."""
-        return rundir.load_results(self.run_dir)
+    def rows(self) -> list[ResultRow]:
+        """``results.csv``'s rows (:class:`ResultRow`), with the config."""
+        return load_results(self.run_dir)
 
     @property
     def paths(self) -> dict[str, Path]:
@@ -116,7 +250,7 @@ def load_run(run_dir) -> RunResult:
       RunDirError: not a finished run directory, or a malformed file (one line naming it).
     """
     run_dir = Path(run_dir)
-    rows = rundir.load_results(run_dir)
+    rows = load_results(run_dir)
     names = [r.name for r in rows]
     per_seed = (None, None, None)
     if (run_dir / "results_seeds.csv").is_file():

@@ -4,9 +4,11 @@ A replay runs the evaluation of :mod:`mjx_gait.sim.physics` (same model and time
 same stand-to-gait ramp and hold, the same CPG targets from :func:`mjx_gait.sim.physics.controls`,
 the same initial state as the MuJoCo C backend) and keeps every state, for rendering
 (:mod:`mjx_gait.app.render`) and for :func:`gait_stats`: paws down, slip, sway, roll and pitch.
-Its objectives agree with the run's results.csv to about 1e-5 relative, not to the bit: the
-float32 targets and measures are computed outside the run's compiled batch, and XLA's rounding
-depends on that batch (a 2 s quick run: 7 of 19 rows equal to the CSV's 6 digits).
+Given the run's layout (`simulate`'s `layout`) its physics is the run's, and its objectives
+agree with results.csv to float32 rounding; :mod:`mjx_gait.app.reproduce` gives the run's
+numbers bit for bit. Without it the float32 targets differ in the last bit from the run's
+(XLA's rounding depends on the batch shape and the row) and the chaotic contact dynamics turn
+that into ~1 % on a 4 s gait.
 
 Units: time s, lengths m in states and mm in the statistics, angles degrees, forces N.
 """
@@ -84,7 +86,8 @@ def run_config(timestep_ms: float | None = None,
 
 
 def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
-             cfg: config_lib.Config | None = None, world=None) -> Trajectory:
+             cfg: config_lib.Config | None = None, world=None,
+             layout: tuple[int, int] = (1, 0)) -> Trajectory:
     """Re-simulates one genome's evaluation with MuJoCo C, keeping every state.
 
     Args:
@@ -95,6 +98,11 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
       world: None: the nominal robot and floor; or ``(draw, i)``: world i of a
         :class:`mjx_gait.sim.worlds.Worlds` draw of `cfg`'s ``eval.randomize`` (its friction,
         trunk mass, servo strength and floor), as the run's C backend rolls it out.
+      layout: (rows, row): the CPG targets are computed in a batch of `rows` copies of the
+        genome and row `row` is simulated, the layout the run scored it in
+        (:class:`mjx_gait.app.reproduce.Origin`): the float32 targets then are the run's, and
+        so is the (chaotic: a 1e-7 change of the targets moves a 4 s gait's velocity by ~1 %)
+        physics; the objectives agree with the run's to float32 rounding (~1e-6 relative).
 
     Returns:
       The :class:`Trajectory`.
@@ -103,7 +111,9 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
     options, eval_options = cfg.physics_options(), cfg.eval_options()
     if world is not None:
         options = cfg.world_spec().physics_options(options)  # the rough floor, if any
-    x = np.asarray(genome, np.float32).reshape(1, genome_lib.NUM_GENES)
+    rows, row = layout
+    x = np.broadcast_to(np.asarray(genome, np.float32).reshape(1, genome_lib.NUM_GENES),
+                        (rows, genome_lib.NUM_GENES))
     timing = make_timing(float(seconds), options)
     # The same model, initial state and targets as the MuJoCo C backend of the run.
     sim = physics.MujocoSim(timing, options, nthread=1)
@@ -113,7 +123,8 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
         one = worlds_lib.Worlds(*(None if a is None else np.asarray(a)[i:i + 1] for a in draw))
         m = worlds_lib.mj_models(sim.m, one)[0]
     ctrl = np.asarray(physics.controls(x, timing, eval_options.knee_swing_deg,
-                                       eval_options.knee_lift, options.servo), np.float64)
+                                       eval_options.knee_lift, options.servo),
+                      np.float64)[row:row + 1]
     data = mujoco.MjData(m)
     states, sensordata = mujoco.rollout.rollout(m, data, sim.state0[None], ctrl)
     mujoco.mj_setState(m, data, sim.state0, FULL_STATE)
