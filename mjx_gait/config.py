@@ -9,11 +9,14 @@ all with ``python -c "from mjx_gait import config; print(config.dump(config.Conf
 
     name, algorithm, seed, seeds      # algorithm: a name of mjx_gait.opt.optimizer.REGISTRY
     ga:        mjx_gait.opt.ga.GAOptions (sizes of every algorithm, the GA's operators)
-    eval:      EvalConfig: seconds, and the randomised worlds (mjx_gait.sim.worlds.WorldSpec)
-    physics:   PhysicsConfig: backend, timestep, unroll, and mjx_gait.sim.model.PhysicsOptions
+    eval:      mjx_gait.sim.settings.EvalSettings (seconds, the worlds; .randomize:
+               RandomizeSettings) -> mjx_gait.sim.worlds.WorldSpec
+    physics:   mjx_gait.sim.settings.PhysicsSettings (backend, timestep, unroll, chunk, the
+               robot variant) -> mjx_gait.sim.model.PhysicsOptions
     measure:   mjx_gait.sim.objectives.MeasureOptions
     cpg:       CpgConfig: the knee rule of mjx_gait.sim.cpg
-    scalarize: ScalarizeConfig: weights, reference, the normalised Tchebycheff's ideal / nadir
+    scalarize: mjx_gait.opt.optimizer.ScalarizeOptions (weights, reference, the normalised
+               Tchebycheff's ideal / nadir)
     moead:     mjx_gait.opt.moead.MOEADOptions
     cmaes:     mjx_gait.opt.cmaes.CMAESOptions
 """
@@ -33,8 +36,8 @@ from mjx_gait import experiments
 from mjx_gait.opt import cmaes as cmaes_lib
 from mjx_gait.opt import ga as ga_lib
 from mjx_gait.opt import moead as moead_lib
-from mjx_gait.opt import normalize, optimizer, scalarize
-from mjx_gait.sim import cpg, model, objectives, worlds
+from mjx_gait.opt import optimizer
+from mjx_gait.sim import cpg, model, objectives, settings, worlds
 
 
 class ConfigError(ValueError):
@@ -70,50 +73,7 @@ def _yaml_load(text: str):
     return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: no arbitrary objects
 
 
-#: `physics.chunk: auto` on a CPU: gaits per chunk (MJX on this 2-core CPU: 120 gaits of 1 s
-#: in chunks of 30 or 60 took 9.1 / 8.8 s against 12.9 s as one batch; docs/design.md).
-CHUNK_CPU = 64
-
-_SPEC = worlds.WorldSpec()  # the defaults of eval.* (one nominal world)
-_ROBOT = model.PhysicsOptions()  # the defaults of physics.paw / servo / contact
-
-
-@dataclasses.dataclass(frozen=True)
-class RandomizeConfig:
-    """Uniform ranges of the randomised worlds (`mjx_gait.sim.worlds`); None: nominal."""
-
-    friction: tuple | None = None  # paw-floor sliding friction coefficient (dimensionless)
-    mass_scale: tuple | None = None  # x the trunk's mass and inertia
-    servo_scale: tuple | None = None  # x the servos' kp and torque limit
-    roughness_mm: float = _SPEC.roughness_mm  # rough floor: node heights uniform in [-h, 0] mm
-
-
-@dataclasses.dataclass(frozen=True)
-class EvalConfig:
-    seconds: float = 12.0
-    worlds: int = _SPEC.count  # K randomised worlds per genome, in the same physics batch
-    randomize: RandomizeConfig = RandomizeConfig()
-    aggregate: str = _SPEC.aggregate  # over the K worlds: mean | worst | quantile (bad side)
-    quantile: float = _SPEC.quantile  # q for aggregate: quantile
-    fall_rule: str = _SPEC.fall_rule  # any | aggregate (worlds.WorldSpec)
-    resample: str = _SPEC.resample  # new worlds every generation | fixed for the whole run
-
-
-@dataclasses.dataclass(frozen=True)
-class PhysicsConfig:
-    backend: str = "auto"
-    timestep_ms: float | None = None
-    unroll: int = 1  # MJX: steps unrolled per scan iteration (a GPU latency knob)
-    # MJX/Warp: the physics in chunks of this many gaits, one one-device program each, so that
-    # results do not depend on the device count (docs/design.md#reproducibility); null: the
-    # batch split evenly over the devices in one program; auto: CHUNK_CPU on a CPU (where it
-    # costs nothing, measured), null on a GPU (where it costs latency, not yet measured)
-    chunk: int | str | None = "auto"
-    # The simulated robot (docs/fidelity.md): paw collision "sphere" | "webots", servo law
-    # "position" | "webots", contact "mujoco" | "webots".
-    paw: str = _ROBOT.paw
-    servo: str = _ROBOT.servo
-    contact: str = _ROBOT.contact
+CHUNK_CPU = settings.CHUNK_CPU
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,17 +81,6 @@ class CpgConfig:
     # knee flexion in swing: "amplitude" (A / 2, the group's raw oscillator) | "fixed"
     knee_lift: str = cpg.KNEE_LIFT
     knee_swing_deg: float = cpg.KNEE_SWING_DEG  # flexion at mid-swing when knee_lift is "fixed"
-
-
-@dataclasses.dataclass(frozen=True)
-class ScalarizeConfig:
-    weights: Any = "paper"  # "paper" or a tuple of (w_a, w_v, w_wsm) tuples
-    reference: tuple = tuple(float(v) for v in scalarize.PAPER_REFERENCE)
-    # normalized: max_i w_i (m_i - ideal_i) / (nadir_i - ideal_i) on the minimised vector
-    # m = (f_a, -f_v, -f_wsm), with ideal and nadir fixed here (not estimated).
-    normalized: bool = False
-    ideal: tuple = tuple(float(v) for v in normalize.DEFAULT_IDEAL)  # the paper's F
-    nadir: tuple = tuple(float(v) for v in normalize.DEFAULT_NADIR)  # g, -mm/s, -mm
 
 
 ALGORITHMS = tuple(optimizer.REGISTRY)
@@ -146,61 +95,42 @@ class Config:
     seed: int = 0
     seeds: int = 1
     ga: ga_lib.GAOptions = ga_lib.GAOptions()
-    eval: EvalConfig = EvalConfig()
-    physics: PhysicsConfig = PhysicsConfig()
+    eval: settings.EvalSettings = settings.EvalSettings()
+    physics: settings.PhysicsSettings = settings.PhysicsSettings()
     measure: objectives.MeasureOptions = objectives.MeasureOptions()
     cpg: CpgConfig = CpgConfig()
-    scalarize: ScalarizeConfig = ScalarizeConfig()
+    scalarize: optimizer.ScalarizeOptions = optimizer.ScalarizeOptions()
     moead: moead_lib.MOEADOptions = moead_lib.MOEADOptions()
     cmaes: cmaes_lib.CMAESOptions = cmaes_lib.CMAESOptions()
 
     # Derived views -------------------------------------------------------------------------
     def weight_matrix(self) -> np.ndarray:
         """(W, 3) weights (w_a, w_v, w_wsm)."""
-        if self.scalarize.weights == "paper":
-            return np.asarray(scalarize.PAPER_WEIGHTS, np.float32)
-        return np.asarray(self.scalarize.weights, np.float32)
+        return self.scalarize.matrix()
 
     def weight_names(self) -> list[str]:
-        if self.scalarize.weights == "paper":
-            return list(scalarize.PAPER_NAMES)
-        return [f"W{i + 1}" for i in range(len(self.scalarize.weights))]
+        return self.scalarize.names()
 
     def physics_chunk(self, platform: str, processes: int = 1,
                       backend: str = "mjx") -> int | None:
-        """The chunk size `physics.chunk` means for this (resolved) backend on this platform
-        ("cpu", "gpu", ...) and process count: None (one program for the batch) or gaits per
-        chunk (one host only). The MuJoCo C backend's physics is on the host: a CPU's."""
-        chunk = self.physics.chunk
-        if backend == "mujoco":
-            platform = "cpu"
-        if chunk == "auto":
-            return CHUNK_CPU if platform == "cpu" and processes == 1 else None
-        if chunk is not None and processes > 1:
-            raise ConfigError(f"physics.chunk: {chunk} needs one host, this run has "
-                              f"{processes} processes (set physics.chunk: null)")
-        return chunk
+        """Gaits per physics chunk (`settings.PhysicsSettings.chunk_for`), or None."""
+        try:
+            return self.physics.chunk_for(platform, processes, backend)
+        except ValueError as e:
+            raise ConfigError(f"physics.{e}") from None
 
     def physics_options(self):
         """The `model.PhysicsOptions` of this config (timestep, robot variants)."""
-        dt = self.physics.timestep_ms
-        return model.PhysicsOptions(timestep_s=None if dt is None else dt / 1e3,
-                                    paw=self.physics.paw, servo=self.physics.servo,
-                                    contact=self.physics.contact)
+        return self.physics.options()
 
     def world_spec(self):
         """The `worlds.WorldSpec` of this config (K, ranges, aggregate rule)."""
-        e, r = self.eval, self.eval.randomize
-        return worlds.WorldSpec(count=e.worlds, friction=r.friction, mass_scale=r.mass_scale,
-                                servo_scale=r.servo_scale, roughness_mm=r.roughness_mm,
-                                aggregate=e.aggregate, quantile=e.quantile,
-                                fall_rule=e.fall_rule, resample=e.resample)
+        return self.eval.world_spec()
 
     def eval_options(self):
-        """The `evaluate.EvalOptions` of this config (knee rule, objective definitions)."""
-        from mjx_gait import evaluate  # evaluate imports the physics backends
-        return evaluate.EvalOptions(measure=self.measure, knee_lift=self.cpg.knee_lift,
-                                    knee_swing_deg=self.cpg.knee_swing_deg)
+        """The `objectives.EvalOptions` of this config (knee rule, objective definitions)."""
+        return objectives.EvalOptions(measure=self.measure, knee_lift=self.cpg.knee_lift,
+                                      knee_swing_deg=self.cpg.knee_swing_deg)
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -216,54 +146,36 @@ class Config:
         return d
 
 
-_SECTIONS = {"ga": ga_lib.GAOptions, "eval": EvalConfig, "physics": PhysicsConfig,
-             "measure": objectives.MeasureOptions, "cpg": CpgConfig,
-             "scalarize": ScalarizeConfig, "moead": moead_lib.MOEADOptions,
-             "cmaes": cmaes_lib.CMAESOptions}
-"""The sections; those of the library (ga, measure, moead, cmaes) validate themselves."""
-#: Keys that take one of a few words.
-_CHOICES = {
-    "physics.backend": ("auto", "mjx", "warp", "mujoco"),
-    "physics.paw": model.PAWS,
-    "physics.servo": model.SERVOS,
-    "physics.contact": model.CONTACTS,
-    "cpg.knee_lift": cpg.KNEE_LIFTS,
-    "eval.aggregate": worlds.AGGREGATES,
-    "eval.fall_rule": worlds.FALL_RULES,
-    "eval.resample": worlds.RESAMPLES,
-}
-#: Upper bounds of the randomised ranges (a typo guard, not physics).
-_RANGE_MAX = {"friction": 3.0, "mass_scale": 3.0, "servo_scale": 3.0}
-_ROUGHNESS_MAX_MM = 30.0
+_SECTIONS = {"ga": ga_lib.GAOptions, "eval": settings.EvalSettings,
+             "physics": settings.PhysicsSettings, "measure": objectives.MeasureOptions,
+             "cpg": CpgConfig, "scalarize": optimizer.ScalarizeOptions,
+             "moead": moead_lib.MOEADOptions, "cmaes": cmaes_lib.CMAESOptions}
+"""The sections: the library's option types, each validating itself."""
 
 
-def _randomize(key: str, value) -> RandomizeConfig:
+def _randomize(key: str, value) -> settings.RandomizeSettings:
     """`eval.randomize`: a mapping of [lo, hi] ranges and roughness_mm."""
     if value is None:
-        return RandomizeConfig()
+        return settings.RandomizeSettings()
     if not isinstance(value, dict):
         raise ConfigError(f"{key}: must be a mapping (friction, mass_scale, servo_scale, "
                           f"roughness_mm), got {value!r}")
-    known = [f.name for f in dataclasses.fields(RandomizeConfig)]
+    known = [f.name for f in dataclasses.fields(settings.RandomizeSettings)]
     kw = {}
     for k, v in value.items():
         sub = f"{key}.{k}"
         if k not in known:
             raise ConfigError(f"{sub}: unknown key (known: {', '.join(known)})")
         if k == "roughness_mm":
-            h = _scalar(sub, v, float)
-            if not 0.0 <= h <= _ROUGHNESS_MAX_MM:
-                raise ConfigError(f"{sub}: must be in 0..{_ROUGHNESS_MAX_MM:g} mm, got {v!r}")
-            kw[k] = h
+            kw[k] = _scalar(sub, v, float)
         elif v is not None:
             if not isinstance(v, (list, tuple)) or len(v) != 2:
                 raise ConfigError(f"{sub}: must be a range [lo, hi], got {v!r}")
-            lo, hi = (_scalar(f"{sub}[{i}]", x, float) for i, x in enumerate(v))
-            if not 0.0 < lo <= hi <= _RANGE_MAX[k]:
-                raise ConfigError(
-                    f"{sub}: must be [lo, hi] with 0 < lo <= hi <= {_RANGE_MAX[k]:g}, got {v!r}")
-            kw[k] = (lo, hi)
-    return RandomizeConfig(**kw)
+            kw[k] = tuple(_scalar(f"{sub}[{i}]", x, float) for i, x in enumerate(v))
+    try:
+        return settings.RandomizeSettings(**kw)
+    except ValueError as e:
+        raise ConfigError(f"{key}.{e}") from None
 
 
 def _numeric_text(value):
@@ -362,6 +274,7 @@ def from_dict(raw: Any) -> Config:
 
 
 def _check_ranges(c: Config) -> None:
+    """The checks across sections and of the top-level keys (each section checks itself)."""
     def need(ok, key, what, value):
         if not ok:
             raise ConfigError(f"{key}: {what}, got {value!r}")
@@ -372,44 +285,10 @@ def _check_ranges(c: Config) -> None:
     need(c.seeds >= 1, "seeds", "must be >= 1", c.seeds)
     need(c.algorithm in ALGORITHMS, "algorithm", f"must be one of {', '.join(ALGORITHMS)}",
          c.algorithm)
-    need(c.eval.seconds > 0, "eval.seconds", "must be > 0 (seconds)", c.eval.seconds)
-    need(c.eval.seconds >= SAMPLE_S, "eval.seconds",
-         f"must be at least one {SAMPLE_S * 1e3:g} ms sensor sample", c.eval.seconds)
-    need(c.eval.seconds <= 600, "eval.seconds", "must be <= 600 s", c.eval.seconds)
-    e = c.eval
-    need(1 <= e.worlds <= 1024, "eval.worlds", "must be in 1..1024", e.worlds)
-    need(0.0 <= e.quantile <= 1.0, "eval.quantile", "must be in [0, 1]", e.quantile)
-    spec_randomized = any(getattr(e.randomize, k) is not None for k in worlds.RANGES) or (
-        e.randomize.roughness_mm > 0)
-    need(e.worlds == 1 or spec_randomized, "eval.worlds",
-         "worlds > 1 need eval.randomize (with nothing randomised the worlds are identical)",
-         e.worlds)
-    for key, allowed in _CHOICES.items():
-        sec, k = key.split(".")
-        v = getattr(getattr(c, sec), k)
-        need(v in allowed, key, f"must be one of {', '.join(allowed)}", v)
+    need(c.cpg.knee_lift in cpg.KNEE_LIFTS, "cpg.knee_lift",
+         f"must be one of {', '.join(cpg.KNEE_LIFTS)}", c.cpg.knee_lift)
     need(0.0 <= c.cpg.knee_swing_deg <= 90.0, "cpg.knee_swing_deg", "must be in 0..90 degrees",
          c.cpg.knee_swing_deg)
-    need(1 <= c.physics.unroll <= 64, "physics.unroll", "must be in 1..64", c.physics.unroll)
-    if c.physics.chunk not in (None, "auto"):
-        need(c.physics.chunk >= 1, "physics.chunk", "must be >= 1, auto or null",
-             c.physics.chunk)
-    dt = c.physics.timestep_ms
-    if dt is not None:
-        need(dt > 0 and abs(dt - round(dt)) < 1e-9, "physics.timestep_ms",
-             "must be a positive whole number of milliseconds", dt)
-        need(dt <= SAMPLE_S * 1e3, "physics.timestep_ms",
-             f"must be at most one {SAMPLE_S * 1e3:g} ms sensor sample", dt)
-    ideal, nadir = c.scalarize.ideal, c.scalarize.nadir
-    need(all(n > i for i, n in zip(ideal, nadir)), "scalarize.nadir",
-         f"must exceed scalarize.ideal {list(ideal)} in every objective (inverted bounds)",
-         list(nadir))
-    w = c.scalarize.weights
-    if w != "paper":
-        for i, row in enumerate(w):
-            need(min(row) >= 0, f"scalarize.weights[{i}]", "weights must be >= 0", list(row))
-            need(abs(sum(row) - 1.0) <= 1e-3, f"scalarize.weights[{i}]",
-                 "weights must sum to 1", list(row))
 
 
 def load(path: str | Path, overrides: list[str] = ()) -> Config:

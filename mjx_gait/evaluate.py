@@ -13,7 +13,6 @@ Command line, for one genome (A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw in degrees and 
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import json
 import sys
@@ -25,9 +24,14 @@ import numpy as np
 
 from mjx_gait import cli
 from mjx_gait.opt import scalarize
-from mjx_gait.sim import cpg, model, objectives, physics
+from mjx_gait.sim import model, objectives, physics
 from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import worlds as worlds_lib
+from mjx_gait.sim.objectives import EvalOptions
+from mjx_gait.sim.physics import make_timing
+
+__all__ = ["EvalOptions", "EvalResult", "Evaluator", "WorldSpread", "evaluate",
+           "make_evaluate_fn", "make_timing", "make_world_evaluate_fn"]
 
 
 class WorldSpread(NamedTuple):
@@ -84,24 +88,6 @@ def aggregate_worlds(per_world: objectives.Measures,
                         max_tilt_deg=jnp.max(per_world.max_tilt_deg, axis=1),
                         min_height_m=jnp.min(per_world.min_height_m, axis=1))
     return out, WorldSpread(std=jnp.std(obj, axis=1), worst=worst, fall_rate=rate)
-
-
-@dataclasses.dataclass(frozen=True)
-class EvalOptions:
-    """How a genome becomes a gait and how the gait is measured (the model is `options`).
-
-    Attributes:
-      measure: the WSM and accelerometer definitions (`objectives.MeasureOptions`).
-      knee_lift: knee flexion in swing, "amplitude" (A / 2) or "fixed" (`cpg.KNEE_LIFT`).
-      knee_swing_deg: the flexion at mid-swing (degrees) when knee_lift is "fixed".
-    """
-
-    measure: objectives.MeasureOptions = objectives.MeasureOptions()
-    knee_lift: str = cpg.KNEE_LIFT
-    knee_swing_deg: float = cpg.KNEE_SWING_DEG
-
-    def __post_init__(self):
-        cpg.check_knee_lift(self.knee_lift)
 
 
 def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
@@ -192,14 +178,6 @@ def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None
         return objectives.compute(samples, timing.sample_period_s, eo.measure)
 
     return measure, params
-
-
-def make_timing(seconds: float = 12.0, options: model.PhysicsOptions | None = None,
-                **timing) -> physics.Timing:
-    """Timing for `seconds` of gait at the options' (default: the model's) timestep."""
-    options = options or model.PhysicsOptions()
-    dt = options.timestep_s or float(model.load(options).opt.timestep)
-    return physics.Timing(seconds=seconds, timestep_s=dt, **timing)
 
 
 class Evaluator:

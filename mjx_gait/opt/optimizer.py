@@ -17,6 +17,7 @@ velocity mm/s, wsm mm) as reported.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, NamedTuple
 
 import jax
@@ -36,6 +37,47 @@ REGISTRY = {
 }
 """`algorithm:` name -> ``make(cfg) -> Algorithm``; every one spends S x W x ga.population
 evaluations a generation."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ScalarizeOptions:
+    """The scalarised value f(x) every algorithm minimises (the config's ``scalarize:``).
+
+    Attributes:
+      weights: "paper" (T1..T19) or a tuple of (w_a, w_v, w_wsm) rows, each >= 0 summing to 1.
+      reference: the paper's Tchebycheff reference F on m = (f_a, -f_v, -f_wsm) (g, mm/s, mm).
+      normalized: max_i w_i (m_i - ideal_i) / (nadir_i - ideal_i) on m instead, with the fixed
+        `ideal` (the paper's F) and `nadir` (g, -mm/s, -mm); not estimated.
+    """
+
+    weights: Any = "paper"
+    reference: tuple = tuple(float(v) for v in scalarize.PAPER_REFERENCE)
+    normalized: bool = False
+    ideal: tuple = tuple(float(v) for v in normalize.DEFAULT_IDEAL)
+    nadir: tuple = tuple(float(v) for v in normalize.DEFAULT_NADIR)
+
+    def __post_init__(self):
+        if not all(n > i for i, n in zip(self.ideal, self.nadir)):
+            raise ValueError(f"nadir: must exceed scalarize.ideal {list(self.ideal)} in every "
+                             f"objective (inverted bounds), got {list(self.nadir)!r}")
+        if self.weights != "paper":
+            for i, row in enumerate(self.weights):
+                if min(row) < 0:
+                    raise ValueError(f"weights[{i}]: weights must be >= 0, got {list(row)!r}")
+                if abs(sum(row) - 1.0) > 1e-3:
+                    raise ValueError(f"weights[{i}]: weights must sum to 1, got {list(row)!r}")
+
+    def matrix(self) -> np.ndarray:
+        """(W, 3) weights (w_a, w_v, w_wsm), float32."""
+        if self.weights == "paper":
+            return np.asarray(scalarize.PAPER_WEIGHTS, np.float32)
+        return np.asarray(self.weights, np.float32)
+
+    def names(self) -> list[str]:
+        """The W weight vectors' names: T1..T19 for the paper's, else W1..WW."""
+        if self.weights == "paper":
+            return list(scalarize.PAPER_NAMES)
+        return [f"W{i + 1}" for i in range(len(self.weights))]
 
 
 def make_algorithm(cfg) -> Algorithm:

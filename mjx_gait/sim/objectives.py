@@ -17,6 +17,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from mjx_gait.sim import cpg
+
 OBJECTIVES = ("vibration", "velocity", "wsm")
 SIGNS = np.array([1.0, -1.0, -1.0], dtype=np.float32)
 """Signs turning (vibration, velocity, wsm) as reported into the paper's minimised m (larger is
@@ -318,3 +320,21 @@ def compute(samples: dict, sample_period_s: float,
         roll_range_deg=jnp.max(roll, -1) - jnp.min(roll, -1),
         pitch_range_deg=jnp.max(pitch, -1) - jnp.min(pitch, -1),
     )
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalOptions:
+    """How a genome becomes a gait and how the gait is measured (the model is `options`).
+
+    Attributes:
+      measure: the WSM and accelerometer definitions (:class:`MeasureOptions`).
+      knee_lift: knee flexion in swing, "amplitude" (A / 2) or "fixed" (`cpg.KNEE_LIFT`).
+      knee_swing_deg: the flexion at mid-swing (degrees) when knee_lift is "fixed".
+    """
+
+    measure: MeasureOptions = MeasureOptions()
+    knee_lift: str = cpg.KNEE_LIFT
+    knee_swing_deg: float = cpg.KNEE_SWING_DEG
+
+    def __post_init__(self):
+        cpg.check_knee_lift(self.knee_lift)

@@ -113,6 +113,14 @@ class Timing:
         return self.num_pre + self.num_gait
 
 
+def make_timing(seconds: float = 12.0, options: model.PhysicsOptions | None = None,
+                **timing) -> Timing:
+    """Timing for `seconds` of gait at the options' (default: the model's) timestep."""
+    options = options or model.PhysicsOptions()
+    dt = options.timestep_s or float(model.load(options).opt.timestep)
+    return Timing(seconds=seconds, timestep_s=dt, **timing)
+
+
 def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = None,
              knee_lift: str | None = None, servo: str = "position") -> jax.Array:
     """Servo targets for every physics step of a batch of evaluations.
