@@ -35,6 +35,7 @@ from mjx_gait.opt import ga as ga_lib
 from mjx_gait.opt import moead as moead_lib
 from mjx_gait.opt import normalize, optimizer, scalarize
 from mjx_gait.sim import cpg, model, objectives, worlds
+from mjx_gait.sim import gaits as gaits_lib
 
 
 class ConfigError(ValueError):
@@ -121,6 +122,12 @@ class CpgConfig:
     # knee flexion in swing: "amplitude" (A / 2, the group's raw oscillator) | "fixed"
     knee_lift: str = cpg.KNEE_LIFT
     knee_swing_deg: float = cpg.KNEE_SWING_DEG  # flexion at mid-swing when knee_lift is "fixed"
+    # gait family (mjx_gait.sim.gaits, docs/gaits.md), or a list: every gait's GA in one batch
+    gait: Any = gaits_lib.DEFAULT
+
+    def gaits(self) -> tuple:
+        """The gait names, a tuple (one for a single-gait run)."""
+        return (self.gait,) if isinstance(self.gait, str) else tuple(self.gait)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -196,7 +203,8 @@ class Config:
         """The `evaluate.EvalOptions` of this config (knee rule, objective definitions)."""
         from mjx_gait import evaluate  # evaluate imports the physics backends
         return evaluate.EvalOptions(measure=self.measure, knee_lift=self.cpg.knee_lift,
-                                    knee_swing_deg=self.cpg.knee_swing_deg)
+                                    knee_swing_deg=self.cpg.knee_swing_deg,
+                                    gaits=self.cpg.gaits())
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -205,6 +213,8 @@ class Config:
             d["scalarize"]["weights"] = [list(r) for r in w]
         for k in ("reference", "ideal", "nadir"):
             d["scalarize"][k] = list(d["scalarize"][k])
+        if not isinstance(self.cpg.gait, str):
+            d["cpg"]["gait"] = list(self.cpg.gait)
         rnd = d["eval"]["randomize"]
         for k in worlds.RANGES:
             if rnd[k] is not None:
@@ -343,6 +353,12 @@ def from_dict(raw: Any) -> Config:
                 kw[k] = _randomize(key, v)
             elif sec == "physics" and k == "timestep_ms":
                 kw[k] = None if v is None else _scalar(key, v, float)
+            elif sec == "cpg" and k == "gait":
+                try:
+                    names = gaits_lib.check(v)
+                except ValueError as e:
+                    raise ConfigError(f"cpg.{e}") from None
+                kw[k] = v if isinstance(v, str) else names
             elif sec == "physics" and k == "chunk":
                 kw[k] = v if v is None or v == "auto" else _scalar(key, v, int)
             else:

@@ -26,6 +26,7 @@ import numpy as np
 from mjx_gait import cli
 from mjx_gait.opt import scalarize
 from mjx_gait.sim import cpg, model, objectives, physics
+from mjx_gait.sim import gaits as gaits_lib
 from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import worlds as worlds_lib
 
@@ -94,14 +95,18 @@ class EvalOptions:
       measure: the WSM and accelerometer definitions (`objectives.MeasureOptions`).
       knee_lift: knee flexion in swing, "amplitude" (A / 2) or "fixed" (`cpg.KNEE_LIFT`).
       knee_swing_deg: the flexion at mid-swing (degrees) when knee_lift is "fixed".
+      gaits: the gait families (`mjx_gait.sim.gaits`): genomes (N, 7) are of gaits[0];
+        gait-tagged rows (N, 8) name theirs by index (`cpg.batch_joint_targets`).
     """
 
     measure: objectives.MeasureOptions = objectives.MeasureOptions()
     knee_lift: str = cpg.KNEE_LIFT
     knee_swing_deg: float = cpg.KNEE_SWING_DEG
+    gaits: tuple = (cpg.DEFAULT_GAIT,)
 
     def __post_init__(self):
         cpg.check_knee_lift(self.knee_lift)
+        gaits_lib.check(self.gaits)
 
 
 def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
@@ -187,7 +192,8 @@ def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None
 
     def measure(params, genomes: jax.Array, w=None) -> objectives.Measures:
         eo = eval_options
-        ctrl = physics.controls(genomes, timing, eo.knee_swing_deg, eo.knee_lift, options.servo)
+        ctrl = physics.controls(genomes, timing, eo.knee_swing_deg, eo.knee_lift, options.servo,
+                                eo.gaits)
         samples = model.split_sensordata(rollout(params, ctrl, w), slices)
         return objectives.compute(samples, timing.sample_period_s, eo.measure)
 

@@ -40,7 +40,7 @@ import numpy as np
 
 from mjx_gait import cli
 from mjx_gait import config as config_lib
-from mjx_gait.app import figures, page, report, results, rundir, safeio
+from mjx_gait.app import figures, gaitfamilies, page, report, results, rundir, safeio
 from mjx_gait.opt import algorithm, hypervolume, optimizer
 from mjx_gait.sim import parallel, physics
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
@@ -95,14 +95,20 @@ def _run_info(cfg, backend, timing, options) -> dict:
         "num_devices": jax.device_count(),
         "timestep_s": timing.timestep_s,
         "physics_steps_per_eval": timing.num_steps,
-        "batch": cfg.seeds * len(cfg.weight_names()) * cfg.ga.population,
+        "batch": _runs(cfg) * len(cfg.weight_names()) * cfg.ga.population,
         "model": {"paw": options.paw, "servo": options.servo, "contact": options.contact},
         "measure": {"wsm": cfg.measure.wsm, "accelerometer": cfg.measure.accelerometer},
-        "cpg": {"knee_lift": cfg.cpg.knee_lift, "knee_swing_deg": cfg.cpg.knee_swing_deg},
+        "cpg": {"knee_lift": cfg.cpg.knee_lift, "knee_swing_deg": cfg.cpg.knee_swing_deg,
+                "gait": list(cfg.cpg.gaits())},
         "mujoco": mujoco.__version__,
         "jax": jax.__version__,
         "started": datetime.datetime.now().isoformat(timespec="seconds"),
     }
+
+
+def _runs(cfg) -> int:
+    """GA runs per weight vector: seeds x gaits (`optimizer.per_gait`)."""
+    return cfg.seeds * len(cfg.cpg.gaits())
 
 
 def _history_records(names, metrics, s_best, seconds) -> list[dict]:
@@ -135,7 +141,16 @@ def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: optimizer.Carry,
         spread = best.spread[np.argmin(best.fitness, axis=0), np.arange(len(names))]
     report.write_results(run_dir, names, weights, obj, fx, gen,
                          np.asarray(cfg.scalarize.reference), spread=spread)
-    report.write_seed_results(run_dir, names, weights, best.objectives, best.fx, best.genome)
+    gaits = cfg.cpg.gaits()
+    report.write_seed_results(run_dir, names, weights, best.objectives, best.fx, best.genome,
+                              None if len(gaits) == 1 else
+                              gaitfamilies.seed_labels(gaits, cfg.seeds))
+    if len(gaits) > 1:
+        gaitfamilies.write(run_dir, names, gaits, best)
+        if video:  # a clip replays genes alone, i.e. as gaits[0] (not yet per-row gaits)
+            print(f"{run_dir}: no clips for a multi-gait run (cpg.gait lists {len(gaits)})",
+                  file=log)
+            video = False
     figures.plot_figures(run_dir, names, obj, best.objectives)
     figures.plot_convergence(run_dir, rundir.read_history(run_dir))
     fell = np.min(best.fitness, axis=0) >= algorithm.FALL_PENALTY
@@ -143,6 +158,8 @@ def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: optimizer.Carry,
     rundir.write_hypervolume(run_dir, hv)
     report.append_hypervolume(run_dir, hv)
     page.write_html(run_dir, video=video, log=log)
+    if len(gaits) > 1:
+        gaitfamilies.add_to_html(run_dir)
     return hv
 
 
@@ -247,8 +264,10 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
         rundir.start_history(run_dir)
 
     total = cfg.ga.generations
+    gaits = cfg.cpg.gaits()
     print(f"{run_dir}: {cfg.algorithm}, {len(names)} weight vectors x {cfg.seeds} seed(s) x "
-          f"{cfg.ga.population} = {cfg.seeds * len(names) * cfg.ga.population} gaits a "
+          + (f"{len(gaits)} gait families x " if len(gaits) > 1 else "") +
+          f"{cfg.ga.population} = {_runs(cfg) * len(names) * cfg.ga.population} gaits a "
           f"generation, {total} generations, {cfg.eval.seconds:g} s each, backend {backend} on "
           f"{jax.device_count()} {jax.default_backend()} device(s)"
           + (f" in {jax.process_count()} processes" if jax.process_count() > 1 else "")
@@ -402,13 +421,14 @@ def check_memory(cfg: config_lib.Config, timing) -> None:
     physics steps x 8 servo targets x 4 bytes, x 4 for the copies the CPG, the servo law
     and the rollout make.
     """
-    gaits = cfg.seeds * len(cfg.weight_names()) * cfg.ga.population * cfg.eval.worlds
+    gaits = _runs(cfg) * len(cfg.weight_names()) * cfg.ga.population * cfg.eval.worlds
     need = gaits * timing.num_steps * 8 * 4 * 4
     have = safeio.memory_available()
     if have is not None and need > have:
         raise config_lib.ConfigError(
             f"ga.population: {cfg.ga.population:.6g} x {len(cfg.weight_names())} weight vectors"
-            f" x {cfg.seeds} seed(s) x {cfg.eval.worlds} world(s) of {timing.num_steps} physics "
+            f" x {cfg.seeds} seed(s) x {len(cfg.cpg.gaits())} gait(s) x {cfg.eval.worlds} "
+            f"world(s) of {timing.num_steps} physics "
             f"steps need >= {need / 2**30:.3g} GiB a generation, more than the "
             f"{have / 2**30:.3g} GiB of memory available")
 

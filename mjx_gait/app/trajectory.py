@@ -113,7 +113,8 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
         one = worlds_lib.Worlds(*(None if a is None else np.asarray(a)[i:i + 1] for a in draw))
         m = worlds_lib.mj_models(sim.m, one)[0]
     ctrl = np.asarray(physics.controls(x, timing, eval_options.knee_swing_deg,
-                                       eval_options.knee_lift, options.servo), np.float64)
+                                       eval_options.knee_lift, options.servo,
+                                       eval_options.gaits[:1]), np.float64)
     data = mujoco.MjData(m)
     states, sensordata = mujoco.rollout.rollout(m, data, sim.state0[None], ctrl)
     mujoco.mj_setState(m, data, sim.state0, FULL_STATE)

@@ -12,7 +12,8 @@ once; :mod:`mjx_gait.run` loops over it, :mod:`mjx_gait.app.rundir` checkpoints 
     >>> carry, metrics = step(eval_params, carry, optimizer.generation_key(cfg, 0))
 
 Shapes: S seeds, W weight vectors, C candidates per seed, 7 genes; objectives (vibration g,
-velocity mm/s, wsm mm) as reported.
+velocity mm/s, wsm mm) as reported. With G gaits (``cpg.gait`` a list) the seed axis is
+G x S, gait-major (:func:`per_gait`).
 """
 
 from __future__ import annotations
@@ -39,8 +40,50 @@ evaluations a generation."""
 
 
 def make_algorithm(cfg) -> Algorithm:
-    """The :class:`mjx_gait.opt.algorithm.Algorithm` named by ``cfg.algorithm``."""
-    return REGISTRY[cfg.algorithm](cfg)
+    """The :class:`mjx_gait.opt.algorithm.Algorithm` named by ``cfg.algorithm``; with several
+    gaits (``cpg.gait`` a list) one copy per gait (:func:`per_gait`)."""
+    algo = REGISTRY[cfg.algorithm](cfg)
+    num_g = len(cfg.cpg.gaits())
+    return algo if num_g == 1 else per_gait(algo, num_g, cfg.seeds)
+
+
+def per_gait(algo: Algorithm, num_g: int, num_s: int) -> Algorithm:
+    """`algo` once per gait: the leading axis S of every state leaf, candidate and score
+    becomes G x S, gait-major (run ``g * S + s`` is seed s of gait g). Every gait's block is
+    initialised and driven by the same keys as a single-gait run of that gait (a Python loop,
+    no vmap, so its ops are those of the single-gait run): the gaits share their random
+    numbers, and row block g of a multi-gait run is the single-gait run of gait g."""
+
+    def block(tree, g):
+        return jax.tree.map(lambda a: a[g * num_s:(g + 1) * num_s], tree)
+
+    def cat(trees):
+        return jax.tree.map(lambda *a: jnp.concatenate(a), *trees)
+
+    def init(key):
+        return cat([algo.init(key)] * num_g)
+
+    def ask(key, state):
+        out = [algo.ask(key, block(state, g)) for g in range(num_g)]
+        return (cat([o[0] for o in out]), jnp.concatenate([o[1] for o in out]),
+                tuple(o[2] for o in out))
+
+    def tell(state, candidates, pending, scores):
+        return cat([algo.tell(block(state, g), block(candidates, g), pending[g],
+                              Scores(*block(tuple(scores), g))) for g in range(num_g)])
+
+    return Algorithm(init, ask, tell, algo.shared)
+
+
+def eval_rows(candidates, num_g: int = 1):
+    """The flat physics batch of candidates (S', C, 7): (S' C, 7), or with several gaits
+    (S' = G S, gait-major) gait-tagged rows (S' C, 8), the last column each row's gait index
+    (`mjx_gait.sim.cpg.batch_joint_targets`)."""
+    flat = candidates.reshape(-1, genome.NUM_GENES)
+    if num_g == 1:
+        return flat
+    tag = jnp.repeat(jnp.arange(num_g, dtype=flat.dtype), flat.shape[0] // num_g)
+    return jnp.concatenate([flat, tag[:, None]], axis=1)
 
 
 class Best(NamedTuple):
@@ -77,7 +120,8 @@ def init_carry(cfg) -> Carry:
     algorithm's ``init`` and an empty best (with a spread field for randomised worlds)."""
     key = jax.random.fold_in(jax.random.key(cfg.seed), 0)
     return Carry(make_algorithm(cfg).init(key),
-                 _empty_best(cfg.seeds, len(cfg.weight_matrix()), cfg.world_spec().active))
+                 _empty_best(cfg.seeds * len(cfg.cpg.gaits()), len(cfg.weight_matrix()),
+                             cfg.world_spec().active))
 
 
 def generation_key(cfg, generation: int) -> jax.Array:
@@ -150,7 +194,8 @@ def make_generation_step(cfg, evaluate_fn, shard: bool = True):
     def step(eval_params, carry: Carry, key: jax.Array):
         state, cand, pending, wkey = ask(carry, key)
         res = parallel.evaluate_batch(evaluate_fn, eval_params,
-                                      cand.reshape(-1, genome.NUM_GENES), shard, world_key=wkey)
+                                      eval_rows(cand, len(cfg.cpg.gaits())), shard,
+                                      world_key=wkey)
         return finish(carry, state, cand, pending, res)
 
     return step
@@ -211,12 +256,13 @@ class ChunkedStep:
     def __init__(self, cfg, evaluate_fn, eval_params, chunk: int, devices=None):
         ask, finish = _step_parts(cfg)
         self._ask, self._finish = jax.jit(ask), jax.jit(finish)
+        self._num_g = len(cfg.cpg.gaits())
         self._evaluate = parallel.ChunkedEvaluator(evaluate_fn, eval_params, chunk, devices)
 
     def __call__(self, eval_params, carry: Carry, key: jax.Array):
         del eval_params  # copied to every device at construction
         state, cand, pending, wkey = self._ask(carry, key)
-        res = self._evaluate(cand.reshape(-1, genome.NUM_GENES), wkey)
+        res = self._evaluate(eval_rows(cand, self._num_g), wkey)
         return self._finish(carry, state, cand, pending, res)
 
 

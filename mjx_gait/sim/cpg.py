@@ -48,18 +48,25 @@ first output cycle then has lift-off lags within 0.0006 period and a period with
 steady ones (the raw start without transient: 0.006 and 1 %; starting on the angles
 -2 pi PHASES without transient: 0.09 period).
 
+Gait families (``gait=``, :mod:`mjx_gait.sim.gaits`): PHASES and BETA above are the crawl's;
+the walk, trot, pace and bound change only the phases and the duty (the swing lasts pi / w_sw
+in every gait, the period is pi / (w_sw (1 - duty))). A batch may mix gaits: rows of 8 columns,
+the 7 genes and the gait's index in ``gaits`` (``batch_joint_targets``).
+
 Genome order (7,): (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw), degrees x 6 and rad/s.
 """
 
 import functools
 import math
 import numbers
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
+from mjx_gait.sim import gaits as gaits_lib
 from mjx_gait.sim.genome import A_FL, A_HL, K_FL, K_HL, NUM_GENES, O_FL, O_HL, W_SW
 
 # Oscillator constants (docs/design.md#the-cpg).
@@ -67,8 +74,8 @@ ALPHA = 10.0
 """Convergence rate to the unit limit cycle, 1/s."""
 B = 50.0
 """Steepness of the logistic stance/swing switch on z."""
-BETA = 0.75
-"""Duty factor: the stance fraction of a period (crawl, three paws down)."""
+BETA = gaits_lib.TABLE["crawl"].duty
+"""Duty factor: the stance fraction of a period (crawl, three paws down; 0.75)."""
 COUPLING_C = 0.02
 """Coupling gain per unit swing frequency: k = COUPLING_C * w_sw, in 1/s.
 
@@ -80,8 +87,9 @@ mean 2.6 %) but also the locking rate; c = 0.05 gives duty 0.734 and a mean 11 %
 0.02 keeps the design value: errors well inside the tests' tolerances, a GA absorbs the mean shift
 in O, and locking is twice as fast as with 0.01.
 """
-PHASES = (0.0, 0.5, 0.75, 0.25)
-"""Lift-off phase of each leg (LF, RF, LH, RH), fraction of a period behind LF."""
+PHASES = gaits_lib.TABLE["crawl"].phases
+"""Lift-off phase of each leg (LF, RF, LH, RH), fraction of a period behind LF (crawl:
+(0, 0.5, 0.75, 0.25))."""
 KNEE_SWING_DEG = 30.0
 """Knee flexion added at mid-swing (z = -1), degrees; not a gene.
 
@@ -109,30 +117,50 @@ _A, _K, _O, _W = (slice(A_FL, A_HL + 1), slice(K_FL, K_HL + 1), slice(O_FL, O_HL
 _PAIR = np.array([0, 0, 1, 1])
 _HIP_SIGN = np.array([1.0, 1.0, -1.0, -1.0], dtype=np.float32)
 
-_PHI = np.asarray(PHASES, dtype=np.float64)
-_THETA = 2.0 * np.pi * (_PHI[None, :] - _PHI[:, None])  # theta_ij, (4, 4)
-# R(theta_ij) as (i, j, 2, 2): rows act on u_j = (x_j, z_j).
-_ROT = np.stack(
-    [
-        np.stack([np.cos(_THETA), -np.sin(_THETA)], axis=-1),
-        np.stack([np.sin(_THETA), np.cos(_THETA)], axis=-1),
-    ],
-    axis=-2,
-).astype(np.float32)
 _NUM_LEGS = len(LEGS)
+DEFAULT_GAIT = gaits_lib.DEFAULT
 
 
-def nominal_period(w_sw):
-    """Nominal gait period 4 pi / w_sw (stance pi / w_st plus swing pi / w_sw).
+class _Network(NamedTuple):
+    """A gait's static constants: rot (4, 4, 2, 2) float32, R(theta_ij) acting on u_j; start
+    (4, 2) float32, the uncoupled start; ratio w_st / w_sw; period x w_sw (s rad/s)."""
+
+    rot: np.ndarray
+    start: np.ndarray
+    ratio: float
+    period: float
+
+
+@functools.lru_cache(maxsize=None)
+def _network(gait):
+    phases, beta = gaits_lib.TABLE[gait]
+    phi = np.asarray(phases, dtype=np.float64)
+    theta = 2.0 * np.pi * (phi[None, :] - phi[:, None])  # theta_ij, (4, 4)
+    # R(theta_ij) as (i, j, 2, 2): rows act on u_j = (x_j, z_j).
+    rot = np.stack(
+        [
+            np.stack([np.cos(theta), -np.sin(theta)], axis=-1),
+            np.stack([np.sin(theta), np.cos(theta)], axis=-1),
+        ],
+        axis=-2,
+    ).astype(np.float32)
+    return _Network(rot, _uncoupled_start(phi, beta), (1.0 - beta) / beta,
+                    math.pi / (1.0 - beta))
+
+
+def nominal_period(w_sw, gait=DEFAULT_GAIT):
+    """Nominal gait period pi / (w_sw (1 - duty)) (stance pi / w_st plus swing pi / w_sw):
+    4 pi / w_sw for the crawl (duty 0.75), 2 pi / w_sw at duty 0.5.
 
     Args:
       w_sw: swing frequency, rad/s, any shape.
+      gait: a name of :data:`mjx_gait.sim.gaits.TABLE`.
 
     Returns:
       Period in seconds, same shape. The coupled network runs about 1 % faster (see
       COUPLING_C).
     """
-    return 4.0 * jnp.pi / w_sw
+    return _network(gait).period / w_sw
 
 
 def stance_mask(z):
@@ -147,29 +175,27 @@ def stance_mask(z):
     return z >= 0
 
 
-def _uncoupled_start():
-    """Closed-form start (4, 2): each leg PHASES[i] of a period behind LF on the r = 1 cycle.
+def _uncoupled_start(phi, beta):
+    """Closed-form start (4, 2): each leg phi[i] of a period behind LF on the r = 1 cycle.
 
     LF sits at angle 0 (start of stance). In the sharp-switch limit a leg at time-phase p (in
-    periods after the start of stance) has angle pi p / BETA in stance and
-    pi + pi (p - BETA) / (1 - BETA) in swing.
+    periods after the start of stance) has angle pi p / beta in stance and
+    pi + pi (p - beta) / (1 - beta) in swing.
     """
-    p = np.mod(-_PHI, 1.0)
-    angle = np.where(p < BETA, np.pi * p / BETA, np.pi + np.pi * (p - BETA) / (1.0 - BETA))
+    p = np.mod(-phi, 1.0)
+    angle = np.where(p < beta, np.pi * p / beta, np.pi + np.pi * (p - beta) / (1.0 - beta))
     return np.stack([np.cos(angle), np.sin(angle)], axis=-1).astype(np.float32)
 
 
-_START = _uncoupled_start()
-
-
-def _derivative(u, w_sw):
+def _derivative(u, w_sw, gait=DEFAULT_GAIT):
     """Time derivative of the network state u (4, 2) = per-leg (x, z), at swing frequency w_sw."""
+    net = _network(gait)
     x, z = u[:, 0], u[:, 1]
     r2 = x * x + z * z
-    w_st = w_sw * ((1.0 - BETA) / BETA)
+    w_st = w_sw * net.ratio
     w = w_st * jax.nn.sigmoid(B * z) + w_sw * jax.nn.sigmoid(-B * z)
     # sum_{j != i} [R(theta_ij) u_j - u_i]; the j = i term is zero, so sum over all j.
-    coupling = jnp.einsum("ijab,jb->ia", _ROT, u) - _NUM_LEGS * u
+    coupling = jnp.einsum("ijab,jb->ia", net.rot, u) - _NUM_LEGS * u
     k = COUPLING_C * w_sw
     radial = ALPHA * (1.0 - r2)
     dx = radial * x - w * z + k * coupling[:, 0]
@@ -177,11 +203,11 @@ def _derivative(u, w_sw):
     return jnp.stack([dx, dz], axis=-1)
 
 
-def _euler_step(u, w_sw, dt):
-    return u + dt * _derivative(u, w_sw)
+def _euler_step(u, w_sw, dt, gait=DEFAULT_GAIT):
+    return u + dt * _derivative(u, w_sw, gait)
 
 
-def locked_state(w_sw):
+def locked_state(w_sw, gait=DEFAULT_GAIT):
     """Phase-locked network state at which every trajectory starts.
 
     The closed-form uncoupled start (each leg PHASES[i] of a period behind LF, LF at the start
@@ -190,6 +216,7 @@ def locked_state(w_sw):
 
     Args:
       w_sw: scalar swing frequency, rad/s (traced is fine).
+      gait: a name of :data:`mjx_gait.sim.gaits.TABLE` (its phases, duty and period).
 
     Returns:
       (4, 2) per-leg (x, z), legs (LF, RF, LH, RH); LF is near the start of its stance.
@@ -197,12 +224,12 @@ def locked_state(w_sw):
     w_sw = jnp.asarray(w_sw)
     dtype = jnp.promote_types(w_sw.dtype, jnp.float32)
     w_sw = w_sw.astype(dtype)
-    dt = nominal_period(w_sw) / TRANSIENT_STEPS_PER_PERIOD
-    u0 = jnp.asarray(_START, dtype=dtype)
+    dt = nominal_period(w_sw, gait) / TRANSIENT_STEPS_PER_PERIOD
+    u0 = jnp.asarray(_network(gait).start, dtype=dtype)
     return lax.fori_loop(
         0,
         TRANSIENT_PERIODS * TRANSIENT_STEPS_PER_PERIOD,
-        lambda _, u: _euler_step(u, w_sw, dt),
+        lambda _, u: _euler_step(u, w_sw, dt, gait),
         u0,
     )
 
@@ -260,12 +287,14 @@ def _num_steps(duration_s, dt_s):
     return n
 
 
-def _rollout(genome, duration_s, dt_s, stride, out_fn):
+def _rollout(genome, duration_s, dt_s, stride, out_fn, gaits=(DEFAULT_GAIT,), index=None):
     """Scan the network from its locked state; emit out_fn(state) every ``stride`` Euler steps.
 
     Row m is the state after m * stride steps of dt_s (row 0: the locked state), for
     m = 0 .. ceil(n / stride) - 1 with n = round(duration_s / dt_s), i.e. rows [::stride] of the
-    stride-1 trajectory. The stride-1 trajectory itself is never materialised.
+    stride-1 trajectory. The stride-1 trajectory itself is never materialised. ``gaits``
+    (static names): one network each, integrated side by side; out_fn sees the one at
+    ``index`` (a traced int; None: the only one).
     """
     if not (isinstance(stride, numbers.Integral) and not isinstance(stride, bool) and stride >= 1):
         raise ValueError(f"stride must be a positive int; got {stride!r}")
@@ -275,35 +304,40 @@ def _rollout(genome, duration_s, dt_s, stride, out_fn):
     w_sw = genome[_W]
     dt = jnp.asarray(dt_s, genome.dtype)
 
-    def advance(u):
+    def step(us):
+        return tuple(_euler_step(u, w_sw, dt, g) for u, g in zip(us, gaits))
+
+    def advance(us):
         if stride == 1:
-            return _euler_step(u, w_sw, dt)
-        return lax.fori_loop(0, stride, lambda _, v: _euler_step(v, w_sw, dt), u)
+            return step(us)
+        return lax.fori_loop(0, stride, lambda _, vs: step(vs), us)
 
-    def row(u, _):
-        return advance(u), out_fn(u)
+    def row(us, _):
+        return advance(us), out_fn(us[0] if index is None else lax.select_n(index, *us))
 
-    _, rows = lax.scan(row, locked_state(w_sw), None, length=num_rows)
+    start = tuple(locked_state(w_sw, g) for g in gaits)
+    _, rows = lax.scan(row, start, None, length=num_rows)
     return rows
 
 
-def oscillator_states(genome, duration_s, dt_s=1e-3):
+def oscillator_states(genome, duration_s, dt_s=1e-3, gait=DEFAULT_GAIT):
     """Per-leg oscillator states (x, z), one row per dt, starting phase-locked.
 
     Args:
       genome: (7,) (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw); only w_sw (rad/s) matters.
       duration_s: seconds, static (a Python number).
       dt_s: Euler step, seconds, static.
+      gait: a name of :data:`mjx_gait.sim.gaits.TABLE`, static.
 
     Returns:
       (n, 4, 2) float array, n = round(duration_s / dt_s); row i is the state at t = i dt_s,
       legs (LF, RF, LH, RH), last axis (x, z), dimensionless (unit limit cycle).
     """
-    return _rollout(genome, duration_s, dt_s, 1, lambda u: u)
+    return _rollout(genome, duration_s, dt_s, 1, lambda u: u, (gait,))
 
 
 def joint_targets(genome, duration_s, dt_s=1e-3, knee_swing_deg=KNEE_SWING_DEG,
-                  knee_lift=KNEE_LIFT):
+                  knee_lift=KNEE_LIFT, gait=DEFAULT_GAIT):
     """Open-loop CPG joint targets of one genome, one row per dt, starting phase-locked.
 
     Jit with ``static_argnames=("duration_s", "dt_s")``; vmappable over genomes.
@@ -314,6 +348,7 @@ def joint_targets(genome, duration_s, dt_s=1e-3, knee_swing_deg=KNEE_SWING_DEG,
       dt_s: Euler step, seconds, static.
       knee_swing_deg: knee flexion at mid-swing, degrees (may be traced), if knee_lift "fixed".
       knee_lift: "fixed" or "amplitude" (static); see KNEE_LIFT.
+      gait: a name of :data:`mjx_gait.sim.gaits.TABLE`, static.
 
     Returns:
       (n, 4, 2) joint angles in degrees, Sony signs, n = round(duration_s / dt_s), row i at
@@ -323,13 +358,14 @@ def joint_targets(genome, duration_s, dt_s=1e-3, knee_swing_deg=KNEE_SWING_DEG,
     genome = _as_genome(genome)
     return _rollout(
         genome, duration_s, dt_s, 1,
-        lambda u: states_to_targets(u, genome, knee_swing_deg, knee_lift)
+        lambda u: states_to_targets(u, genome, knee_swing_deg, knee_lift), (gait,)
     )
 
 
-@functools.partial(jax.jit, static_argnames=("duration_s", "dt_s", "stride", "knee_lift"))
+@functools.partial(jax.jit,
+                   static_argnames=("duration_s", "dt_s", "stride", "knee_lift", "gaits"))
 def batch_joint_targets(genomes, duration_s, dt_s=1e-3, stride=1, knee_swing_deg=KNEE_SWING_DEG,
-                        knee_lift=KNEE_LIFT):
+                        knee_lift=KNEE_LIFT, gaits=(DEFAULT_GAIT,)):
     """Joint targets of a batch of genomes, every ``stride``-th row of the dt_s trajectory.
 
     The CPG runs at dt_s; only the kept rows are stored (an outer scan over output rows with
@@ -337,12 +373,17 @@ def batch_joint_targets(genomes, duration_s, dt_s=1e-3, stride=1, knee_swing_deg
     1 ms CPG, stride 4) costs no memory for the rows in between.
 
     Args:
-      genomes: (N, 7) genomes (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw), degrees x 6, rad/s.
+      genomes: (N, 7) genomes (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw), degrees x 6, rad/s,
+        all of gait ``gaits[0]``; or (N, 8) gait-tagged rows, the 7 genes and the row's gait as
+        an index into ``gaits`` (a float holding 0, 1, ...).
       duration_s: seconds, static.
       dt_s: CPG Euler step, seconds, static.
       stride: keep every stride-th row, static positive int.
       knee_swing_deg: knee flexion at mid-swing, degrees, if knee_lift is "fixed".
       knee_lift: "fixed" or "amplitude", static; see KNEE_LIFT.
+      gaits: static tuple of names of :data:`mjx_gait.sim.gaits.TABLE`. With (N, 8) rows every
+        row integrates all of them side by side (len(gaits) x the CPG's work, not its memory)
+        and keeps its own gait's targets: bitwise those of an (N, 7) batch of that gait alone.
 
     Returns:
       (N, ceil(n / stride), 4, 2) degrees, Sony signs, n = round(duration_s / dt_s); equals
@@ -350,17 +391,23 @@ def batch_joint_targets(genomes, duration_s, dt_s=1e-3, stride=1, knee_swing_deg
       t = m * stride * dt_s.
     """
     genomes = jnp.asarray(genomes)
-    if genomes.ndim != 2 or genomes.shape[-1] != NUM_GENES:
-        raise ValueError(f"genomes must have shape (N, {NUM_GENES}); got {genomes.shape}")
+    if genomes.ndim != 2 or genomes.shape[-1] not in (NUM_GENES, NUM_GENES + 1):
+        raise ValueError(f"genomes must have shape (N, {NUM_GENES}) or gait-tagged "
+                         f"(N, {NUM_GENES + 1}); got {genomes.shape}")
+    gaits = gaits_lib.check(gaits)
+    tagged = genomes.shape[-1] == NUM_GENES + 1
 
-    def one(genome):
-        genome = _as_genome(genome)
+    def one(row):
+        genome = _as_genome(row[:NUM_GENES] if tagged else row)
+        index = jnp.clip(row[NUM_GENES].astype(jnp.int32), 0, len(gaits) - 1) if tagged else None
         return _rollout(
             genome,
             duration_s,
             dt_s,
             stride,
             lambda u: states_to_targets(u, genome, knee_swing_deg, knee_lift),
+            gaits if tagged else gaits[:1],
+            index,
         )
 
     return jax.vmap(one)(genomes)

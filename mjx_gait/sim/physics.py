@@ -114,16 +114,19 @@ class Timing:
 
 
 def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = None,
-             knee_lift: str | None = None, servo: str = "position") -> jax.Array:
+             knee_lift: str | None = None, servo: str = "position",
+             gaits: tuple | None = None) -> jax.Array:
     """Servo targets for every physics step of a batch of evaluations.
 
     Args:
-      genomes: (N, 7) feasible genomes (degrees x6, rad/s).
+      genomes: (N, 7) feasible genomes (degrees x6, rad/s), or (N, 8) gait-tagged rows (the
+        genes and an index into `gaits`; `cpg.batch_joint_targets`).
       timing: step counts.
       knee_swing_deg: knee swing flexion (degrees) for knee_lift "fixed"; None: cpg's default.
       knee_lift: "amplitude" or "fixed" (see `cpg.KNEE_LIFT`); None: cpg's default.
       servo: "position" (the targets go to the servos as they are) or "webots" (each servo
         follows Webots' rate-limited P control of the target, `webots_reference`).
+      gaits: gait names (`mjx_gait.sim.gaits`); None: the crawl.
 
     Returns:
       (N, timing.num_steps, 8) joint targets in radians, in `model.ACTUATORS` order: a
@@ -132,6 +135,8 @@ def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = 
     kwargs = {} if knee_swing_deg is None else {"knee_swing_deg": knee_swing_deg}
     if knee_lift is not None:
         kwargs["knee_lift"] = knee_lift
+    if gaits is not None:
+        kwargs["gaits"] = tuple(gaits)
     gait = cpg.batch_joint_targets(
         genomes, timing.num_gait * timing.timestep_s, CPG_DT_S, timing.cpg_stride, **kwargs
     )  # (N, num_gait, 4, 2) degrees

@@ -1,0 +1,283 @@
+"""Gait families (issue 24, mjx_gait.sim.gaits; docs/gaits.md): config, the lock of every
+gait measured from the oscillator states, the crawl unchanged, the multi-gait batch."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+from pathlib import Path
+from types import SimpleNamespace
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mjx_gait import config as config_lib
+from mjx_gait import run as run_lib
+from mjx_gait.app import gaitfamilies
+from mjx_gait.evaluate import EvalOptions, make_evaluate_fn, make_timing
+from mjx_gait.opt import optimizer
+from mjx_gait.opt.algorithm import FALL_PENALTY
+from mjx_gait.sim import cpg, gaits
+
+QUICK = str(Path(__file__).resolve().parent.parent / "experiments" / "quick.yaml")
+DT_S = 1e-3
+
+
+# --- config ----------------------------------------------------------------------------------
+
+def test_gait_config_default_single_and_list():
+    assert config_lib.Config().cpg.gaits() == ("crawl",)
+    assert config_lib.Config().eval_options().gaits == ("crawl",)
+    cfg = config_lib.apply_overrides({}, ["cpg.gait=trot"])
+    assert cfg.cpg.gaits() == ("trot",)
+    cfg = config_lib.apply_overrides({}, ["cpg.gait=[crawl, pace]"])
+    assert cfg.cpg.gaits() == ("crawl", "pace") and cfg.eval_options().gaits == ("crawl", "pace")
+    again = config_lib.from_dict(config_lib._yaml_load(config_lib.dump(cfg)))
+    assert again == cfg  # the dump round-trips (a list in YAML)
+
+
+@pytest.mark.parametrize("value,words", [
+    ("gallop", ("cpg.gait", "must be one of crawl, walk, trot, pace, bound", "'gallop'")),
+    ("[crawl, crawl]", ("cpg.gait", "twice")),
+    ("[]", ("cpg.gait", "non-empty list")),
+    ("3", ("cpg.gait", "non-empty list", "3")),
+    ("[trot, gallop]", ("cpg.gait", "'gallop'")),
+])
+def test_bad_gait_is_one_line_exit_2(tmp_path, capsys, value, words):
+    out = tmp_path / "out"
+    assert run_lib.main([QUICK, "--out", str(out), "--set", f"cpg.gait={value}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: "), err
+    for w in words:
+        assert w in err[0], err
+    assert not out.exists()
+
+
+# --- the lock of every gait, measured ----------------------------------------------------------
+
+def _crossings(z, downward):
+    """Times (steps, linearly interpolated) at which z (n,) crosses 0 down (lift-off) or up."""
+    st = z >= 0
+    idx = np.nonzero(st[:-1] & ~st[1:] if downward else ~st[:-1] & st[1:])[0] + 1
+    z0, z1 = z[idx - 1].astype(np.float64), z[idx].astype(np.float64)
+    return idx - 1 + z0 / (z0 - z1)
+
+
+def _measure(z):
+    """From z (n, 4): per-cycle LF periods (steps), lift-off lags of every leg behind LF
+    (cycles, 4) in periods mod 1, and duty factors (cycles, 4)."""
+    lift = [_crossings(z[:, i], True) for i in range(4)]
+    touch = [_crossings(z[:, i], False) for i in range(4)]
+    lf = lift[0]
+    periods = np.diff(lf)
+    lags = np.array([[np.mod((lift[i][np.argmin(np.abs(lift[i] - a))] - a) / p, 1.0)
+                      for i in range(4)] for a, p in zip(lf[1:-1], periods[1:])])
+    duty = []
+    for i in range(4):
+        row = []
+        for a, b in zip(lift[i][:-1], lift[i][1:]):
+            td = touch[i][(touch[i] > a) & (touch[i] < b)]
+            assert len(td) == 1, "one touch-down per cycle"
+            row.append(1.0 - (td[0] - a) / (b - a))
+        duty.append(row[:len(lags)])
+    return periods, lags, np.array(duty).T
+
+
+def _circular_gap(a, b):
+    d = np.abs(np.mod(np.asarray(a) - np.asarray(b), 1.0))
+    return np.minimum(d, 1.0 - d)
+
+
+@pytest.fixture(scope="module")
+def locked():
+    """Oscillator states of every gait at w_sw 2, 6, 12 rad/s, 4 nominal periods at 2 rad/s."""
+    w = np.array([2.0, 6.0, 12.0], np.float32)
+    genomes = np.tile(np.array([40, 30, 40, 20, -5, 10, 0], np.float32), (3, 1))
+    genomes[:, 6] = w
+
+    out = {}
+    for name in gaits.NAMES:
+        seconds = 4 * float(cpg.nominal_period(2.0, name))
+        f = jax.jit(jax.vmap(lambda g, n=name, s=seconds: cpg.oscillator_states(g, s, DT_S, n)))
+        out[name] = (w, np.asarray(f(jnp.asarray(genomes))))
+    return out
+
+
+@pytest.mark.parametrize("name", gaits.NAMES)
+def test_every_gait_locks_to_its_phases_and_duty(locked, name):
+    w, states = locked[name]
+    spec = gaits.TABLE[name]
+    for k in range(len(w)):
+        periods, lags, duty = _measure(states[k, :, :, 1])
+        assert len(lags) >= 2
+        # lift-off lags of (LF, RF, LH, RH) behind LF: the table's, every cycle, first included
+        gap = _circular_gap(lags, np.asarray(spec.phases)[None, :])
+        assert gap.max() < 0.005, (name, w[k], lags)
+        # the stance share: the coupled network's, a little under the design value (COUPLING_C)
+        assert np.all(np.abs(duty - spec.duty) < 0.012), (name, w[k], duty)
+        # the period: pi / (w_sw (1 - duty)), the coupling runs it <= 2 % fast
+        nominal = float(cpg.nominal_period(w[k], name)) / DT_S
+        assert np.all(np.abs(periods / nominal - 1.0) < 0.02), (name, w[k], periods / nominal)
+        # phase-locked from the first cycle: the first period is the steady one
+        assert abs(periods[0] / periods[-1] - 1.0) < 0.002
+
+
+def test_gaits_are_distinct_networks(locked):
+    """The families differ in what is measured: walk vs crawl by duty alone, the pair gaits by
+    which legs lift off together."""
+    measured = {n: _measure(locked[n][1][1, :, :, 1]) for n in gaits.NAMES}
+    crawl_duty, walk_duty = measured["crawl"][2].mean(), measured["walk"][2].mean()
+    assert crawl_duty - walk_duty > 0.08
+    together = {n: tuple(np.nonzero(_circular_gap(measured[n][1][-1], 0.0) < 0.01)[0])
+                for n in ("trot", "pace", "bound")}
+    assert together == {"trot": (0, 3), "pace": (0, 2), "bound": (0, 1)}
+
+
+def test_period_follows_the_duty():
+    assert float(cpg.nominal_period(1.0, "crawl")) == pytest.approx(4 * np.pi)
+    assert float(cpg.nominal_period(1.0, "trot")) == pytest.approx(2 * np.pi)
+    assert float(cpg.nominal_period(1.0, "walk")) == pytest.approx(np.pi / 0.35)
+
+
+# --- the crawl is today's, bit for bit --------------------------------------------------------
+
+GOLDEN_GENOMES = np.array([[40, 30, 40, 20, -5, 10, 10], [55, 50, 65, 10, -10, 10, 12],
+                           [5, 5, 30, 0, 0, 0, 1], [20, 45, 50, 30, -15, 5, 4.5]], np.float32)
+#: sha256 of batch_joint_targets(GOLDEN_GENOMES, 2.0, 1e-3, 2) computed by cpg.py before the
+#: gait families (commit 358e5c6), XLA CPU. The quick sweep's results.csv was byte-identical
+#: too (docs/gaits.md).
+GOLDEN_SHA256 = "1b0523d40d2ec2f41fd4e086711d461db873ef67c4389803cfe3f3981e2b16aa"
+
+
+@pytest.mark.skipif(jax.default_backend() != "cpu", reason="recorded on XLA CPU")
+def test_crawl_targets_are_bit_for_bit_those_before_the_gait_families():
+    g = jnp.asarray(GOLDEN_GENOMES)
+    for out in (cpg.batch_joint_targets(g, 2.0, 1e-3, 2),
+                cpg.batch_joint_targets(g, 2.0, 1e-3, 2, gaits=("crawl",))):
+        out = np.asarray(out)
+        assert out.shape == (4, 1000, 4, 2) and out.dtype == np.float32
+        assert hashlib.sha256(out.tobytes()).hexdigest() == GOLDEN_SHA256
+
+
+# --- the multi-gait batch ---------------------------------------------------------------------
+
+def _tagged(genomes, count):
+    n = len(genomes)
+    tag = np.repeat(np.arange(count, dtype=np.float32), n)[:, None]
+    return np.concatenate([np.tile(genomes, (count, 1)), tag], axis=1)
+
+
+def test_tagged_rows_get_their_own_gait():
+    g = GOLDEN_GENOMES
+    multi = np.asarray(cpg.batch_joint_targets(jnp.asarray(_tagged(g, 5)), 1.0, 1e-3, 2,
+                                               gaits=gaits.NAMES))
+    for k, name in enumerate(gaits.NAMES):
+        block = multi[4 * k:4 * k + 4]
+        # the same rows of a single-gait batch of the same size: bitwise (same batch layout)
+        same = np.asarray(cpg.batch_joint_targets(jnp.asarray(np.tile(g, (5, 1))), 1.0, 1e-3,
+                                                  2, gaits=(name,)))[4 * k:4 * k + 4]
+        np.testing.assert_array_equal(block, same)
+        # a batch of that gait alone: XLA CPU's vectorisation of a batch's last rows differs by
+        # float32 rounding (docs/gaits.md), far below a servo's resolution
+        alone = np.asarray(cpg.batch_joint_targets(jnp.asarray(g), 1.0, 1e-3, 2,
+                                                   gaits=(name,)))
+        np.testing.assert_allclose(block, alone, rtol=0, atol=1e-4)
+        others = [n for n in gaits.NAMES if gaits.TABLE[n] != gaits.TABLE[name]]
+        for other in others[:1]:  # and not the other gaits' targets
+            theirs = np.asarray(cpg.batch_joint_targets(jnp.asarray(g), 1.0, 1e-3, 2,
+                                                        gaits=(other,)))
+            assert np.abs(block - theirs).max() > 1.0
+
+
+def _fake_evaluate(names):
+    """A row-wise deterministic stand-in for the physics (host numpy, so its value of a row
+    cannot depend on the batch): objectives from the genes and the row's gait."""
+    def host(rows):
+        rows = np.asarray(rows, np.float64)
+        gait = rows[:, 7] if rows.shape[1] == 8 else np.zeros(len(rows))
+        code = np.array([gaits.NAMES.index(names[int(i)]) for i in gait], np.float64)
+        x = rows[:, :7]
+        obj = np.stack([np.abs(np.sin(x[:, 0] * 0.1 + code)) + 0.01 * x[:, 6],
+                        x[:, 6] * 10 * (1 + 0.2 * code) - 0.5 * np.abs(x[:, 4] + 5 * code),
+                        30 - np.abs(x[:, 2] - 30 - code) - np.abs(x[:, 1] - 20)], 1)
+        fallen = (x[:, 5] > 35 - 5 * code)
+        return obj.astype(np.float32), fallen
+
+    def fn(params, rows):
+        shapes = (jax.ShapeDtypeStruct((rows.shape[0], 3), jnp.float32),
+                  jax.ShapeDtypeStruct((rows.shape[0],), jnp.bool_))
+        obj, fallen = jax.pure_callback(host, shapes, rows)
+        return SimpleNamespace(objectives=obj, details=SimpleNamespace(fallen=fallen),
+                               spread=None)
+
+    return fn
+
+
+@pytest.mark.parametrize("algorithm", ["tchebycheff_ga", "nsga2"])
+def test_multi_gait_run_is_the_single_gait_runs_side_by_side(algorithm):
+    """Every (gait, seed) block of a [crawl, trot, bound] run's carry equals, bitwise, the
+    single-gait run of that gait: same keys, same ask/tell, the gait only in the rows."""
+    base = ["ga.population=6", "ga.elite=2", "seeds=2", f"algorithm={algorithm}",
+            "scalarize.weights=[[1,0,0],[0,1,0],[0,0.5,0.5]]"]
+    names = ("crawl", "trot", "bound")
+
+    def run(gait_sets, evaluate_names):
+        cfg = config_lib.apply_overrides({}, base + gait_sets)
+        step = jax.jit(optimizer.make_generation_step(cfg, _fake_evaluate(evaluate_names),
+                                                      shard=False))
+        carry = optimizer.init_carry(cfg)
+        for g in range(3):
+            carry, metrics = step((), carry, optimizer.generation_key(cfg, g))
+        return jax.tree.map(np.asarray, carry), np.asarray(metrics["evaluated_objectives"])
+
+    multi, multi_obj = run(["cpg.gait=[crawl, trot, bound]"], names)
+    assert multi.best.fitness.shape == (6, 3)
+    for k, name in enumerate(names):
+        single, single_obj = run([f"cpg.gait={name}"], (name,))
+        block = jax.tree.map(lambda a, k=k: a[2 * k:2 * k + 2], multi)
+        for a, b in zip(jax.tree.leaves(block), jax.tree.leaves(single)):
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(multi_obj[2 * k:2 * k + 2], single_obj)
+    # the gaits really were told apart: their bests differ
+    assert not np.array_equal(multi.best.objectives[0:2], multi.best.objectives[2:4])
+
+
+def test_multi_gait_physics_rows_match_single_gait_physics():
+    """MuJoCo C: the objectives of a gait-tagged batch equal those of each gait's own batch
+    (to float32 rounding of the CPG targets; docs/gaits.md)."""
+    timing = make_timing(0.6)
+    names = ("crawl", "trot")
+    fn_multi, p = make_evaluate_fn(timing, "mujoco", eval_options=EvalOptions(gaits=names))
+    multi = np.asarray(jax.jit(fn_multi)(p, jnp.asarray(_tagged(GOLDEN_GENOMES, 2))).objectives)
+    for k, name in enumerate(names):
+        fn, p = make_evaluate_fn(timing, "mujoco", eval_options=EvalOptions(gaits=(name,)))
+        alone = np.asarray(jax.jit(fn)(p, jnp.asarray(GOLDEN_GENOMES)).objectives)
+        np.testing.assert_allclose(multi[4 * k:4 * k + 4], alone, rtol=1e-3, atol=1e-3)
+    assert np.abs(multi[:4] - multi[4:]).max() > 1e-2  # crawl and trot are different gaits
+
+
+# --- the outputs ------------------------------------------------------------------------------
+
+def test_gait_outputs_name_the_winner_and_margin(tmp_path):
+    names, gs = ["T1", "T2", "T3"], ("crawl", "trot")
+    # G x S = 2 x 2 runs (gait-major), W = 3
+    fitness = np.array([[1.0, 5.0, 2.0], [1.5, 4.0, FALL_PENALTY + 3],
+                        [0.5, 6.0, FALL_PENALTY + 1], [0.7, 7.0, FALL_PENALTY + 2]])
+    fx = np.where(fitness >= FALL_PENALTY, fitness - FALL_PENALTY, fitness)
+    obj = np.arange(4 * 3 * 3, dtype=float).reshape(4, 3, 3)
+    best = optimizer.Best(fitness=fitness, fx=fx, genome=np.zeros((4, 3, 7)), objectives=obj)
+    (tmp_path / "results.md").write_text("# Results\n\ntext\n\n## Over seeds\n\nold\n")
+    with open(tmp_path / "results.csv", "w") as fh:
+        fh.write("name,fx\nT1,0.5\nT2,4\nT3,2\n")
+    per = gaitfamilies.write(tmp_path, names, gs, best)
+    np.testing.assert_array_equal(per.winner, [1, 0, 0])
+    np.testing.assert_array_equal(per.fell, [[False, False, False], [False, False, True]])
+    rows = list(csv.DictReader(open(tmp_path / "results.csv")))
+    assert [r["gait"] for r in rows] == ["trot", "crawl", "crawl"]
+    md = (tmp_path / "results.md").read_text()
+    assert "## Over seeds" not in md and "## Gait families" in md
+    assert "| T1 | trot | 0.5 |" in md  # crawl's best 1.0 minus trot's 0.5
+    assert "| T3 | crawl | — |" in md and "fell" in md  # trot fell on T3: no margin
+    assert (tmp_path / "gaits.png").stat().st_size > 1000
