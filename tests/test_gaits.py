@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import json
+import os
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -281,3 +283,41 @@ def test_gait_outputs_name_the_winner_and_margin(tmp_path):
     assert "| T1 | trot | 0.5 |" in md  # crawl's best 1.0 minus trot's 0.5
     assert "| T3 | crawl | — |" in md and "fell" in md  # trot fell on T3: no margin
     assert (tmp_path / "gaits.png").stat().st_size > 1000
+
+
+TINY = ["name=tiny", "ga.population=6", "ga.elite=2", "eval.seconds=0.3",
+        "physics.backend=mujoco", "scalarize.weights=[[1,0,0],[0,1,0],[0,0,1]]",
+        "cpg.gait=[crawl, trot]"]
+
+
+def test_multi_gait_run_writes_the_gait_outputs_and_resumes_identically(tmp_path):
+    """A [crawl, trot] run end to end (MuJoCo C): the gait column is the gait of the best of
+    the G x S runs, the report says it, and a run resumed after 1 generation ends where an
+    unbroken one does."""
+    cfg = config_lib.apply_overrides({}, TINY + ["ga.generations=2"])
+    full = run_lib.run(cfg, tmp_path / "full", video=False, log=open(os.devnull, "w"))
+    assert full.carry.best.fitness.shape == (2, 3)  # G x S = 2 x 1 runs, 3 weight vectors
+    rows = list(csv.DictReader(open(tmp_path / "full" / "results.csv")))
+    fitness = np.asarray(full.carry.best.fitness)
+    assert [r["gait"] for r in rows] == [("crawl", "trot")[i] for i in fitness.argmin(0)]
+    seeds = list(csv.DictReader(open(tmp_path / "full" / "results_seeds.csv")))
+    assert [r["seed"] for r in seeds[:2]] == ["crawl/0", "trot/0"]
+    for r in rows:  # the row is the better of its gait's two bests
+        assert float(r["fx"]) == min(float(s["fx"]) for s in seeds if s["name"] == r["name"])
+    assert "## Gait families" in (tmp_path / "full" / "results.md").read_text()
+    assert "<h2>Gait families</h2>" in (tmp_path / "full" / "report.html").read_text()
+    assert (tmp_path / "full" / "gaits.png").is_file()
+    assert json.loads((tmp_path / "full" / "run.json").read_text())["cpg"]["gait"] == [
+        "crawl", "trot"]
+
+    part = tmp_path / "part"
+    run_lib.run(config_lib.apply_overrides({}, TINY + ["ga.generations=1"]), part, video=False,
+                log=open(os.devnull, "w"))
+    text = (part / "config.yaml").read_text()
+    (part / "config.yaml").write_text(text.replace("generations: 1\n", "generations: 2\n"))
+    run_lib.run(config_lib.load(part / "config.yaml"), part, resume=True, video=False,
+                log=open(os.devnull, "w"))
+    assert list(csv.DictReader(open(part / "results.csv"))) == rows
+    with np.load(tmp_path / "full" / "checkpoint.npz") as a, np.load(part / "checkpoint.npz") as b:
+        for k in a.files:
+            np.testing.assert_array_equal(a[k], b[k])
