@@ -14,7 +14,8 @@ all with ``python -c "from mjx_gait import config; print(config.dump(config.Conf
     physics:   mjx_gait.sim.settings.PhysicsSettings (backend, timestep, unroll, chunk, the
                robot variant) -> mjx_gait.sim.model.PhysicsOptions
     measure:   mjx_gait.sim.objectives.MeasureOptions
-    cpg:       CpgConfig: the knee rule of mjx_gait.sim.cpg
+    cpg:       mjx_gait.sim.settings.CpgSettings (the knee rule of mjx_gait.sim.cpg, the gait
+               families of mjx_gait.sim.gaits)
     scalarize: mjx_gait.opt.optimizer.ScalarizeOptions (weights, reference, the normalised
                Tchebycheff's ideal / nadir)
     moead:     mjx_gait.opt.moead.MOEADOptions
@@ -37,7 +38,7 @@ from mjx_gait.opt import cmaes as cmaes_lib
 from mjx_gait.opt import ga as ga_lib
 from mjx_gait.opt import moead as moead_lib
 from mjx_gait.opt import optimizer
-from mjx_gait.sim import cpg, model, objectives, settings, worlds
+from mjx_gait.sim import model, objectives, settings, worlds
 
 
 class ConfigError(ValueError):
@@ -76,13 +77,6 @@ def _yaml_load(text: str):
 CHUNK_CPU = settings.CHUNK_CPU
 
 
-@dataclasses.dataclass(frozen=True)
-class CpgConfig:
-    # knee flexion in swing: "amplitude" (A / 2, the group's raw oscillator) | "fixed"
-    knee_lift: str = cpg.KNEE_LIFT
-    knee_swing_deg: float = cpg.KNEE_SWING_DEG  # flexion at mid-swing when knee_lift is "fixed"
-
-
 ALGORITHMS = tuple(optimizer.REGISTRY)
 """The `algorithm` choices (:data:`mjx_gait.opt.optimizer.REGISTRY`)."""
 
@@ -98,7 +92,7 @@ class Config:
     eval: settings.EvalSettings = settings.EvalSettings()
     physics: settings.PhysicsSettings = settings.PhysicsSettings()
     measure: objectives.MeasureOptions = objectives.MeasureOptions()
-    cpg: CpgConfig = CpgConfig()
+    cpg: settings.CpgSettings = settings.CpgSettings()
     scalarize: optimizer.ScalarizeOptions = optimizer.ScalarizeOptions()
     moead: moead_lib.MOEADOptions = moead_lib.MOEADOptions()
     cmaes: cmaes_lib.CMAESOptions = cmaes_lib.CMAESOptions()
@@ -128,9 +122,10 @@ class Config:
         return self.eval.world_spec()
 
     def eval_options(self):
-        """The `objectives.EvalOptions` of this config (knee rule, objective definitions)."""
+        """The `objectives.EvalOptions` of this config (knee rule, gaits, objective definitions)."""
         return objectives.EvalOptions(measure=self.measure, knee_lift=self.cpg.knee_lift,
-                                      knee_swing_deg=self.cpg.knee_swing_deg)
+                                      knee_swing_deg=self.cpg.knee_swing_deg,
+                                      gaits=self.cpg.gaits())
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -139,6 +134,8 @@ class Config:
             d["scalarize"]["weights"] = [list(r) for r in w]
         for k in ("reference", "ideal", "nadir"):
             d["scalarize"][k] = list(d["scalarize"][k])
+        if not isinstance(self.cpg.gait, str):
+            d["cpg"]["gait"] = list(self.cpg.gait)
         rnd = d["eval"]["randomize"]
         for k in worlds.RANGES:
             if rnd[k] is not None:
@@ -148,7 +145,7 @@ class Config:
 
 _SECTIONS = {"ga": ga_lib.GAOptions, "eval": settings.EvalSettings,
              "physics": settings.PhysicsSettings, "measure": objectives.MeasureOptions,
-             "cpg": CpgConfig, "scalarize": optimizer.ScalarizeOptions,
+             "cpg": settings.CpgSettings, "scalarize": optimizer.ScalarizeOptions,
              "moead": moead_lib.MOEADOptions, "cmaes": cmaes_lib.CMAESOptions}
 """The sections: the library's option types, each validating itself."""
 
@@ -259,6 +256,8 @@ def from_dict(raw: Any) -> Config:
                 kw[k] = _randomize(key, v)
             elif sec == "physics" and k == "timestep_ms":
                 kw[k] = None if v is None else _scalar(key, v, float)
+            elif sec == "cpg" and k == "gait":
+                kw[k] = v  # CpgSettings checks it (and keeps a list as a tuple)
             elif sec == "physics" and k == "chunk":
                 kw[k] = v if v is None or v == "auto" else _scalar(key, v, int)
             else:
@@ -285,10 +284,6 @@ def _check_ranges(c: Config) -> None:
     need(c.seeds >= 1, "seeds", "must be >= 1", c.seeds)
     need(c.algorithm in ALGORITHMS, "algorithm", f"must be one of {', '.join(ALGORITHMS)}",
          c.algorithm)
-    need(c.cpg.knee_lift in cpg.KNEE_LIFTS, "cpg.knee_lift",
-         f"must be one of {', '.join(cpg.KNEE_LIFTS)}", c.cpg.knee_lift)
-    need(0.0 <= c.cpg.knee_swing_deg <= 90.0, "cpg.knee_swing_deg", "must be in 0..90 degrees",
-         c.cpg.knee_swing_deg)
 
 
 def load(path: str | Path, overrides: list[str] = ()) -> Config:

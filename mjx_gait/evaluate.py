@@ -173,7 +173,8 @@ def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None
 
     def measure(params, genomes: jax.Array, w=None) -> objectives.Measures:
         eo = eval_options
-        ctrl = physics.controls(genomes, timing, eo.knee_swing_deg, eo.knee_lift, options.servo)
+        ctrl = physics.controls(genomes, timing, eo.knee_swing_deg, eo.knee_lift, options.servo,
+                                eo.gaits)
         samples = model.split_sensordata(rollout(params, ctrl, w), slices)
         return objectives.compute(samples, timing.sample_period_s, eo.measure)
 

@@ -264,7 +264,8 @@ def _main(args) -> int:
         origin, backend = _origin(args.run_dir, name, cfg, args.seconds)
         if origin is not None:
             genome, layout = origin.genome, reproduce.layout(origin)
-    traj = simulate(genome, seconds, timestep_ms, cfg, layout=layout)
+    traj = simulate(genome, seconds, timestep_ms, cfg, layout=layout,
+                    gait=0 if origin is None else origin.gait)
     o = traj.objectives
     replayed = objectives_line(float(o.vibration), float(o.velocity), float(o.wsm))
     if header is None:

@@ -107,8 +107,10 @@ def render_clips(run_dir, rows, seconds, fps, width, height, suffix, log):
                 notes.append(f"{r['name']}: no genome, no clip")
                 continue
             try:
+                origin = where.get(res.name)
                 traj = trajectory.simulate(res.genome, seconds, res.timestep_ms, res.config,
-                                           layout=reproduce.layout(where.get(res.name)))
+                                           layout=reproduce.layout(origin),
+                                           gait=0 if origin is None else origin.gait)
                 path = videos / clip_filename(res.name, suffix)
                 video_lib.render_clip(
                     traj, path, renderer, fps, start_s=traj.gait_start_s, seconds=seconds,

@@ -32,7 +32,6 @@ from mjx_gait import config as config_lib
 from mjx_gait.app import rundir
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 from mjx_gait.opt import optimizer
-from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import parallel, worlds
 
 
@@ -42,7 +41,9 @@ class Origin:
 
     Attributes:
       name: the weight vector's name (T2, ...).
-      seed_index: s, the seed (0..seeds-1) whose best the row is.
+      seed_index: s, the run (0..seeds-1; with G gaits 0..G seeds-1, gait-major) whose best
+        the row is.
+      gait: the index of its gait in ``cpg.gait`` (s // seeds).
       generation: g, the generation (0-based) that evaluated it.
       index: its row in generation g's flat batch (seeds x candidates).
       batch: that batch's size.
@@ -53,6 +54,7 @@ class Origin:
 
     name: str
     seed_index: int
+    gait: int
     generation: int
     index: int
     batch: int
@@ -93,7 +95,7 @@ def origins(run_dir, cfg: config_lib.Config | None = None) -> dict[str, Origin]:
             raise rundir.RunDirError(f"{run_dir}: {name}'s best objectives are not among the "
                                      "evaluated gaits of evaluated.npz")
         g, m = (int(v) for v in hit[0])
-        out[name] = Origin(name=name, seed_index=s, generation=g, index=s * num_m + m,
+        out[name] = Origin(name=name, seed_index=s, gait=s // cfg.seeds, generation=g, index=s * num_m + m,
                            batch=num_s * num_m, chunk=info["physics_chunk"],
                            genome=best.genome[s, w].astype(np.float32),
                            objectives=best.objectives[s, w].astype(np.float32))
@@ -153,7 +155,10 @@ def reevaluate(cfg: config_lib.Config, origin: Origin, backend: str):
     spec = cfg.world_spec()
     fn, params = _evaluate_fn(cfg, backend)
     size, row = layout(origin)
-    rows = np.broadcast_to(origin.genome, (size, genome_lib.NUM_GENES)).copy()
+    rows = origin.genome[None]
+    if len(cfg.cpg.gaits()) > 1:  # gait-tagged, as optimizer.eval_rows
+        rows = np.concatenate([rows, np.full((1, 1), origin.gait, rows.dtype)], axis=1)
+    rows = np.broadcast_to(rows, (size, rows.shape[1])).copy()
     args = (params, rows)
     if spec.active:
         key = optimizer.generation_key(cfg, origin.generation)

@@ -87,7 +87,7 @@ def run_config(timestep_ms: float | None = None,
 
 def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
              cfg: config_lib.Config | None = None, world=None,
-             layout: tuple[int, int] = (1, 0)) -> Trajectory:
+             layout: tuple[int, int] = (1, 0), gait: int = 0) -> Trajectory:
     """Re-simulates one genome's evaluation with MuJoCo C, keeping every state.
 
     Args:
@@ -103,6 +103,8 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
         (:class:`mjx_gait.app.reproduce.Origin`): the float32 targets then are the run's, and
         so is the (chaotic: a 1e-7 change of the targets moves a 4 s gait's velocity by ~1 %)
         physics; the objectives agree with the run's to float32 rounding (~1e-6 relative).
+      gait: the index of the genome's gait in `cfg`'s ``cpg.gait`` list (a multi-gait run's
+        rows are gait-tagged, as the run's batch).
 
     Returns:
       The :class:`Trajectory`.
@@ -112,8 +114,13 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
     if world is not None:
         options = cfg.world_spec().physics_options(options)  # the rough floor, if any
     rows, row = layout
-    x = np.broadcast_to(np.asarray(genome, np.float32).reshape(1, genome_lib.NUM_GENES),
-                        (rows, genome_lib.NUM_GENES))
+    gaits = eval_options.gaits
+    x = np.asarray(genome, np.float32).reshape(1, genome_lib.NUM_GENES)
+    if len(gaits) > 1:  # gait-tagged rows, as the run's batch (optimizer.eval_rows)
+        x = np.concatenate([x, np.full((1, 1), gait, np.float32)], axis=1)
+    else:
+        gaits = gaits[:1]
+    x = np.broadcast_to(x, (rows, x.shape[1]))
     timing = make_timing(float(seconds), options)
     # The same model, initial state and targets as the MuJoCo C backend of the run.
     sim = physics.MujocoSim(timing, options, nthread=1)
@@ -123,8 +130,8 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
         one = worlds_lib.Worlds(*(None if a is None else np.asarray(a)[i:i + 1] for a in draw))
         m = worlds_lib.mj_models(sim.m, one)[0]
     ctrl = np.asarray(physics.controls(x, timing, eval_options.knee_swing_deg,
-                                       eval_options.knee_lift, options.servo),
-                      np.float64)[row:row + 1]
+                                       eval_options.knee_lift, options.servo,
+                                       gaits), np.float64)[row:row + 1]
     data = mujoco.MjData(m)
     states, sensordata = mujoco.rollout.rollout(m, data, sim.state0[None], ctrl)
     mujoco.mj_setState(m, data, sim.state0, FULL_STATE)

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjx_gait.sim import cpg
+from mjx_gait.sim import gaits as gaits_lib
 
 OBJECTIVES = ("vibration", "velocity", "wsm")
 SIGNS = np.array([1.0, -1.0, -1.0], dtype=np.float32)
@@ -330,11 +331,15 @@ class EvalOptions:
       measure: the WSM and accelerometer definitions (:class:`MeasureOptions`).
       knee_lift: knee flexion in swing, "amplitude" (A / 2) or "fixed" (`cpg.KNEE_LIFT`).
       knee_swing_deg: the flexion at mid-swing (degrees) when knee_lift is "fixed".
+      gaits: the gait families (`mjx_gait.sim.gaits`): genomes (N, 7) are of gaits[0];
+        gait-tagged rows (N, 8) name theirs by index (`cpg.batch_joint_targets`).
     """
 
     measure: MeasureOptions = MeasureOptions()
     knee_lift: str = cpg.KNEE_LIFT
     knee_swing_deg: float = cpg.KNEE_SWING_DEG
+    gaits: tuple = (cpg.DEFAULT_GAIT,)
 
     def __post_init__(self):
         cpg.check_knee_lift(self.knee_lift)
+        gaits_lib.check(self.gaits)

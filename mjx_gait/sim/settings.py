@@ -1,4 +1,5 @@
-"""The simulation's run settings, validated: the config's ``physics:`` and ``eval:`` sections.
+"""The simulation's run settings, validated: the config's ``physics:``, ``eval:`` and ``cpg:``
+sections.
 
 Each type checks itself (``ValueError("key: what, got value")``; the config prefixes the
 section) and turns into what the simulation takes: :class:`PhysicsSettings` into
@@ -13,7 +14,10 @@ from __future__ import annotations
 
 import dataclasses
 
-from mjx_gait.sim import model, worlds
+from typing import Any
+
+from mjx_gait.sim import cpg, model, worlds
+from mjx_gait.sim import gaits as gaits_lib
 
 BACKENDS = ("auto", "mjx", "warp", "mujoco")
 """``physics.backend`` choices (auto: MJX on a GPU, MuJoCo C on a CPU)."""
@@ -170,3 +174,33 @@ class EvalSettings:
                                 roughness_mm=r.roughness_mm, aggregate=self.aggregate,
                                 quantile=self.quantile, fall_rule=self.fall_rule,
                                 resample=self.resample)
+
+
+@dataclasses.dataclass(frozen=True)
+class CpgSettings:
+    """``cpg:``: how the genes become joint targets (:mod:`mjx_gait.sim.cpg`).
+
+    Attributes:
+      knee_lift: knee flexion in swing, "amplitude" (A / 2, the group's raw oscillator) or
+        "fixed" (`knee_swing_deg`).
+      knee_swing_deg: the flexion at mid-swing (degrees, 0..90) when knee_lift is "fixed".
+      gait: a gait family of :mod:`mjx_gait.sim.gaits` (docs/gaits.md), or a list of them:
+        every gait's optimiser in one batch.
+    """
+
+    knee_lift: str = cpg.KNEE_LIFT
+    knee_swing_deg: float = cpg.KNEE_SWING_DEG
+    gait: Any = gaits_lib.DEFAULT
+
+    def __post_init__(self):
+        _need(self.knee_lift in cpg.KNEE_LIFTS, "knee_lift",
+              f"must be one of {', '.join(cpg.KNEE_LIFTS)}", self.knee_lift)
+        _need(0.0 <= self.knee_swing_deg <= 90.0, "knee_swing_deg", "must be in 0..90 degrees",
+              self.knee_swing_deg)
+        names = gaits_lib.check(self.gait)
+        if not isinstance(self.gait, str):
+            object.__setattr__(self, "gait", names)  # hashable (the config is a cache key)
+
+    def gaits(self) -> tuple:
+        """The gait names, a tuple (one for a single-gait run)."""
+        return (self.gait,) if isinstance(self.gait, str) else tuple(self.gait)
