@@ -1,0 +1,312 @@
+"""Closed-loop demos and studies (MuJoCo C, `sim/chunked.py`): steering, path following, posture
+feedback, gait switching, the cost of a chunk.
+
+    python -m mjx_gait.app.steer yaw      [--genome G] [--steer -1,-0.5,0,0.5,1] [--gain 0.5]
+    python -m mjx_gait.app.steer path     [--genome G] [--side-mm 1000] [--kp 0.05] [--ki 0.005]
+                                          [--seconds 120] [--png runs/path.png]
+    python -m mjx_gait.app.steer feedback [--genome G] [--roll-gains 0,0.25,0.5,1] [--pitch-gain 0]
+    python -m mjx_gait.app.steer switch   [--gaits G1;G2] [--worlds 16] [--roughness-mm 15]
+    python -m mjx_gait.app.steer cost     [--n 32] [--seconds 4]
+
+Units: yaw rate deg/s (positive = counter-clockwise seen from above = a left turn), speeds
+mm/s, distances and cross-track error mm, times s, vibration g, WSM mm. Bad input: one line
+and exit 2 (argparse's usage line before it); nothing is overwritten without --force.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+#: The slow crawl that steers monotonically (docs/closed-loop.md), and the fast amble of
+#: docs/fidelity.md (45, 40, 50, 5, -5, 15, 11).
+STEER_GENOME = "30,30,40,10,-5,10,8"
+AMBLE_GENOME = "45,40,50,5,-5,15,11"
+
+
+def _floats(text):
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a comma-separated list of numbers: {text!r}")
+    if not vals or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"numbers must be finite: {text!r}")
+    return vals
+
+
+def _steers(text):
+    vals = _floats(text)
+    if any(abs(v) > 1 for v in vals):
+        raise argparse.ArgumentTypeError(f"steering inputs must be in [-1, 1], got {text!r}")
+    return vals
+
+
+def _positive(text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return v
+
+
+def _count(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 1 <= v <= 4096:
+        raise argparse.ArgumentTypeError(f"must be 1..4096, got {v}")
+    return v
+
+
+def _genome(text):
+    from mjx_gait.sim import genome as genome_lib
+    try:
+        return genome_lib.parse_genome(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _genomes(text):
+    return np.stack([_genome(g) for g in text.split(";")])
+
+
+# --- measures ---------------------------------------------------------------------------------
+def yaw_rate_deg_s(quat, sample_s, skip=1 / 3):
+    """Least-squares slope (deg/s) of the unwrapped yaw over the samples after the first
+    `skip` share (the steering's transition): quat (..., K + 1, 4) -> (...)."""
+    from mjx_gait.sim import closedloop
+    yaw = np.unwrap(np.radians(np.asarray(closedloop.yaw_deg(quat))), axis=-1)
+    t = np.arange(yaw.shape[-1]) * sample_s
+    a = int(len(t) * skip)
+    tc = t[a:] - t[a:].mean()
+    slope = np.sum((yaw[..., a:] - yaw[..., a:].mean(-1, keepdims=True)) * tc, -1) / np.sum(tc * tc)
+    return np.degrees(slope)
+
+
+def cross_track_mm(xy, path):
+    """Distance (mm) of each point xy (K, 2) m to the polyline path (M, 2) m: (K,)."""
+    a, b = path[:-1][None], path[1:][None]
+    p = xy[:, None]
+    ab = b - a
+    t = np.clip(np.sum((p - a) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-12), 0, 1)
+    return 1e3 * np.min(np.linalg.norm(p - (a + t[..., None] * ab), axis=-1), -1)
+
+
+def _sim(seconds, roughness_mm=0.0):
+    from mjx_gait import evaluate as ev
+    from mjx_gait.sim import chunked, model
+    options = model.PhysicsOptions(rough_floor_mm=roughness_mm)
+    t = ev.make_timing(seconds, options)
+    return chunked.ChunkedSim(t, options), t
+
+
+def _measures(out, cs, t):
+    from mjx_gait.sim import model, objectives
+    f = model.split_sensordata(out, cs.slices)
+    return f, objectives.compute(f, t.sample_period_s)
+
+
+# --- subcommands ------------------------------------------------------------------------------
+def cmd_yaw(args):
+    from mjx_gait.sim import closedloop, supervisors as sv
+    s = np.asarray(args.steer, np.float32)
+    g = np.tile(args.genome[None], (len(s), 1))
+    cs, t = _sim(args.seconds)
+    out, _ = cs.rollout(sv.CONSTANT, closedloop.LoopOptions(steer_gain=args.gain), g,
+                        sv.constant_params(g, s))
+    f, m = _measures(out, cs, t)
+    rate = yaw_rate_deg_s(f["torso_quat"], t.sample_period_s)
+    rows = []
+    print(f"genome {','.join(f'{v:g}' for v in args.genome)}, gain {args.gain}, {args.seconds:g} s")
+    print("steer  yaw_rate_deg_s  velocity_mm_s  stance_slip_mm_s  fallen")
+    for i in range(len(s)):
+        row = {"steer": float(s[i]), "yaw_rate_deg_s": float(rate[i]),
+               "velocity_mm_s": float(m.velocity[i]), "stance_slip_mm_s": float(m.stance_slip[i]),
+               "fallen": bool(m.fallen[i])}
+        rows.append(row)
+        print(f"{s[i]:+5.2f}  {rate[i]:+14.2f}  {float(m.velocity[i]):13.1f}  "
+              f"{float(m.stance_slip[i]):16.1f}  {bool(m.fallen[i])}")
+    return rows
+
+
+def square(side_m):
+    """The demo path: a square of side `side_m` (m) from the origin along +x, turning left."""
+    return np.array([[0, 0], [side_m, 0], [side_m, side_m], [0, side_m], [0, 0]], np.float32)
+
+
+def cmd_path(args):
+    from mjx_gait.sim import closedloop, supervisors as sv
+    path = square(args.side_mm / 1e3)
+    cs, t = _sim(args.seconds)
+    g = args.genome[None]
+    p = sv.waypoint_params(g, path[1:], kp=args.kp, ki=args.ki, radius_m=args.radius_mm / 1e3,
+                           sample_s=t.sample_period_s)
+    t0 = time.perf_counter()
+    out, log = cs.rollout(sv.WAYPOINTS, closedloop.LoopOptions(steer_gain=args.gain), g, p)
+    wall = time.perf_counter() - t0
+    f, m = _measures(out, cs, t)
+    xy = np.asarray(f["com"][0, :, :2])
+    ct = cross_track_mm(xy, path)
+    end = np.linalg.norm(xy[1:] - path[-1], axis=-1) * 1e3  # samples 1..K
+    last = np.asarray(log["sup"].index[0]) == len(path) - 2  # heading for the last corner
+    reached = np.nonzero(last & (end < args.radius_mm))[0]
+    t_end = float((reached[0] + 1) * t.sample_period_s) if len(reached) else None
+    k = reached[0] + 2 if len(reached) else len(xy)
+    res = {"side_mm": args.side_mm, "cross_track_mean_mm": float(ct[:k].mean()),
+           "cross_track_max_mm": float(ct[:k].max()), "time_s": t_end,
+           "fallen": bool(m.fallen[0]), "wall_s": wall}
+    print(json.dumps(res))
+    if args.png:
+        _plot_path(args.png, xy[:k], path, res, args.force)
+        print(f"wrote {args.png}")
+    return res
+
+
+def _plot_path(png, xy, path, res, force):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from mjx_gait.app import safeio
+    fig = Figure(figsize=(5, 5))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.plot(path[:, 0] * 1e3, path[:, 1] * 1e3, "k--", lw=1, label="path")
+    ax.plot(xy[:, 0] * 1e3, xy[:, 1] * 1e3, "C0", lw=1.5, label="COM")
+    ax.plot(*(path[1:].T * 1e3), "ko", ms=4)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    tt = "not reached" if res["time_s"] is None else f"{res['time_s']:.1f} s"
+    ax.set_title(f"cross-track mean {res['cross_track_mean_mm']:.0f} mm, "
+                 f"max {res['cross_track_max_mm']:.0f} mm, {tt}", fontsize=9)
+    ax.legend(loc="center", fontsize=8)
+    with safeio.atomic_path(png) as tmp:
+        fig.savefig(tmp, dpi=120)
+
+
+def cmd_feedback(args):
+    from mjx_gait.sim import closedloop, supervisors as sv
+    cs, t = _sim(args.seconds)
+    g = args.genome[None]
+    rows = []
+    print("roll_gain pitch_gain  vib_g  v_mm_s  wsm_mm  paws4/3/2/<=1        roll_range_deg  fallen")
+    for kr in args.roll_gains:
+        opts = closedloop.LoopOptions(roll_gain=kr, pitch_gain=args.pitch_gain)
+        out, _ = cs.rollout(sv.CONSTANT, opts, g, sv.constant_params(g))
+        _, m = _measures(out, cs, t)
+        share = np.asarray(m.support_share[0])
+        row = {"roll_gain": kr, "pitch_gain": args.pitch_gain, "vibration_g": float(m.vibration[0]),
+               "velocity_mm_s": float(m.velocity[0]), "wsm_mm": float(m.wsm[0]),
+               "support_4_3_2_1": [round(float(v), 3) for v in share],
+               "roll_range_deg": float(m.roll_range_deg[0]), "fallen": bool(m.fallen[0])}
+        rows.append(row)
+        print(f"{kr:9.2f} {args.pitch_gain:10.2f}  {row['vibration_g']:.3f}  "
+              f"{row['velocity_mm_s']:6.1f}  {row['wsm_mm']:6.1f}  {row['support_4_3_2_1']}  "
+              f"{row['roll_range_deg']:6.1f}  {row['fallen']}")
+    return rows
+
+
+def cmd_cost(args):
+    import jax
+
+    from mjx_gait.sim import closedloop, genome, physics, supervisors as sv
+    cs, t = _sim(args.seconds)
+    g = np.asarray(genome.random_feasible(jax.random.PRNGKey(0), args.n))
+    ctrl = np.asarray(jax.jit(lambda g: physics.controls(g, t, servo="webots"))(g))
+    host = physics.MujocoSim(t)
+    host.rollout(ctrl)
+    t0 = time.perf_counter()
+    ref = host.rollout(ctrl)
+    t_open = time.perf_counter() - t0
+    p = sv.constant_params(g)
+    cs.rollout(sv.CONSTANT, closedloop.LoopOptions(), g, p)  # compile
+    t0 = time.perf_counter()
+    out, _ = cs.rollout(sv.CONSTANT, closedloop.LoopOptions(), g, p)
+    t_closed = time.perf_counter() - t0
+    chunks = t.num_samples + 1
+    res = {"n": args.n, "seconds": args.seconds, "chunks": chunks, "open_s": t_open,
+           "closed_s": t_closed, "closed_physics_s": cs.physics_s, "ratio": t_closed / t_open,
+           "per_chunk_ms": 1e3 * (t_closed - t_open) / chunks,
+           "identical_samples": bool(np.array_equal(out, ref))}
+    print(json.dumps(res))
+    return res
+
+
+def cmd_switch(args):
+    from mjx_gait.app import switching
+    return switching.study(args)
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog="python -m mjx_gait.app.steer", description=__doc__.split(
+        "\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--json", help="also write the results to this JSON file")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    y = sub.add_parser("yaw", help="yaw rate vs steering input")
+    y.add_argument("--genome", type=_genome, default=_genome(STEER_GENOME))
+    y.add_argument("--steer", type=_steers, default=[-1, -0.5, 0, 0.5, 1])
+    y.add_argument("--gain", type=float, default=0.5, help="hip amplitude change per unit s")
+    y.add_argument("--seconds", type=_positive, default=6.0)
+    q = sub.add_parser("path", help="follow a square with the heading controller")
+    q.add_argument("--genome", type=_genome, default=_genome(STEER_GENOME))
+    q.add_argument("--side-mm", type=_positive, default=1000.0)
+    q.add_argument("--kp", type=float, default=0.05, help="1/deg")
+    q.add_argument("--ki", type=float, default=0.005, help="1/(deg s)")
+    q.add_argument("--radius-mm", type=_positive, default=150.0, help="waypoint reached within")
+    q.add_argument("--gain", type=float, default=0.5)
+    q.add_argument("--seconds", type=_positive, default=120.0)
+    q.add_argument("--png", help="top-view plot (PNG)")
+    f = sub.add_parser("feedback", help="posture feedback against the amble")
+    f.add_argument("--genome", type=_genome, default=_genome(AMBLE_GENOME))
+    f.add_argument("--roll-gains", type=_floats, default=[0, 0.25, 0.5, 1.0])
+    f.add_argument("--pitch-gain", type=float, default=0.0)
+    f.add_argument("--seconds", type=_positive, default=6.0)
+    s = sub.add_parser("switch", help="gait switching on a floor that turns rough")
+    s.add_argument("--gaits", type=_genomes, default=None, help="G1;G2 (fastest first)")
+    s.add_argument("--worlds", type=_count, default=16)
+    s.add_argument("--roughness-mm", type=_positive, default=15.0)
+    s.add_argument("--seconds", type=_positive, default=12.0)
+    c = sub.add_parser("cost", help="a chunk's cost against the open-loop rollout")
+    c.add_argument("--n", type=_count, default=32)
+    c.add_argument("--seconds", type=_positive, default=4.0)
+    return p
+
+
+def _check_out(path, force):
+    if path and Path(path).exists() and not force:
+        raise FileExistsError(f"{path}: exists (use --force to overwrite)")
+    if path and not Path(path).parent.is_dir():
+        raise FileNotFoundError(f"{path}: its directory does not exist")
+
+
+def main(argv=None) -> int:
+    """The command line; returns the exit status (2 for a user error)."""
+    args = _parser().parse_args(argv)
+    try:
+        if getattr(args, "gain", 0.5) is not None and not 0 <= getattr(args, "gain", 0.5) <= 1:
+            raise ValueError(f"--gain: must be in [0, 1], got {args.gain}")
+        _check_out(args.json, args.force)
+        _check_out(getattr(args, "png", None), args.force)
+        res = {"yaw": cmd_yaw, "path": cmd_path, "feedback": cmd_feedback, "cost": cmd_cost,
+               "switch": cmd_switch}[args.cmd](args)
+    except (ValueError, FileExistsError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if args.json:
+        from mjx_gait.app import safeio
+        safeio.atomic_write(args.json, json.dumps(res, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,286 @@
+"""Closed-loop CPG: the oscillators and a supervisor integrated with the physics, sample by sample.
+
+`physics.controls` computes a whole evaluation's joint targets before the physics runs (open
+loop). Here the CPG network, its parameters and a supervisor advance together with the robot:
+at every 30 ms sample the supervisor reads what the robot senses (`Sensed`: body attitude and
+heading from the torso quaternion, accelerometer, paw contacts, position) and returns a
+`Command` (the 7 genes it wants and a steering input s in [-1, 1]); the next sample period's
+targets come from the CPG integrated on the current parameters, which follow the command by a
+first-order transition (`LoopOptions.tau_s`), so a change of gait or steering is smooth. The
+Hopf network of `sim/cpg.py` (its Euler step, 1 ms) and the output map are those of the open
+loop, so a constant supervisor gives the open-loop targets (tests/test_closedloop.py).
+
+Per physics step j of a sample period (stride = CPG steps per physics step)::
+
+    genome <- genome + a (command.genome - genome),   a = 1 - exp(-dt / tau_s)   (same for s)
+    target  = output(u, genome, s, dknee)              (degrees, then radians)
+    u       <- u advanced by `stride` Euler steps at genome's w_sw
+    ctrl    = target (servo "position") or the Webots rate-limited reference of it
+
+Steering (Matos & Santos, IROS 2010, docs/closed-loop.md): s scales the hip amplitude of the
+right legs by (1 + g s) and of the left legs by (1 - g s), g = `LoopOptions.steer_gain`; the
+swing knee lift keeps the genome's A. s > 0 lengthens the right stride: the robot turns left
+(positive yaw, counter-clockwise seen from above).
+
+Posture feedback (`LoopOptions.roll_gain`, `pitch_gain`, off by default): each knee target
+gets dknee = roll_gain * roll * (+1 left, -1 right) - pitch_gain * pitch * (+1 fore, -1 hind)
+(degrees per degree, clipped to +-`feedback_max_deg`), from the last sample: the low side's
+knees extend, the high side's flex (roll > 0 lifts the left side, pitch > 0 lowers the nose).
+
+Backends: `mjx_rollout` (one `lax.scan` over the samples, physics substeps inside: one compiled
+program, the GPU path) and `ChunkedSim` (MuJoCo C: `mujoco.rollout` over one sample period per
+robot, the CPG and supervisor on the host in between, the solver warm start carried over, so
+the chunks join exactly).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+
+from mjx_gait.sim import cpg, model, objectives, physics
+from mjx_gait.sim.genome import NUM_GENES, W_SW
+
+# Side of each leg (LF, RF, LH, RH): +1 left, -1 right; +1 fore, -1 hind.
+LEFT = np.array([1.0, -1.0, 1.0, -1.0], np.float32)
+FORE = np.array([1.0, 1.0, -1.0, -1.0], np.float32)
+
+
+@dataclasses.dataclass(frozen=True)
+class LoopOptions:
+    """How commands become joint targets.
+
+    Attributes:
+      tau_s: time constant (s) of the transition of the genes and of s toward the command.
+      steer_gain: g, the hip-amplitude change per unit steering (dimensionless).
+      roll_gain, pitch_gain: posture feedback into the knees, degrees of knee per degree of
+        body roll / pitch (0: the paper's open-loop CPG).
+      feedback_max_deg: clip of the feedback's knee change (degrees).
+      knee_lift, knee_swing_deg: as `cpg.states_to_targets`.
+      servo: "webots" (rate-limited reference, `physics.webots_reference`) or "position".
+    """
+
+    tau_s: float = 0.5
+    steer_gain: float = 0.5
+    roll_gain: float = 0.0
+    pitch_gain: float = 0.0
+    feedback_max_deg: float = 15.0
+    knee_lift: str = cpg.KNEE_LIFT
+    knee_swing_deg: float = cpg.KNEE_SWING_DEG
+    servo: str = "webots"
+
+    def __post_init__(self):
+        cpg.check_knee_lift(self.knee_lift)
+        if not self.tau_s > 0:
+            raise ValueError(f"tau_s: must be > 0 s, got {self.tau_s!r}")
+        if not 0 <= self.steer_gain <= 1:
+            raise ValueError(f"steer_gain: must be in [0, 1], got {self.steer_gain!r}")
+        if not self.feedback_max_deg >= 0:
+            raise ValueError(f"feedback_max_deg: must be >= 0, got {self.feedback_max_deg!r}")
+        if self.servo not in model.SERVOS:
+            raise ValueError(f"servo: must be one of {model.SERVOS}, got {self.servo!r}")
+
+
+class Sensed(NamedTuple):
+    """What the supervisor reads at a sample (one robot; scalars unless shaped).
+
+    roll, pitch, yaw: degrees (Z-Y-X Euler angles of the torso quaternion; yaw in (-180, 180],
+    counter-clockwise from the world +x seen from above). acc: (3,) m/s^2, the torso
+    accelerometer (gravity included, torso frame). contact: (4,) bool, paws (LF, RF, LH, RH)
+    pressing the floor harder than `objectives.CONTACT_FORCE_N`. pos: (2,) m, the COM on the
+    floor (an ideal position sensor: odometry or an external tracker). vel: (3,) m/s, the IMU
+    point's world velocity. t: s since the gait started.
+    """
+
+    roll: jax.Array
+    pitch: jax.Array
+    yaw: jax.Array
+    acc: jax.Array
+    contact: jax.Array
+    pos: jax.Array
+    vel: jax.Array
+    t: jax.Array
+
+
+class Command(NamedTuple):
+    """What a supervisor asks: genome (7,) (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw; degrees,
+    rad/s) and steer () in [-1, 1] (clipped)."""
+
+    genome: jax.Array
+    steer: jax.Array
+
+
+class Supervisor(NamedTuple):
+    """A supervisor: two pure functions of its per-robot `params` pytree (vmapped over robots).
+
+    init(params) -> state;  step(params, state, sensed) -> (state, Command).
+    """
+
+    init: Callable[[Any], Any]
+    step: Callable[[Any, Any, Sensed], tuple[Any, Command]]
+
+
+class LoopState(NamedTuple):
+    """The controller's state between samples (one robot): u (4, 2) the CPG network, genome (7,)
+    and steer () the current (transitioning) parameters, q (8,) the servo reference (rad),
+    sup the supervisor's state, k () the index of the next sample period."""
+
+    u: jax.Array
+    genome: jax.Array
+    steer: jax.Array
+    q: jax.Array
+    sup: Any
+    k: jax.Array
+
+
+def yaw_deg(quat):
+    """Heading (degrees) of unit quaternions (..., 4) (w, x, y, z): the yaw of Z-Y-X angles."""
+    w, x, y, z = (quat[..., i] for i in range(4))
+    return jnp.degrees(jnp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+def sense(row, slices: dict, t) -> Sensed:
+    """`Sensed` from one sample's sensor data row (nsensordata,) (`model.sensor_slices`)."""
+    f = model.split_sensordata(row, slices)
+    roll, pitch = objectives.roll_pitch_deg(f["torso_quat"])
+    return Sensed(roll=roll, pitch=pitch, yaw=yaw_deg(f["torso_quat"]),
+                  acc=f["accelerometer"], contact=f["touch"] > objectives.CONTACT_FORCE_N,
+                  pos=f["com"][:2], vel=f["imu_vel"], t=jnp.asarray(t, row.dtype))
+
+
+def leg_targets(u, genome, steer, dknee, opts: LoopOptions):
+    """CPG output map with steering and knee feedback: (4, 2) targets in degrees.
+
+    u: (4, 2) oscillator states; genome: (7,); steer: () s; dknee: (4,) degrees. With s = 0 and
+    dknee = 0 this is `cpg.states_to_targets` (the same arithmetic, bit for bit).
+    """
+    pair = cpg._PAIR
+    amp = genome[0:2][pair]
+    amp_leg = amp * (1.0 - opts.steer_gain * steer * LEFT)
+    knee0 = genome[2:4][pair] + dknee
+    offset = genome[4:6][pair]
+    x, z = u[..., 0], u[..., 1]
+    hip = offset + cpg._HIP_SIGN * (0.5 * amp_leg) * x
+    lift = 0.5 * amp if opts.knee_lift == "amplitude" else opts.knee_swing_deg
+    knee = knee0 + lift * jnp.maximum(-z, 0.0)
+    return jnp.stack([hip, knee], axis=-1)
+
+
+def knee_feedback(sensed: Sensed, opts: LoopOptions):
+    """(4,) knee change (degrees) of the posture feedback from the sensed roll and pitch."""
+    d = opts.roll_gain * sensed.roll * LEFT - opts.pitch_gain * sensed.pitch * FORE
+    return jnp.clip(d, -opts.feedback_max_deg, opts.feedback_max_deg)
+
+
+def plan_block(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing, params,
+               state: LoopState, row, slices: dict):
+    """One sample period of controls for one robot, from the sensor row at its start.
+
+    Args:
+      supervisor, opts, timing: static.
+      params: the supervisor's params (one robot).
+      state: `LoopState` before the period.
+      row: (nsensordata,) sensor data at the sample that starts the period.
+      slices: `model.sensor_slices`.
+
+    Returns:
+      (state after the period, ctrl (steps_per_sample, 8) radians, log): log holds the
+      command's steer and genome, the current steer and genome at the period's start,
+      dknee (4,) and the supervisor's state after its step, for plots and tests.
+    """
+    sensed = sense(row, slices, state.k * timing.sample_period_s)
+    sup, cmd = supervisor.step(params, state.sup, sensed)
+    cmd_genome = jnp.asarray(cmd.genome, state.genome.dtype)
+    cmd_steer = jnp.clip(jnp.asarray(cmd.steer, state.genome.dtype), -1.0, 1.0)
+    dknee = knee_feedback(sensed, opts) if (opts.roll_gain or opts.pitch_gain) else jnp.zeros(
+        4, state.genome.dtype)
+    a = float(1.0 - np.exp(-timing.timestep_s / opts.tau_s))
+    dt = jnp.asarray(physics.CPG_DT_S, state.genome.dtype)
+
+    def step(carry, _):
+        u, genome, steer = carry
+        genome = genome + a * (cmd_genome - genome)
+        steer = steer + a * (cmd_steer - steer)
+        target = jnp.radians(leg_targets(u, genome, steer, dknee, opts).reshape(8))
+        w_sw = genome[W_SW]
+        u = lax.fori_loop(0, timing.cpg_stride, lambda _, v: cpg._euler_step(v, w_sw, dt), u)
+        return (u, genome, steer), target
+
+    log = {"cmd_steer": cmd_steer, "cmd_genome": cmd_genome, "steer": state.steer,
+           "genome": state.genome, "dknee": dknee, "sup": sup}
+    (u, genome, steer), target = lax.scan(step, (state.u, state.genome, state.steer), None,
+                                          length=timing.steps_per_sample)
+    if opts.servo == "webots":  # the open loop's own reference code, continued from q
+        ctrl = physics.webots_reference(target[None], state.q, timing.timestep_s)[0]
+    else:
+        ctrl = target
+    q = ctrl[-1]
+    return LoopState(u, genome, steer, q, sup, state.k + 1), ctrl, log
+
+
+def start(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing, genomes, params):
+    """The settle phase's controls and the controller state at the gait start, for a batch.
+
+    The robot ramps from the stand to the first target of `genomes` (N, 7) and holds it,
+    exactly as in `physics.controls` (the same code: its first `num_pre` rows).
+
+    Returns:
+      (pre (N, num_pre, 8) radians, LoopState batched over N).
+    """
+    genomes = jnp.asarray(genomes, jnp.float32)
+    if genomes.ndim != 2 or genomes.shape[-1] != NUM_GENES:
+        raise ValueError(f"genomes: must have shape (N, {NUM_GENES}); got {genomes.shape}")
+    one = dataclasses.replace(timing, seconds=timing.sample_period_s)
+    pre = physics.controls(genomes, one, opts.knee_swing_deg, opts.knee_lift,
+                           opts.servo)[:, :timing.num_pre]
+    u0 = jax.vmap(lambda g: cpg.locked_state(g[W_SW]))(genomes)
+    sup0 = jax.vmap(supervisor.init)(params)
+    n = genomes.shape[0]
+    zero = jnp.zeros((n,), genomes.dtype)
+    state = LoopState(u0, genomes, zero, pre[:, -1], sup0, jnp.zeros((n,), jnp.int32))
+    return pre, state
+
+
+def mjx_rollout(sim: physics.MjxSim, supervisor: Supervisor, opts: LoopOptions, genomes, params):
+    """Closed-loop MJX rollouts: one `lax.scan` over the samples, physics substeps inside.
+
+    Args:
+      sim: `physics.make_mjx(timing, options)` (its timing is used).
+      supervisor, opts: static (close over them, or jit with them static).
+      genomes: (N, 7) the gait the robot starts with (the settle phase's).
+      params: the supervisor's params, batched over N (leading axis N on every leaf).
+
+    Returns:
+      (sensordata (N, K + 1, nsensordata), log of (N, K, ...) arrays): the same samples as
+      `physics.rollout_batch`, ready for `objectives.compute`.
+    """
+    timing = sim.timing
+    pre, state0 = start(supervisor, opts, timing, genomes, params)
+    mx, mx_fast, d0 = sim.params
+
+    def block(d, u_block):
+        def fast(d, u):
+            return physics.mjx.step(mx_fast, d.replace(ctrl=u)), None
+        d, _ = lax.scan(fast, d, u_block[:-1])
+        d = physics.mjx.step(mx, d.replace(ctrl=u_block[-1]))
+        return d, d.sensordata
+
+    def one(pre_i, state, p):
+        d, row0 = block(d0, pre_i)
+
+        def sample(carry, _):
+            d, st, row = carry
+            st, ctrl, log = plan_block(supervisor, opts, timing, p, st, row, sim.slices)
+            d, row = block(d, ctrl)
+            return (d, st, row), (row, log)
+
+        _, (rows, log) = lax.scan(sample, (d, state, row0), None, length=timing.num_samples)
+        return jnp.concatenate([row0[None], rows], 0), log
+
+    return jax.vmap(one)(pre, state0, params)
+
