@@ -115,12 +115,12 @@ def test_waypoints_advance_and_cross_track_is_a_distance():
     path = steer.square(1.0)
     xy = np.array([[0.5, 0.1], [1.2, 0.5], [0.5, 0.5]])
     np.testing.assert_allclose(steer.cross_track_mm(xy, path), [100, 200, 500], atol=1e-6)
-    p = sv.waypoint_params(AMBLE[None], path[1:], radius_m=0.1)
+    p = sv.waypoint_params(AMBLE[None], path, radius_m=0.1)
     p1 = jax.tree.map(lambda a: a[0], p)
     sensed = closedloop.Sensed(0.0, 0.0, 0.0, jnp.zeros(3), jnp.zeros(4, bool),
                                jnp.array([0.95, 0.0]), jnp.zeros(3), 0.0)
     st, cmd = sv.WAYPOINTS.step(p1, sv.WAYPOINTS.init(p1), sensed)
-    assert int(st.index) == 1 and float(cmd.steer) > 0  # next corner (1, 1) is to the left
+    assert int(st.index) == 1 and float(cmd.steer) > 0  # the next side, (1, 0)-(1, 1), is left
 
 
 def test_switcher_moves_up_on_tilt_and_back_when_calm():

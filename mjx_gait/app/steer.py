@@ -2,10 +2,11 @@
 feedback, gait switching, the cost of a chunk.
 
     python -m mjx_gait.app.steer yaw      [--genome G] [--steer -1,-0.5,0,0.5,1] [--gain 0.5]
-    python -m mjx_gait.app.steer path     [--genome G] [--side-mm 1000] [--kp 0.05] [--ki 0.005]
-                                          [--seconds 120] [--png runs/path.png]
+    python -m mjx_gait.app.steer path     [--genome G] [--side-mm 2000] [--kp 0.05] [--ki 0.005]
+                                          [--seconds 200] [--png runs/path.png]
     python -m mjx_gait.app.steer feedback [--genome G] [--roll-gains 0,0.25,0.5,1] [--pitch-gain 0]
-    python -m mjx_gait.app.steer switch   [--gaits G1;G2] [--worlds 16] [--roughness-mm 15]
+    python -m mjx_gait.app.steer switch   [--gaits G1;G2] [--worlds 64] [--roughness-mm 35]
+                                          [--up-deg 12] [--down-deg 3]
     python -m mjx_gait.app.steer cost     [--n 32] [--seconds 4]
 
 Units: yaw rate deg/s (positive = counter-clockwise seen from above = a left turn), speeds
@@ -148,8 +149,8 @@ def cmd_path(args):
     path = square(args.side_mm / 1e3)
     cs, t = _sim(args.seconds)
     g = args.genome[None]
-    p = sv.waypoint_params(g, path[1:], kp=args.kp, ki=args.ki, radius_m=args.radius_mm / 1e3,
-                           sample_s=t.sample_period_s)
+    p = sv.waypoint_params(g, path, kp=args.kp, ki=args.ki, radius_m=args.radius_mm / 1e3,
+                           lookahead_m=args.lookahead_mm / 1e3, sample_s=t.sample_period_s)
     t0 = time.perf_counter()
     out, log = cs.rollout(sv.WAYPOINTS, closedloop.LoopOptions(steer_gain=args.gain), g, p)
     wall = time.perf_counter() - t0
@@ -157,7 +158,7 @@ def cmd_path(args):
     xy = np.asarray(f["com"][0, :, :2])
     ct = cross_track_mm(xy, path)
     end = np.linalg.norm(xy[1:] - path[-1], axis=-1) * 1e3  # samples 1..K
-    last = np.asarray(log["sup"].index[0]) == len(path) - 2  # heading for the last corner
+    last = np.asarray(log["sup"].index[0]) == len(path) - 2  # on the last side
     reached = np.nonzero(last & (end < args.radius_mm))[0]
     t_end = float((reached[0] + 1) * t.sample_period_s) if len(reached) else None
     k = reached[0] + 2 if len(reached) else len(xy)
@@ -223,15 +224,19 @@ def cmd_cost(args):
     g = np.asarray(genome.random_feasible(jax.random.PRNGKey(0), args.n))
     ctrl = np.asarray(jax.jit(lambda g: physics.controls(g, t, servo="webots"))(g))
     host = physics.MujocoSim(t)
-    host.rollout(ctrl)
-    t0 = time.perf_counter()
-    ref = host.rollout(ctrl)
-    t_open = time.perf_counter() - t0
     p = sv.constant_params(g)
-    cs.rollout(sv.CONSTANT, closedloop.LoopOptions(), g, p)  # compile
-    t0 = time.perf_counter()
-    out, _ = cs.rollout(sv.CONSTANT, closedloop.LoopOptions(), g, p)
-    t_closed = time.perf_counter() - t0
+    opts = closedloop.LoopOptions()
+    host.rollout(ctrl)
+    cs.rollout(sv.CONSTANT, opts, g, p)  # compile
+    t_open, t_closed = [], []
+    for _ in range(args.repeat):  # alternated, the best of each (the CPU is shared)
+        t0 = time.perf_counter()
+        ref = host.rollout(ctrl)
+        t_open.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        out, _ = cs.rollout(sv.CONSTANT, opts, g, p)
+        t_closed.append(time.perf_counter() - t0)
+    t_open, t_closed = min(t_open), min(t_closed)
     chunks = t.num_samples + 1
     res = {"n": args.n, "seconds": args.seconds, "chunks": chunks, "open_s": t_open,
            "closed_s": t_closed, "closed_physics_s": cs.physics_s, "ratio": t_closed / t_open,
@@ -259,12 +264,15 @@ def _parser():
     y.add_argument("--seconds", type=_positive, default=6.0)
     q = sub.add_parser("path", help="follow a square with the heading controller")
     q.add_argument("--genome", type=_genome, default=_genome(STEER_GENOME))
-    q.add_argument("--side-mm", type=_positive, default=1000.0)
+    q.add_argument("--side-mm", type=_positive, default=2000.0)
     q.add_argument("--kp", type=float, default=0.05, help="1/deg")
     q.add_argument("--ki", type=float, default=0.005, help="1/(deg s)")
-    q.add_argument("--radius-mm", type=_positive, default=150.0, help="waypoint reached within")
+    q.add_argument("--radius-mm", type=_positive, default=500.0,
+                   help="turn onto the next side this far before a corner; the end is reached "
+                        "within it")
+    q.add_argument("--lookahead-mm", type=_positive, default=300.0)
     q.add_argument("--gain", type=float, default=0.5)
-    q.add_argument("--seconds", type=_positive, default=120.0)
+    q.add_argument("--seconds", type=_positive, default=200.0)
     q.add_argument("--png", help="top-view plot (PNG)")
     f = sub.add_parser("feedback", help="posture feedback against the amble")
     f.add_argument("--genome", type=_genome, default=_genome(AMBLE_GENOME))
@@ -273,12 +281,19 @@ def _parser():
     f.add_argument("--seconds", type=_positive, default=6.0)
     s = sub.add_parser("switch", help="gait switching on a floor that turns rough")
     s.add_argument("--gaits", type=_genomes, default=None, help="G1;G2 (fastest first)")
-    s.add_argument("--worlds", type=_count, default=16)
-    s.add_argument("--roughness-mm", type=_positive, default=15.0)
+    s.add_argument("--worlds", type=_count, default=64)
+    s.add_argument("--roughness-mm", type=_positive, default=35.0)
     s.add_argument("--seconds", type=_positive, default=12.0)
+    s.add_argument("--up-deg", type=_positive, default=12.0, help="filtered tilt to switch up")
+    s.add_argument("--down-deg", type=_positive, default=3.0, help="... and back down")
+    s.add_argument("--filter-s", type=_positive, default=0.5, help="tilt filter time constant")
+    s.add_argument("--dwell-s", type=_positive, default=1.0, help="least time between switches")
+    s.add_argument("--tau-s", type=_positive, default=0.5, help="gene transition time constant")
+    s.add_argument("--seed", type=int, default=0, help="the worlds' key")
     c = sub.add_parser("cost", help="a chunk's cost against the open-loop rollout")
     c.add_argument("--n", type=_count, default=32)
     c.add_argument("--seconds", type=_positive, default=4.0)
+    c.add_argument("--repeat", type=_count, default=3)
     return p
 
 

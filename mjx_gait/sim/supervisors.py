@@ -9,8 +9,9 @@ positions in metres, times in seconds.
   HEADING    a PI controller on the sensed yaw: s = clip(kp e + ki int e dt, -1, 1), with
              e = the wrapped error to a fixed heading (degrees); the integral is frozen while
              s is saturated (anti-windup).
-  WAYPOINTS  the same PI controller on the heading toward the current waypoint; the next
-             waypoint is taken once the COM is within `radius_m` of it (the last one is kept).
+  WAYPOINTS  the same PI controller following a polyline by line-of-sight guidance: the
+             heading asked is the current segment's direction minus atan(cross-track error /
+             `lookahead_m`); the next segment is taken `radius_m` before a segment's end.
   SWITCHER   moves between G gaits by a sensed signal: the torso tilt (max |roll|, |pitch|,
              degrees) low-pass filtered (`tau_s`) goes above `up_deg` -> the next, calmer gait
              (index + 1), below `down_deg` -> back (index - 1), at most one change per
@@ -96,12 +97,22 @@ def heading_params(genomes, heading_deg, kp=0.05, ki=0.0, sample_s=physics.Timin
 
 
 def _waypoint_step(p, state, sensed):
-    pts = p["points"]  # (M, 2)
-    last = pts.shape[0] - 1
-    near = jnp.linalg.norm(pts[state.index] - sensed.pos) < p["radius_m"]
-    index = jnp.where(near & (state.index < last), state.index + 1, state.index)
-    d = pts[index] - sensed.pos
-    err = wrap_deg(jnp.degrees(jnp.arctan2(d[1], d[0])) - sensed.yaw)
+    pts = p["points"]  # (M, 2): segment i runs from pts[i] to pts[i + 1]
+    last = pts.shape[0] - 2
+
+    def geometry(i):
+        a, b = pts[i], pts[i + 1]
+        length = jnp.maximum(jnp.linalg.norm(b - a), 1e-6)
+        u = (b - a) / length
+        rel = sensed.pos - a
+        return u, length, rel @ u, u[0] * rel[1] - u[1] * rel[0]  # along, cross (left +)
+
+    _, length, along, _ = geometry(state.index)
+    index = jnp.where((along > length - p["radius_m"]) & (state.index < last), state.index + 1,
+                      state.index)
+    u, _, _, cross = geometry(index)
+    want = jnp.degrees(jnp.arctan2(u[1], u[0]) - jnp.arctan2(cross, p["lookahead_m"]))
+    err = wrap_deg(want - sensed.yaw)
     integral, s = _pi(p, state._replace(index=index), err)
     return PIState(integral, index), closedloop.Command(p["genome"], s)
 
@@ -109,17 +120,18 @@ def _waypoint_step(p, state, sensed):
 WAYPOINTS = closedloop.Supervisor(_pi_init, _waypoint_step)
 
 
-def waypoint_params(genomes, points_m, kp=0.05, ki=0.0, radius_m=0.1,
+def waypoint_params(genomes, points_m, kp=0.05, ki=0.0, radius_m=0.3, lookahead_m=0.3,
                     sample_s=physics.Timing().sample_period_s):
-    """Params of WAYPOINTS: genomes (N, 7), points (M, 2) metres (the same for every robot),
-    kp (1/deg), ki (1/(deg s)), radius_m (m)."""
+    """Params of WAYPOINTS: genomes (N, 7), the path's points (M >= 2, 2) metres (the start
+    first; the same for every robot), kp (1/deg), ki (1/(deg s)), radius_m (m: the next
+    segment is taken this far before a segment's end), lookahead_m (m)."""
     genomes = jnp.asarray(genomes, jnp.float32)
     n = genomes.shape[0]
     pts = np.asarray(points_m, np.float32)
-    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 1:
-        raise ValueError(f"points: must be (M, 2) metres, got shape {pts.shape}")
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
+        raise ValueError(f"points: must be (M >= 2, 2) metres, got shape {pts.shape}")
     return {"genome": genomes, **_stack(n, points=pts, kp=kp, ki=ki, radius_m=radius_m,
-                                        sample_s=sample_s)}
+                                        lookahead_m=lookahead_m, sample_s=sample_s)}
 
 
 # --- gait switching ---------------------------------------------------------------------------

@@ -1,0 +1,87 @@
+"""Gait switching by sensing, on a floor that turns rough (`python -m mjx_gait.app.steer switch`).
+
+K randomised worlds (`sim/worlds.py`: paw-floor friction uniform in FRICTION, a rough height
+field of `--roughness-mm`): the floor is flat (z = 0) for x < FLAT_UNTIL_M and rough beyond,
+so a robot walking +x meets the change after a few seconds. In every world: each given gait
+alone (a constant supervisor) and `supervisors.SWITCHER`, which starts on the first gait and
+moves to the next when the filtered body tilt passes `--up-deg`, back below `--down-deg`.
+Reported per controller (means over the worlds): forward distance (mm, COM displacement along
++x), falls (count), vibration (g) and WSM (mm) over the worlds it did not fall in, and for the
+switcher the share of samples on each gait and the switches per run.
+"""
+
+from __future__ import annotations
+
+import jax
+import numpy as np
+
+from mjx_gait.sim import model
+
+FLAT_UNTIL_M = 0.5
+FRICTION = (0.6, 1.0)
+#: Fastest first: the fast amble of docs/fidelity.md, then the slow crawl that steers.
+DEFAULT_GAITS = ((45, 40, 50, 5, -5, 15, 11), (30, 30, 40, 10, -5, 10, 8))
+
+
+def flat_then_rough(terrain: np.ndarray) -> np.ndarray:
+    """Heights (K, nrow * ncol) in [0, 1] with the columns at x < FLAT_UNTIL_M set flat (1)."""
+    x = model.TERRAIN_X[0] + model.TERRAIN_CELL_M * np.arange(model.TERRAIN_NCOL)
+    t = np.array(terrain, np.float64).reshape(-1, model.TERRAIN_NROW, model.TERRAIN_NCOL)
+    t[:, :, x < FLAT_UNTIL_M] = 1.0
+    return t.reshape(len(t), -1)
+
+
+def _summary(name, m, seconds, extra=None):
+    ok = ~np.asarray(m.fallen)
+    dist = np.asarray(m.velocity) * seconds
+    row = {"controller": name, "distance_mm": float(dist.mean()),
+           "falls": int((~ok).sum()), "worlds": int(len(ok)),
+           "vibration_g": float(np.asarray(m.vibration)[ok].mean()) if ok.any() else None,
+           "wsm_mm": float(np.asarray(m.wsm)[ok].mean()) if ok.any() else None}
+    row.update(extra or {})
+    return row
+
+
+def study(args):
+    """Runs the study; returns the table's rows (dicts) and prints them."""
+    from mjx_gait import evaluate as ev
+    from mjx_gait.sim import chunked, closedloop, objectives, supervisors as sv
+    from mjx_gait.sim import worlds as worlds_lib
+
+    gaits = np.asarray(DEFAULT_GAITS if args.gaits is None else args.gaits, np.float32)
+    if len(gaits) < 2:
+        raise ValueError("--gaits: give at least two gaits separated by ';' (fastest first)")
+    k = args.worlds
+    spec = worlds_lib.WorldSpec(count=k, friction=FRICTION, roughness_mm=args.roughness_mm)
+    w = worlds_lib.draw(jax.random.key(args.seed), spec)
+    w = w._replace(terrain=flat_then_rough(np.asarray(w.terrain)))
+    options = spec.physics_options(model.PhysicsOptions())
+    t = ev.make_timing(args.seconds, options)
+    cs = chunked.ChunkedSim(t, options)
+    models = worlds_lib.mj_models(cs.m, w)
+    opts = closedloop.LoopOptions(tau_s=args.tau_s)
+
+    def measures(out):
+        return objectives.compute(model.split_sensordata(out, cs.slices), t.sample_period_s)
+
+    g = np.repeat(gaits, k, axis=0)  # row i * k + j: gait i in world j
+    out, _ = cs.rollout(sv.CONSTANT, opts, g, sv.constant_params(g), models=models * len(gaits))
+    m_single = measures(out)
+    rows = []
+    for i in range(len(gaits)):
+        part = jax.tree.map(lambda a: np.asarray(a)[i * k:(i + 1) * k], m_single)
+        rows.append(_summary(f"gait {i} alone", part, args.seconds))
+    p = sv.switcher_params(k, gaits, up_deg=args.up_deg, down_deg=args.down_deg,
+                           tau_s=args.filter_s, dwell_s=args.dwell_s,
+                           sample_s=t.sample_period_s)
+    out, log = cs.rollout(sv.SWITCHER, opts, np.repeat(gaits[:1], k, 0), p, models=models)
+    idx = np.asarray(log["sup"].index)  # (k, K)
+    share = {f"share_gait_{i}": float((idx == i).mean()) for i in range(len(gaits))}
+    share["switches_per_run"] = float((np.diff(idx, axis=1) != 0).sum(1).mean())
+    rows.append(_summary("switcher", measures(out), args.seconds, share))
+    print(f"{k} worlds, friction {FRICTION}, flat until x = {FLAT_UNTIL_M} m then "
+          f"{args.roughness_mm:g} mm rough; {args.seconds:g} s; switch up {args.up_deg} deg, "
+          f"down {args.down_deg} deg")
+    for r in rows:
+        print(r)
+    return rows
