@@ -150,3 +150,28 @@ def test_bad_options_and_cli_input_are_one_line_errors(capsys):
     assert e.value.code == 2 and "7 comma-separated" in capsys.readouterr().err
     assert steer.main(["yaw", "--gain", "1.5"]) == 2
     assert "--gain" in capsys.readouterr().err
+
+
+def test_paw_depth_is_the_models_forward_kinematics_and_the_paw_height_knee_keeps_it():
+    import mujoco
+
+    from mjx_gait.sim import model
+    m = model.load()
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(1)
+    hip, knee = rng.uniform(-40, 40, 4), rng.uniform(0, 60, 4)
+    d.qpos[:] = m.qpos0
+    d.qpos[model.joint_qpos_adr(m)] = np.radians(np.stack([hip, knee], -1).reshape(-1))
+    mujoco.mj_kinematics(m, d)
+    fk = [d.xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{leg}_thigh")][2]
+          - d.geom_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{leg}_paw")][2]
+          for leg in model.LEGS]
+    got = closedloop.paw_depth(jnp.asarray(hip, jnp.float32), jnp.asarray(knee, jnp.float32))
+    np.testing.assert_allclose(np.asarray(got), fk, atol=1e-6)
+    off, amp, k0 = jnp.array([-5., -5, 15, 15]), jnp.array([30., 30, 30, 30]), jnp.array(
+        [50., 50, 5, 5])
+    sweep = off + jnp.array([1., 1, -1, -1]) * 15.0 * 0.6  # within the sweep
+    k = closedloop.paw_height_knee(sweep, off, amp, k0)
+    np.testing.assert_allclose(np.asarray(closedloop.paw_depth(sweep, k)),
+                               np.asarray(closedloop.paw_depth(off, k0)), atol=1e-5)
+    assert np.all(np.abs(np.asarray(k - k0)) > 1.0)  # it did move the knees

@@ -5,6 +5,7 @@ feedback, gait switching, the cost of a chunk.
     python -m mjx_gait.app.steer path     [--genome G] [--side-mm 2000] [--kp 0.05] [--ki 0.005]
                                           [--seconds 200] [--png runs/path.png]
     python -m mjx_gait.app.steer feedback [--genome G] [--roll-gains 0,0.25,0.5,1] [--pitch-gain 0]
+                                          [--paw-heights 0,0.5,1]
     python -m mjx_gait.app.steer switch   [--gaits G1;G2] [--worlds 64] [--roughness-mm 35]
                                           [--up-deg 12] [--down-deg 3]
     python -m mjx_gait.app.steer cost     [--n 32] [--seconds 4]
@@ -199,18 +200,22 @@ def cmd_feedback(args):
     cs, t = _sim(args.seconds)
     g = args.genome[None]
     rows = []
-    print("roll_gain pitch_gain  vib_g  v_mm_s  wsm_mm  paws4/3/2/<=1        roll_range_deg  fallen")
-    for kr in args.roll_gains:
-        opts = closedloop.LoopOptions(roll_gain=kr, pitch_gain=args.pitch_gain)
+    print("roll_gain pitch_gain paw_height  vib_g  v_mm_s  wsm_mm  paws4/3/2/<=1  roll_range_deg  "
+          "fallen")
+    for kr, ph in [(kr, ph) for ph in args.paw_heights for kr in args.roll_gains]:
+        if not 0 <= ph <= 1:
+            raise ValueError(f"--paw-heights: each must be in [0, 1], got {ph}")
+        opts = closedloop.LoopOptions(roll_gain=kr, pitch_gain=args.pitch_gain, paw_height=ph)
         out, _ = cs.rollout(sv.CONSTANT, opts, g, sv.constant_params(g))
         _, m = _measures(out, cs, t)
         share = np.asarray(m.support_share[0])
-        row = {"roll_gain": kr, "pitch_gain": args.pitch_gain, "vibration_g": float(m.vibration[0]),
+        row = {"roll_gain": kr, "pitch_gain": args.pitch_gain, "paw_height": ph,
+               "vibration_g": float(m.vibration[0]),
                "velocity_mm_s": float(m.velocity[0]), "wsm_mm": float(m.wsm[0]),
                "support_4_3_2_1": [round(float(v), 3) for v in share],
                "roll_range_deg": float(m.roll_range_deg[0]), "fallen": bool(m.fallen[0])}
         rows.append(row)
-        print(f"{kr:9.2f} {args.pitch_gain:10.2f}  {row['vibration_g']:.3f}  "
+        print(f"{kr:9.2f} {args.pitch_gain:10.2f} {ph:10.2f}  {row['vibration_g']:.3f}  "
               f"{row['velocity_mm_s']:6.1f}  {row['wsm_mm']:6.1f}  {row['support_4_3_2_1']}  "
               f"{row['roll_range_deg']:6.1f}  {row['fallen']}")
     return rows
@@ -278,6 +283,8 @@ def _parser():
     f.add_argument("--genome", type=_genome, default=_genome(AMBLE_GENOME))
     f.add_argument("--roll-gains", type=_floats, default=[0, 0.25, 0.5, 1.0])
     f.add_argument("--pitch-gain", type=float, default=0.0)
+    f.add_argument("--paw-heights", type=_floats, default=[0.0],
+                   help="shares of the paw-height-keeping knee (LoopOptions.paw_height)")
     f.add_argument("--seconds", type=_positive, default=6.0)
     s = sub.add_parser("switch", help="gait switching on a floor that turns rough")
     s.add_argument("--gaits", type=_genomes, default=None, help="G1;G2 (fastest first)")

@@ -61,6 +61,8 @@ class LoopOptions:
       roll_gain, pitch_gain: posture feedback into the knees, degrees of knee per degree of
         body roll / pitch (0: the paper's open-loop CPG).
       feedback_max_deg: clip of the feedback's knee change (degrees).
+      paw_height: share c in [0, 1] of the knee change that keeps the paw's depth below the
+        hip constant over the hip sweep (`paw_height_knee`; 0: the genome's K in stance).
       knee_lift, knee_swing_deg: as `cpg.states_to_targets`.
       servo: "webots" (rate-limited reference, `physics.webots_reference`) or "position".
     """
@@ -70,6 +72,7 @@ class LoopOptions:
     roll_gain: float = 0.0
     pitch_gain: float = 0.0
     feedback_max_deg: float = 15.0
+    paw_height: float = 0.0
     knee_lift: str = cpg.KNEE_LIFT
     knee_swing_deg: float = cpg.KNEE_SWING_DEG
     servo: str = "webots"
@@ -80,6 +83,8 @@ class LoopOptions:
             raise ValueError(f"tau_s: must be > 0 s, got {self.tau_s!r}")
         if not 0 <= self.steer_gain <= 1:
             raise ValueError(f"steer_gain: must be in [0, 1], got {self.steer_gain!r}")
+        if not 0 <= self.paw_height <= 1:
+            raise ValueError(f"paw_height: must be in [0, 1], got {self.paw_height!r}")
         if not self.feedback_max_deg >= 0:
             raise ValueError(f"feedback_max_deg: must be >= 0, got {self.feedback_max_deg!r}")
         if self.servo not in model.SERVOS:
@@ -167,8 +172,63 @@ def leg_targets(u, genome, steer, dknee, opts: LoopOptions):
     x, z = u[..., 0], u[..., 1]
     hip = offset + cpg._HIP_SIGN * (0.5 * amp_leg) * x
     lift = 0.5 * amp if opts.knee_lift == "amplitude" else opts.knee_swing_deg
-    knee = knee0 + lift * jnp.maximum(-z, 0.0)
+    flex = lift * jnp.maximum(-z, 0.0)
+    if opts.paw_height:  # the swing lift where it flexes more than the height-keeping knee
+        comp = paw_height_knee(hip, offset, amp_leg, knee0) - knee0
+        flex = jnp.maximum(flex, opts.paw_height * comp)
+    knee = knee0 + flex
     return jnp.stack([hip, knee], axis=-1)
+
+
+def _leg_geometry():
+    """Per leg (4,): the knee's and the paw's offsets (x, z) in the thigh / shin frames (m), and
+    the sign s that turns Sony's joint angles into rotations about -y (fore +1, hind -1)."""
+    m = model.load()
+    import mujoco
+    thigh, paw = [], []
+    for leg in model.LEGS:
+        b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{leg}_shin")
+        g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{leg}_paw")
+        thigh.append(m.body_pos[b][[0, 2]])
+        paw.append(m.geom_pos[g][[0, 2]])
+    return np.array(thigh, np.float32), np.array(paw, np.float32), FORE
+
+
+def paw_depth(hip_deg, knee_deg):
+    """Depth (m) of each paw below its hip axis (4,) for hip / knee angles (..., 4) degrees,
+    the trunk level, in the sagittal plane of the model's leg (`_leg_geometry`)."""
+    t, p, s = _leg_geometry()
+    h, k = jnp.radians(hip_deg) * s, jnp.radians(knee_deg) * s
+    px = t[:, 0] + p[:, 0] * jnp.cos(k) - p[:, 1] * jnp.sin(k)
+    pz = t[:, 1] + p[:, 0] * jnp.sin(k) + p[:, 1] * jnp.cos(k)
+    return -(px * jnp.sin(h) + pz * jnp.cos(h))
+
+
+def paw_height_knee(hip_deg, offset, amp, knee0):
+    """The knee (degrees, (4,)) that puts the paw, at hip angle hip_deg, as deep below the hip
+    as it is in the middle of the sweep (hip O, knee K): the paws' reach changes by 3-4 cm over
+    a wide sweep with a fixed knee (docs/fidelity.md), this keeps it level, the knee flexing
+    where the leg reaches deeper and extending where it reaches less. Closed form: the depth
+    is c0 - (a cos k + b sin k) in the (signed) knee angle k; the root nearer K is taken."""
+    del amp
+    t, p, s = _leg_geometry()
+    target = paw_depth(offset, knee0)
+    h = jnp.radians(hip_deg) * s
+    c0 = -(t[:, 0] * jnp.sin(h) + t[:, 1] * jnp.cos(h))
+    a = p[:, 0] * jnp.sin(h) + p[:, 1] * jnp.cos(h)
+    b = p[:, 0] * jnp.cos(h) - p[:, 1] * jnp.sin(h)
+    r = jnp.sqrt(a * a + b * b)
+    phi = jnp.arctan2(b, a)
+    dk = jnp.arccos(jnp.clip((c0 - target) / r, -1.0, 1.0))
+    k0 = jnp.radians(knee0) * s  # pick the root nearer the genome's knee
+    cand = jnp.stack([phi + dk, phi - dk])
+    k = cand[jnp.argmin(jnp.abs(wrap_rad(cand - k0)), axis=0), jnp.arange(4)]
+    return jnp.degrees(k0 + wrap_rad(k - k0)) * s
+
+
+def wrap_rad(a):
+    """Angle (radians) wrapped into [-pi, pi)."""
+    return (a + jnp.pi) % (2 * jnp.pi) - jnp.pi
 
 
 def knee_feedback(sensed: Sensed, opts: LoopOptions):
