@@ -2,6 +2,7 @@
 feedback, gait switching, the cost of a chunk.
 
     python -m mjx_gait.app.steer yaw      [--genome G] [--steer -1,-0.5,0,0.5,1] [--gain 0.5]
+    python -m mjx_gait.app.steer heading  [--genome G] [--heading-deg 45] [--kp 0.05] [--ki 0.005]
     python -m mjx_gait.app.steer path     [--genome G] [--side-mm 2000] [--kp 0.05] [--ki 0.005]
                                           [--seconds 200] [--png runs/path.png]
     python -m mjx_gait.app.steer feedback [--genome G] [--roll-gains 0,0.25,0.5,1] [--pitch-gain 0]
@@ -140,6 +141,29 @@ def cmd_yaw(args):
     return rows
 
 
+def cmd_heading(args):
+    from mjx_gait.sim import closedloop, supervisors as sv
+    cs, t = _sim(args.seconds)
+    g = args.genome[None]
+    p = sv.heading_params(g, args.heading_deg, kp=args.kp, ki=args.ki, sample_s=t.sample_period_s)
+    out, log = cs.rollout(sv.HEADING, closedloop.LoopOptions(steer_gain=args.gain), g, p)
+    f, m = _measures(out, cs, t)
+    yaw = np.asarray(closedloop.yaw_deg(f["torso_quat"][0]))
+    from mjx_gait.sim.supervisors import wrap_deg
+    err = np.abs(np.asarray(wrap_deg(args.heading_deg - yaw)))
+    tt = np.arange(len(err)) * t.sample_period_s
+    inside = np.nonzero(err <= args.band_deg)[0]
+    settle = next((i for i in inside if np.all(err[i:] <= args.band_deg)), None)
+    last = tt >= tt[-1] - 2.0
+    res = {"heading_deg": args.heading_deg, "initial_error_deg": float(err[0]),
+           "time_to_band_s": None if not len(inside) else float(tt[inside[0]]),
+           "settled_s": None if settle is None else float(tt[settle]),
+           "band_deg": args.band_deg, "final_error_mean_deg": float(err[last].mean()),
+           "final_error_max_deg": float(err[last].max()), "fallen": bool(m.fallen[0])}
+    print(json.dumps(res))
+    return res
+
+
 def square(side_m):
     """The demo path: a square of side `side_m` (m) from the origin along +x, turning left."""
     return np.array([[0, 0], [side_m, 0], [side_m, side_m], [0, side_m], [0, 0]], np.float32)
@@ -267,6 +291,14 @@ def _parser():
     y.add_argument("--steer", type=_steers, default=[-1, -0.5, 0, 0.5, 1])
     y.add_argument("--gain", type=float, default=0.5, help="hip amplitude change per unit s")
     y.add_argument("--seconds", type=_positive, default=6.0)
+    h = sub.add_parser("heading", help="a heading step: the PI controller on the sensed yaw")
+    h.add_argument("--genome", type=_genome, default=_genome(STEER_GENOME))
+    h.add_argument("--heading-deg", type=float, default=45.0)
+    h.add_argument("--kp", type=float, default=0.05, help="1/deg")
+    h.add_argument("--ki", type=float, default=0.005, help="1/(deg s)")
+    h.add_argument("--band-deg", type=_positive, default=5.0)
+    h.add_argument("--gain", type=float, default=0.5)
+    h.add_argument("--seconds", type=_positive, default=30.0)
     q = sub.add_parser("path", help="follow a square with the heading controller")
     q.add_argument("--genome", type=_genome, default=_genome(STEER_GENOME))
     q.add_argument("--side-mm", type=_positive, default=2000.0)
@@ -319,7 +351,7 @@ def main(argv=None) -> int:
             raise ValueError(f"--gain: must be in [0, 1], got {args.gain}")
         _check_out(args.json, args.force)
         _check_out(getattr(args, "png", None), args.force)
-        res = {"yaw": cmd_yaw, "path": cmd_path, "feedback": cmd_feedback, "cost": cmd_cost,
+        res = {"yaw": cmd_yaw, "heading": cmd_heading, "path": cmd_path, "feedback": cmd_feedback, "cost": cmd_cost,
                "switch": cmd_switch}[args.cmd](args)
     except (ValueError, FileExistsError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
