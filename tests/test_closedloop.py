@@ -175,3 +175,14 @@ def test_paw_depth_is_the_models_forward_kinematics_and_the_paw_height_knee_keep
     np.testing.assert_allclose(np.asarray(closedloop.paw_depth(sweep, k)),
                                np.asarray(closedloop.paw_depth(off, k0)), atol=1e-5)
     assert np.all(np.abs(np.asarray(k - k0)) > 1.0)  # it did move the knees
+
+
+def test_flat_then_rough_floor_is_flat_only_before_the_change():
+    from mjx_gait.app import switching
+    from mjx_gait.sim import model
+    rough = np.random.default_rng(0).uniform(0, 0.9, (2, model.TERRAIN_NROW * model.TERRAIN_NCOL))
+    t = switching.flat_then_rough(rough).reshape(2, model.TERRAIN_NROW, model.TERRAIN_NCOL)
+    x = model.TERRAIN_X[0] + model.TERRAIN_CELL_M * np.arange(model.TERRAIN_NCOL)
+    assert np.all(t[:, :, x < switching.FLAT_UNTIL_M] == 1.0)  # hfield 1 = z 0, the plane
+    np.testing.assert_array_equal(t[:, :, x >= switching.FLAT_UNTIL_M],
+                                  rough.reshape(t.shape)[:, :, x >= switching.FLAT_UNTIL_M])

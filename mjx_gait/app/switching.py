@@ -7,7 +7,8 @@ alone (a constant supervisor) and `supervisors.SWITCHER`, which starts on the fi
 moves to the next when the filtered body tilt passes `--up-deg`, back below `--down-deg`.
 Reported per controller (means over the worlds): forward distance (mm, COM displacement along
 +x), falls (count), vibration (g) and WSM (mm) over the worlds it did not fall in, and for the
-switcher the share of samples on each gait and the switches per run.
+switcher the share of samples on each gait, the switches per run, the runs that switched and
+those whose first switch came while still on the flat part (a false alarm).
 """
 
 from __future__ import annotations
@@ -78,6 +79,12 @@ def study(args):
     idx = np.asarray(log["sup"].index)  # (k, K)
     share = {f"share_gait_{i}": float((idx == i).mean()) for i in range(len(gaits))}
     share["switches_per_run"] = float((np.diff(idx, axis=1) != 0).sum(1).mean())
+    x = out[:, 1:, slice(*cs.slices["com"])][..., 0]  # COM x after each period (m)
+    switched = idx > 0
+    first = np.argmax(switched, axis=1)
+    share["switched_runs"] = int(switched.any(1).sum())
+    share["first_switch_on_flat"] = int(np.sum(switched.any(1)
+                                               & (x[np.arange(k), first] < FLAT_UNTIL_M)))
     rows.append(_summary("switcher", measures(out), args.seconds, share))
     print(f"{k} worlds, friction {FRICTION}, flat until x = {FLAT_UNTIL_M} m then "
           f"{args.roughness_mm:g} mm rough; {args.seconds:g} s; switch up {args.up_deg} deg, "
