@@ -168,10 +168,9 @@ def test_paw_depth_is_the_models_forward_kinematics_and_the_paw_height_knee_keep
           for leg in model.LEGS]
     got = closedloop.paw_depth(jnp.asarray(hip, jnp.float32), jnp.asarray(knee, jnp.float32))
     np.testing.assert_allclose(np.asarray(got), fk, atol=1e-6)
-    off, amp, k0 = jnp.array([-5., -5, 15, 15]), jnp.array([30., 30, 30, 30]), jnp.array(
-        [50., 50, 5, 5])
+    off, k0 = jnp.array([-5., -5, 15, 15]), jnp.array([50., 50, 5, 5])
     sweep = off + jnp.array([1., 1, -1, -1]) * 15.0 * 0.6  # within the sweep
-    k = closedloop.paw_height_knee(sweep, off, amp, k0)
+    k = closedloop.paw_height_knee(sweep, off, k0)
     np.testing.assert_allclose(np.asarray(closedloop.paw_depth(sweep, k)),
                                np.asarray(closedloop.paw_depth(off, k0)), atol=1e-5)
     assert np.all(np.abs(np.asarray(k - k0)) > 1.0)  # it did move the knees

@@ -40,6 +40,7 @@ from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 from jax import lax
 
@@ -174,7 +175,7 @@ def leg_targets(u, genome, steer, dknee, opts: LoopOptions):
     lift = 0.5 * amp if opts.knee_lift == "amplitude" else opts.knee_swing_deg
     flex = lift * jnp.maximum(-z, 0.0)
     if opts.paw_height:  # the swing lift where it flexes more than the height-keeping knee
-        comp = paw_height_knee(hip, offset, amp_leg, knee0) - knee0
+        comp = paw_height_knee(hip, offset, knee0) - knee0
         flex = jnp.maximum(flex, opts.paw_height * comp)
     knee = knee0 + flex
     return jnp.stack([hip, knee], axis=-1)
@@ -184,7 +185,6 @@ def _leg_geometry():
     """Per leg (4,): the knee's and the paw's offsets (x, z) in the thigh / shin frames (m), and
     the sign s that turns Sony's joint angles into rotations about -y (fore +1, hind -1)."""
     m = model.load()
-    import mujoco
     thigh, paw = [], []
     for leg in model.LEGS:
         b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{leg}_shin")
@@ -204,13 +204,12 @@ def paw_depth(hip_deg, knee_deg):
     return -(px * jnp.sin(h) + pz * jnp.cos(h))
 
 
-def paw_height_knee(hip_deg, offset, amp, knee0):
+def paw_height_knee(hip_deg, offset, knee0):
     """The knee (degrees, (4,)) that puts the paw, at hip angle hip_deg, as deep below the hip
     as it is in the middle of the sweep (hip O, knee K): the paws' reach changes by 3-4 cm over
     a wide sweep with a fixed knee (docs/fidelity.md), this keeps it level, the knee flexing
     where the leg reaches deeper and extending where it reaches less. Closed form: the depth
     is c0 - (a cos k + b sin k) in the (signed) knee angle k; the root nearer K is taken."""
-    del amp
     t, p, s = _leg_geometry()
     target = paw_depth(offset, knee0)
     h = jnp.radians(hip_deg) * s
