@@ -50,6 +50,13 @@ def _steers(text):
     return vals
 
 
+def _shares(text):
+    vals = _floats(text)
+    if any(not 0 <= v <= 1 for v in vals):
+        raise argparse.ArgumentTypeError(f"each must be in [0, 1], got {text!r}")
+    return vals
+
+
 def _positive(text):
     try:
         v = float(text)
@@ -227,8 +234,6 @@ def cmd_feedback(args):
     print("roll_gain pitch_gain paw_height  vib_g  v_mm_s  wsm_mm  paws4/3/2/<=1  roll_range_deg  "
           "fallen")
     for kr, ph in [(kr, ph) for ph in args.paw_heights for kr in args.roll_gains]:
-        if not 0 <= ph <= 1:
-            raise ValueError(f"--paw-heights: each must be in [0, 1], got {ph}")
         opts = closedloop.LoopOptions(roll_gain=kr, pitch_gain=args.pitch_gain, paw_height=ph)
         out, _ = cs.rollout(sv.CONSTANT, opts, g, sv.constant_params(g))
         _, m = _measures(out, cs, t)
@@ -315,7 +320,7 @@ def _parser():
     f.add_argument("--genome", type=_genome, default=_genome(AMBLE_GENOME))
     f.add_argument("--roll-gains", type=_floats, default=[0, 0.25, 0.5, 1.0])
     f.add_argument("--pitch-gain", type=float, default=0.0)
-    f.add_argument("--paw-heights", type=_floats, default=[0.0],
+    f.add_argument("--paw-heights", type=_shares, default=[0.0],
                    help="shares of the paw-height-keeping knee (LoopOptions.paw_height)")
     f.add_argument("--seconds", type=_positive, default=6.0)
     s = sub.add_parser("switch", help="gait switching on a floor that turns rough")
@@ -347,8 +352,9 @@ def main(argv=None) -> int:
     """The command line; returns the exit status (2 for a user error)."""
     args = _parser().parse_args(argv)
     try:
-        if getattr(args, "gain", 0.5) is not None and not 0 <= getattr(args, "gain", 0.5) <= 1:
-            raise ValueError(f"--gain: must be in [0, 1], got {args.gain}")
+        gain = getattr(args, "gain", None)
+        if gain is not None and not 0 <= gain <= 1:
+            raise ValueError(f"--gain: must be in [0, 1], got {gain}")
         _check_out(args.json, args.force)
         _check_out(getattr(args, "png", None), args.force)
         res = {"yaw": cmd_yaw, "heading": cmd_heading, "path": cmd_path, "feedback": cmd_feedback, "cost": cmd_cost,
