@@ -185,3 +185,12 @@ def test_flat_then_rough_floor_is_flat_only_before_the_change():
     assert np.all(t[:, :, x < switching.FLAT_UNTIL_M] == 1.0)  # hfield 1 = z 0, the plane
     np.testing.assert_array_equal(t[:, :, x >= switching.FLAT_UNTIL_M],
                                   rough.reshape(t.shape)[:, :, x >= switching.FLAT_UNTIL_M])
+
+
+def test_roll_feedback_extends_the_low_side_and_flexes_the_high_side():
+    opts = closedloop.LoopOptions(roll_gain=0.5, pitch_gain=0.25, feedback_max_deg=4.0)
+    sensed = closedloop.Sensed(jnp.float32(6.0), jnp.float32(-4.0), 0.0, jnp.zeros(3),
+                               jnp.zeros(4, bool), jnp.zeros(2), jnp.zeros(3), 0.0)
+    # roll 6 (left side up): left knees +3, right -3; pitch -4 (nose up): fore +1, hind -1
+    np.testing.assert_allclose(np.asarray(closedloop.knee_feedback(sensed, opts)),
+                               [4.0, -2.0, 2.0, -4.0])  # LF clipped at +4, RH at -4
