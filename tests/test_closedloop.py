@@ -32,6 +32,25 @@ def test_constant_supervisor_reproduces_the_open_loop_bit_for_bit(sim2):
     assert out.shape == ref.shape == (2, t.num_samples + 1, sim2.m.nsensordata)
     np.testing.assert_array_equal(out, ref)
     np.testing.assert_array_equal(log["genome"][:, -1], g)
+    assert closedloop.LoopOptions().gait == "crawl"  # what this compared is the default
+
+
+def test_a_trots_closed_loop_is_its_open_loop_and_not_the_crawl(sim2):
+    """LoopOptions.gait: the trot's network (locked start, coupling, stance speed) in the
+    closed loop; a constant supervisor gives the trot's open-loop samples bit for bit."""
+    t = sim2.timing
+    g = STEER[None]
+    ctrl = jax.jit(lambda g: physics.controls(g, t, servo="webots", gaits=("trot",)))(
+        jnp.asarray(g))
+    ref = physics.MujocoSim(t).rollout(np.asarray(ctrl))
+    p = sv.constant_params(g)
+    out, _ = sim2.rollout(sv.CONSTANT, closedloop.LoopOptions(gait="trot"), g, p)
+    np.testing.assert_array_equal(out, ref)
+    crawl, _ = sim2.rollout(sv.CONSTANT, closedloop.LoopOptions(), g, p)
+    com = slice(*sim2.slices["com"])
+    assert np.abs(crawl[0, -1, com] - out[0, -1, com]).max() > 0.01  # m: another gait
+    with pytest.raises(ValueError, match="gait: must be one of"):
+        closedloop.LoopOptions(gait="gallop")
 
 
 def test_chunks_without_the_warm_start_would_not_join(sim2):

@@ -7,8 +7,9 @@ heading from the torso quaternion, accelerometer, paw contacts, position) and re
 `Command` (the 7 genes it wants and a steering input s in [-1, 1]); the next sample period's
 targets come from the CPG integrated on the current parameters, which follow the command by a
 first-order transition (`LoopOptions.tau_s`), so a change of gait or steering is smooth. The
-Hopf network of `sim/cpg.py` (its Euler step, 1 ms) and the output map are those of the open
-loop, so a constant supervisor gives the open-loop targets (tests/test_closedloop.py).
+Hopf network of `sim/cpg.py` (its Euler step, 1 ms, of the gait family `LoopOptions.gait`,
+the crawl by default) and the output map are those of the open loop, so a constant supervisor
+gives the open-loop targets of that gait (tests/test_closedloop.py).
 
 Per physics step j of a sample period (stride = CPG steps per physics step)::
 
@@ -45,6 +46,7 @@ import numpy as np
 from jax import lax
 
 from mjx_gait.sim import cpg, model, objectives, physics
+from mjx_gait.sim import gaits as gaits_lib
 from mjx_gait.sim.genome import NUM_GENES, W_SW
 
 # Side of each leg (LF, RF, LH, RH): +1 left, -1 right; +1 fore, -1 hind.
@@ -66,6 +68,8 @@ class LoopOptions:
         hip constant over the hip sweep (`paw_height_knee`; 0: the genome's K in stance).
       knee_lift, knee_swing_deg: as `cpg.states_to_targets`.
       servo: "webots" (rate-limited reference, `physics.webots_reference`) or "position".
+      gait: the CPG's gait family (`sim/gaits.py`: its phases and duty; the network's locked
+        start, coupling and stance speed): the closed loop's counterpart of `cpg.gait`.
     """
 
     tau_s: float = 0.5
@@ -77,9 +81,13 @@ class LoopOptions:
     knee_lift: str = cpg.KNEE_LIFT
     knee_swing_deg: float = cpg.KNEE_SWING_DEG
     servo: str = "webots"
+    gait: str = gaits_lib.DEFAULT
 
     def __post_init__(self):
         cpg.check_knee_lift(self.knee_lift)
+        if not isinstance(self.gait, str):
+            raise ValueError(f"gait: one gait name per closed loop, got {self.gait!r}")
+        gaits_lib.check(self.gait)
         if not self.tau_s > 0:
             raise ValueError(f"tau_s: must be > 0 s, got {self.tau_s!r}")
         if not 0 <= self.steer_gain <= 1:
@@ -267,7 +275,8 @@ def plan_block(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing
         steer = steer + a * (cmd_steer - steer)
         target = jnp.radians(leg_targets(u, genome, steer, dknee, opts).reshape(8))
         w_sw = genome[W_SW]
-        u = lax.fori_loop(0, timing.cpg_stride, lambda _, v: cpg._euler_step(v, w_sw, dt), u)
+        u = lax.fori_loop(0, timing.cpg_stride,
+                          lambda _, v: cpg._euler_step(v, w_sw, dt, opts.gait), u)
         return (u, genome, steer), target
 
     log = {"cmd_steer": cmd_steer, "cmd_genome": cmd_genome, "steer": state.steer,
@@ -286,7 +295,8 @@ def start(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing, gen
     """The settle phase's controls and the controller state at the gait start, for a batch.
 
     The robot ramps from the stand to the first target of `genomes` (N, 7) and holds it,
-    exactly as in `physics.controls` (the same code: its first `num_pre` rows).
+    exactly as in `physics.controls` (the same code: its first `num_pre` rows, of the gait
+    `opts.gait`), and the CPG starts on that gait's locked state.
 
     Returns:
       (pre (N, num_pre, 8) radians, LoopState batched over N).
@@ -296,8 +306,8 @@ def start(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing, gen
         raise ValueError(f"genomes: must have shape (N, {NUM_GENES}); got {genomes.shape}")
     one = dataclasses.replace(timing, seconds=timing.sample_period_s)
     pre = physics.controls(genomes, one, opts.knee_swing_deg, opts.knee_lift,
-                           opts.servo)[:, :timing.num_pre]
-    u0 = jax.vmap(lambda g: cpg.locked_state(g[W_SW]))(genomes)
+                           opts.servo, (opts.gait,))[:, :timing.num_pre]
+    u0 = jax.vmap(lambda g: cpg.locked_state(g[W_SW], opts.gait))(genomes)
     sup0 = jax.vmap(supervisor.init)(params)
     n = genomes.shape[0]
     zero = jnp.zeros((n,), genomes.dtype)
