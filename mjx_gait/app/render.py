@@ -18,7 +18,7 @@ import os
 import subprocess
 import sys
 import weakref
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import mujoco
 import numpy as np
@@ -247,11 +247,15 @@ def _font(size: int):
 
 def render_frames(traj: Trajectory, renderer: FrameRenderer, fps: float = 30.0,
                   start_s: float = 0.0, seconds: float | None = None,
-                  header: Sequence[str] = ()) -> Iterator[np.ndarray]:
+                  header: Sequence[str] = (),
+                  lines_at: Callable[[float], Sequence[str]] | None = None
+                  ) -> Iterator[np.ndarray]:
     """Frames of a trajectory at ``fps``, from ``start_s`` for ``seconds`` of simulated time.
 
     Each frame shows the state nearest its time (states are ``traj.dt`` apart) and, under the
-    ``header`` lines, the time since the gait start and how many paws touch the floor.
+    ``header`` lines, the time since the gait start and how many paws touch the floor, then
+    ``lines_at(t_gait)``'s lines if given (t_gait: the frame's time since the gait start, s;
+    negative in the settle phase), e.g. which gait a closed loop is on.
 
     Args:
       traj: the :class:`Trajectory`.
@@ -280,4 +284,5 @@ def render_frames(traj: Trajectory, renderer: FrameRenderer, fps: float = 30.0,
         t_gait = i * traj.dt - traj.gait_start_s
         down = int(np.sum(touch[i] > objectives.CONTACT_FORCE_N))
         phase = f"gait t {t_gait:5.2f} s" if t_gait >= 0 else f"settle {-t_gait:4.2f} s"
-        yield renderer.render(d, cam, [*header, f"{phase}   paws down {down}"])
+        more = lines_at(t_gait) if lines_at is not None else ()
+        yield renderer.render(d, cam, [*header, f"{phase}   paws down {down}", *more])

@@ -2,6 +2,7 @@
 feedback, gait switching, the cost of a chunk.
 
     python -m mjx_gait.app.steer yaw      [--genome G] [--steer -1,-0.5,0,0.5,1] [--gain 0.5]
+                                          [--gait crawl|walk|trot|pace|bound]
     python -m mjx_gait.app.steer heading  [--genome G] [--heading-deg 45] [--kp 0.05] [--ki 0.005]
     python -m mjx_gait.app.steer path     [--genome G] [--side-mm 2000] [--kp 0.05] [--ki 0.005]
                                           [--seconds 200] [--png runs/path.png]
@@ -9,6 +10,8 @@ feedback, gait switching, the cost of a chunk.
                                           [--paw-heights 0,0.5,1]
     python -m mjx_gait.app.steer switch   [--gaits G1;G2] [--worlds 64] [--roughness-mm 35]
                                           [--up-deg 12] [--down-deg 3]
+    python -m mjx_gait.app.steer switch-clip --out runs/switch.webp [--world 0] [the switch
+                                          options] [--fps 15] [--width 320] [--height 240]
     python -m mjx_gait.app.steer cost     [--n 32] [--seconds 4]
 
 Units: yaw rate deg/s (positive = counter-clockwise seen from above = a left turn), speeds
@@ -26,6 +29,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from mjx_gait.sim import gaits
 
 #: The slow crawl that steers monotonically (docs/closed-loop.md), and the fast amble of
 #: docs/fidelity.md (45, 40, 50, 5, -5, 15, 11).
@@ -131,15 +136,16 @@ def cmd_yaw(args):
     s = np.asarray(args.steer, np.float32)
     g = np.tile(args.genome[None], (len(s), 1))
     cs, t = _sim(args.seconds)
-    out, _ = cs.rollout(sv.CONSTANT, closedloop.LoopOptions(steer_gain=args.gain), g,
-                        sv.constant_params(g, s))
+    out, _ = cs.rollout(sv.CONSTANT, closedloop.LoopOptions(steer_gain=args.gain, gait=args.gait),
+                        g, sv.constant_params(g, s))
     f, m = _measures(out, cs, t)
     rate = yaw_rate_deg_s(f["torso_quat"], t.sample_period_s)
     rows = []
-    print(f"genome {','.join(f'{v:g}' for v in args.genome)}, gain {args.gain}, {args.seconds:g} s")
+    print(f"genome {','.join(f'{v:g}' for v in args.genome)}, gait {args.gait}, gain {args.gain}, "
+          f"{args.seconds:g} s")
     print("steer  yaw_rate_deg_s  velocity_mm_s  stance_slip_mm_s  fallen")
     for i in range(len(s)):
-        row = {"steer": float(s[i]), "yaw_rate_deg_s": float(rate[i]),
+        row = {"gait": args.gait, "steer": float(s[i]), "yaw_rate_deg_s": float(rate[i]),
                "velocity_mm_s": float(m.velocity[i]), "stance_slip_mm_s": float(m.stance_slip[i]),
                "fallen": bool(m.fallen[i])}
         rows.append(row)
@@ -285,6 +291,11 @@ def cmd_switch(args):
     return switching.study(args)
 
 
+def cmd_switch_clip(args):
+    from mjx_gait.app import switchclip
+    return switchclip.clip(args)
+
+
 def _parser():
     p = argparse.ArgumentParser(prog="python -m mjx_gait.app.steer", description=__doc__.split(
         "\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -296,6 +307,8 @@ def _parser():
     y.add_argument("--steer", type=_steers, default=[-1, -0.5, 0, 0.5, 1])
     y.add_argument("--gain", type=float, default=0.5, help="hip amplitude change per unit s")
     y.add_argument("--seconds", type=_positive, default=6.0)
+    y.add_argument("--gait", choices=gaits.NAMES, default=gaits.DEFAULT,
+                   help="the CPG's gait family (sim/gaits.py)")
     h = sub.add_parser("heading", help="a heading step: the PI controller on the sensed yaw")
     h.add_argument("--genome", type=_genome, default=_genome(STEER_GENOME))
     h.add_argument("--heading-deg", type=float, default=45.0)
@@ -323,17 +336,23 @@ def _parser():
     f.add_argument("--paw-heights", type=_shares, default=[0.0],
                    help="shares of the paw-height-keeping knee (LoopOptions.paw_height)")
     f.add_argument("--seconds", type=_positive, default=6.0)
-    s = sub.add_parser("switch", help="gait switching on a floor that turns rough")
-    s.add_argument("--gaits", type=_genomes, default=None, help="G1;G2 (fastest first)")
-    s.add_argument("--worlds", type=_count, default=64)
-    s.add_argument("--roughness-mm", type=_positive, default=35.0)
-    s.add_argument("--seconds", type=_positive, default=12.0)
-    s.add_argument("--up-deg", type=_positive, default=12.0, help="filtered tilt to switch up")
-    s.add_argument("--down-deg", type=_positive, default=3.0, help="... and back down")
-    s.add_argument("--filter-s", type=_positive, default=0.5, help="tilt filter time constant")
-    s.add_argument("--dwell-s", type=_positive, default=1.0, help="least time between switches")
-    s.add_argument("--tau-s", type=_positive, default=0.5, help="gene transition time constant")
-    s.add_argument("--seed", type=int, default=0, help="the worlds' key")
+    for s in (sub.add_parser("switch", help="gait switching on a floor that turns rough"),
+              sub.add_parser("switch-clip", help="a clip (GIF/WebP/MP4) of one switching run")):
+        s.add_argument("--gaits", type=_genomes, default=None, help="G1;G2 (fastest first)")
+        s.add_argument("--worlds", type=_count, default=64)
+        s.add_argument("--roughness-mm", type=_positive, default=35.0)
+        s.add_argument("--seconds", type=_positive, default=12.0)
+        s.add_argument("--up-deg", type=_positive, default=12.0, help="filtered tilt to switch up")
+        s.add_argument("--down-deg", type=_positive, default=3.0, help="... and back down")
+        s.add_argument("--filter-s", type=_positive, default=0.5, help="tilt filter time constant")
+        s.add_argument("--dwell-s", type=_positive, default=1.0, help="least time between switches")
+        s.add_argument("--tau-s", type=_positive, default=0.5, help="gene transition time constant")
+        s.add_argument("--seed", type=int, default=0, help="the worlds' key")
+    s.add_argument("--out", required=True, help="the clip: .webp, .gif or .mp4")
+    s.add_argument("--world", type=int, default=0, help="which of the study's worlds (0-based)")
+    s.add_argument("--fps", type=_positive, default=15.0)
+    s.add_argument("--width", type=int, default=320)
+    s.add_argument("--height", type=int, default=240)
     c = sub.add_parser("cost", help="a chunk's cost against the open-loop rollout")
     c.add_argument("--n", type=_count, default=32)
     c.add_argument("--seconds", type=_positive, default=4.0)
@@ -357,8 +376,8 @@ def main(argv=None) -> int:
             raise ValueError(f"--gain: must be in [0, 1], got {gain}")
         _check_out(args.json, args.force)
         _check_out(getattr(args, "png", None), args.force)
-        res = {"yaw": cmd_yaw, "heading": cmd_heading, "path": cmd_path, "feedback": cmd_feedback, "cost": cmd_cost,
-               "switch": cmd_switch}[args.cmd](args)
+        res = {"yaw": cmd_yaw, "heading": cmd_heading, "path": cmd_path, "feedback": cmd_feedback,
+               "cost": cmd_cost, "switch": cmd_switch, "switch-clip": cmd_switch_clip}[args.cmd](args)
     except (ValueError, FileExistsError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

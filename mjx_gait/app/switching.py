@@ -43,24 +43,38 @@ def _summary(name, m, seconds, extra=None):
     return row
 
 
-def study(args):
-    """Runs the study; returns the table's rows (dicts) and prints them."""
-    from mjx_gait import evaluate as ev
-    from mjx_gait.sim import chunked, closedloop, objectives, supervisors as sv
-    from mjx_gait.sim import worlds as worlds_lib
-
-    gaits = np.asarray(DEFAULT_GAITS if args.gaits is None else args.gaits, np.float32)
+def check_gaits(gaits) -> np.ndarray:
+    """The study's gaits (G >= 2, 7) float32 (None: DEFAULT_GAITS); ValueError naming --gaits."""
+    gaits = np.asarray(DEFAULT_GAITS if gaits is None else gaits, np.float32)
     if len(gaits) < 2:
         raise ValueError("--gaits: give at least two gaits separated by ';' (fastest first)")
-    k = args.worlds
-    spec = worlds_lib.WorldSpec(count=k, friction=FRICTION, roughness_mm=args.roughness_mm)
+    return gaits
+
+
+def setup(args):
+    """The study's worlds and simulator: (ChunkedSim, timing, K MjModels, LoopOptions) from
+    args.worlds (K), args.roughness_mm, args.seed, args.seconds and args.tau_s."""
+    from mjx_gait import evaluate as ev
+    from mjx_gait.sim import chunked, closedloop
+    from mjx_gait.sim import worlds as worlds_lib
+
+    spec = worlds_lib.WorldSpec(count=args.worlds, friction=FRICTION,
+                                roughness_mm=args.roughness_mm)
     w = worlds_lib.draw(jax.random.key(args.seed), spec)
     w = w._replace(terrain=flat_then_rough(np.asarray(w.terrain)))
     options = spec.physics_options(model.PhysicsOptions())
     t = ev.make_timing(args.seconds, options)
     cs = chunked.ChunkedSim(t, options)
-    models = worlds_lib.mj_models(cs.m, w)
-    opts = closedloop.LoopOptions(tau_s=args.tau_s)
+    return cs, t, worlds_lib.mj_models(cs.m, w), closedloop.LoopOptions(tau_s=args.tau_s)
+
+
+def study(args):
+    """Runs the study; returns the table's rows (dicts) and prints them."""
+    from mjx_gait.sim import objectives, supervisors as sv
+
+    gaits = check_gaits(args.gaits)
+    k = args.worlds
+    cs, t, models, opts = setup(args)
 
     def measures(out):
         return objectives.compute(model.split_sensordata(out, cs.slices), t.sample_period_s)

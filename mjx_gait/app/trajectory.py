@@ -132,8 +132,22 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
     ctrl = np.asarray(physics.controls(x, timing, eval_options.knee_swing_deg,
                                        eval_options.knee_lift, options.servo,
                                        gaits), np.float64)[row:row + 1]
+    return from_controls(m, sim, ctrl[0], eval_options.measure)
+
+
+def from_controls(m: mujoco.MjModel, sim: physics.MujocoSim, ctrl,
+                  measure: objectives.MeasureOptions = objectives.MeasureOptions()) -> Trajectory:
+    """The :class:`Trajectory` of controls ctrl (num_steps, 8) radians applied from the MuJoCo
+    C backend's initial state (`sim.state0`), on model `m` (`sim.m` or a world's copy), in one
+    `mujoco.rollout` (the solver warm start carried from step to step, as the backend does).
+
+    The objectives are computed on the float32 samples `sim.sample_index`, as the backend
+    hands them to :func:`mjx_gait.sim.objectives.compute`.
+    """
+    timing = sim.timing
     data = mujoco.MjData(m)
-    states, sensordata = mujoco.rollout.rollout(m, data, sim.state0[None], ctrl)
+    states, sensordata = mujoco.rollout.rollout(m, data, sim.state0[None],
+                                                np.asarray(ctrl, np.float64)[None])
     mujoco.mj_setState(m, data, sim.state0, FULL_STATE)
     mujoco.mj_forward(m, data)
     states = np.concatenate([sim.state0[None], states[0]], axis=0)
@@ -141,7 +155,7 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
     # float32 samples, as the MuJoCo C backend hands them to the objectives.
     samples = model.split_sensordata(
         sensordata[sim.sample_index + 1].astype(np.float32), sim.slices)
-    obj = objectives.compute(samples, timing.sample_period_s, eval_options.measure)
+    obj = objectives.compute(samples, timing.sample_period_s, measure)
     obj = objectives.Measures(*(np.asarray(v) for v in obj))
     return Trajectory(m=m, timing=timing, states=states, sensordata=sensordata,
                       objectives=obj)

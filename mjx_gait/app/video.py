@@ -152,9 +152,10 @@ def objectives_line(vibration: float, velocity: float, wsm: float,
 
 def render_clip(traj: Trajectory, path, renderer: FrameRenderer, fps: float = 30.0,
                 start_s: float = 0.0, seconds: float | None = None,
-                header: Sequence[str] = ()) -> pathlib.Path:
-    """Renders ``traj`` (see :func:`render_frames`) into the video file ``path``."""
-    frames = render_frames(traj, renderer, fps, start_s, seconds, header)
+                header: Sequence[str] = (), lines_at=None) -> pathlib.Path:
+    """Renders ``traj`` (see :func:`render_frames`, also for ``lines_at``) into the video file
+    ``path``."""
+    frames = render_frames(traj, renderer, fps, start_s, seconds, header, lines_at)
     return write_video(frames, path, fps)
 
 

@@ -75,7 +75,7 @@ class ChunkedSim:
         list(self._pool.map(work, range(self.nthread)))
 
     def rollout(self, supervisor: closedloop.Supervisor, opts: closedloop.LoopOptions,
-                genomes, params, models=None):
+                genomes, params, models=None, keep_controls: bool = False):
         """Closed-loop rollouts of N robots.
 
         Args:
@@ -85,10 +85,14 @@ class ChunkedSim:
           params: the supervisor's params, leading axis N.
           models: None (the nominal model) or N `mujoco.MjModel`s, one per robot (randomised
             worlds, `worlds.mj_models`).
+          keep_controls: also return the controls applied, (N, num_steps, 8) float64 radians
+            (the settle phase, then each period's): `mujoco.rollout` of them from the initial
+            state in one call replays the run exactly (every physics state; `app/switchclip.py`).
 
         Returns:
           (sensordata (N, K + 1, nsensordata) float32, log of (N, K, ...) numpy arrays): the
-          samples `physics.MujocoSim.rollout` returns for the open loop.
+          samples `physics.MujocoSim.rollout` returns for the open loop; with keep_controls,
+          (sensordata, log, controls).
         """
         start, plan = self._fns(supervisor, opts)
         t = self.timing
@@ -104,11 +108,13 @@ class ChunkedSim:
         out = np.empty((n, t.num_samples + 1, self.m.nsensordata), np.float32)
         self.physics_s = 0.0
         ctrl = np.ascontiguousarray(pre, np.float64)
-        logs = []
+        logs, kept = [], []
         for k in range(t.num_samples + 1):
             t0 = time.perf_counter()
             self._advance(models, states, warm, ctrl, rows)
             self.physics_s += time.perf_counter() - t0
+            if keep_controls:
+                kept.append(ctrl)
             out[:, k] = rows
             if k == t.num_samples:
                 break
@@ -116,4 +122,6 @@ class ChunkedSim:
             ctrl = np.ascontiguousarray(c, np.float64)
             logs.append(log)
         log = jax.tree.map(lambda *a: np.stack([np.asarray(x) for x in a], 1), *logs)
+        if keep_controls:
+            return out, log, np.concatenate(kept, axis=1)
         return out, log
