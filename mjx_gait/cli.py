@@ -8,16 +8,18 @@ run / evaluate / replay / report / compare.
     mjx-gait report runs/quick-...           # rewrite report.html from the run's files
     mjx-gait compare                         # benchmarks/compare.py (a source checkout)
 
-The parsers of run, evaluate and report live here, and this module imports nothing of the
-package but :mod:`mjx_gait.experiments` (no JAX, no MuJoCo; the commands are named by string):
-``--help`` and usage errors answer before the heavy imports, and the subcommand's module is
-imported only once its arguments parse.
+The parsers of run, evaluate, replay and report live here, and this module imports nothing
+of the package but :mod:`mjx_gait.experiments` (no JAX, no MuJoCo; the commands are named by
+string): ``--help`` and usage errors answer before the heavy imports, and the subcommand's
+module is imported only once its arguments parse. ``python -m mjx_gait.run`` (``.evaluate``,
+``.replay``) goes through :func:`module_main` for the same reason.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -79,6 +81,64 @@ def report_parser(prog: str = "mjx-gait report") -> argparse.ArgumentParser:
     return p
 
 
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return v
+
+
+def _seconds(text: str) -> float:
+    v = _positive(text)
+    if not 0.03 <= v <= 600:  # eval.seconds' bounds: one 30 ms sample .. 600 s
+        raise argparse.ArgumentTypeError(f"must be in [0.03, 600] s, got {text!r}")
+    return v
+
+
+def _size(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 16 <= v <= 4096:
+        raise argparse.ArgumentTypeError(f"must be 16..4096 px, got {v}")
+    return v
+
+
+def replay_parser(prog: str = "mjx-gait replay") -> argparse.ArgumentParser:
+    """The parser of ``mjx-gait replay`` / ``python -m mjx_gait.replay``."""
+    p = argparse.ArgumentParser(
+        prog=prog,
+        description="Re-simulate a gait with MuJoCo C and write a video (GIF or MP4 by the "
+                    "extension) from a camera tracking the robot, objectives on the frames.")
+    p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="a finished run directory")
+    p.add_argument("--name", help="the result to replay, e.g. T2 (with RUN_DIR)")
+    p.add_argument("--genome", help="or any genome: A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw "
+                                    "(degrees x6, rad/s)")
+    p.add_argument("--out", help="video file, .mp4, .gif or .webp (default: "
+                                 "<name>_v<v>mm-s.mp4 in the current directory; .gif when no "
+                                 "ffmpeg is found)")
+    p.add_argument("--seconds", type=_seconds,
+                   help="gait seconds after the 0.75 s settle (default: the run's eval.seconds;"
+                        " 12 with --genome)")
+    p.add_argument("--timestep-ms", type=_positive,
+                   help="physics step (ms) for --genome (default: the model's)")
+    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
+    p.add_argument("--width", type=_size, default=640, help="frame width px (default 640)")
+    p.add_argument("--height", type=_size, default=480, help="frame height px (default 480)")
+    p.add_argument("--fast", action="store_true",
+                   help="render about 3x faster: smaller shadow map, no antialiasing")
+    p.add_argument("--no-settle", action="store_true",
+                   help="start the video at the gait start, not at the initial stand")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    p.add_argument("--viewer", action="store_true",
+                   help="play it in MuJoCo's interactive viewer instead (needs a display)")
+    return p
+
+
 def _compare_main(argv: Sequence[str]) -> int:
     script = Path(__file__).resolve().parents[1] / "benchmarks" / "compare.py"
     if not script.is_file():
@@ -94,7 +154,7 @@ COMMANDS = {
     "run": ("optimise the gait (a shipped experiment or a YAML config)", "mjx_gait.run:main",
             run_parser),
     "evaluate": ("score one genome", "mjx_gait.evaluate:_main", evaluate_parser),
-    "replay": ("re-simulate a gait and write a video", "mjx_gait.replay:main", None),
+    "replay": ("re-simulate a gait and write a video", "mjx_gait.replay:main", replay_parser),
     "report": ("rewrite a run's report.html", "mjx_gait.app.page:main", report_parser),
     "compare": ("compare the optimisers (benchmarks/compare.py; needs the [compare] extra)",
                 "mjx_gait.cli:_compare_main", None),
@@ -128,3 +188,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser().parse_args(rest)  # --help and usage errors before the heavy imports
     module, func = target.split(":")
     return getattr(importlib.import_module(module), func)(rest) or 0
+
+
+def module_main(command: str) -> None:
+    """``python -m mjx_gait.<command>`` (run, evaluate, replay): the command's fast parser on
+    sys.argv (``--help`` and usage errors answer before JAX is imported), then the command's
+    main in its module; exits with its status. The module calls this first thing when it runs
+    as ``__main__``, so the rest of that copy never executes."""
+    _, target, parser = COMMANDS[command]
+    argv = sys.argv[1:]
+    parser(prog=f"python -m mjx_gait.{command}").parse_args(argv)
+    module, func = target.split(":")
+    sys.exit(getattr(importlib.import_module(module), func)(argv) or 0)

@@ -13,6 +13,12 @@ Command line, for one genome (A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw in degrees and 
 
 from __future__ import annotations
 
+# ruff: noqa: E402
+# (the module run as __main__ hands over to mjx_gait.cli before the heavy imports below)
+if __name__ == "__main__":  # python -m mjx_gait.evaluate: mjx_gait.cli parses (--help) first
+    from mjx_gait.cli import module_main
+    module_main("evaluate")
+
 import dataclasses
 import functools
 import json
@@ -312,6 +318,3 @@ def _main(argv=None) -> int:
                   + "(" + ", ".join(f"{v:g}" for v in weights[1]) + ")")
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(_main())

@@ -28,14 +28,19 @@ Units: time s, lengths m in states and mm in the statistics, angles degrees, for
 
 from __future__ import annotations
 
-import argparse
-import math
+# ruff: noqa: E402
+# (the module run as __main__ hands over to mjx_gait.cli before the heavy imports below)
+if __name__ == "__main__":  # python -m mjx_gait.replay: mjx_gait.cli parses (--help) first
+    from mjx_gait.cli import module_main
+    module_main("replay")
+
 import os
 import re
 import sys
 import time
 from collections.abc import Sequence
 
+from mjx_gait import cli
 from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import model
 from mjx_gait.app.render import FrameRenderer, ReplayError, tracking_camera
@@ -99,66 +104,9 @@ def view(traj: Trajectory, loop: bool = True) -> None:
 # Command line
 
 
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return v
-
-
-def _seconds(text: str) -> float:
-    v = _positive(text)
-    if not 0.03 <= v <= 600:  # eval.seconds' bounds: one 30 ms sample .. 600 s
-        raise argparse.ArgumentTypeError(f"must be in [0.03, 600] s, got {text!r}")
-    return v
-
-
-def _size(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 16 <= v <= 4096:
-        raise argparse.ArgumentTypeError(f"must be 16..4096 px, got {v}")
-    return v
-
-
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m mjx_gait.replay",
-        description="Re-simulate a gait with MuJoCo C and write a video (GIF or MP4 by the "
-                    "extension) from a camera tracking the robot, objectives on the frames.")
-    p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="a finished run directory")
-    p.add_argument("--name", help="the result to replay, e.g. T2 (with RUN_DIR)")
-    p.add_argument("--genome", help="or any genome: A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw "
-                                    "(degrees x6, rad/s)")
-    p.add_argument("--out", help="video file, .mp4, .gif or .webp (default: "
-                                 "<name>_v<v>mm-s.mp4 in the current directory; .gif when no "
-                                 "ffmpeg is found)")
-    p.add_argument("--seconds", type=_seconds,
-                   help="gait seconds after the 0.75 s settle (default: the run's eval.seconds;"
-                        " 12 with --genome)")
-    p.add_argument("--timestep-ms", type=_positive,
-                   help="physics step (ms) for --genome (default: the model's)")
-    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
-    p.add_argument("--width", type=_size, default=640, help="frame width px (default 640)")
-    p.add_argument("--height", type=_size, default=480, help="frame height px (default 480)")
-    p.add_argument("--fast", action="store_true",
-                   help="render about 3x faster: smaller shadow map, no antialiasing")
-    p.add_argument("--no-settle", action="store_true",
-                   help="start the video at the gait start, not at the initial stand")
-    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
-    p.add_argument("--viewer", action="store_true",
-                   help="play it in MuJoCo's interactive viewer instead (needs a display)")
-    return p
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line; returns the exit status (2 for a user error)."""
-    args = _parser().parse_args(argv)
+    args = cli.replay_parser(prog="python -m mjx_gait.replay").parse_args(argv)  # fast --help
     try:
         return _main(args)
     except (ReplayError, RunDirError) as e:
@@ -236,6 +184,3 @@ def _main(args) -> int:
     print(f"wrote {out} ({time.perf_counter() - t0:.1f} s to render)")
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -25,6 +25,12 @@ report.html (+ videos/ unless --no-video).
 
 from __future__ import annotations
 
+# ruff: noqa: E402
+# (the module run as __main__ hands over to mjx_gait.cli before the heavy imports below)
+if __name__ == "__main__":  # python -m mjx_gait.run: mjx_gait.cli parses (--help) first
+    from mjx_gait.cli import module_main
+    module_main("run")
+
 import dataclasses
 import math
 import datetime
@@ -412,6 +418,3 @@ def check_memory(cfg: config_lib.Config, timing) -> None:
             f"steps need >= {need / 2**30:.3g} GiB a generation, more than the "
             f"{have / 2**30:.3g} GiB of memory available")
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -33,6 +33,31 @@ def test_help_imports_no_jax_and_lists_the_commands():
     assert "quick" in p.stdout and "eval.randomize.friction" in p.stdout
 
 
+@pytest.mark.parametrize("command", ["run", "evaluate", "replay"])
+def test_module_entry_points_answer_help_without_jax(command):
+    """`python -m mjx_gait.<command> --help` is the command's fast parser (its own prog name),
+    run before the module's JAX and MuJoCo imports; a usage error exits 2 the same way."""
+    code = ("import runpy, sys\n"
+            f"sys.argv = ['x', *sys.argv[1:]]\n"
+            "try:\n"
+            f"    runpy.run_module('mjx_gait.{command}', run_name='__main__')\n"
+            "except SystemExit as e:\n"
+            "    print('exit', e.code)\n"
+            "assert 'jax' not in sys.modules and 'mujoco' not in sys.modules, 'heavy import'\n")
+    t = time.perf_counter()
+    p = subprocess.run([sys.executable, "-c", code, "--help"], capture_output=True, text=True,
+                       timeout=60)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert time.perf_counter() - t < 5.0  # ~0.1 s alone (JAX's import alone takes 3-5 s)
+    assert p.stdout.startswith(f"usage: python -m mjx_gait.{command}")
+    assert p.stdout.strip().endswith("exit 0")
+    p = subprocess.run([sys.executable, "-c", code, "--no-such-option"], capture_output=True,
+                       text=True, timeout=60)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.strip() == "exit 2"
+    assert f"python -m mjx_gait.{command}: error:" in p.stderr, p.stderr
+
+
 def test_unknown_command_and_bad_usage_exit_2():
     p = _mjx_gait("frobnicate")
     assert p.returncode == 2 and "frobnicate" in p.stderr
