@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from mjx_gait.sim import genome, objectives, physics
-from mjx_gait.evaluate import Evaluator
+from mjx_gait.evaluate import Evaluator, make_timing
 
 SECONDS = 3.0
 #: (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw): standing, slow, medium, fast, fastest, odd ones.
@@ -44,6 +44,7 @@ def test_genomes_are_feasible():
     assert bool(np.all(genome.is_feasible(GENOMES)))
 
 
+@pytest.mark.slow
 def test_walks_forward_and_stands(mjx_eval):
     r = mjx_eval(GENOMES)
     d = r.details
@@ -59,6 +60,7 @@ def test_walks_forward_and_stands(mjx_eval):
     assert float(np.min(d.contact_fraction[FAST])) > 0.3
 
 
+@pytest.mark.slow
 def test_backends_agree(mjx_eval, c_eval):
     """MJX (float32) against MuJoCo C (float64) from the same state, same targets."""
     check_agreement(mjx_eval(GENOMES).details, c_eval(GENOMES).details)
@@ -85,8 +87,9 @@ def check_agreement(a, b):
     assert np.all(np.abs(vib_a - vib_b) <= 0.15 * vib_b), (vib_a, vib_b)
 
 
-def test_com_trajectories_close_for_the_first_second(mjx_eval, c_eval):
-    timing = mjx_eval.timing
+@pytest.mark.slow
+def test_com_trajectories_close_for_the_first_second():
+    timing = make_timing(1.0)  # the first second: rolled out for 1 s, not the 3 s of the others
     ctrl = physics.controls(GENOMES, timing)
     sim = physics.make_mjx(timing)
     k = round(1.0 / timing.sample_period_s) + 1
@@ -165,19 +168,11 @@ def test_package_sets_the_xla_cpu_scheduler_flag():
 
 
 @pytest.mark.slow
-def test_large_mjx_vmap_does_not_hang_on_cpu():
-    """docs/design.md#the-xla-cpu-scheduler-workaround: a vmapped MJX scan of >= ~250 worlds deadlocked on a 2-core CPU without the
-    package's XLA flag. Run 300 worlds in a fresh process (the flag must be set before JAX
-    starts) and require it to finish."""
-    code = (
-        "import mjx_gait, numpy as np, jax\n"
-        "from mjx_gait.evaluate import Evaluator\n"
-        "x = np.asarray(mjx_gait.sim.genome.random_feasible(jax.random.key(1), 300))\n"
-        "r = Evaluator(0.06, backend='mjx', ramp_s=0.05, hold_s=0.0)(x)\n"
-        "print(int(np.isfinite(np.asarray(r.objectives)).all()))\n"
-    )
-    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                       timeout=480, env=env)
-    assert p.returncode == 0, p.stderr[-2000:]
-    assert p.stdout.strip().endswith("1")
+def test_large_mjx_vmap_does_not_hang_on_cpu(mjx_large_vmap):
+    """docs/design.md#the-xla-cpu-scheduler-workaround: a vmapped MJX scan of >= ~250 worlds
+    deadlocked on a 2-core CPU without the package's XLA flag. 300 worlds run in a fresh
+    process (the flag must be set before JAX starts; conftest's `mjx_large_vmap`, started at
+    collection, with XLA_FLAGS cleared) and must finish."""
+    rc, stdout, stderr = mjx_large_vmap
+    assert rc == 0, stderr[-2000:]
+    assert stdout.strip().endswith("1")

@@ -188,6 +188,7 @@ def _rows(path):
         return list(csv.DictReader(fh))
 
 
+@pytest.mark.slow
 def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path, capsys):
     """The Python API's run (progress callback, result object) and a killed-then-resumed CLI
     run of the same config write the same results."""
@@ -242,10 +243,10 @@ def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path, capsy
     os.killpg(p.pid, signal.SIGKILL)
     p.wait()
     assert not (part / "results.csv").exists()
-    p = _run_cli(["--resume", str(part), "--no-video"])
-    _, err = p.communicate(timeout=600)
-    assert p.returncode == 0, err[-3000:]
-    assert "resuming at generation" in err
+    capsys.readouterr()
+    # the resume: the CLI's main in this process (which compiled this config's step above)
+    assert run_lib.main(["--resume", str(part), "--no-video"]) == 0
+    assert "resuming at generation" in capsys.readouterr().err
     assert _rows(part / "results.csv") == rows
     assert (part / "history.jsonl").read_text().count("\n") == gens * 3
     # resuming the finished run says so in one line and rewrites nothing
@@ -281,16 +282,16 @@ def test_other_algorithms_run_and_improve(tiny, extra):
 @pytest.mark.parametrize("extra", [
     ["algorithm=moead", "eval.seconds=1", "moead.neighbours=2", "moead.n_r=1"],
     ["algorithm=cmaes", "eval.seconds=1", "cmaes.sigma=0.25"]], ids=["moead", "cmaes"])
-def test_other_algorithms_write_a_row_per_weight_vector_and_resume_identically(tmp_path, extra):
-    """MOEA/D and CMA-ES through the CLI: results.csv rows per weight vector, their settings in
-    run.json, and a run resumed after 1 generation (ga.generations raised in its config.yaml)
-    ends in the state of an unbroken 2-generation run."""
+def test_other_algorithms_write_a_row_per_weight_vector_and_resume_identically(tmp_path, extra,
+                                                                              capsys):
+    """MOEA/D and CMA-ES through the CLI's main (in this process: the three runs share one
+    compiled step): results.csv rows per weight vector, their settings in run.json, and a run
+    resumed after 1 generation (ga.generations raised in its config.yaml) ends in the state of
+    an unbroken 2-generation run."""
     algorithm = extra[0].split("=")[1]
     full, part = tmp_path / "full", tmp_path / "part"
     sets = sum((["--set", o] for o in extra), [])
-    p = _run_cli(_tiny_args(full, 2) + sets)
-    _, err = p.communicate(timeout=900)
-    assert p.returncode == 0, err[-3000:]
+    assert run_lib.main(_tiny_args(full, 2) + sets) == 0, capsys.readouterr().err[-3000:]
     rows = _rows(full / "results.csv")
     assert [r["name"] for r in rows] == ["W1", "W2", "W3"]
     assert all(np.isfinite(float(r["fx"])) for r in rows)
@@ -301,16 +302,13 @@ def test_other_algorithms_write_a_row_per_weight_vector_and_resume_identically(t
         assert config_lib.load(full / "config.yaml").moead.n_r == 1
     else:
         assert info["cmaes"]["sigma"] == 0.25
-    p = _run_cli(_tiny_args(part, 1) + sets)
-    _, err = p.communicate(timeout=900)
-    assert p.returncode == 0, err[-3000:]
+    assert run_lib.main(_tiny_args(part, 1) + sets) == 0, capsys.readouterr().err[-3000:]
     cfg_text = (part / "config.yaml").read_text()
     assert "generations: 1\n" in cfg_text
     (part / "config.yaml").write_text(cfg_text.replace("generations: 1\n", "generations: 2\n"))
-    p = _run_cli(["--resume", str(part), "--no-video"])
-    _, err = p.communicate(timeout=900)
-    assert p.returncode == 0, err[-3000:]
-    assert "resuming at generation 1" in err
+    capsys.readouterr()
+    assert run_lib.main(["--resume", str(part), "--no-video"]) == 0
+    assert "resuming at generation 1" in capsys.readouterr().err
     assert _rows(part / "results.csv") == rows
     with np.load(full / "checkpoint.npz") as a, np.load(part / "checkpoint.npz") as b:
         assert sorted(a.files) == sorted(b.files)

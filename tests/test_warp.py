@@ -12,8 +12,9 @@ import pytest
 from mjx_gait.sim import model, physics, worlds
 from mjx_gait.evaluate import Evaluator, make_timing, make_world_evaluate_fn
 
-pytestmark = pytest.mark.skipif(not physics.warp_available(),
-                                reason="warp-lang not installed (pip install -e '.[warp]')")
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(not physics.warp_available(),
+                                 reason="warp-lang not installed (pip install -e '.[warp]')")]
 
 # the MJX-vs-C check's genomes (3 s), its MuJoCo C evaluator and its tolerances
 from test_evaluate import GENOMES, SECONDS, c_eval, check_agreement  # noqa: E402, F401

@@ -221,6 +221,7 @@ def test_nominal_run_keeps_its_results_csv_and_checkpoint_layout(tmp_path):
     assert tuple(header) == rundir.RESULTS_HEADER
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rough", [False, True], ids=["flat", "rough"])
 def test_backends_agree_on_the_same_randomised_worlds(timing, rough):
     """MJX (float32, model fields vmapped over the worlds) against MuJoCo C (float64, one

@@ -1,0 +1,244 @@
+"""One persistent JAX compilation cache for the whole test session.
+
+Every compiled program (XLA, MJX) of the session is written to one directory and read back by
+any later test, in this process or in a subprocess (`python -m mjx_gait.run` reads
+MJX_GAIT_CACHE, set here), so a program that several tests or processes build the same way is
+compiled once. The directory:
+  - $MJX_GAIT_TEST_CACHE if set;
+  - else pytest's cache (.pytest_cache/d/jax_cache: a second `pytest` starts warm; `pytest
+    --cache-clear` or removing it starts cold);
+  - else (``-p no:cacheprovider``) a temporary directory for this session only.
+A cached program is the same executable XLA would compile (the key is the program, the
+compiler and its flags), so the tests check the same code either way. Programs with host
+callbacks (the MuJoCo C backend's steps) are never cached by JAX.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+
+import pytest
+
+import mjx_gait  # noqa: F401  (sets the package's XLA flag before JAX is imported)
+
+_TEMP: list[str] = []
+_DIR = pytest.StashKey[str]()
+
+
+def _cache_dir(config) -> str:
+    if os.environ.get("MJX_GAIT_TEST_CACHE"):
+        return os.environ["MJX_GAIT_TEST_CACHE"]
+    cache = getattr(config, "cache", None)
+    if cache is not None:
+        return str(cache.mkdir("jax_cache"))
+    _TEMP.append(tempfile.mkdtemp(prefix="mjx_gait_test_cache-"))
+    return _TEMP[-1]
+
+
+def pytest_configure(config):
+    import jax
+
+    path = _cache_dir(config)
+    os.makedirs(path, exist_ok=True)
+    os.environ["MJX_GAIT_CACHE"] = path  # the subprocesses' `python -m mjx_gait.run`
+    jax.config.update("jax_compilation_cache_dir", path)
+    # programs that compile in under a second are cheaper to compile than to look up
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    config.stash[_DIR] = path
+
+
+def pytest_report_header(config):
+    return f"JAX compilation cache: {config.stash.get(_DIR, '?')}"
+
+
+# --- the MJX sweep on 4 fake devices, shared by test_sharding and test_multidevice ------------
+
+#: 2 seeds x 3 weight vectors x population 5, 2 generations of 0.15 s gaits, MJX with the
+#: XML's paw spheres (the fewest contacts: the fastest MJX compile; devices do not care about
+#: the model). test_multidevice runs the same sweep without physics.chunk.
+SWEEP = ["name=shard", "seed=5", "seeds=2", "ga.population=5", "ga.elite=1",
+         "ga.generations=2", "eval.seconds=0.15", "scalarize.weights=[[1,0,0],[0,1,0],[0,0,1]]",
+         "physics.backend=mjx", "physics.paw=sphere"]
+CHUNK_SWEEP = SWEEP + ["physics.chunk=8"]
+
+_SWEEP_CODE = r"""
+import dataclasses, io, json, os, sys
+import mjx_gait
+import jax, jax.numpy as jnp, numpy as np
+# the session's cache: the 2- and 1-device passes below reuse the 4 devices' compiled chunks
+jax.config.update("jax_compilation_cache_dir", os.environ["MJX_GAIT_CACHE"])
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0)
+from mjx_gait import config as config_lib, run as run_lib
+from mjx_gait.app import rundir
+from mjx_gait.evaluate import make_evaluate_fn, make_timing
+from mjx_gait.opt import optimizer
+from mjx_gait.sim import parallel
+
+cfg_path, out, sets = sys.argv[1], sys.argv[2], sys.argv[3:]
+log = io.StringIO()
+sys.stderr, err = log, sys.stderr
+try:  # the run CLI on all 4 devices
+    rc = run_lib.main([cfg_path, "--out", out, "--no-video"] + sum((["--set", s] for s in sets), []))
+finally:
+    sys.stderr = err
+assert rc == 0, log.getvalue()[-3000:]
+cfg = config_lib.load(os.path.join(out, "config.yaml"))
+evaluated = rundir.read_evaluated(out)[0]
+template = optimizer.init_carry(cfg)
+final, _ = rundir.load_checkpoint(out, template)
+options = cfg.physics_options()
+fn, params = make_evaluate_fn(make_timing(cfg.eval.seconds, options), "mjx", options,
+                              cfg.physics.unroll, cfg.eval_options(), worlds=cfg.world_spec())
+# the step as run.run builds it (run._compiled_step: ga.generations 1, the backend resolved)
+step_cfg = dataclasses.replace(cfg, name="run", ga=dataclasses.replace(cfg.ga, generations=1),
+                               physics=dataclasses.replace(cfg.physics, backend="mjx"))
+chunked = {}
+for d in (2, 1):  # the same generations on the first d devices, as a d-device process runs them
+    devices = jax.local_devices()[:d]
+    step = optimizer.ChunkedStep(step_cfg, fn, params, cfg.physics.chunk, devices)
+    carry, evs = optimizer.init_carry(cfg), []
+    for g in range(cfg.ga.generations):
+        carry, m = step(None, carry, optimizer.generation_key(cfg, g))
+        evs.append(np.asarray(m["evaluated_objectives"]))
+    evs = np.stack(evs)
+    leaves = [(np.asarray(a), np.asarray(b)) for a, b in
+              zip(jax.tree.leaves(carry), jax.tree.leaves(final))]
+    chunked[str(d)] = {
+        "num_devices_used": len(step._evaluate.devices),
+        "evaluated_equal": bool(evs.shape == evaluated.shape
+                                and np.array_equal(evs, evaluated, equal_nan=True)),
+        "max_diff": float(np.nanmax(np.abs(evs.astype(float) - evaluated.astype(float)))),
+        "carry_equal": bool(len(leaves) == len(jax.tree.leaves(template)) and all(
+            a.shape == b.shape and np.array_equal(a, b, equal_nan=True) for a, b in leaves)),
+        "generations": len(evs), "gaits": int(np.prod(evs.shape[1:3]))}
+
+# the one-program path (physics.chunk: null): a toy batch split over the 4 devices
+x = np.arange(32 * 7, dtype=np.float32).reshape(32, 7)
+toy = lambda p, g: (2.0 * g, jnp.full(g.shape[:1], g.shape[0]))
+doubled, rows = jax.jit(lambda g: parallel.evaluate_batch(toy, (), g))(x)
+split = {"shard_shape": list(doubled.sharding.shard_shape(doubled.shape)),
+         "num_shards": len(doubled.sharding.device_set),
+         "rows_per_device": np.asarray(rows).tolist(),
+         "doubled_ok": bool(np.allclose(np.asarray(doubled), 2.0 * x)),
+         "padded": parallel.batch_layout(30)[1]}
+print(json.dumps({"chunked": chunked, "split": split, "log": log.getvalue()}))
+"""
+
+
+def fake_devices_env(devices: int, **extra) -> dict:
+    """The environment of a fresh process on `devices` fake CPU devices."""
+    env = dict(os.environ)
+    env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={devices}"
+    env["JAX_PLATFORMS"] = "cpu"
+    env.update(extra)
+    return env
+
+
+_LARGE_VMAP_CODE = (
+    "import mjx_gait, numpy as np, jax\n"
+    "from mjx_gait.evaluate import Evaluator\n"
+    "x = np.asarray(mjx_gait.sim.genome.random_feasible(jax.random.key(1), 300))\n"
+    "r = Evaluator(0.06, backend='mjx', ramp_s=0.05, hold_s=0.0)(x)\n"
+    "print(int(np.isfinite(np.asarray(r.objectives)).all()))\n"
+)
+
+
+class Background:
+    """A test's fresh process, started as soon as a selected test needs it (at collection),
+    so that its compiles use the second core while the rest of the suite runs on the first;
+    the fixture waits for it. Output goes to files (nobody reads a pipe until then)."""
+
+    def __init__(self, argv_fn, env_fn):
+        self.argv_fn, self.env_fn = argv_fn, env_fn
+        self.proc = None
+
+    def start(self) -> None:
+        import subprocess
+
+        if self.proc is not None:
+            return
+        self.dir = tempfile.mkdtemp(prefix="mjx_gait_job-")
+        _TEMP.append(self.dir)
+        self.files = [open(os.path.join(self.dir, n), "w+") for n in ("stdout", "stderr")]
+        self.proc = subprocess.Popen(self.argv_fn(self.dir), stdout=self.files[0],
+                                     stderr=self.files[1], env=self.env_fn(), cwd=self.dir)
+
+    def result(self, timeout: float) -> tuple[int, str, str]:
+        """(return code, stdout, stderr) once it has finished."""
+        self.start()
+        self.proc.wait(timeout=timeout)
+        out, err = ((fh.seek(0), fh.read())[1] for fh in self.files)
+        return self.proc.returncode, out, err
+
+    def stop(self) -> None:
+        if self.proc is not None:
+            if self.proc.poll() is None:  # the session ended without waiting for it
+                self.proc.kill()
+                self.proc.wait()
+            for fh in self.files:
+                fh.close()
+
+
+def _sweep_argv(tmp: str) -> list[str]:
+    import sys
+
+    cfg = os.path.join(tmp, "shard.yaml")
+    with open(cfg, "w") as fh:
+        fh.write("name: shard\n")
+    return [sys.executable, "-c", _SWEEP_CODE, cfg, os.path.join(tmp, "d4"), *CHUNK_SWEEP]
+
+
+def _fresh_env() -> dict:
+    """This environment without XLA_FLAGS: the package must set its flag itself."""
+    return {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+
+
+JOBS = {
+    "mjx_sweep": Background(_sweep_argv, lambda: fake_devices_env(4)),
+    "mjx_large_vmap": Background(lambda tmp: [__import__("sys").executable, "-c",
+                                              _LARGE_VMAP_CODE], _fresh_env),
+}
+
+
+@pytest.hookimpl(trylast=True)  # after -m / -k have deselected what will not run
+def pytest_collection_modifyitems(config, items):
+    for name, job in JOBS.items():
+        if any(name in getattr(item, "fixturenames", ()) for item in items):
+            job.start()
+
+
+@pytest.fixture(scope="session")
+def mjx_sweep():
+    """The chunked MJX sweep in one fresh 4-device process (see tests/test_sharding.py):
+    {"chunked": {"2"|"1": the d-device pass against the 4-device run}, "split": the
+    one-program path, "log": the run's stderr, "evaluated": (G, S, M, 3), "run_dir"}."""
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    job = JOBS["mjx_sweep"]
+    rc, stdout, stderr = job.result(timeout=1800)
+    assert rc == 0, stderr[-3000:]
+    r = json.loads(stdout.strip().splitlines()[-1])
+    out = Path(job.dir) / "d4"
+    with np.load(out / "evaluated.npz") as z:
+        r["evaluated"] = z["objectives"]
+    r["run_dir"] = out
+    return r
+
+
+@pytest.fixture(scope="session")
+def mjx_large_vmap():
+    """(return code, stdout, stderr) of 300 MJX worlds of 0.06 s in one vmapped call, in a
+    fresh process without XLA_FLAGS (tests/test_evaluate.py)."""
+    return JOBS["mjx_large_vmap"].result(timeout=900)
+
+
+def pytest_unconfigure(config):
+    for job in JOBS.values():
+        job.stop()
+    for path in _TEMP:
+        shutil.rmtree(path, ignore_errors=True)
