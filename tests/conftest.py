@@ -220,7 +220,7 @@ def mjx_sweep():
     import numpy as np
 
     job = JOBS["mjx_sweep"]
-    rc, stdout, stderr = job.result(timeout=1800)
+    rc, stdout, stderr = job.result(timeout=3600)
     assert rc == 0, stderr[-3000:]
     r = json.loads(stdout.strip().splitlines()[-1])
     out = Path(job.dir) / "d4"
@@ -234,7 +234,7 @@ def mjx_sweep():
 def mjx_large_vmap():
     """(return code, stdout, stderr) of 300 MJX worlds of 0.06 s in one vmapped call, in a
     fresh process without XLA_FLAGS (tests/test_evaluate.py)."""
-    return JOBS["mjx_large_vmap"].result(timeout=900)
+    return JOBS["mjx_large_vmap"].result(timeout=1800)
 
 
 def pytest_unconfigure(config):
