@@ -192,7 +192,7 @@ def _compiled_step(cfg: config_lib.Config, backend: str):
     return (*_COMPILED[k], time.perf_counter() - t)
 
 
-def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=None,
+def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
         video: bool = True, progress_fn: Callable[[int, dict], None] | None = None) -> RunResult:
     """Runs (or resumes) the optimiser in `run_dir` and writes its outputs.
 
@@ -200,8 +200,7 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=None,
       cfg: the run's configuration (:func:`mjx_gait.config.load`).
       run_dir: the run directory (created; with `resume`, the run to continue).
       resume: continue from ``checkpoint.npz`` (the results are those of an unbroken run).
-      log: stream for the run's messages (and the default progress bar); default: sys.stderr
-        at the time of the call (so redirect_stderr and pytest's capsys see them).
+      log: stream for the run's messages (and the default progress bar).
       video: render a short clip of every weight vector's best gait into report.html.
       progress_fn: called after every generation as ``progress_fn(generations_done, metrics)``
         with metrics ``generations`` (total), ``names``, ``best_fx`` (W,) best f(x) over seeds,
@@ -210,7 +209,6 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=None,
     Returns:
       The :class:`RunResult`.
     """
-    log = sys.stderr if log is None else log
     run_dir = Path(run_dir)
     check_memory(cfg, make_timing(cfg.eval.seconds, cfg.physics_options()))  # before creating
     made = safeio.make_dirs(run_dir)

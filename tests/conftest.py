@@ -64,7 +64,7 @@ SWEEP = ["name=shard", "seed=5", "seeds=2", "ga.population=5", "ga.elite=1",
 CHUNK_SWEEP = SWEEP + ["physics.chunk=8"]
 
 _SWEEP_CODE = r"""
-import dataclasses, io, json, os, sys
+import dataclasses, json, os, sys
 import mjx_gait
 import jax, jax.numpy as jnp, numpy as np
 # the session's cache: the 2- and 1-device passes below reuse the 4 devices' compiled chunks
@@ -77,13 +77,9 @@ from mjx_gait.opt import optimizer
 from mjx_gait.sim import parallel
 
 cfg_path, out, sets = sys.argv[1], sys.argv[2], sys.argv[3:]
-log = io.StringIO()
-sys.stderr, err = log, sys.stderr
-try:  # the run CLI on all 4 devices
-    rc = run_lib.main([cfg_path, "--out", out, "--no-video"] + sum((["--set", s] for s in sets), []))
-finally:
-    sys.stderr = err
-assert rc == 0, log.getvalue()[-3000:]
+# the run CLI on all 4 devices (its messages on this process's stderr)
+rc = run_lib.main([cfg_path, "--out", out, "--no-video"] + sum((["--set", s] for s in sets), []))
+assert rc == 0, rc
 cfg = config_lib.load(os.path.join(out, "config.yaml"))
 evaluated = rundir.read_evaluated(out)[0]
 template = optimizer.init_carry(cfg)
@@ -123,7 +119,7 @@ split = {"shard_shape": list(doubled.sharding.shard_shape(doubled.shape)),
          "rows_per_device": np.asarray(rows).tolist(),
          "doubled_ok": bool(np.allclose(np.asarray(doubled), 2.0 * x)),
          "padded": parallel.batch_layout(30)[1]}
-print(json.dumps({"chunked": chunked, "split": split, "log": log.getvalue()}))
+print(json.dumps({"chunked": chunked, "split": split}))
 """
 
 
@@ -223,6 +219,7 @@ def mjx_sweep():
     rc, stdout, stderr = job.result(timeout=3600)
     assert rc == 0, stderr[-3000:]
     r = json.loads(stdout.strip().splitlines()[-1])
+    r["log"] = stderr
     out = Path(job.dir) / "d4"
     with np.load(out / "evaluated.npz") as z:
         r["evaluated"] = z["objectives"]

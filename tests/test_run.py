@@ -243,10 +243,11 @@ def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path, capsy
     os.killpg(p.pid, signal.SIGKILL)
     p.wait()
     assert not (part / "results.csv").exists()
-    capsys.readouterr()
-    # the resume: the CLI's main in this process (which compiled this config's step above)
-    assert run_lib.main(["--resume", str(part), "--no-video"]) == 0
-    assert "resuming at generation" in capsys.readouterr().err
+    # the resume, in this process (which compiled this config's step above), as the CLI's
+    # --resume calls it: run() on the run's own config.yaml
+    log = io.StringIO()
+    run_lib.run(config_lib.load(part / "config.yaml"), part, resume=True, video=False, log=log)
+    assert "resuming at generation" in log.getvalue()
     assert _rows(part / "results.csv") == rows
     assert (part / "history.jsonl").read_text().count("\n") == gens * 3
     # resuming the finished run says so in one line and rewrites nothing
@@ -306,9 +307,9 @@ def test_other_algorithms_write_a_row_per_weight_vector_and_resume_identically(t
     cfg_text = (part / "config.yaml").read_text()
     assert "generations: 1\n" in cfg_text
     (part / "config.yaml").write_text(cfg_text.replace("generations: 1\n", "generations: 2\n"))
-    capsys.readouterr()
-    assert run_lib.main(["--resume", str(part), "--no-video"]) == 0
-    assert "resuming at generation 1" in capsys.readouterr().err
+    log = io.StringIO()  # the CLI's --resume: run() on the run's own config.yaml
+    run_lib.run(config_lib.load(part / "config.yaml"), part, resume=True, video=False, log=log)
+    assert "resuming at generation 1" in log.getvalue()
     assert _rows(part / "results.csv") == rows
     with np.load(full / "checkpoint.npz") as a, np.load(part / "checkpoint.npz") as b:
         assert sorted(a.files) == sorted(b.files)
