@@ -82,7 +82,8 @@ def report_parser(prog: str = "mjx-gait report") -> argparse.ArgumentParser:
     return p
 
 
-def _positive(text: str) -> float:
+def positive(text: str) -> float:
+    """argparse type: a finite number > 0."""
     try:
         v = float(text)
     except ValueError:
@@ -92,21 +93,27 @@ def _positive(text: str) -> float:
     return v
 
 
+def int_in(lo: int, hi: int, unit: str = ""):
+    """argparse type: an integer in lo..hi (`unit` after the range in the message)."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be {lo}..{hi}{unit}, got {v}")
+        return v
+    return parse
+
+
 def _seconds(text: str) -> float:
-    v = _positive(text)
+    v = positive(text)
     if not 0.03 <= v <= 600:  # eval.seconds' bounds: one 30 ms sample .. 600 s
         raise argparse.ArgumentTypeError(f"must be in [0.03, 600] s, got {text!r}")
     return v
 
 
-def _size(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 16 <= v <= 4096:
-        raise argparse.ArgumentTypeError(f"must be 16..4096 px, got {v}")
-    return v
+_size = int_in(16, 4096, " px")
 
 
 def replay_parser(prog: str = "mjx-gait replay") -> argparse.ArgumentParser:
@@ -125,9 +132,9 @@ def replay_parser(prog: str = "mjx-gait replay") -> argparse.ArgumentParser:
     p.add_argument("--seconds", type=_seconds,
                    help="gait seconds after the 0.75 s settle (default: the run's eval.seconds;"
                         " 12 with --genome)")
-    p.add_argument("--timestep-ms", type=_positive,
+    p.add_argument("--timestep-ms", type=positive,
                    help="physics step (ms) for --genome (default: the model's)")
-    p.add_argument("--fps", type=_positive, default=30.0, help="frames per second (default 30)")
+    p.add_argument("--fps", type=positive, default=30.0, help="frames per second (default 30)")
     p.add_argument("--width", type=_size, default=640, help="frame width px (default 640)")
     p.add_argument("--height", type=_size, default=480, help="frame height px (default 480)")
     p.add_argument("--fast", action="store_true",

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mjx_gait import cli
 from mjx_gait.sim import gaits
 
 #: The slow crawl that steers monotonically (docs/closed-loop.md), and the fast amble of
@@ -62,24 +63,8 @@ def _shares(text):
     return vals
 
 
-def _positive(text):
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return v
-
-
-def _count(text):
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 1 <= v <= 4096:
-        raise argparse.ArgumentTypeError(f"must be 1..4096, got {v}")
-    return v
+_positive = cli.positive
+_count = cli.int_in(1, 4096)
 
 
 def _genome(text):
