@@ -74,9 +74,6 @@ def _yaml_load(text: str):
     return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: no arbitrary objects
 
 
-CHUNK_CPU = settings.CHUNK_CPU
-
-
 ALGORITHMS = tuple(optimizer.REGISTRY)
 """The `algorithm` choices (:data:`mjx_gait.opt.optimizer.REGISTRY`)."""
 
