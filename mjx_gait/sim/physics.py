@@ -261,23 +261,48 @@ def rollout_one(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1)
       sample period, and whether a Warp step overflowed a buffer (always False for JAX).
     """
     mx, mx_fast, d0 = params
+    blocks, live = _blocks(ctrl, timing)
 
-    def fast_step(carry, u):
-        d, bad = carry
-        d = mjx.step(mx_fast, d.replace(ctrl=u))
-        return (d, bad | mjwarp.overflowed(d)), None
+    def fast_step(carry, x):
+        (d, bad), (u, ok) = carry, x
+        new = mjx.step(mx_fast, d.replace(ctrl=u))
+        if live is not None:  # a padding step at the front leaves the state as it was
+            new = new.replace(**{f: jnp.where(ok, getattr(new, f), getattr(d, f))
+                                 for f in _STATE})
+        return (new, bad | mjwarp.overflowed(new)), None
 
-    def block(carry, u_block):
+    def block(carry, x):
         """Steps through one block of targets; sensors only on its last step."""
-        carry, _ = jax.lax.scan(fast_step, carry, u_block[:-1], unroll=unroll)
+        u_block, ok = x
+        carry, _ = jax.lax.scan(fast_step, carry, (u_block[:-1], ok[:-1]), unroll=unroll)
         d, bad = carry
         d = mjx.step(mx, d.replace(ctrl=u_block[-1]))
         return (d, bad | mjwarp.overflowed(d)), d.sensordata
 
-    carry, start = block((d0, jnp.zeros((), bool)), ctrl[: timing.num_pre])
-    blocks = ctrl[timing.num_pre :].reshape(timing.num_samples, timing.steps_per_sample, -1)
-    (_, bad), data = jax.lax.scan(block, carry, blocks)
-    return jnp.concatenate([start[None], data], axis=0), bad
+    ok = jnp.ones(blocks.shape[:2], bool) if live is None else live
+    (_, bad), data = jax.lax.scan(block, (d0, jnp.zeros((), bool)), (blocks, ok))
+    return data[-(timing.num_samples + 1):], bad
+
+
+#: the fields of mjx.Data that a step reads from the step before (the rest it recomputes)
+_STATE = ("qpos", "qvel", "act", "time", "qacc_warmstart", "ctrl", "mocap_pos", "mocap_quat")
+
+
+def _blocks(ctrl: jax.Array, timing: Timing):
+    """The targets as blocks of one sample period each, the pre-gait phase first: every block
+    ends on the step whose sensors are read, so one traced block (one copy of the step's
+    program, not two) runs the whole rollout. Where the pre-gait phase is not a whole number of
+    sample periods, its first block starts with padding steps (masked: the state stays d0).
+
+    Returns ((B, steps_per_sample, nu) targets, (B, steps_per_sample) bool or None where no
+    step is padding)."""
+    n = timing.steps_per_sample
+    pad = -timing.num_pre % n
+    if pad:
+        ctrl = jnp.concatenate([jnp.broadcast_to(ctrl[:1], (pad,) + ctrl.shape[1:]), ctrl])
+    blocks = ctrl.reshape(-1, n, ctrl.shape[-1])
+    live = None if not pad else (jnp.arange(blocks.shape[0] * n) >= pad).reshape(-1, n)
+    return blocks, live
 
 
 def rollout_batch(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1) -> jax.Array:
