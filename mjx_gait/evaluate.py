@@ -151,6 +151,17 @@ def make_world_evaluate_fn(timing: physics.Timing, backend: str = "auto",
     return fn, params
 
 
+def gait_controls(genomes: jax.Array, timing: physics.Timing,
+                  options: model.PhysicsOptions | None = None,
+                  eval_options: EvalOptions = EvalOptions()) -> jax.Array:
+    """The servo targets (N, timing.num_steps, 8) in radians that the evaluate functions roll
+    out for `genomes`: the CPG's, by the knee rule and gaits of `eval_options`, through the
+    servo model of `options` (`physics.controls`)."""
+    eo, options = eval_options, options or model.PhysicsOptions()
+    return physics.controls(genomes, timing, eo.knee_swing_deg, eo.knee_lift, options.servo,
+                            eo.gaits)
+
+
 def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None):
     """`measure(params, genomes, w=None) -> Measures` and its `params`: CPG targets, the
     rollout (in the nominal world, or in each of the drawn worlds `w`: batch shape (N, K)),
@@ -178,11 +189,9 @@ def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None
             return physics.rollout_worlds_callback(host, ctrl, w)
 
     def measure(params, genomes: jax.Array, w=None) -> objectives.Measures:
-        eo = eval_options
-        ctrl = physics.controls(genomes, timing, eo.knee_swing_deg, eo.knee_lift, options.servo,
-                                eo.gaits)
+        ctrl = gait_controls(genomes, timing, options, eval_options)
         samples = model.split_sensordata(rollout(params, ctrl, w), slices)
-        return objectives.compute(samples, timing.sample_period_s, eo.measure)
+        return objectives.compute(samples, timing.sample_period_s, eval_options.measure)
 
     return measure, params
 

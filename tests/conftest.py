@@ -21,7 +21,20 @@ import tempfile
 
 import pytest
 
-import mjx_gait  # noqa: F401  (sets the package's XLA flag before JAX is imported)
+#: LLVM's optimisation level for the session's XLA programs (set before JAX starts; the
+#: subprocesses inherit it). XLA's default is 2. At 1 the compiles are 1.3-5x cheaper on this
+#: CPU (a generation step of the GA: 22 -> 4 CPU-s, bitwise the same results; an MJX
+#: evaluation: 97 -> 72 CPU-s, the same run time, float32 results that differ in the last
+#: bits, docs/design.md#compile-time) and every check compares within the session, so the
+#: tests check the same code. MJX_GAIT_TEST_XLA_OPT=2 runs the suite at XLA's default; the
+#: fresh-process checks (tests/test_evaluate.py's large vmap) and CI's wheel check run with
+#: the package's own flags.
+XLA_OPT = os.environ.get("MJX_GAIT_TEST_XLA_OPT", "1")
+if XLA_OPT != "2" and "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "")
+                               + f" --xla_backend_optimization_level={int(XLA_OPT)}").strip()
+
+import mjx_gait  # noqa: E402,F401  (sets the package's XLA flag before JAX is imported)
 
 _TEMP: list[str] = []
 _DIR = pytest.StashKey[str]()
@@ -47,10 +60,14 @@ def pytest_configure(config):
     # programs that compile in under a second are cheaper to compile than to look up
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
     config.stash[_DIR] = path
+    if not hasattr(config, "workerinput"):  # xdist's workers inherit it from the controller
+        _TEMP.append(tempfile.mkdtemp(prefix="mjx_gait_jobs-"))
+        os.environ["MJX_GAIT_TEST_JOBS"] = _TEMP[-1]
 
 
 def pytest_report_header(config):
-    return f"JAX compilation cache: {config.stash.get(_DIR, '?')}"
+    return (f"JAX compilation cache: {config.stash.get(_DIR, '?')}; "
+            f"XLA_FLAGS: {os.environ.get('XLA_FLAGS', '')}")
 
 
 # --- the MJX sweep on 4 fake devices, shared by test_sharding and test_multidevice ------------
@@ -125,8 +142,9 @@ print(json.dumps({"chunked": chunked, "split": split}))
 
 def fake_devices_env(devices: int, **extra) -> dict:
     """The environment of a fresh process on `devices` fake CPU devices."""
-    env = dict(os.environ)
-    env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={devices}"
+    env = dict(os.environ)  # the session's XLA_FLAGS (optimisation level) and the device count
+    env["XLA_FLAGS"] = (env.get("XLA_FLAGS", "")
+                        + f" --xla_force_host_platform_device_count={devices}").strip()
     env["JAX_PLATFORMS"] = "cpu"
     env.update(extra)
     return env
@@ -143,38 +161,60 @@ _LARGE_VMAP_CODE = (
 
 class Background:
     """A test's fresh process, started as soon as a selected test needs it (at collection),
-    so that its compiles use the second core while the rest of the suite runs on the first;
-    the fixture waits for it. Output goes to files (nobody reads a pipe until then)."""
+    so that its compiles use a free core while the rest of the suite runs; the fixture waits
+    for it. It writes stdout, stderr and, once it has finished, its return code to files in
+    its own directory under the session's job directory, so that under pytest-xdist (`pytest
+    -n 2`) one worker starts it (the first to create that directory) and whichever worker runs
+    the tests that need it reads the result."""
 
-    def __init__(self, argv_fn, env_fn):
-        self.argv_fn, self.env_fn = argv_fn, env_fn
+    def __init__(self, name, argv_fn, env_fn):
+        self.name, self.argv_fn, self.env_fn = name, argv_fn, env_fn
         self.proc = None
+
+    @property
+    def dir(self) -> str:
+        return os.path.join(os.environ["MJX_GAIT_TEST_JOBS"], self.name)
 
     def start(self) -> None:
         import subprocess
 
         if self.proc is not None:
             return
-        self.dir = tempfile.mkdtemp(prefix="mjx_gait_job-")
-        _TEMP.append(self.dir)
-        self.files = [open(os.path.join(self.dir, n), "w+") for n in ("stdout", "stderr")]
-        self.proc = subprocess.Popen(self.argv_fn(self.dir), stdout=self.files[0],
-                                     stderr=self.files[1], env=self.env_fn(), cwd=self.dir)
+        try:
+            os.mkdir(self.dir)
+        except FileExistsError:  # another worker of this session started it
+            return
+        # the return code is written last, atomically: its file means "finished"
+        wrapper = '"$@" >stdout 2>stderr; echo $? >rc.tmp; mv rc.tmp rc'
+        self.proc = subprocess.Popen(["/bin/sh", "-c", wrapper, "sh", *self.argv_fn(self.dir)],
+                                     env=self.env_fn(), cwd=self.dir, start_new_session=True)
 
     def result(self, timeout: float) -> tuple[int, str, str]:
         """(return code, stdout, stderr) once it has finished."""
-        self.start()
-        self.proc.wait(timeout=timeout)
-        out, err = ((fh.seek(0), fh.read())[1] for fh in self.files)
-        return self.proc.returncode, out, err
+        import time
 
-    def stop(self) -> None:
-        if self.proc is not None:
-            if self.proc.poll() is None:  # the session ended without waiting for it
-                self.proc.kill()
-                self.proc.wait()
-            for fh in self.files:
-                fh.close()
+        self.start()
+        deadline = time.monotonic() + timeout
+        rc = os.path.join(self.dir, "rc")
+        while not os.path.exists(rc):
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"{self.name}: still running after {timeout} s")
+            time.sleep(0.5)
+        read = lambda n: open(os.path.join(self.dir, n)).read()  # noqa: E731
+        return int(read("rc")), read("stdout"), read("stderr")
+
+    def stop(self, wait: bool) -> None:
+        """At the end of a worker: the job's owner waits for it (under xdist another worker may
+        still need it), or kills it (a session without workers that never asked for it)."""
+        import signal
+
+        if self.proc is None or self.proc.poll() is not None:
+            return
+        if wait:
+            self.proc.wait(timeout=3600)
+        else:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait()
 
 
 def _sweep_argv(tmp: str) -> list[str]:
@@ -192,14 +232,20 @@ def _fresh_env() -> dict:
 
 
 JOBS = {
-    "mjx_sweep": Background(_sweep_argv, lambda: fake_devices_env(4)),
-    "mjx_large_vmap": Background(lambda tmp: [__import__("sys").executable, "-c",
-                                              _LARGE_VMAP_CODE], _fresh_env),
+    "mjx_sweep": Background("mjx_sweep", _sweep_argv, lambda: fake_devices_env(4)),
+    "mjx_large_vmap": Background("mjx_large_vmap", lambda tmp: [
+        __import__("sys").executable, "-c", _LARGE_VMAP_CODE], _fresh_env),
 }
 
 
 @pytest.hookimpl(trylast=True)  # after -m / -k have deselected what will not run
 def pytest_collection_modifyitems(config, items):
+    # the files with the most slow tests first, so that under xdist (a file per worker at a
+    # time) the long ones do not start last, each on one worker, while the other waits
+    slow = {}
+    for item in items:
+        slow[item.path] = slow.get(item.path, 0) + (item.get_closest_marker("slow") is not None)
+    items.sort(key=lambda item: -slow[item.path])  # stable: the order within a file stays
     for name, job in JOBS.items():
         if any(name in getattr(item, "fixturenames", ()) for item in items):
             job.start()
@@ -235,7 +281,9 @@ def mjx_large_vmap():
 
 
 def pytest_unconfigure(config):
+    worker = hasattr(config, "workerinput")
     for job in JOBS.values():
-        job.stop()
-    for path in _TEMP:
-        shutil.rmtree(path, ignore_errors=True)
+        job.stop(wait=worker)
+    if not worker:  # the session's owner: the controller under xdist, else this process
+        for path in _TEMP:
+            shutil.rmtree(path, ignore_errors=True)

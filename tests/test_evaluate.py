@@ -1,6 +1,7 @@
 """genomes -> objectives in one call, both backends, and the command line.
 
-Short horizons keep this fast on a 2-core CPU; one batch shape per backend is compiled.
+Short horizons keep this fast on a 2-core CPU; one batch shape per backend is compiled, and one
+MJX program (the 3 s rollouts of the 8 genomes) serves every MJX check here.
 """
 
 import json
@@ -9,11 +10,12 @@ import subprocess
 import sys
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_gait.sim import genome, objectives, physics
-from mjx_gait.evaluate import Evaluator, make_timing
+from mjx_gait.sim import genome, model, objectives, physics
+from mjx_gait.evaluate import Evaluator, gait_controls, make_timing
 
 SECONDS = 3.0
 #: (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw): standing, slow, medium, fast, fastest, odd ones.
@@ -31,8 +33,19 @@ STAND, FAST = 0, 3
 
 
 @pytest.fixture(scope="module")
-def mjx_eval():
-    return Evaluator(SECONDS, backend="mjx")
+def mjx_run():
+    """One MJX program for this file's MJX checks: the 8 genomes' rollouts over 3 s (the sensor
+    data of every 30 ms sample) and their measures, computed from those samples as the MJX
+    evaluate function does (`evaluate._make_measure_fn`), by a second, physics-free program."""
+    timing = make_timing(SECONDS)
+    sim = physics.make_mjx(timing)
+    ctrl = gait_controls(jnp.asarray(GENOMES), timing)
+    sensors = jax.jit(physics.rollout_batch, static_argnames="timing")(sim.params, ctrl,
+                                                                        timing=timing)
+    measures = jax.jit(lambda s: objectives.compute(model.split_sensordata(s, sim.slices),
+                                                    timing.sample_period_s))(sensors)
+    return {"timing": timing, "ctrl": ctrl, "sensors": np.asarray(sensors), "slices": sim.slices,
+            "details": measures}
 
 
 @pytest.fixture(scope="module")
@@ -45,10 +58,9 @@ def test_genomes_are_feasible():
 
 
 @pytest.mark.slow
-def test_walks_forward_and_stands(mjx_eval):
-    r = mjx_eval(GENOMES)
-    d = r.details
-    assert r.objectives.shape == (8, 3)
+def test_walks_forward_and_stands(mjx_run):
+    d = mjx_run["details"]
+    assert d.stacked().shape == (8, 3)
     assert not bool(np.any(d.fallen))
     assert float(d.velocity[FAST]) > 60.0  # mm/s
     assert float(d.wsm[STAND]) >= 45.0  # mm
@@ -61,9 +73,9 @@ def test_walks_forward_and_stands(mjx_eval):
 
 
 @pytest.mark.slow
-def test_backends_agree(mjx_eval, c_eval):
+def test_backends_agree(mjx_run, c_eval):
     """MJX (float32) against MuJoCo C (float64) from the same state, same targets."""
-    check_agreement(mjx_eval(GENOMES).details, c_eval(GENOMES).details)
+    check_agreement(mjx_run["details"], c_eval(GENOMES).details)
 
 
 def check_agreement(a, b):
@@ -88,15 +100,13 @@ def check_agreement(a, b):
 
 
 @pytest.mark.slow
-def test_com_trajectories_close_for_the_first_second():
-    timing = make_timing(1.0)  # the first second: rolled out for 1 s, not the 3 s of the others
-    ctrl = physics.controls(GENOMES, timing)
-    sim = physics.make_mjx(timing)
+def test_com_trajectories_close_for_the_first_second(mjx_run):
+    """The COM of both backends' rollouts (the 3 s rollouts above) over the first second."""
+    timing = mjx_run["timing"]
     k = round(1.0 / timing.sample_period_s) + 1
-    a = np.asarray(jax.jit(physics.rollout_batch, static_argnames="timing")(
-        sim.params, ctrl, timing))[:, :k]
-    b = physics.MujocoSim(timing).rollout(np.asarray(ctrl))[:, :k]
-    lo, hi = sim.slices["com"]
+    a = mjx_run["sensors"][:, :k]
+    b = physics.MujocoSim(timing).rollout(np.asarray(mjx_run["ctrl"]))[:, :k]
+    lo, hi = mjx_run["slices"]["com"]
     assert np.max(np.abs(a[..., lo:hi] - b[..., lo:hi])) < 5e-3  # m
 
 
@@ -119,6 +129,18 @@ def _cli(*args):
                           capture_output=True, text=True, timeout=600)
 
 
+def _main(capsys, *args):
+    """The evaluate command in this process (`python -m mjx_gait.evaluate` runs this `_main`
+    after the fast parser; test_cli_json_has_exactly_the_keys runs that entry point itself):
+    no interpreter start and JAX import per call. (returncode, stdout, stderr)."""
+    from mjx_gait import evaluate
+
+    capsys.readouterr()
+    rc = evaluate._main(list(args))
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess(args, rc, out, err)
+
+
 def test_cli_json_has_exactly_the_keys():
     p = _cli("--genome", ",".join(f"{v:g}" for v in GENOMES[FAST]), "--seconds", "1",
              "--backend", "mujoco", "--json")
@@ -131,23 +153,23 @@ def test_cli_json_has_exactly_the_keys():
                             "fallen": "bool"}
 
 
-def test_cli_weights_give_fx_in_text_and_json():
+def test_cli_weights_give_fx_in_text_and_json(capsys):
     """--weights T2 (a paper name) or three numbers: f(x) = max_i W_i |F_i - m_i| as printed."""
     g = ",".join(f"{v:g}" for v in GENOMES[FAST])
-    p = _cli("--genome", g, "--seconds", "1", "--backend", "mujoco", "--json", "--weights",
-             "0.2,0.8,0")
+    p = _main(capsys, "--genome", g, "--seconds", "1", "--backend", "mujoco", "--json",
+              "--weights", "0.2,0.8,0")
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout)
     m = np.array([out["vibration"], -out["velocity"], -out["wsm"]])
     want = np.max(np.array([0.2, 0.8, 0]) * np.abs(np.array([0, -150, -65]) - m))
     assert out["fx"] == pytest.approx(want, rel=1e-5) and out["weights"] == [0.2, 0.8, 0]
     assert "fx" in out["units"]
-    p = _cli("--genome", g, "--seconds", "1", "--backend", "mujoco", "--weights", "T2")
+    p = _main(capsys, "--genome", g, "--seconds", "1", "--backend", "mujoco", "--weights", "T2")
     assert p.returncode == 0, p.stderr
     lines = p.stdout.splitlines()
     assert lines[2].startswith("wsm") and "(min " in lines[2]
     assert lines[-1].startswith("f(x)") and "T2" in lines[-1]
-    p = _cli("--genome", g, "--weights", "1,2")
+    p = _main(capsys, "--genome", g, "--weights", "1,2")
     assert p.returncode == 2 and "--weights" in p.stderr
 
 
@@ -157,8 +179,8 @@ def test_cli_weights_give_fx_in_text_and_json():
     ("40,30,40,20,-5,10,10", "K_FL"),     # infeasible knee
     ("45,40,50,5,-5,15,20", "w_sw"),      # outside the box
 ])
-def test_cli_bad_genome_exits_2(text, word):
-    p = _cli("--genome", text)
+def test_cli_bad_genome_exits_2(capsys, text, word):
+    p = _main(capsys, "--genome", text)
     assert p.returncode == 2
     assert word in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
 

@@ -222,22 +222,24 @@ def test_nominal_run_keeps_its_results_csv_and_checkpoint_layout(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("rough", [False, True], ids=["flat", "rough"])
-def test_backends_agree_on_the_same_randomised_worlds(timing, rough):
+def test_backends_agree_on_the_same_randomised_worlds(timing):
     """MJX (float32, model fields vmapped over the worlds) against MuJoCo C (float64, one
-    model per world) on the same 2 worlds, 1 s gaits. Flat worlds (friction, trunk mass,
-    servos): the tolerances of tests/test_evaluate.py's backend agreement. Rough floor: MJX
-    collides the paws with the height field's prisms by convex collision, MuJoCo C with its
-    own height-field routine, so contacts differ more (ROUGH_TOL, measured in docs/robust.md)."""
+    model per world) on the same 2 worlds, 1 s gaits: friction, trunk mass, servos and a rough
+    floor, every randomised field at once (one MJX program; the nominal flat floor is
+    tests/test_evaluate.py's check, the batched fields are checked equal to the C models'
+    above, and tests/test_warp.py checks flat randomised worlds in Warp). MJX collides the paws
+    with the height field's prisms by convex collision, MuJoCo C with its own height-field
+    routine, so contacts differ more than on the flat floor (ROUGH_TOL, measured in
+    docs/robust.md)."""
     spec = worlds.WorldSpec(count=2, friction=(0.5, 1.2), mass_scale=(0.9, 1.1),
-                            servo_scale=(0.8, 1.2), roughness_mm=5.0 if rough else 0.0)
+                            servo_scale=(0.8, 1.2), roughness_mm=5.0)
     key = jax.random.key(7)
     c_fn, c_params = make_world_evaluate_fn(timing, "mujoco", worlds=spec)
     m_fn, m_params = make_world_evaluate_fn(timing, "mjx", worlds=spec)
     b = jax.jit(c_fn)(c_params, GENOMES, key)
     a = jax.jit(m_fn)(m_params, GENOMES, key)
     assert a.velocity.shape == b.velocity.shape == (3, 2)
-    tol = ROUGH_TOL if rough else FLAT_TOL
+    tol = ROUGH_TOL
     vel_a, vel_b = np.asarray(a.velocity), np.asarray(b.velocity)
     assert np.all(np.abs(vel_a - vel_b) <= np.maximum(tol["vel_mm_s"], tol["vel_rel"] * np.abs(
         vel_b))), (vel_a, vel_b)
@@ -251,8 +253,6 @@ def test_backends_agree_on_the_same_randomised_worlds(timing, rough):
     assert abs(vel_b[2, 0] - vel_b[2, 1]) > np.max(np.abs(vel_a[2] - vel_b[2])), (vel_a, vel_b)
 
 
-#: tests/test_evaluate.py's tolerances (5 mm/s or 6 %, hull 3 mm, WSM 5 mm, vibration 15 %)
-FLAT_TOL = {"vel_mm_s": 5.0, "vel_rel": 0.06, "hull_mm": 3.0, "wsm_mm": 5.0, "vib_rel": 0.15}
 #: rough floor: 1.2-1.5x what was measured on these worlds (docs/robust.md: velocity 6.9 mm/s =
 #: 10 % on the fast gait, contact WSM 7.6 mm, hull WSM 0.6 mm, vibration 23 %)
 ROUGH_TOL = {"vel_mm_s": 5.0, "vel_rel": 0.12, "hull_mm": 3.0, "wsm_mm": 10.0, "vib_rel": 0.3}

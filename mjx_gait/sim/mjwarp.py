@@ -9,16 +9,15 @@ and a `ContactOverflowError` (docs/design.md#mujoco-warp). Used by `mjx_gait.sim
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import io
+from typing import TYPE_CHECKING
 
 import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-with contextlib.redirect_stdout(io.StringIO()):  # "Failed to import warp" when it is absent
+if TYPE_CHECKING:  # annotations only: physics imports mujoco.mjx when an MJX backend runs
     from mujoco import mjx
 
 

@@ -34,12 +34,22 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-# mujoco.mjx prints "Failed to import warp" to stdout when the optional Warp backend is absent;
-# keep stdout clean for `--json` output.
-with contextlib.redirect_stdout(io.StringIO()):
-    from mujoco import mjx
-
 from mjx_gait.sim import cpg, model, mjwarp, worlds as worlds_lib
+
+
+class _LazyMjx:
+    """`mujoco.mjx`, imported on first use: its import takes ~5 s on a 2-core CPU (most of it
+    MuJoCo Warp's, where warp-lang is installed) and the MuJoCo C backend never needs it."""
+
+    def __getattr__(self, name):
+        # mujoco.mjx prints "Failed to import warp" to stdout when the optional Warp backend
+        # is absent; keep stdout clean for `--json` output.
+        with contextlib.redirect_stdout(io.StringIO()):
+            from mujoco import mjx as module
+        return getattr(module, name)
+
+
+mjx = _LazyMjx()
 
 CPG_DT_S = 1e-3  # the CPG is integrated at 1 ms (docs/design.md#the-cpg); physics steps are multiples of it
 
