@@ -39,6 +39,7 @@ def fake_evaluate(params, genomes, world_key=None):
     return EvalResult(obj, Details(genomes[:, genome.A_HL] > 50), spread)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ALGORITHMS)
 def test_every_algorithm_runs_the_one_generation_step(name):
     chex.clear_trace_counter()  # parametrised: the same step function per algorithm
@@ -68,6 +69,7 @@ def test_every_algorithm_runs_the_one_generation_step(name):
     chex.assert_trees_all_close(scanned, carry, rtol=1e-5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ALGORITHMS)
 def test_every_algorithm_runs_on_randomised_worlds(name):
     """eval.worlds with a friction range through MuJoCo C: the best's spread is kept, and the

@@ -77,6 +77,7 @@ def test_experiments_found_by_name_or_path(tmp_path):
     assert (ROOT / "experiments" / "quick.yaml").resolve() == experiments.DIR / "quick.yaml"
 
 
+@pytest.mark.slow
 def test_run_by_name_from_another_directory_validates_the_config(tmp_path):
     """`mjx-gait run quick` from a directory without experiments/: the shipped config is
     found and validated (a bad override is named, exit 2, nothing written)."""
@@ -99,11 +100,13 @@ def test_constants_agree_with_the_modules():
     assert cli.ALGORITHMS == tuple(optimizer.REGISTRY)
 
 
+@pytest.mark.slow
 def test_report_of_a_non_run_exits_2(tmp_path):
     p = _mjx_gait("report", str(tmp_path))
     assert p.returncode == 2 and "results.csv" in p.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not (ROOT / "benchmarks" / "compare.py").is_file(), reason="no checkout")
 def test_compare_help_runs_the_benchmark_script():
     p = _mjx_gait("compare", "--help")

@@ -21,6 +21,7 @@ def sim2():
     return chunked.ChunkedSim(ev.make_timing(2.0), nthread=2)
 
 
+@pytest.mark.slow
 def test_constant_supervisor_reproduces_the_open_loop_bit_for_bit(sim2):
     """Same targets (the open loop's CPG step, output map and servo reference) and the solver
     warm start carried across chunks: the samples equal `MujocoSim.rollout`'s exactly."""
@@ -35,6 +36,7 @@ def test_constant_supervisor_reproduces_the_open_loop_bit_for_bit(sim2):
     assert closedloop.LoopOptions().gait == "crawl"  # what this compared is the default
 
 
+@pytest.mark.slow
 def test_a_trots_closed_loop_is_its_open_loop_and_not_the_crawl(sim2):
     """LoopOptions.gait: the trot's network (locked start, coupling, stance speed) in the
     closed loop; a constant supervisor gives the trot's open-loop samples bit for bit."""
@@ -53,6 +55,7 @@ def test_a_trots_closed_loop_is_its_open_loop_and_not_the_crawl(sim2):
         closedloop.LoopOptions(gait="gallop")
 
 
+@pytest.mark.slow
 def test_chunks_without_the_warm_start_would_not_join(sim2):
     """Why the warm start is carried: rolling each chunk from the state alone, the solver
     cold-started (3 Newton iterations), changes the trajectory."""
@@ -85,6 +88,7 @@ def test_leg_targets_with_no_steering_are_the_open_loop_map():
     np.testing.assert_allclose(hip_b[[0, 2]], 0.5 * hip_a[[0, 2]], rtol=1e-5)  # left legs
 
 
+@pytest.mark.slow
 def test_parameters_move_smoothly_to_a_new_command():
     """A step in the commanded genome: the current genes follow it at the rate of tau_s."""
     t = ev.make_timing(1.0)
@@ -114,6 +118,7 @@ def test_steering_yaws_left_for_positive_and_right_for_negative():
     assert rate[2] > rate[1] + 2.0 and rate[0] < rate[1] - 2.0, rate
 
 
+@pytest.mark.slow
 def test_heading_controller_reduces_the_heading_error():
     """Asked to hold 30 deg to the left, the PI controller turns the robot toward it; with
     s = 0 the heading stays near 0."""

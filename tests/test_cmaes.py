@@ -49,6 +49,7 @@ def _optimise(seed, generations=GENS, sigma=0.3):
     return state, np.asarray(xs), np.asarray(fs)
 
 
+@pytest.mark.slow
 def test_improves_a_quadratic_per_weight_vector_inside_the_box():
     state, xs, fs = _optimise(0)
     assert xs.shape == (GENS, W, P, 7)
@@ -68,6 +69,7 @@ def test_improves_a_quadratic_per_weight_vector_inside_the_box():
     assert np.all(np.asarray(state.generation) == GENS)
 
 
+@pytest.mark.slow
 def test_deterministic_for_a_seed():
     a, xa, fa = _optimise(3, generations=5)
     b, xb, fb = _optimise(3, generations=5)
@@ -78,6 +80,7 @@ def test_deterministic_for_a_seed():
     assert not np.allclose(xa, xc)
 
 
+@pytest.mark.slow
 def test_falls_and_nans_rank_last_and_repair_gives_feasible_genomes():
     strategy = cmaes.make_strategy(P)
     state = cmaes.init(jax.random.key(0), strategy)

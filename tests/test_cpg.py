@@ -348,6 +348,7 @@ def test_jit_equals_no_jit():
     np.testing.assert_allclose(eager, jitted, atol=1e-3)  # degrees; float32 rounding differs
 
 
+@pytest.mark.slow
 def test_vmap_equals_loop_and_batch_stride_subsamples():
     genomes = jnp.asarray(sample_genomes(np.random.default_rng(2), [1.0, 4.5, 12.0]))
     one = jax.jit(cpg.joint_targets, static_argnames=("duration_s", "dt_s"))

@@ -110,6 +110,7 @@ def test_com_trajectories_close_for_the_first_second(mjx_run):
     assert np.max(np.abs(a[..., lo:hi] - b[..., lo:hi])) < 5e-3  # m
 
 
+@pytest.mark.slow
 def test_hundred_random_genomes_in_one_call(c_eval):
     x = np.asarray(genome.random_feasible(jax.random.key(0), 100))
     r = c_eval(x)
@@ -141,6 +142,7 @@ def _main(capsys, *args):
     return subprocess.CompletedProcess(args, rc, out, err)
 
 
+@pytest.mark.slow
 def test_cli_json_has_exactly_the_keys():
     p = _cli("--genome", ",".join(f"{v:g}" for v in GENOMES[FAST]), "--seconds", "1",
              "--backend", "mujoco", "--json")

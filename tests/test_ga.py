@@ -321,6 +321,7 @@ def test_ask_breeds_feasible_children():
     assert not np.array_equal(children, state.population)
 
 
+@pytest.mark.slow
 def test_ask_odd_population():
     state = evaluated_state(population=7)
     children = ask(jax.random.key(3), state, PARAMS, LOWER, UPPER)
@@ -367,6 +368,7 @@ def test_tell_fallen_never_survive_over_upright():
     assert np.sum(fit == 50.0) == 10
 
 
+@pytest.mark.slow
 def test_vmap_ask_tell_matches_loop():
     # Two runs with different seeds and different (traced) hyper-parameters.
     states = [evaluated_state(0), evaluated_state(1)]
@@ -419,6 +421,7 @@ def run_sphere(key, params, num_generations):
     return jax.lax.scan(step, ga.init(k_init, P), jax.random.split(key, num_generations + 1))
 
 
+@pytest.mark.slow
 def test_ga_minimises_constrained_sphere():
     # Population 30, 50 bred generations after the evaluated initial one (1530 evaluations),
     # paper defaults. The optimum is feasible and off-centre; the best of 30 random genomes

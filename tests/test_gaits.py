@@ -107,6 +107,7 @@ def locked():
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", gaits.NAMES)
 def test_every_gait_locks_to_its_phases_and_duty(locked, name):
     w, states = locked[name]
@@ -171,6 +172,7 @@ def _tagged(genomes, count):
     return np.concatenate([np.tile(genomes, (count, 1)), tag], axis=1)
 
 
+@pytest.mark.slow
 def test_tagged_rows_get_their_own_gait():
     g = GOLDEN_GENOMES
     multi = np.asarray(cpg.batch_joint_targets(jnp.asarray(_tagged(g, 5)), 1.0, 1e-3, 2,
@@ -217,6 +219,7 @@ def _fake_evaluate(names):
     return fn
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["tchebycheff_ga", "nsga2"])
 def test_multi_gait_run_is_the_single_gait_runs_side_by_side(algorithm):
     """Every (gait, seed) block of a [crawl, trot, bound] run's carry equals, bitwise, the
@@ -246,6 +249,7 @@ def test_multi_gait_run_is_the_single_gait_runs_side_by_side(algorithm):
     assert not np.array_equal(multi.best.objectives[0:2], multi.best.objectives[2:4])
 
 
+@pytest.mark.slow
 def test_multi_gait_physics_rows_match_single_gait_physics():
     """MuJoCo C: the objectives of a gait-tagged batch equal those of each gait's own batch
     (to float32 rounding of the CPG targets; docs/gaits.md)."""
@@ -290,6 +294,7 @@ TINY = ["name=tiny", "ga.population=6", "ga.elite=2", "eval.seconds=0.3",
         "cpg.gait=[crawl, trot]"]
 
 
+@pytest.mark.slow
 def test_multi_gait_run_writes_the_gait_outputs_and_resumes_identically(tmp_path):
     """A [crawl, trot] run end to end (MuJoCo C): the gait column is the gait of the best of
     the G x S runs, the report says it, and a run resumed after 1 generation ends where an

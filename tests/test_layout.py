@@ -1,6 +1,7 @@
 """README's layout table names every module of the package, and only modules that exist; the
 layers import downwards only (sim <- opt <- app, the top-level entry points and config above)."""
 
+import pytest
 import ast
 import re
 from pathlib import Path
@@ -81,6 +82,7 @@ def test_layers_import_downwards_only():
             assert _layer(name) <= here, f"{path} imports {name}, a layer above it"
 
 
+@pytest.mark.slow
 def test_importing_any_module_starts_no_jax_backend():
     """Multi-host runs call jax.distributed.initialize() after importing the package, which
     fails once anything has started JAX's backend (a module-level jnp array does)."""

@@ -27,6 +27,7 @@ def test_neighbourhoods_of_the_paper_weights():
         moead.neighbourhoods(w, 20)
 
 
+@pytest.mark.slow
 def test_ask_draws_parents_from_the_pool():
     """delta = 1: every child is a SBX/PM offspring of members of its neighbourhood only."""
     num_w, num_p = 6, 4
@@ -57,6 +58,7 @@ def test_ask_draws_parents_from_the_pool():
     assert bool(jnp.all(l0))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n_r", [1, 2, 6])
 def test_tell_replacement_rules(n_r):
     num_w, num_p, dim = 6, 3, 2

@@ -1,5 +1,6 @@
 """Tests of mjx_gait.opt.nsga2: sorting, crowding, survival, falls, ZDT1, the jitted step."""
 
+import pytest
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -111,6 +112,7 @@ def test_crowded_key_is_exact_on_ties():
     np.testing.assert_array_equal(nsga2.crowded_key(rank, crowd), [2, 1, 0, 2, 1])
 
 
+@pytest.mark.slow
 def test_tournament_prefers_lower_rank_then_crowding():
     # Two individuals: every tournament pits them against each other; the winner is always 0.
     state = nsga2.NSGA2State(
@@ -159,6 +161,7 @@ def run_zdt1(key):
     return state
 
 
+@pytest.mark.slow
 def test_zdt1_reaches_hypervolume():
     for seed in (0, 1):
         state = run_zdt1(jax.random.key(seed))
@@ -170,6 +173,7 @@ def test_zdt1_reaches_hypervolume():
 
 # --- the generation step ----------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_step_with_the_physics():
     # 2 seeds x (2 weight vectors x 4) gaits of 0.3 s through MuJoCo C, 2 generations, through
     # the one generation step (algorithm: nsga2).

@@ -65,6 +65,7 @@ def _samples(k=401, period=0.03, speed_mm_s=50.0, heading_deg=0.0, height=0.146)
     }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("heading", [0.0, 30.0, -120.0])
 def test_velocity_along_initial_heading(heading):
     o = objectives.compute(_samples(speed_mm_s=50.0, heading_deg=heading), 0.03)
@@ -93,6 +94,7 @@ def test_field_shapes_match_model():
     assert set(model.FIELD_SHAPES) == set(_samples())
 
 
+@pytest.mark.slow
 def test_support_margin_with_all_paws_down_is_the_hull_margin():
     rng = np.random.default_rng(0)
     feet = rng.normal(size=(200, 4, 2))

@@ -23,6 +23,7 @@ def test_repair_makes_box_points_feasible():
     assert np.all(np.asarray(genome.is_feasible(y.astype(np.float32))))
 
 
+@pytest.mark.slow
 def test_pymoo_nsga2_two_generations_of_8():
     problem = GaitProblem(seconds=0.3, backend="mujoco", batch_size=8)
     algorithm = NSGA2(pop_size=8, repair=GaitRepair(), crossover=SBX(prob=0.9, eta=20),

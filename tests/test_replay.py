@@ -38,6 +38,7 @@ def make_run(path, names=("T2", "T3")):
     return path
 
 
+@pytest.mark.slow
 def test_trajectory_shapes_and_timing(traj):
     t = traj.timing
     assert t.timestep_s == pytest.approx(float(model.load().opt.timestep))
@@ -47,6 +48,7 @@ def test_trajectory_shapes_and_timing(traj):
     assert np.all(np.isfinite(traj.states))
 
 
+@pytest.mark.slow
 def test_replay_reproduces_the_evaluation():
     """Same model, timestep, initial state and targets as the MuJoCo C backend of a run."""
     tr = trajectory.simulate(GENOME, seconds=1.0)
@@ -64,6 +66,7 @@ def test_gait_stats_are_sane(traj):
     assert "paws down" in trajectory.format_stats(s)
 
 
+@pytest.mark.slow
 def test_frames_show_the_robot(traj, renderer):
     frames = list(render.render_frames(traj, renderer, fps=8, start_s=traj.gait_start_s,
                                        header=["T2", "text"]))
@@ -159,6 +162,7 @@ def test_cli_unknown_name_and_bad_run_dir(tmp_path, capsys):
     assert "results.csv" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_cli_entry_point_exits_2():
     proc = subprocess.run([sys.executable, "-m", "mjx_gait.replay", "--genome", "1,2"],
                           capture_output=True, text=True, timeout=120, check=False)
@@ -166,6 +170,7 @@ def test_cli_entry_point_exits_2():
     assert proc.stderr.strip().count("\n") == 0 and "error:" in proc.stderr
 
 
+@pytest.mark.slow
 def test_cli_replays_a_run_and_never_overwrites(tmp_path, monkeypatch, capsys):
     run = make_run(tmp_path / "run")
     monkeypatch.chdir(tmp_path)

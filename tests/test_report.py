@@ -168,6 +168,7 @@ def assert_png(path):
     assert len(data) > 5_000
 
 
+@pytest.mark.slow
 def test_plot_figures_all(tmp_path):
     _, objectives, _, _ = synthetic()
     # "Ours": the paper's points moved, so both markers show.

@@ -41,6 +41,7 @@ def report(tmp_path_factory):
     return page
 
 
+@pytest.mark.slow
 def test_click_selects_a_gait(report, tmp_path):
     p = _chromium(tmp_path, report.as_uri() + "#select=T3", "--dump-dom")
     assert p.returncode == 0, p.stderr[-2000:]

@@ -71,6 +71,7 @@ def make_run(path, names=NAMES, plots=True):
     return path
 
 
+@pytest.mark.slow
 def test_html_without_video(tmp_path):
     run = make_run(tmp_path / "run")
     page = page_lib.write_html(run, video=False)
@@ -100,6 +101,7 @@ def test_html_needs_results(tmp_path):
         page_lib.write_html(tmp_path, video=False)
 
 
+@pytest.mark.slow
 def test_html_with_clips(tmp_path):
     run = make_run(tmp_path / "run", names=["T2", "T3", "T4"], plots=False)
     log = io.StringIO()
@@ -114,6 +116,7 @@ def test_html_with_clips(tmp_path):
     assert lines[2].startswith("report: clip 2/3 done") and ", ETA " in lines[2]
 
 
+@pytest.mark.slow
 def test_html_default_clip_format(tmp_path):
     run = make_run(tmp_path / "run", names=["T2"], plots=False)
     page = page_lib.write_html(run, seconds=0.2, fps=5, width=96, height=72, log=io.StringIO())

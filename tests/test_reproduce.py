@@ -28,6 +28,7 @@ def finished(request, tmp_path_factory):
     return cfg, out
 
 
+@pytest.mark.slow
 def test_every_result_reevaluates_to_the_runs_numbers(finished):
     cfg, out = finished
     found = reproduce.origins(out, cfg)
@@ -46,6 +47,7 @@ def test_every_result_reevaluates_to_the_runs_numbers(finished):
             origin.genome, np.array([rows[name][g] for g in genes], np.float32))
 
 
+@pytest.mark.slow
 def test_nsga2_checkpoint_with_infinite_crowding_loads(finished):
     """NSGA-II's crowding distance is inf at the ends of a front: a value, not damage (the
     resume check once refused it)."""
@@ -66,6 +68,7 @@ def test_a_run_evaluated_as_one_program_is_refused(finished):
     assert reproduce.layout(origin) == (8, origin.index % 8)
 
 
+@pytest.mark.slow
 def test_trajectory_in_the_runs_layout_agrees_to_rounding(finished):
     cfg, out = finished
     origin = reproduce.locate(out, "W2", cfg)
@@ -77,6 +80,7 @@ def test_trajectory_in_the_runs_layout_agrees_to_rounding(finished):
                                    rtol=1e-5, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_replay_prints_the_runs_numbers_bit_for_bit(finished, tmp_path, capsys):
     cfg, out = finished
     if cfg.world_spec().active:

@@ -57,6 +57,7 @@ def test_load_run_of_a_non_run_is_one_line(tmp_path):
         mjx_gait.load_run(tmp_path)
 
 
+@pytest.mark.slow
 def test_import_mjx_gait_is_lazy():
     code = ("import sys, mjx_gait\n"
             "assert 'jax' not in sys.modules, 'import mjx_gait imported jax'\n"

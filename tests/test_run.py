@@ -150,6 +150,7 @@ def tiny():
     return cfg, fn, params
 
 
+@pytest.mark.slow
 def test_generation_step_compiles_once_and_scans(tiny):
     cfg, fn, params = tiny
     step = optimizer.make_generation_step(cfg, fn)
@@ -259,6 +260,7 @@ def test_run_directory_and_resume_after_kill_match_uninterrupted(tmp_path, capsy
     assert {f.name: f.stat().st_mtime_ns for f in part.iterdir()} == before
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("extra", [["algorithm=nsga2"], ["scalarize.normalized=true"]])
 def test_other_algorithms_run_and_improve(tiny, extra):
     _, fn, params = tiny

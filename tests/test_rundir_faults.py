@@ -161,6 +161,7 @@ def _killed_run(monkeypatch, out: Path, k: int):
     _stale_lock(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("k", range(len(WRITES)), ids=[f"{i}-{w}" for i, w in enumerate(WRITES)])
 def test_killed_mid_write_resumes_to_the_same_run(ref, tmp_path, monkeypatch, capsys, k):
     out = tmp_path / "run"
@@ -284,6 +285,7 @@ CORRUPT = {  # name: (damage(run_dir), words of the refusal; None: resumes to th
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CORRUPT))
 def test_damaged_file_resumes_identically_or_is_refused(ref, mid, tmp_path, capsys, case):
     damage, words = CORRUPT[case]
@@ -327,6 +329,7 @@ class _FullDisk:
         return fh
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("k", [1, 3, 7, 11, 13, 17],
                          ids=lambda k: f"{k}-{[w for w in WRITES if w != 'convergence.png'][k]}")
 def test_disk_full_is_one_line_exit_2_and_resumes_to_the_same_run(ref, tmp_path, monkeypatch,
@@ -349,6 +352,7 @@ def test_disk_full_is_one_line_exit_2_and_resumes_to_the_same_run(ref, tmp_path,
     _assert_same_run(out, ref)
 
 
+@pytest.mark.slow
 def test_a_real_kill_9_mid_checkpoint_and_a_second_writer(ref, tmp_path, capsys):
     """A subprocess SIGKILLs itself halfway through writing its 2nd checkpoint; while it
     runs, a second run into its directory and a resume of it are refused (exit 2, one line,

@@ -24,6 +24,7 @@ def run():
     return switchclip.simulate(_args())  # a 1 deg threshold: it switches after the dwell
 
 
+@pytest.mark.slow
 def test_replayed_states_are_the_chunked_run(run):
     t = run.traj.timing
     assert run.traj.states.shape[0] == t.num_steps + 1  # every physics state

@@ -65,6 +65,7 @@ def test_world_keys_follow_the_resample_rule():
     assert not np.array_equal(fixed[0], data(worlds.world_key(6, g[0], "fixed")))
 
 
+@pytest.mark.slow
 def test_models_get_the_drawn_values_and_both_backends_the_same_fields():
     m = model.load(FULL.physics_options(model.PhysicsOptions()))
     w = worlds.draw(jax.random.key(0), FULL)
@@ -104,6 +105,7 @@ def test_models_get_the_drawn_values_and_both_backends_the_same_fields():
         np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-9, err_msg=name)
 
 
+@pytest.mark.slow
 def test_nominal_worlds_are_the_nominal_evaluation_bit_for_bit(timing):
     """K = 1 and nothing randomised is today's path; so is a world whose ranges pin the
     nominal values (the whole world machinery, one model per world, changing nothing)."""
@@ -125,6 +127,7 @@ def test_nominal_worlds_are_the_nominal_evaluation_bit_for_bit(timing):
                                           np.asarray(getattr(ref.details, name)), err_msg=name)
 
 
+@pytest.mark.slow
 def test_each_randomised_quantity_changes_the_gait(timing):
     """Weak servos, slippery floors, a heavy trunk and a rough floor each change the fast
     gait's outcome (the fields reach the physics), in one N x K batch."""
@@ -178,6 +181,7 @@ def test_aggregates_and_fall_rules():
         True, False]
 
 
+@pytest.mark.slow
 def test_generation_step_scores_each_genome_over_the_same_worlds(timing):
     cfg = config_lib.apply_overrides({}, [
         "ga.population=4", "ga.elite=1", "eval.seconds=0.3", "physics.backend=mujoco",
@@ -206,6 +210,7 @@ def test_generation_step_scores_each_genome_over_the_same_worlds(timing):
     assert np.all(np.isfinite(np.asarray(m["best_fx"])))
 
 
+@pytest.mark.slow
 def test_nominal_run_keeps_its_results_csv_and_checkpoint_layout(tmp_path):
     """eval.worlds: 1 without ranges: no spread columns, the same carry leaves as before."""
     overrides = ["ga.population=4", "ga.elite=1", "ga.generations=1", "eval.seconds=0.3",
@@ -258,6 +263,7 @@ def test_backends_agree_on_the_same_randomised_worlds(timing):
 ROUGH_TOL = {"vel_mm_s": 5.0, "vel_rel": 0.12, "hull_mm": 3.0, "wsm_mm": 10.0, "vib_rel": 0.3}
 
 
+@pytest.mark.slow
 def test_report_shows_each_best_in_its_worst_world(tmp_path):
     """A run over randomised worlds (rough floor too) renders, beside each best gait's clip,
     the same gait in the worst of its last generation's worlds, and says which world it was;
