@@ -30,14 +30,14 @@ import numpy as np
 
 from mjx_gait import cli
 from mjx_gait.opt import scalarize
-from mjx_gait.sim import model, objectives, physics
+from mjx_gait.sim import model, objectives, parallel, physics
 from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import worlds as worlds_lib
 from mjx_gait.sim.objectives import EvalOptions
 from mjx_gait.sim.physics import make_timing
 
 __all__ = ["EvalOptions", "EvalResult", "Evaluator", "WorldSpread", "evaluate",
-           "make_evaluate_fn", "make_timing", "make_world_evaluate_fn"]
+           "make_evaluate_fn", "make_timing", "make_world_evaluate_fn", "HostStages"]
 
 
 class WorldSpread(NamedTuple):
@@ -121,18 +121,46 @@ def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
         per_world, params = make_world_evaluate_fn(timing, backend, options, unroll,
                                                    eval_options, worlds)
 
-        def robust_fn(params, genomes: jax.Array, world_key: jax.Array) -> EvalResult:
-            agg, spread = aggregate_worlds(per_world(params, genomes, world_key), worlds)
+        def aggregate(per: objectives.Measures) -> EvalResult:
+            agg, spread = aggregate_worlds(per, worlds)
             return EvalResult(agg.stacked(), agg, spread)
 
+        def robust_fn(params, genomes: jax.Array, world_key: jax.Array) -> EvalResult:
+            return aggregate(per_world(params, genomes, world_key))
+
+        if per_world.host_stages is not None:
+            prepare, host, finish = per_world.host_stages
+            robust_fn.host_stages = HostStages(prepare, host, lambda s: aggregate(finish(s)))
+        else:
+            robust_fn.host_stages = None
         return robust_fn, params
     measure, params = _make_measure_fn(timing, backend, options, unroll, eval_options)
 
-    def fn(params, genomes: jax.Array) -> EvalResult:
-        obj = measure(params, genomes)
+    def result(obj: objectives.Measures) -> EvalResult:
         return EvalResult(obj.stacked(), obj)
 
+    def fn(params, genomes: jax.Array) -> EvalResult:
+        return result(measure(params, genomes))
+
+    fn.host_stages = None
+    if measure.host_stages is not None:
+        prepare, host, finish = measure.host_stages
+        fn.host_stages = HostStages(lambda params, genomes: prepare(genomes), host,
+                                    lambda s: result(finish(s)))
     return fn, params
+
+
+class HostStages(NamedTuple):
+    """An evaluate function whose physics runs on the host (MuJoCo C), as three stages:
+    `prepare(params, genomes[, world_key])` (jittable: the targets, and the worlds) ->
+    `rollout(*numpy arrays)` (the host rollout: sensor data) -> `finish(sensors)` (jittable:
+    the measures). The composition computes what the function does; jitted apart, the two
+    JAX stages hold no host callback, so JAX's persistent compilation cache keeps them (a
+    program with a callback is compiled anew in every process). `parallel.jit_evaluate`."""
+
+    prepare: Callable
+    rollout: Callable
+    finish: Callable
 
 
 def make_world_evaluate_fn(timing: physics.Timing, backend: str = "auto",
@@ -148,6 +176,13 @@ def make_world_evaluate_fn(timing: physics.Timing, backend: str = "auto",
     def fn(params, genomes: jax.Array, world_key: jax.Array) -> objectives.Measures:
         return measure(params, genomes, worlds_lib.draw(world_key, worlds))
 
+    fn.host_stages = None
+    if measure.host_stages is not None:
+        prepare, host, finish = measure.host_stages
+        fn.host_stages = HostStages(
+            lambda params, genomes, world_key: (prepare(genomes),
+                                                worlds_lib.draw(world_key, worlds)),
+            host, finish)
     return fn, params
 
 
@@ -188,11 +223,18 @@ def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None
                 return physics.rollout_callback(host, ctrl)
             return physics.rollout_worlds_callback(host, ctrl, w)
 
-    def measure(params, genomes: jax.Array, w=None) -> objectives.Measures:
-        ctrl = gait_controls(genomes, timing, options, eval_options)
-        samples = model.split_sensordata(rollout(params, ctrl, w), slices)
+    def prepare(genomes: jax.Array) -> jax.Array:
+        return gait_controls(genomes, timing, options, eval_options)
+
+    def finish(sensors: jax.Array) -> objectives.Measures:
+        samples = model.split_sensordata(sensors, slices)
         return objectives.compute(samples, timing.sample_period_s, eval_options.measure)
 
+    def measure(params, genomes: jax.Array, w=None) -> objectives.Measures:
+        return finish(rollout(params, prepare(genomes), w))
+
+    # the host backend's stages (the callback's own function between the two JAX ones)
+    measure.host_stages = None if backend in ("mjx", "warp") else (prepare, host.rollout, finish)
     return measure, params
 
 
@@ -215,7 +257,7 @@ class Evaluator:
         self.timing = make_timing(seconds, options, **timing)
         fn, self._params = make_evaluate_fn(self.timing, self.backend, options, unroll,
                                             eval_options)
-        self._fn = jax.jit(fn)
+        self._fn = parallel.jit_evaluate(fn)  # MuJoCo C: two cacheable programs
 
     def __call__(self, genomes) -> EvalResult:
         genomes = jnp.asarray(genomes, jnp.float32)

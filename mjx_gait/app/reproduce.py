@@ -131,7 +131,7 @@ def _evaluate_fn(cfg: config_lib.Config, backend: str):
     timing = make_timing(cfg.eval.seconds, options)
     fn, params = make_evaluate_fn(timing, backend, options, cfg.physics.unroll,
                                   cfg.eval_options(), worlds=cfg.world_spec())
-    return jax.jit(fn), params
+    return parallel.jit_evaluate(fn), params  # as the run's ChunkedEvaluator calls it
 
 
 def reevaluate(cfg: config_lib.Config, origin: Origin, backend: str):

@@ -81,7 +81,7 @@ class ChunkedEvaluator:
             raise ValueError(f"chunk: must be >= 1, got {chunk}")
         self.devices = list(devices or jax.local_devices())
         self.chunk = chunk
-        self._fn = jax.jit(evaluate_fn)
+        self._fn = jit_evaluate(evaluate_fn)
         self._params = [jax.device_put(params, d) for d in self.devices]
 
     def __call__(self, genomes: jax.Array, world_key: jax.Array | None = None):
@@ -99,6 +99,27 @@ class ChunkedEvaluator:
         first = self.devices[0]
         return jax.tree.map(
             lambda *xs: jnp.concatenate([jax.device_put(x, first) for x in xs])[:num], *outs)
+
+
+def jit_evaluate(evaluate_fn: Callable) -> Callable:
+    """`jax.jit(evaluate_fn)`, or, for an evaluate function with `host_stages` (MuJoCo C:
+    `evaluate.HostStages`), its two JAX stages jitted apart with the host rollout between
+    them: the same numbers, by programs without a host callback, which JAX's persistent
+    compilation cache keeps across processes. Call it as `evaluate_fn` (not traceable then)."""
+    stages = getattr(evaluate_fn, "host_stages", None)
+    if stages is None:
+        return jax.jit(evaluate_fn)
+    prepare, finish = jax.jit(stages.prepare), jax.jit(stages.finish)
+
+    def staged(*args):
+        inputs = prepare(*args)
+        inputs = inputs if isinstance(inputs, tuple) else (inputs,)
+        sensors = stages.rollout(*jax.tree.map(np.asarray, inputs))
+        genomes = args[1]  # the measures on the genomes' device (a chunk's)
+        device = next(iter(genomes.devices())) if isinstance(genomes, jax.Array) else None
+        return finish(jax.device_put(sensors, device))
+
+    return staged
 
 
 def evaluate_batch(evaluate_fn: Callable, params, genomes: jax.Array,
