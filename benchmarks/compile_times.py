@@ -1,7 +1,8 @@
-"""Compile times on this machine (docs/design.md#compile-time): a GA generation step at LLVM
-optimisation level 2 (XLA's default) and 1, with the fake physics of tests/test_algorithms.py
-(are the results bitwise the same?), and the MuJoCo C evaluation's two cacheable stages
-(targets, measures) against the fused program with its host callback.
+"""Compile times on this machine (docs/design.md#compile-time): a GA generation step at XLA's
+default LLVM optimisation level (3) and at 3, 2 and 1, with a fake physics like
+tests/test_algorithms.py's (are the results bitwise the default's?), and the MuJoCo C
+evaluation's two cacheable stages (targets, measures) against the fused program with its host
+callback.
 
     python benchmarks/compile_times.py [--json FILE]
 
@@ -47,18 +48,19 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     res = {}
     cfg = config_lib.apply_overrides({}, ["ga.population=6", "ga.elite=2", "seeds=2",
-                                          "scalarize.weights=[[1,0,0],[0,1,0],[0,0,1]]"])
+                                          "scalarize.weights=[[1,0,0],[0,1,0],[0,0,1],[0.4,0.3,0.3]]"])
     step = optimizer.make_generation_step(cfg, _fake_evaluate, shard=False)
     a = (jnp.float32(100.0), optimizer.init_carry(cfg), optimizer.generation_key(cfg, 0))
     outs = {}
-    for level in (2, 1):
-        opts = {"xla_backend_optimization_level": level}
+    for level in (None, 3, 2, 1):  # None: XLA's default (XLA_FLAGS, else XLA's own)
+        opts = None if level is None else {"xla_backend_optimization_level": level}
         compiled, s = _cpu(lambda: jax.jit(step).trace(*a).lower().compile(opts))
         outs[level] = jax.tree.leaves(compiled(*a))
-        res[f"ga_step_level{level}_cpu_s"] = round(s, 2)
-    res["ga_step_bitwise_equal"] = all(
-        np.array_equal(np.asarray(x), np.asarray(y), equal_nan=True)
-        for x, y in zip(outs[2], outs[1]))
+        res[f"ga_step_level_{level or 'default'}_cpu_s"] = round(s, 2)
+    for level in (3, 2, 1):
+        res[f"ga_step_level_{level}_bitwise_equal_default"] = all(
+            np.array_equal(np.asarray(x), np.asarray(y), equal_nan=True)
+            for x, y in zip(outs[None], outs[level]))
     fn, params = make_evaluate_fn(make_timing(0.3), "mujoco")
     x = jnp.asarray(np.asarray(genome.random_feasible(jax.random.key(0), 64)))
     _, res["c_fused_cpu_s"] = _cpu(lambda: jax.jit(fn).trace(params, x).lower().compile())

@@ -22,15 +22,16 @@ import tempfile
 import pytest
 
 #: LLVM's optimisation level for the session's XLA programs (set before JAX starts; the
-#: subprocesses inherit it). XLA's default is 2. At 1 the compiles are 1.3-5x cheaper on this
-#: CPU (a generation step of the GA: 22 -> 4 CPU-s, bitwise the same results; an MJX
+#: subprocesses inherit it). XLA's default is 3. At 1 the compiles are 1.3-5x cheaper on this
+#: CPU (a generation step of the GA: 17-19 -> 3-4 CPU-s, bitwise the same results; an MJX
 #: evaluation: 97 -> 72 CPU-s, the same run time, float32 results that differ in the last
-#: bits, docs/design.md#compile-time) and every check compares within the session, so the
-#: tests check the same code. MJX_GAIT_TEST_XLA_OPT=2 runs the suite at XLA's default; the
-#: fresh-process checks (tests/test_evaluate.py's large vmap) and CI's wheel check run with
-#: the package's own flags.
+#: bits; docs/design.md#compile-time, benchmarks/compile_times.py) and every check compares
+#: within the session. MJX_GAIT_TEST_XLA_OPT=default runs the suite at XLA's default (a number:
+#: that level); the fresh-process check (tests/test_evaluate.py's large vmap) and CI's wheel
+#: check run with the package's own flags.
 XLA_OPT = os.environ.get("MJX_GAIT_TEST_XLA_OPT", "1")
-if XLA_OPT != "2" and "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
+if XLA_OPT != "default" and "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS",
+                                                                                   ""):
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "")
                                + f" --xla_backend_optimization_level={int(XLA_OPT)}").strip()
 
