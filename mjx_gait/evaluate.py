@@ -241,6 +241,10 @@ def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None
 class Evaluator:
     """A compiled evaluation for one (duration, backend, physics options) setting.
 
+    Call it on concrete genomes: with MuJoCo C its host rollout runs between two compiled
+    stages (`parallel.jit_evaluate`), so it is not traceable; inside your own `jax.jit`, use
+    `make_evaluate_fn`.
+
     Args:
       seconds: gait duration (s) measured by the objectives.
       backend: 'auto' (`physics.resolve_backend`), 'mjx', 'warp' or 'mujoco'.
