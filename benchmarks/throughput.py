@@ -6,7 +6,9 @@
 Rows (each measured in a fresh subprocess, so peak memory is the row's own):
   mjx       `Evaluator(backend="mjx")`: CPG + vmapped MJX scan + objectives, one jitted call.
   warp      the same with MJX's Warp implementation (`backend="warp"`, needs warp-lang).
-  mujoco    `Evaluator(backend="mujoco")`: the same, physics by MuJoCo C through a host callback.
+  mujoco    `Evaluator(backend="mujoco")`: the same, physics by MuJoCo C between two jitted
+            stages (`parallel.jit_evaluate`; rows before 2026-12-17 12:50 UTC: one jitted call
+            with a host callback, the same numbers).
   baseline  what a user would write by hand: `mujoco.rollout` on the same model with the same
             precomputed controls, all cores, no JAX — the floor on this machine.
 Physics steps count every step of an evaluation (0.75 s settle + the measured gait). Compile
