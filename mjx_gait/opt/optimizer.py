@@ -283,6 +283,12 @@ def _step_parts(cfg):
     return ask, finish
 
 
+#: XLA's CPU compile options for the optimiser's own programs (ask, finish): LLVM level 2
+#: instead of XLA's default 3 compiles them 2x faster with bitwise the same results
+#: (docs/design.md#compile-time); CMA-ES (evosax) keeps the default, its results would change.
+_GA_COMPILE = {"xla_backend_optimization_level": 2}
+
+
 class ChunkedStep:
     """The generation step with its physics in fixed-size chunks (`physics.chunk`): results
     bitwise independent of the device count (docs/design.md#reproducibility).
@@ -297,7 +303,10 @@ class ChunkedStep:
 
     def __init__(self, cfg, evaluate_fn, eval_params, chunk: int, devices=None):
         ask, finish = _step_parts(cfg)
-        self._ask, self._finish = jax.jit(ask), jax.jit(finish)
+        first = (devices or jax.local_devices())[0]
+        opts = _GA_COMPILE if first.platform == "cpu" and cfg.algorithm != "cmaes" else None
+        self._ask = jax.jit(ask, compiler_options=opts)
+        self._finish = jax.jit(finish, compiler_options=opts)
         self._num_g = len(cfg.cpg.gaits())
         self._evaluate = parallel.ChunkedEvaluator(evaluate_fn, eval_params, chunk, devices)
 
