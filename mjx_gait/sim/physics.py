@@ -46,6 +46,7 @@ class _LazyMjx:
         # is absent; keep stdout clean for `--json` output.
         with contextlib.redirect_stdout(io.StringIO()):
             from mujoco import mjx as module
+        globals()["mjx"] = module  # imported once: later lookups go to the module itself
         return getattr(module, name)
 
 
