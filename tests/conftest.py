@@ -88,6 +88,16 @@ import jax, jax.numpy as jnp, numpy as np
 # the session's cache: the 2- and 1-device passes below reuse the 4 devices' compiled chunks
 jax.config.update("jax_compilation_cache_dir", os.environ["MJX_GAIT_CACHE"])
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0)
+# On a GPU, JAX's cache key leaves out the device assignment (cache_key.get), so a chunk
+# program compiled for the first device is read back from the cache for the others. Do the same
+# on these fake CPU devices, which would each compile their own copy (about 20 s apiece): the
+# chunks still run one program per device, loaded for that device.
+# (JAX's private helper: where a later JAX lacks it, each device compiles, as before)
+from jax._src import cache_key as _cache_key
+_hash_options = getattr(_cache_key, "_hash_serialized_compile_options", None)
+if _hash_options is not None:
+    _cache_key._hash_serialized_compile_options = (
+        lambda h, options, strip_device_assignment=False: _hash_options(h, options, True))
 from mjx_gait import config as config_lib, run as run_lib
 from mjx_gait.app import rundir
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
