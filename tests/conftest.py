@@ -21,19 +21,23 @@ import tempfile
 
 import pytest
 
-#: LLVM's optimisation level for the session's XLA programs (set before JAX starts; the
-#: subprocesses inherit it). XLA's default is 3. At 1 the compiles are 1.3-5x cheaper on this
-#: CPU (a generation step of the GA: 17-19 -> 3-4 CPU-s, bitwise the same results; an MJX
+#: The session's XLA compile flags (set before JAX starts; the subprocesses inherit them):
+#: LLVM's optimisation level 1 (XLA's default is 3) and XLA's older fusion emitters
+#: (`--xla_cpu_use_fusion_emitters=false`). On this CPU the level makes compiles 1.3-5x cheaper
+#: (a generation step of the GA: 17-19 -> 3-4 CPU-s, bitwise the same results; an MJX
 #: evaluation: 97 -> 72 CPU-s, the same run time, float32 results that differ in the last
-#: bits; docs/design.md#compile-time, benchmarks/compile_times.py) and every check compares
-#: within the session. MJX_GAIT_TEST_XLA_OPT=default runs the suite at XLA's default (a number:
-#: that level); the fresh-process check (tests/test_evaluate.py's large vmap) and CI's wheel
-#: check run with the package's own flags.
+#: bits), and the emitters another 15-40 % (an MJX evaluation of 8 genomes x 1 s: 34 -> 29
+#: CPU-s, the same run time; the C backend's fused evaluation 4.7 -> 2.9; the GA step
+#: 3.6 -> 2.8, its run 0.4 -> 0.6 ms); docs/design.md#compile-time. Every check compares within
+#: the session. MJX_GAIT_TEST_XLA_OPT=default runs the suite with XLA's defaults (a number:
+#: that LLVM level, with the older emitters); the fresh-process check (tests/test_evaluate.py's
+#: large vmap) and CI's wheel check run with the package's own flags.
 XLA_OPT = os.environ.get("MJX_GAIT_TEST_XLA_OPT", "1")
 if XLA_OPT != "default" and "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS",
                                                                                    ""):
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "")
-                               + f" --xla_backend_optimization_level={int(XLA_OPT)}").strip()
+                               + f" --xla_backend_optimization_level={int(XLA_OPT)}"
+                               + " --xla_cpu_use_fusion_emitters=false").strip()
 
 import mjx_gait  # noqa: E402,F401  (sets the package's XLA flag before JAX is imported)
 
