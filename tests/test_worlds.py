@@ -235,12 +235,16 @@ def test_backends_agree_on_the_same_randomised_worlds(timing):
     above, and tests/test_warp.py checks flat randomised worlds in Warp). MJX collides the paws
     with the height field's prisms by convex collision, MuJoCo C with its own height-field
     routine, so contacts differ more than on the flat floor (ROUGH_TOL, measured in
-    docs/robust.md)."""
+    docs/robust.md). The XML's paw spheres (physics.paw: sphere), not the Webots paws: the
+    worlds are the same fields either way, and MJX's box-against-prism collisions of the Webots
+    paws cost this program 2x its compile and 7x its run time (175 against ~70 CPU-s here;
+    the Webots paws' rough-floor agreement is measured in docs/robust.md)."""
     spec = worlds.WorldSpec(count=2, friction=(0.5, 1.2), mass_scale=(0.9, 1.1),
                             servo_scale=(0.8, 1.2), roughness_mm=5.0)
     key = jax.random.key(7)
-    c_fn, c_params = make_world_evaluate_fn(timing, "mujoco", worlds=spec)
-    m_fn, m_params = make_world_evaluate_fn(timing, "mjx", worlds=spec)
+    options = model.PhysicsOptions(paw="sphere")
+    c_fn, c_params = make_world_evaluate_fn(timing, "mujoco", options, worlds=spec)
+    m_fn, m_params = make_world_evaluate_fn(timing, "mjx", options, worlds=spec)
     b = jax.jit(c_fn)(c_params, GENOMES, key)
     a = jax.jit(m_fn)(m_params, GENOMES, key)
     assert a.velocity.shape == b.velocity.shape == (3, 2)
@@ -250,17 +254,21 @@ def test_backends_agree_on_the_same_randomised_worlds(timing):
         vel_b))), (vel_a, vel_b)
     assert np.all(np.abs(np.asarray(a.wsm_hull) - np.asarray(b.wsm_hull)) <= tol["hull_mm"]), (
         a.wsm_hull, b.wsm_hull)
-    assert np.all(np.abs(np.asarray(a.wsm) - np.asarray(b.wsm)) <= tol["wsm_mm"]), (a.wsm, b.wsm)
+    # not the WSM of the paws in contact: on 5 mm bumps which paw touches at a sample is
+    # decided by float32 rounding (docs/robust.md: two compiles of this MJX program moved it
+    # by 14 mm on the fast gait); the hull WSM above is where the paws are
     vib_a, vib_b = np.asarray(a.vibration), np.asarray(b.vibration)
-    assert np.all(np.abs(vib_a - vib_b) <= tol["vib_rel"] * vib_b), (vib_a, vib_b)
+    assert np.all(np.abs(vib_a - vib_b) <= np.maximum(tol["vib_g"], tol["vib_rel"] * vib_b)), (
+        vib_a, vib_b)
     assert np.asarray(a.fallen).tolist() == np.asarray(b.fallen).tolist()
     # and the worlds matter: on the fast gait the two worlds differ by more than the backends
     assert abs(vel_b[2, 0] - vel_b[2, 1]) > np.max(np.abs(vel_a[2] - vel_b[2])), (vel_a, vel_b)
 
 
-#: rough floor: 1.2-1.5x what was measured on these worlds (docs/robust.md: velocity 6.9 mm/s =
-#: 10 % on the fast gait, contact WSM 7.6 mm, hull WSM 0.6 mm, vibration 23 %)
-ROUGH_TOL = {"vel_mm_s": 5.0, "vel_rel": 0.12, "hull_mm": 3.0, "wsm_mm": 10.0, "vib_rel": 0.3}
+#: rough floor: 1.2-1.5x what was measured on these worlds (docs/robust.md; the paw spheres the
+#: test uses, three sets of XLA flags: velocity up to 2.9 mm/s, hull WSM 0.8 mm, vibration
+#: 0.021 g, i.e. 22-58 % of the slow gait's 0.035 g, 3 % of the fast gait's 0.64 g)
+ROUGH_TOL = {"vel_mm_s": 5.0, "vel_rel": 0.12, "hull_mm": 3.0, "vib_g": 0.03, "vib_rel": 0.3}
 
 
 @pytest.mark.slow
