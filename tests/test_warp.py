@@ -24,9 +24,15 @@ def warp_eval():
     return Evaluator(SECONDS, backend="warp")
 
 
+#: the slow, medium, fast and fastest of those genomes: Warp's CPU device runs a batch's
+#: worlds one after the other (47 s for all 8 here, ~6 s a genome), and the fastest, whose
+#: shins touch the floor, is the hardest case
+WARP_GENOMES = GENOMES[1:5]
+
+
 def test_warp_agrees_with_mujoco_c(warp_eval, c_eval):  # noqa: F811
     """The tolerances of tests/test_evaluate.py's MJX-vs-C check (float32 against float64)."""
-    check_agreement(warp_eval(GENOMES).details, c_eval(GENOMES).details)
+    check_agreement(warp_eval(WARP_GENOMES).details, c_eval(WARP_GENOMES).details)
 
 
 def test_buffers_are_sized_from_the_model():
@@ -56,11 +62,15 @@ def test_randomised_worlds_agree_with_mujoco_c():
     key = jax.random.key(7)
     c_fn, c_params = make_world_evaluate_fn(timing, "mujoco", worlds=spec)
     w_fn, w_params = make_world_evaluate_fn(timing, "warp", worlds=spec)
-    b = jax.jit(c_fn)(c_params, GENOMES[1:4], key)
-    a = jax.jit(w_fn)(w_params, GENOMES[1:4], key)
-    assert a.velocity.shape == b.velocity.shape == (3, 2)
+    b = jax.jit(c_fn)(c_params, GENOMES[2:4], key)  # the medium and the fast gait
+    a = jax.jit(w_fn)(w_params, GENOMES[2:4], key)
+    assert a.velocity.shape == b.velocity.shape == (2, 2)
     vel_a, vel_b = np.asarray(a.velocity), np.asarray(b.velocity)
     assert np.all(np.abs(vel_a - vel_b) <= np.maximum(5.0, 0.06 * np.abs(vel_b))), (vel_a, vel_b)
+    # each gait in each world is nearest that world's MuJoCo C value: worlds given to the wrong
+    # gaits fail here (the medium gait's two worlds differ by 0.6 mm/s, Warp and C by < 0.01)
+    for n in range(len(vel_b)):
+        assert [int(np.argmin(np.abs(vel_b[n] - v))) for v in vel_a[n]] == [0, 1], (vel_a, vel_b)
     # the worlds differ from each other (the fields really are batched, not shared): the fast
     # gait by ~20 mm/s in both backends
     assert np.max(np.abs(vel_a[:, 0] - vel_a[:, 1])) > 5.0, vel_a

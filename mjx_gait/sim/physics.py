@@ -333,7 +333,11 @@ def rollout_worlds(params: tuple, ctrl: jax.Array, worlds: worlds_lib.Worlds,
     """MJX rollouts of N target sequences in each of K randomised worlds, in one batch.
 
     The models' randomised fields are batched over K (`worlds.mjx_model_fields`: in_axes 0 on
-    those fields only, the rest shared), the targets over N; the initial state is shared.
+    those fields only, the rest shared), the targets over N; the initial state is shared. The
+    worlds are the inner vmap: MuJoCo Warp flattens nested vmaps into one batch of N * K
+    worlds, world n * K + k, and reads a batched model field of K rows at world index mod K,
+    which is world k only in this order (with the worlds outer, genome n of N = K got world n
+    in every world).
 
     Args:
       params: `MjxSim.params` of the nominal model (with the rough floor if `worlds` has one).
@@ -351,14 +355,12 @@ def rollout_worlds(params: tuple, ctrl: jax.Array, worlds: worlds_lib.Worlds,
     nw = next(a.shape[0] for a in worlds if a is not None)
     d0w = mjwarp.widen(d0, ctrl.shape[0] * nw)
 
-    def one_world(m, mf):
-        return jax.vmap(rollout_one, in_axes=(None, 0, None, None))((m, mf, d0w), ctrl, timing,
-                                                                     unroll)
+    def one_genome(c):
+        return jax.vmap(rollout_one, in_axes=((axes, faxes, None), None, None, None))(
+            (mxb, mfb, d0w), c, timing, unroll)
 
-    out, bad = jax.vmap(one_world, in_axes=(axes, faxes))(mxb, mfb)  # (K, N, ...)
-    if mjwarp.is_warp(d0):
-        out = mjwarp.checked(out, bad)
-    return jnp.swapaxes(out, 0, 1)
+    out, bad = jax.vmap(one_genome)(ctrl)  # (N, K, ...)
+    return mjwarp.checked(out, bad) if mjwarp.is_warp(d0) else out
 
 
 BACKENDS = ("auto", "mjx", "warp", "mujoco")
