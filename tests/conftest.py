@@ -255,8 +255,11 @@ JOBS = {
 
 @pytest.hookimpl(trylast=True)  # after -m / -k have deselected what will not run
 def pytest_collection_modifyitems(config, items):
-    # the files with the most slow tests first, so that under xdist (a file per worker at a
-    # time) the long ones do not start last, each on one worker, while the other waits
+    # the files with the most slow tests first. Under `-n 2 --dist loadfile` pytest-xdist
+    # reorders the files by their number of tests (its default `--loadscope-reorder`), which
+    # measured faster here than this order or the costliest files first (10:03-10:11 against
+    # 10:51 with `--no-loadscope-reorder` and the costliest first, 2026-12-17): this order
+    # holds in one process (`-n 0`)
     slow = {}
     for item in items:
         slow[item.path] = slow.get(item.path, 0) + (item.get_closest_marker("slow") is not None)
