@@ -255,15 +255,9 @@ JOBS = {
 
 @pytest.hookimpl(trylast=True)  # after -m / -k have deselected what will not run
 def pytest_collection_modifyitems(config, items):
-    # the files with the most slow tests first. Under `-n 2 --dist loadfile` pytest-xdist
-    # reorders the files by their number of tests (its default `--loadscope-reorder`), which
-    # measured faster here than this order or the costliest files first (10:03-10:11 against
-    # 10:51 with `--no-loadscope-reorder` and the costliest first, 2026-12-17): this order
-    # holds in one process (`-n 0`)
-    slow = {}
-    for item in items:
-        slow[item.path] = slow.get(item.path, 0) + (item.get_closest_marker("slow") is not None)
-    items.sort(key=lambda item: -slow[item.path])  # stable: the order within a file stays
+    # (the file order is pytest-xdist's: under `-n 2 --dist loadfile` it hands out the files
+    # with the most tests first, which measured faster here than the costliest files first:
+    # 10 min 07 s and 10 min 11 s against 10 min 51 s, 2026-12-17)
     for name, job in JOBS.items():
         if any(name in getattr(item, "fixturenames", ()) for item in items):
             job.start()

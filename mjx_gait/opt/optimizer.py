@@ -303,12 +303,12 @@ class ChunkedStep:
 
     def __init__(self, cfg, evaluate_fn, eval_params, chunk: int, devices=None):
         ask, finish = _step_parts(cfg)
-        first = (devices or jax.local_devices())[0]
-        opts = _GA_COMPILE if first.platform == "cpu" and cfg.algorithm != "cmaes" else None
+        self._evaluate = parallel.ChunkedEvaluator(evaluate_fn, eval_params, chunk, devices)
+        cpu = self._evaluate.devices[0].platform == "cpu"
+        opts = _GA_COMPILE if cpu and cfg.algorithm != "cmaes" else None
         self._ask = jax.jit(ask, compiler_options=opts)
         self._finish = jax.jit(finish, compiler_options=opts)
         self._num_g = len(cfg.cpg.gaits())
-        self._evaluate = parallel.ChunkedEvaluator(evaluate_fn, eval_params, chunk, devices)
 
     def __call__(self, eval_params, carry: Carry, key: jax.Array):
         del eval_params  # copied to every device at construction
