@@ -132,6 +132,32 @@ def widen(d0: mjx.Data, worlds: int) -> mjx.Data:
     return d0.replace(_impl=impl)
 
 
+def _shared_fields(d: mjx.Data) -> frozenset:
+    """The leaves of a Warp state that a batch shares (no world axis): MuJoCo Warp's own table
+    of which Data fields carry one (the contact buffer and its counters do not)."""
+    from mujoco.mjx.warp import types as warp_types
+
+    table = getattr(warp_types, "_BATCH_DIM", {}).get("Data")
+    if table is None:  # a MuJoCo without the table: the contact buffer and its counters
+        return frozenset(f.name for f in dataclasses.fields(d._impl)
+                         if f.name.startswith("contact__") or f.name in ("nacon", "ncollision"))
+    return frozenset(name for name, has_axis in table.items() if not has_axis)
+
+
+def batched(d0: mjx.Data, shape: tuple[int, ...]) -> tuple[mjx.Data, list]:
+    """The initial state of a batch of `shape` worlds, and its leaves' vmap axes (0, or None for
+    a leaf without the batch axes; `jax.tree.leaves` order). JAX data: every field broadcast to the batch. Warp data: the
+    per-world fields broadcast, the contact buffer widened to the whole batch (`widen`) and
+    shared, as MuJoCo Warp's own vmap rule keeps it (axis None)."""
+    d0 = widen(d0, int(np.prod(shape)))
+    shared = _shared_fields(d0) if is_warp(d0) else frozenset()
+
+    leaves, tree = jax.tree_util.tree_flatten_with_path(d0)
+    axes = [None if getattr(path[-1], "name", None) in shared else 0 for path, _ in leaves]
+    d = [x if a is None else jnp.broadcast_to(x, shape + x.shape) for (_, x), a in zip(leaves, axes)]
+    return tree.unflatten(d), axes
+
+
 def overflowed(d: mjx.Data) -> jax.Array:
     """Warp: whether this world's step ran out of a buffer (MuJoCo Warp's overflow flags, or
     more contacts than the buffer holds); JAX data: False."""

@@ -9,7 +9,8 @@ only what the objectives need: the sensor data at the start of the gait and ever
 Shapes are static: a `Timing` fixes every step count before tracing.
 
 Backends, same inputs and outputs (sensor data at the same steps):
-  - `mjx`: `rollout_batch`, a vmapped `lax.scan` of `mjx.step`; pure JAX (the GPU path).
+  - `mjx`: `rollout_batch`, a `lax.scan` of `mjx.step` vmapped over the batch; pure JAX (the
+    GPU path).
   - `warp`: the same code with MJX's Warp implementation (`make_mjx(impl="warp")`): every
     `mjx.step` is one call of MuJoCo Warp's kernels over the whole batch (NVIDIA GPU, or
     Warp's CPU device). Contact and constraint buffers are sized from the model
@@ -258,45 +259,76 @@ def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None 
                   timing=timing, targets=worlds_lib.Targets.of(m))
 
 
-def rollout_one(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1):
-    """One evaluation in MJX.
+def _scan_rollout(step_fast, step_sensors, d, ctrl: jax.Array, timing: Timing, unroll: int):
+    """The rollout of a batch as one `lax.scan` over blocks of one sample period, the batch
+    inside every step: `step_*(d, u) -> (d, overflow)` are `mjx.step` vmapped over the batch
+    (`_vmap_step`), `d` the batched initial state.
+
+    Batching the step, not the scan, is what keeps tracing cheap: vmapping a scan re-batches
+    its body until the carry's batched fields stop changing (twice per scan, and the inner scan
+    twice within each pass), so a vmapped scan of scans batched `mjx.step` 4-12 times where
+    this batches it once per vmap (docs/design.md#compile-time); the program computes the same.
 
     Args:
-      params: `MjxSim.params`: (model, model without sensors, initial state).
-      ctrl: (timing.num_steps, 8) targets in radians.
-      timing: step counts (static).
-      unroll: `lax.scan` unroll of the steps within a sample period (static).
+      ctrl: (N, num_steps, 8) targets in radians.
 
     Returns:
-      (sensors, overflow): (K + 1, nsensordata) sensor data at the gait start and after every
-      sample period, and whether a Warp step overflowed a buffer (always False for JAX).
+      (sensors, overflow): (N, ..., K_samples + 1, nsensordata) sensor data at the gait start and
+      after every sample period, and (N, ...) whether a Warp step overflowed a buffer (always
+      False for JAX), `...` the batch's further axes (the worlds).
     """
-    mx, mx_fast, d0 = params
     blocks, live = _blocks(ctrl, timing)
 
-    def fast_step(carry, x):
+    def fast(carry, x):
         (d, bad), (u, ok) = carry, x
-        new = mjx.step(mx_fast, d.replace(ctrl=u))
+        new, over = step_fast(d, u)
         if live is not None:  # a padding step at the front leaves the state as it was
             new = new.replace(**{f: jnp.where(ok, getattr(new, f), getattr(d, f))
                                  for f in _STATE})
-        return (new, bad | mjwarp.overflowed(new)), None
+        return (new, bad | over), None
 
     def block(carry, x):
         """Steps through one block of targets; sensors only on its last step."""
         u_block, ok = x
-        carry, _ = jax.lax.scan(fast_step, carry, (u_block[:-1], ok[:-1]), unroll=unroll)
+        carry, _ = jax.lax.scan(fast, carry, (u_block[:-1], ok[:-1]), unroll=unroll)
         d, bad = carry
-        d = mjx.step(mx, d.replace(ctrl=u_block[-1]))
-        return (d, bad | mjwarp.overflowed(d)), d.sensordata
+        d, over = step_sensors(d, u_block[-1])
+        return (d, bad | over), d.sensordata
 
     ok = jnp.ones(blocks.shape[:2], bool) if live is None else live
-    (_, bad), data = jax.lax.scan(block, (d0, jnp.zeros((), bool)), (blocks, ok))
-    return data[-(timing.num_samples + 1):], bad
+    bad = jnp.zeros(d.qpos.shape[:-1], bool)
+    (_, bad), data = jax.lax.scan(block, (d, bad), (blocks, ok))
+    return jnp.moveaxis(data, 0, -2)[..., -(timing.num_samples + 1):, :], bad
 
 
 #: the fields of mjx.Data that a step reads from the step before (the rest it recomputes)
 _STATE = ("qpos", "qvel", "act", "time", "qacc_warmstart", "ctrl", "mocap_pos", "mocap_quat")
+
+
+def _vmap_step(m, d_axes: list, m_axes=None):
+    """`mjx.step(m, d with ctrl u)` over a batch of states: (N,) with targets (N, 8), or with
+    `m_axes` (the worlds' batched model fields) (N, K) states, the N targets shared by the K
+    worlds. `d_axes`: the states' leaves' batch axes (`mjwarp.batched`); the vmaps run over
+    the flat leaves (MuJoCo Warp's state is not a pytree node a vmap axis tree can hold).
+    Returns `step(d, u) -> (d, overflow)`."""
+    out = (d_axes, 0)
+
+    def step(m, leaves, u, tree):
+        d = mjx.step(m, tree.unflatten(leaves).replace(ctrl=u))
+        return jax.tree.leaves(d), mjwarp.overflowed(d)
+
+    def batched(d, u):
+        leaves, tree = jax.tree.flatten(d)
+        one = functools.partial(step, tree=tree)
+        if m_axes is None:
+            f = jax.vmap(functools.partial(one, m), in_axes=(d_axes, 0), out_axes=out)
+        else:
+            worlds = jax.vmap(one, in_axes=(m_axes, d_axes, None), out_axes=out)
+            f = jax.vmap(lambda x, u: worlds(m, x, u), in_axes=(d_axes, 0), out_axes=out)
+        leaves, over = f(leaves, u)
+        return tree.unflatten(leaves), over
+
+    return batched
 
 
 def _blocks(ctrl: jax.Array, timing: Timing):
@@ -305,26 +337,34 @@ def _blocks(ctrl: jax.Array, timing: Timing):
     program, not two) runs the whole rollout. Where the pre-gait phase is not a whole number of
     sample periods, its first block starts with padding steps (masked: the state stays d0).
 
-    Returns ((B, steps_per_sample, nu) targets, (B, steps_per_sample) bool or None where no
+    Returns ((B, steps_per_sample, N, nu) targets, (B, steps_per_sample) bool or None where no
     step is padding)."""
-    n = timing.steps_per_sample
+    num, n = ctrl.shape[0], timing.steps_per_sample
     pad = -timing.num_pre % n
     if pad:
-        ctrl = jnp.concatenate([jnp.broadcast_to(ctrl[:1], (pad,) + ctrl.shape[1:]), ctrl])
-    blocks = ctrl.reshape(-1, n, ctrl.shape[-1])
+        ctrl = jnp.concatenate([jnp.broadcast_to(ctrl[:, :1], (num, pad) + ctrl.shape[2:]), ctrl],
+                               axis=1)
+    blocks = jnp.moveaxis(ctrl.reshape(num, -1, n, ctrl.shape[-1]), 0, 2)
     live = None if not pad else (jnp.arange(blocks.shape[0] * n) >= pad).reshape(-1, n)
     return blocks, live
 
 
 def rollout_batch(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1) -> jax.Array:
-    """Vmapped MJX rollouts: ctrl (N, num_steps, 8) -> sensor data (N, K + 1, nsensordata).
+    """MJX rollouts: ctrl (N, num_steps, 8) -> sensor data (N, K + 1, nsensordata).
 
     Pure and traceable; jit it (or the function that calls it) with `timing` static. With Warp
     the batch is one set of N worlds (buffers widened to N).
+
+    Args:
+      params: `MjxSim.params`: (model, model without sensors, initial state).
+      ctrl: (N, num_steps, 8) targets in radians.
+      timing: step counts (static).
+      unroll: `lax.scan` unroll of the steps within a sample period (static).
     """
     mx, mx_fast, d0 = params
-    params = (mx, mx_fast, mjwarp.widen(d0, ctrl.shape[0]))
-    out, bad = jax.vmap(rollout_one, in_axes=(None, 0, None, None))(params, ctrl, timing, unroll)
+    d, axes = mjwarp.batched(d0, ctrl.shape[:1])
+    out, bad = _scan_rollout(_vmap_step(mx_fast, axes), _vmap_step(mx, axes), d, ctrl, timing,
+                             unroll)
     return mjwarp.checked(out, bad) if mjwarp.is_warp(d0) else out
 
 
@@ -333,11 +373,11 @@ def rollout_worlds(params: tuple, ctrl: jax.Array, worlds: worlds_lib.Worlds,
     """MJX rollouts of N target sequences in each of K randomised worlds, in one batch.
 
     The models' randomised fields are batched over K (`worlds.mjx_model_fields`: in_axes 0 on
-    those fields only, the rest shared), the targets over N; the initial state is shared. The
-    worlds are the inner vmap: MuJoCo Warp flattens nested vmaps into one batch of N * K
-    worlds, world n * K + k, and reads a batched model field of K rows at world index mod K,
-    which is world k only in this order (with the worlds outer, genome n of N = K got world n
-    in every world).
+    those fields only, the rest shared), the targets over N; the initial state is the same in
+    every world. The worlds are the inner vmap: MuJoCo Warp flattens nested vmaps into one
+    batch of N * K worlds, world n * K + k, and reads a batched model field of K rows at world
+    index mod K, which is world k only in this order (with the worlds outer, genome n of N = K
+    got world n in every world).
 
     Args:
       params: `MjxSim.params` of the nominal model (with the rough floor if `worlds` has one).
@@ -353,13 +393,9 @@ def rollout_worlds(params: tuple, ctrl: jax.Array, worlds: worlds_lib.Worlds,
     mxb, axes = worlds_lib.mjx_model_fields(mx, worlds, targets)
     mfb, faxes = worlds_lib.mjx_model_fields(mx_fast, worlds, targets)
     nw = next(a.shape[0] for a in worlds if a is not None)
-    d0w = mjwarp.widen(d0, ctrl.shape[0] * nw)
-
-    def one_genome(c):
-        return jax.vmap(rollout_one, in_axes=((axes, faxes, None), None, None, None))(
-            (mxb, mfb, d0w), c, timing, unroll)
-
-    out, bad = jax.vmap(one_genome)(ctrl)  # (N, K, ...)
+    d, d_axes = mjwarp.batched(d0, (ctrl.shape[0], nw))
+    out, bad = _scan_rollout(_vmap_step(mfb, d_axes, faxes), _vmap_step(mxb, d_axes, axes), d,
+                             ctrl, timing, unroll)
     return mjwarp.checked(out, bad) if mjwarp.is_warp(d0) else out
 
 
