@@ -45,7 +45,7 @@ import mujoco
 import numpy as np
 from jax import lax
 
-from mjx_gait.sim import cpg, model, objectives, physics
+from mjx_gait.sim import cpg, mjwarp, model, objectives, physics
 from mjx_gait.sim import gaits as gaits_lib
 from mjx_gait.sim.genome import NUM_GENES, W_SW
 
@@ -331,25 +331,27 @@ def mjx_rollout(sim: physics.MjxSim, supervisor: Supervisor, opts: LoopOptions, 
     timing = sim.timing
     pre, state0 = start(supervisor, opts, timing, genomes, params)
     mx, mx_fast, d0 = sim.params
+    d, axes = mjwarp.batched(d0, pre.shape[:1])
+    fast_step, sensor_step = physics.vmap_step(mx_fast, axes), physics.vmap_step(mx, axes)
 
     def block(d, u_block):
-        def fast(d, u):
-            return physics.mjx.step(mx_fast, d.replace(ctrl=u)), None
-        d, _ = lax.scan(fast, d, u_block[:-1])
-        d = physics.mjx.step(mx, d.replace(ctrl=u_block[-1]))
+        """(N, n, 8) targets: n - 1 steps of the sensor-less model, one with sensors."""
+        d, _ = lax.scan(lambda d, u: (fast_step(d, u)[0], None), d,
+                        jnp.moveaxis(u_block[:, :-1], 1, 0))
+        d = sensor_step(d, u_block[:, -1])[0]
         return d, d.sensordata
 
-    def one(pre_i, state, p):
-        d, row0 = block(d0, pre_i)
+    plan = jax.vmap(lambda p, st, row: plan_block(supervisor, opts, timing, p, st, row,
+                                                  sim.slices))
+    d, row0 = block(d, pre)
 
-        def sample(carry, _):
-            d, st, row = carry
-            st, ctrl, log = plan_block(supervisor, opts, timing, p, st, row, sim.slices)
-            d, row = block(d, ctrl)
-            return (d, st, row), (row, log)
+    def sample(carry, _):
+        d, st, row = carry
+        st, ctrl, log = plan(params, st, row)
+        d, row = block(d, ctrl)
+        return (d, st, row), (row, log)
 
-        _, (rows, log) = lax.scan(sample, (d, state, row0), None, length=timing.num_samples)
-        return jnp.concatenate([row0[None], rows], 0), log
-
-    return jax.vmap(one)(pre, state0, params)
+    _, (rows, log) = lax.scan(sample, (d, state0, row0), None, length=timing.num_samples)
+    rows = jnp.concatenate([row0[:, None], jnp.moveaxis(rows, 0, 1)], 1)
+    return rows, jax.tree.map(lambda x: jnp.moveaxis(x, 0, 1), log)
 

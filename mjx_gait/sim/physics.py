@@ -262,7 +262,7 @@ def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None 
 def _scan_rollout(step_fast, step_sensors, d, ctrl: jax.Array, timing: Timing, unroll: int):
     """The rollout of a batch as one `lax.scan` over blocks of one sample period, the batch
     inside every step: `step_*(d, u) -> (d, overflow)` are `mjx.step` vmapped over the batch
-    (`_vmap_step`), `d` the batched initial state.
+    (`vmap_step`), `d` the batched initial state.
 
     Batching the step, not the scan, is what keeps tracing cheap: vmapping a scan re-batches
     its body until the carry's batched fields stop changing (twice per scan, and the inner scan
@@ -305,7 +305,7 @@ def _scan_rollout(step_fast, step_sensors, d, ctrl: jax.Array, timing: Timing, u
 _STATE = ("qpos", "qvel", "act", "time", "qacc_warmstart", "ctrl", "mocap_pos", "mocap_quat")
 
 
-def _vmap_step(m, d_axes: list, m_axes=None):
+def vmap_step(m, d_axes: list, m_axes=None):
     """`mjx.step(m, d with ctrl u)` over a batch of states: (N,) with targets (N, 8), or with
     `m_axes` (the worlds' batched model fields) (N, K) states, the N targets shared by the K
     worlds. `d_axes`: the states' leaves' batch axes (`mjwarp.batched`); the vmaps run over
@@ -363,7 +363,7 @@ def rollout_batch(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 
     """
     mx, mx_fast, d0 = params
     d, axes = mjwarp.batched(d0, ctrl.shape[:1])
-    out, bad = _scan_rollout(_vmap_step(mx_fast, axes), _vmap_step(mx, axes), d, ctrl, timing,
+    out, bad = _scan_rollout(vmap_step(mx_fast, axes), vmap_step(mx, axes), d, ctrl, timing,
                              unroll)
     return mjwarp.checked(out, bad) if mjwarp.is_warp(d0) else out
 
@@ -394,7 +394,7 @@ def rollout_worlds(params: tuple, ctrl: jax.Array, worlds: worlds_lib.Worlds,
     mfb, faxes = worlds_lib.mjx_model_fields(mx_fast, worlds, targets)
     nw = next(a.shape[0] for a in worlds if a is not None)
     d, d_axes = mjwarp.batched(d0, (ctrl.shape[0], nw))
-    out, bad = _scan_rollout(_vmap_step(mfb, d_axes, faxes), _vmap_step(mxb, d_axes, axes), d,
+    out, bad = _scan_rollout(vmap_step(mfb, d_axes, faxes), vmap_step(mxb, d_axes, axes), d,
                              ctrl, timing, unroll)
     return mjwarp.checked(out, bad) if mjwarp.is_warp(d0) else out
 
