@@ -146,15 +146,17 @@ def _shared_fields(d: mjx.Data) -> frozenset:
 
 def batched(d0: mjx.Data, shape: tuple[int, ...]) -> tuple[mjx.Data, list]:
     """The initial state of a batch of `shape` worlds, and its leaves' vmap axes (0, or None for
-    a leaf without the batch axes; `jax.tree.leaves` order). JAX data: every field broadcast to the batch. Warp data: the
-    per-world fields broadcast, the contact buffer widened to the whole batch (`widen`) and
-    shared, as MuJoCo Warp's own vmap rule keeps it (axis None)."""
+    a leaf without the batch axes; `jax.tree.leaves` order).
+
+    JAX data: every field broadcast to the batch. Warp data: the per-world fields broadcast,
+    the contact buffer widened to the whole batch (`widen`) and shared, as MuJoCo Warp's own
+    vmap rule keeps it (axis None)."""
     d0 = widen(d0, int(np.prod(shape)))
     shared = _shared_fields(d0) if is_warp(d0) else frozenset()
-
     leaves, tree = jax.tree_util.tree_flatten_with_path(d0)
     axes = [None if getattr(path[-1], "name", None) in shared else 0 for path, _ in leaves]
-    d = [x if a is None else jnp.broadcast_to(x, shape + x.shape) for (_, x), a in zip(leaves, axes)]
+    d = [x if a is None else jnp.broadcast_to(x, shape + x.shape)
+         for (_, x), a in zip(leaves, axes)]
     return tree.unflatten(d), axes
 
 

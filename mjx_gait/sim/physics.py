@@ -317,7 +317,7 @@ def vmap_step(m, d_axes: list, m_axes=None):
         d = mjx.step(m, tree.unflatten(leaves).replace(ctrl=u))
         return jax.tree.leaves(d), mjwarp.overflowed(d)
 
-    def batched(d, u):
+    def run(d, u):
         leaves, tree = jax.tree.flatten(d)
         one = functools.partial(step, tree=tree)
         if m_axes is None:
@@ -328,7 +328,7 @@ def vmap_step(m, d_axes: list, m_axes=None):
         leaves, over = f(leaves, u)
         return tree.unflatten(leaves), over
 
-    return batched
+    return run
 
 
 def _blocks(ctrl: jax.Array, timing: Timing):
