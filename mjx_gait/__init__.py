@@ -4,7 +4,7 @@ Rebuilds the system of Oliveira, Santos, Costa, Rocha, Ferreira, "Multiobjective
 a Quadruped Robot Locomotion using a Genetic Algorithm" with whole populations scored in one
 compiled call.
 
-Importing the package sets one XLA flag before JAX starts: on a small CPU a vmapped MJX scan
+Importing the package sets one XLA flag before JAX starts: on a small CPU a batched MJX scan
 of a few hundred worlds deadlocks in XLA's concurrency-optimised scheduler (docs/design.md#the-xla-cpu-scheduler-workaround); turning
 that scheduler off fixes it. It only touches the CPU backend.
 """
