@@ -165,11 +165,15 @@ def fake_devices_env(devices: int, **extra) -> dict:
     return env
 
 
+#: 300 worlds of 0.06 s with the XML's paw spheres (the cheapest MJX compile: 38 against 48
+#: CPU-s with the Webots paws here); either model hangs without the package's flag
 _LARGE_VMAP_CODE = (
     "import mjx_gait, numpy as np, jax\n"
     "from mjx_gait.evaluate import Evaluator\n"
+    "from mjx_gait.sim.model import PhysicsOptions\n"
     "x = np.asarray(mjx_gait.sim.genome.random_feasible(jax.random.key(1), 300))\n"
-    "r = Evaluator(0.06, backend='mjx', ramp_s=0.05, hold_s=0.0)(x)\n"
+    "r = Evaluator(0.06, backend='mjx', ramp_s=0.05, hold_s=0.0,\n"
+    "              options=PhysicsOptions(paw='sphere'))(x)\n"
     "print(int(np.isfinite(np.asarray(r.objectives)).all()))\n"
 )
 
@@ -287,7 +291,7 @@ def mjx_sweep():
 
 @pytest.fixture(scope="session")
 def mjx_large_vmap():
-    """(return code, stdout, stderr) of 300 MJX worlds of 0.06 s in one vmapped call, in a
+    """(return code, stdout, stderr) of 300 MJX worlds of 0.06 s in one batched call, in a
     fresh process without XLA_FLAGS (tests/test_evaluate.py)."""
     return JOBS["mjx_large_vmap"].result(timeout=1800)
 
