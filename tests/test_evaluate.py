@@ -194,9 +194,9 @@ def test_package_sets_the_xla_cpu_scheduler_flag():
 @pytest.mark.slow
 def test_large_mjx_vmap_does_not_hang_on_cpu(mjx_large_vmap):
     """docs/design.md#the-xla-cpu-scheduler-workaround: a batched MJX scan of >= ~250 worlds
-    deadlocked on a 2-core CPU without the package's XLA flag. 300 worlds (paw spheres) run in a fresh
-    process (the flag must be set before JAX starts; conftest's `mjx_large_vmap`, started at
-    collection, with XLA_FLAGS cleared) and must finish."""
+    deadlocked on a 2-core CPU without the package's XLA flag. 300 worlds (paw spheres) run in
+    a fresh process (the flag must be set before JAX starts; conftest's `mjx_large_vmap`,
+    started at collection, with XLA_FLAGS cleared) and must finish."""
     rc, stdout, stderr = mjx_large_vmap
     assert rc == 0, stderr[-2000:]
     assert stdout.strip().endswith("1")
