@@ -132,16 +132,12 @@ def widen(d0: mjx.Data, worlds: int) -> mjx.Data:
     return d0.replace(_impl=impl)
 
 
-def _shared_fields(d: mjx.Data) -> frozenset:
-    """The leaves of a Warp state that a batch shares (no world axis): MuJoCo Warp's own table
-    of which Data fields carry one (the contact buffer and its counters do not)."""
+def _shared_fields() -> frozenset:
+    """The fields of a Warp state that a batch shares (no world axis): the contact buffer and
+    its counters, from the table MJX's own Warp vmap rule reads (mujoco-mjx 4.1)."""
     from mujoco.mjx.warp import types as warp_types
 
-    table = getattr(warp_types, "_BATCH_DIM", {}).get("Data")
-    if table is None:  # a MuJoCo without the table: the contact buffer and its counters
-        return frozenset(f.name for f in dataclasses.fields(d._impl)
-                         if f.name.startswith("contact__") or f.name in ("nacon", "ncollision"))
-    return frozenset(name for name, has_axis in table.items() if not has_axis)
+    return frozenset(n for n, has_axis in warp_types._BATCH_DIM["Data"].items() if not has_axis)
 
 
 def batched(d0: mjx.Data, shape: tuple[int, ...]) -> tuple[mjx.Data, list]:
@@ -152,7 +148,7 @@ def batched(d0: mjx.Data, shape: tuple[int, ...]) -> tuple[mjx.Data, list]:
     the contact buffer widened to the whole batch (`widen`) and shared, as MuJoCo Warp's own
     vmap rule keeps it (axis None)."""
     d0 = widen(d0, int(np.prod(shape)))
-    shared = _shared_fields(d0) if is_warp(d0) else frozenset()
+    shared = _shared_fields() if is_warp(d0) else frozenset()
     leaves, tree = jax.tree_util.tree_flatten_with_path(d0)
     axes = [None if getattr(path[-1], "name", None) in shared else 0 for path, _ in leaves]
     d = [x if a is None else jnp.broadcast_to(x, shape + x.shape)
