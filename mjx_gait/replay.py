@@ -124,8 +124,10 @@ def _origin(run_dir, name, cfg, seconds):
     or (None, why not)."""
     import json
 
-    if cfg is None or seconds is not None:
-        return None, "no config.yaml" if cfg is None else "--seconds differs from the run's"
+    if cfg is None:
+        return None, "no config.yaml"
+    if seconds is not None and abs(seconds - cfg.eval.seconds) > 1e-9:  # the run's = the run's
+        return None, f"--seconds {seconds:g} differs from the run's {cfg.eval.seconds:g}"
     try:
         backend = json.loads((Path(run_dir) / "run.json").read_text())["backend"]
         return reproduce.locate(run_dir, name, cfg), backend

@@ -90,6 +90,14 @@ def test_replay_prints_the_runs_numbers_bit_for_bit(finished, tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "run's evaluation re-run (mujoco" in printed
     assert "the run's numbers, bit for bit" in printed
+    # --seconds equal to the run's is the run's duration; another one is a different gait
+    common = ["--name", "W2", "--fps", "5", "--width", "96", "--height", "72", "--force"]
+    assert replay.main([str(out), *common, "--seconds", f"{cfg.eval.seconds:g}", "--out",
+                        str(tmp_path / "w2.gif")]) == 0
+    assert "the run's numbers, bit for bit" in capsys.readouterr().out
+    assert replay.main([str(out), *common, "--seconds", "0.2", "--out",
+                        str(tmp_path / "w2b.gif")]) == 0
+    assert "not re-run (--seconds 0.2 differs from the run's 0.3)" in capsys.readouterr().out
 
 
 def test_locate_refuses_a_damaged_evaluated_file(finished, tmp_path):
