@@ -1,4 +1,4 @@
-"""README's layout table names every module of the package, and only modules that exist; the
+"""docs/design.md's code-layout table names every module of the package, and only modules that exist; the
 layers import downwards only (sim <- opt <- app, the top-level entry points and config above)."""
 
 import pytest
@@ -13,8 +13,8 @@ TOP = ("config", "evaluate", "run", "replay", "cli", "__main__")  # entry points
 
 
 def _layout_rows():
-    text = (ROOT / "README.md").read_text()
-    section = text[text.index("## Layout"):]
+    text = (ROOT / "docs" / "design.md").read_text()
+    section = text[text.index("## Code layout"):]
     section = section[:section.find("\n## ", 4)] if "\n## " in section[4:] else section
     return [line for line in section.splitlines() if line.startswith("| `")]
 
@@ -31,10 +31,10 @@ def test_readme_layout_lists_every_module():
         named |= set(re.findall(r"`([^`]+)`", first))
     modules = _modules()
     listed = {n for n in named if n.startswith("mjx_gait/") and n.endswith(".py")}
-    assert modules - listed == set(), f"modules missing from README's layout: {modules - listed}"
-    assert listed - modules == set(), f"README lists modules that do not exist: {listed - modules}"
+    assert modules - listed == set(), f"modules missing from docs/design.md's layout: {modules - listed}"
+    assert listed - modules == set(), f"docs/design.md lists modules that do not exist: {listed - modules}"
     for path in named:
-        assert (ROOT / path.rstrip("/")).exists(), f"README's layout names a missing path {path}"
+        assert (ROOT / path.rstrip("/")).exists(), f"docs/design.md's layout names a missing path {path}"
 
 
 def test_every_module_is_in_a_layer_or_at_the_top():

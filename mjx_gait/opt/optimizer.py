@@ -284,7 +284,7 @@ def _step_parts(cfg):
 
 
 #: XLA's CPU compile options for the optimiser's own programs (ask, finish): LLVM level 2
-#: instead of XLA's default 3 compiles them 2x faster with bitwise the same results
+#: instead of XLA's default 3, whose results are bitwise the same and whose compile is cheaper
 #: (docs/design.md#compile-time); CMA-ES (evosax) keeps the default, its results would change.
 _GA_COMPILE = {"xla_backend_optimization_level": 2}
 

@@ -43,10 +43,8 @@ behind LF, LF at the start of its stance. That is close to, not exactly on, the 
 the smooth, coupled network (the coupling bends the waveform a little), so the network is then
 pre-integrated for TRANSIENT_PERIODS nominal periods with explicit Euler at a step of
 (4 pi / w_sw) / TRANSIENT_STEPS_PER_PERIOD: a static step count (jit-friendly although w_sw is
-traced) that covers the same number of periods at every frequency. Measured over w_sw 1..12 the
-first output cycle then has lift-off lags within 0.0006 period and a period within 0.04 % of the
-steady ones (the raw start without transient: 0.006 and 1 %; starting on the angles
--2 pi PHASES without transient: 0.09 period).
+traced) that covers the same number of periods at every frequency, so that the first output
+cycle is already the steady one (measured in docs/design.md#the-cpg).
 
 Gait families (``gait=``, :mod:`mjx_gait.sim.gaits`): PHASES and BETA above are the crawl's;
 the walk, trot, pace and bound change only the phases and the duty (the swing lasts pi / w_sw
@@ -79,13 +77,9 @@ BETA = gaits_lib.TABLE["crawl"].duty
 COUPLING_C = 0.02
 """Coupling gain per unit swing frequency: k = COUPLING_C * w_sw, in 1/s.
 
-Measured at 1 ms over w_sw 1..12 (locked; nearly independent of w_sw): c = 0.02 gives duty
-0.744, the period 1.0 % short of 4 pi / w_sw and the hip mean 5.2 % of A/2 forward of O on every
-leg (the diffusive coupling bends the waveform); c = 0.01 halves that distortion (duty 0.746,
-mean 2.6 %) but also the locking rate; c = 0.05 gives duty 0.734 and a mean 11 % off; c = 0
-(duty 0.746, period 0.7 % short, from the sigmoid switch alone) would never correct a drift.
-0.02 keeps the design value: errors well inside the tests' tolerances, a GA absorbs the mean shift
-in O, and locking is twice as fast as with 0.01.
+The diffusive coupling locks the phases and bends the waveform a little (duty, period and hip
+mean slightly off their nominal values); 0.02 is the design value, chosen against 0, 0.01 and
+0.05 in docs/design.md#the-cpg.
 """
 PHASES = gaits_lib.TABLE["crawl"].phases
 """Lift-off phase of each leg (LF, RF, LH, RH), fraction of a period behind LF (crawl:

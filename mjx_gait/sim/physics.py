@@ -39,8 +39,9 @@ from mjx_gait.sim import cpg, model, mjwarp, worlds as worlds_lib
 
 
 class _LazyMjx:
-    """`mujoco.mjx`, imported on first use: its import takes ~5 s on a 2-core CPU (most of it
-    MuJoCo Warp's, where warp-lang is installed) and the MuJoCo C backend never needs it."""
+    """`mujoco.mjx`, imported on first use: its import is slow (MuJoCo Warp's, where
+    warp-lang is installed; docs/design.md#compile-time) and the MuJoCo C backend never needs
+    it."""
 
     def __getattr__(self, name):
         # mujoco.mjx prints "Failed to import warp" to stdout when the optional Warp backend
@@ -264,10 +265,9 @@ def _scan_rollout(step_fast, step_sensors, d, ctrl: jax.Array, timing: Timing, u
     inside every step: `step_*(d, u) -> (d, overflow)` are `mjx.step` vmapped over the batch
     (`vmap_step`), `d` the batched initial state.
 
-    Batching the step, not the scan, is what keeps tracing cheap: vmapping a scan re-batches
-    its body until the carry's batched fields stop changing (twice per scan, and the inner scan
-    twice within each pass), so a vmapped scan of scans batched `mjx.step` 4-12 times where
-    this batches it once per vmap (docs/design.md#compile-time); the program computes the same.
+    The step is batched, not the scan: a vmapped scan re-batches its body until the carry's
+    batched fields stop changing, which traces `mjx.step` several times over; this batches it
+    once per vmap and computes the same (docs/design.md#compile-time).
 
     Args:
       ctrl: (N, num_steps, 8) targets in radians.

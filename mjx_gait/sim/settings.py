@@ -22,8 +22,8 @@ from mjx_gait.sim import gaits as gaits_lib
 BACKENDS = ("auto", "mjx", "warp", "mujoco")
 """``physics.backend`` choices (auto: MJX on a GPU, MuJoCo C on a CPU)."""
 
-#: `physics.chunk: auto` on a CPU: gaits per chunk (MJX on this 2-core CPU: 120 gaits of 1 s
-#: in chunks of 30 or 60 took 9.1 / 8.8 s against 12.9 s as one batch; docs/design.md).
+#: `physics.chunk: auto` on a CPU: gaits per chunk (smaller chunks than one batch are faster
+#: there; measured in docs/design.md#reproducibility).
 CHUNK_CPU = 64
 
 #: Upper bounds of the randomised ranges (a typo guard, not physics).
