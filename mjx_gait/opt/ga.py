@@ -22,6 +22,7 @@ import jax.numpy as jnp
 
 from mjx_gait.opt import operators
 from mjx_gait.sim import genome
+from mjx_gait.sim.checks import need
 from mjx_gait.opt.algorithm import Algorithm, effective_fitness, per_weight, split_runs, to_runs
 from mjx_gait.sim.genome import LOWER, UPPER
 
@@ -50,10 +51,6 @@ class GAOptions:
     eta_m: float = _OPERATOR_DEFAULTS["eta_m"]
 
     def __post_init__(self):
-        def need(ok, key, what, value):
-            if not ok:
-                raise ValueError(f"{key}: {what}, got {value!r}")
-
         need(self.population >= 2, "population", "must be >= 2", self.population)
         need(self.generations >= 1, "generations", "must be >= 1", self.generations)
         need(0 <= self.elite < self.population, "elite",

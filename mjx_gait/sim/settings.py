@@ -18,6 +18,7 @@ from typing import Any
 
 from mjx_gait.sim import cpg, model, worlds
 from mjx_gait.sim import gaits as gaits_lib
+from mjx_gait.sim.checks import need as _need
 
 BACKENDS = ("auto", "mjx", "warp", "mujoco")
 """``physics.backend`` choices (auto: MJX on a GPU, MuJoCo C on a CPU)."""
@@ -33,11 +34,6 @@ MAX_SECONDS = 600.0
 
 _SPEC = worlds.WorldSpec()  # the defaults of eval.* (one nominal world)
 _ROBOT = model.PhysicsOptions()  # the defaults of physics.paw / servo / contact
-
-
-def _need(ok, key, what, value):
-    if not ok:
-        raise ValueError(f"{key}: {what}, got {value!r}")
 
 
 @dataclasses.dataclass(frozen=True)

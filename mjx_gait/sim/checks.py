@@ -1,0 +1,89 @@
+"""One-line checks shared by every layer: a setting out of range (:func:`need`) and an optional
+dependency that is missing (:func:`require` before any work starts, :func:`load` where the
+dependency is imported). Imports nothing heavy (no JAX, no MuJoCo, no NumPy): the command line
+uses it before the heavy imports.
+
+Every message is one line that names what to install; the command line prints it as
+``error: <message>`` and exits with status 2:
+
+    algorithm: cmaes needs evosax: pip install -e '.[compare]'
+
+The optional dependencies (:data:`INSTALL`): evosax (``algorithm: cmaes``), pymoo and scipy
+(``benchmarks/compare.py``), warp-lang (``physics.backend: warp``), and two programs outside
+Python: ffmpeg (MP4 output) and an offscreen OpenGL, EGL or OSMesa (every clip and replay;
+found by :func:`mjx_gait.app.render.check_gl`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import sys
+
+#: Debian packages of each offscreen OpenGL platform (`mjx_gait.app.render.GL_BACKENDS`).
+GL_PACKAGES = {"egl": "libegl1 libegl-mesa0 libgl1-mesa-dri", "osmesa": "libosmesa6"}
+
+#: How to get each optional dependency (a Python module's top-level name, or "ffmpeg" / "gl").
+INSTALL = {
+    "evosax": "pip install -e '.[compare]'",
+    "pymoo": "pip install -e '.[compare]'",
+    "scipy": "pip install -e '.[compare]'",
+    "warp": "pip install -e '.[warp]'",
+    "ffmpeg": "apt-get install ffmpeg (Debian) or pip install imageio-ffmpeg",
+    "gl": f"apt-get install {GL_PACKAGES['egl']} (EGL) or {GL_PACKAGES['osmesa']} (OSMesa), "
+          "or set MUJOCO_GL",
+}
+#: The name a dependency is installed by, where it is not its module's.
+NAMES = {"warp": "warp-lang", "gl": "an offscreen OpenGL (EGL or OSMesa)"}
+
+
+class MissingDependency(ImportError):
+    """An optional dependency is not installed; ``str(e)`` is one line naming what to
+    install."""
+
+
+def need(ok: bool, key: str, what: str, value, error: type[Exception] = ValueError) -> None:
+    """Raises ``error("key: what, got value")`` unless `ok` (a setting's range check)."""
+    if not ok:
+        raise error(f"{key}: {what}, got {value!r}")
+
+
+def missing(needs: str, dependency: str) -> str:
+    """The one line: ``"<needs> needs <dependency>: <how to install it>"``.
+
+    Args:
+      needs: what needs it, as the user wrote it (``"algorithm: cmaes"``, ``"--out x.mp4"``).
+      dependency: a key of :data:`INSTALL`.
+    """
+    return f"{needs} needs {NAMES.get(dependency, dependency)}: {INSTALL[dependency]}"
+
+
+def available(module: str) -> bool:
+    """Whether the top-level package of `module` can be imported, without importing it (a
+    ``sys.modules`` entry of None, as tests set, counts as missing)."""
+    top = module.split(".")[0]
+    if top in sys.modules:
+        return sys.modules[top] is not None
+    try:
+        return importlib.util.find_spec(top) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def require(module: str, needs: str, error: type[Exception] = MissingDependency) -> None:
+    """Raises ``error(missing(needs, module))`` unless `module` is installed (cheap: nothing
+    is imported). Call it before any work starts."""
+    if not available(module):
+        raise error(missing(needs, module.split(".")[0]))
+
+
+def load(module: str, needs: str):
+    """``importlib.import_module(module)``, or :class:`MissingDependency` naming the install
+    when it (or a module it imports) is not installed."""
+    top = module.split(".")[0]
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError as e:
+        itself = e.name is None or module == e.name or module.startswith(f"{e.name}.")
+        why = "" if itself else f" ({e})"  # a module it imports is missing
+        raise MissingDependency(missing(needs, top) + why) from None
