@@ -52,7 +52,6 @@ one, their seeds stacked; the header names every machine the results came from.
 
 from __future__ import annotations
 
-import argparse
 import datetime
 import json
 import os
@@ -61,12 +60,17 @@ import time
 from pathlib import Path
 from typing import NamedTuple
 
-import numpy as np
-import yaml
-
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from mjx_gait import cli, experiments  # noqa: E402  (light: no JAX)
+from mjx_gait.sim import checks  # noqa: E402  (light)
+
+if __name__ == "__main__":  # --help and usage errors before the heavy imports below
+    cli.compare_parser(prog="python benchmarks/compare.py").parse_args()
+
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
@@ -80,8 +84,8 @@ from mjx_gait.evaluate import make_evaluate_fn, make_timing  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from throughput import _cpu_model  # noqa: E402
 
-ALGORITHMS = ("tchebycheff", "normalized", "nsga2", "pymoo", "moead", "cmaes")
-ALIASES = {"ga": "tchebycheff"}
+ALGORITHMS = cli.COMPARE_ALGORITHMS  # the parser's (mjx_gait.cli.compare_parser)
+ALIASES = cli.COMPARE_ALIASES
 LABELS = {
     "tchebycheff": "Tchebycheff GA (paper, 19 x Pw)",
     "normalized": "normalised Tchebycheff GA (19 x Pw)",
@@ -490,11 +494,17 @@ def plot_per_weight(f, path, reported=None, names=scalarize.PAPER_NAMES, base="t
 def settings_from(args):
     s = dict(DEFAULTS)
     if args.config:
-        raw = yaml.safe_load(Path(args.config).read_text()) or {}
+        path = experiments.find(args.config)
+        try:
+            raw = yaml.safe_load(path.read_text()) or {}
+        except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
+            _fail(f"{args.config}: cannot read the settings ({type(e).__name__}: "
+                  f"{str(e).splitlines()[0] if str(e) else ''})")
+        if not isinstance(raw, dict):
+            _fail(f"{args.config}: must be a mapping of keys ({', '.join(DEFAULTS)})")
         unknown = set(raw) - set(DEFAULTS)
         if unknown:
-            raise SystemExit(f"error: {args.config}: unknown keys {sorted(unknown)} "
-                             f"(known: {', '.join(DEFAULTS)})")
+            _fail(f"{args.config}: unknown keys {sorted(unknown)} (known: {', '.join(DEFAULTS)})")
         s.update(raw)
     for k in ("seed", "seeds", "seconds", "generations", "population_per_weight", "backend",
               "normalize"):
@@ -508,11 +518,34 @@ def settings_from(args):
     s["algorithms"] = [ALIASES.get(a, a) for a in s["algorithms"]]
     bad = [a for a in s["algorithms"] if a not in ALGORITHMS]
     if bad:
-        raise SystemExit(f"error: --algorithms: unknown {bad} (known: {', '.join(ALGORITHMS)})")
+        _fail(f"--algorithms: unknown {bad} (known: {', '.join(ALGORITHMS)})")
     if s["normalize"] not in ("initial", "defaults"):
-        raise SystemExit(f"error: --normalize: initial or defaults, got {s['normalize']!r}")
-    s["backend"] = physics.resolve_backend(s["backend"])
+        _fail(f"--normalize: initial or defaults, got {s['normalize']!r}")
+    check_dependencies(s["algorithms"], s["backend"], merge=bool(getattr(args, "merge", None)))
+    try:
+        s["backend"] = physics.resolve_backend(s["backend"])
+    except (ValueError, ImportError) as e:
+        _fail(str(e))
     return s
+
+
+#: The optional module each algorithm needs ([compare] extra), by algorithm.
+NEEDS = {"pymoo": "pymoo", "cmaes": "evosax"}
+
+
+def check_dependencies(algorithms, backend, merge=False):
+    """One line and exit 2, before anything is made or compiled, when an optional dependency
+    is missing: pymoo / evosax for those algorithms, warp-lang for backend warp, scipy for the
+    paired tests of every table (`paired_tests`)."""
+    try:
+        for name in algorithms:
+            if name in NEEDS and not merge:
+                checks.require(NEEDS[name], f"--algorithms {name}")
+        if backend == "warp" and not merge:
+            checks.require("warp", "--backend warp")
+        checks.require("scipy", "benchmarks/compare.py")
+    except checks.MissingDependency as e:
+        _fail(str(e))
 
 
 # --- per-algorithm results, kept as each finishes ----------------------------------------------
@@ -594,23 +627,7 @@ def merge_results(dirs, names):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    default_cfg = ROOT / "experiments" / "compare.yaml"
-    p.add_argument("config", nargs="?", default=str(default_cfg) if default_cfg.exists() else None,
-                   help="YAML settings (default experiments/compare.yaml)")
-    p.add_argument("--seconds", type=float)
-    p.add_argument("--generations", type=int)
-    p.add_argument("--population-per-weight", dest="population_per_weight", type=int)
-    p.add_argument("--seeds", type=int)
-    p.add_argument("--seed", type=int)
-    p.add_argument("--backend", choices=physics.BACKENDS)
-    p.add_argument("--algorithms", help=f"comma list of {','.join(ALGORITHMS)}")
-    p.add_argument("--normalize", choices=("initial", "defaults"))
-    p.add_argument("--out", help="output directory (default runs/compare-<timestamp>)")
-    p.add_argument("--merge", nargs="+", metavar="DIR",
-                   help="tabulate finished comparisons together (same budget, other --seed): "
-                        "their algorithms/<name>.npz stacked over seeds; nothing is run")
-    args = p.parse_args(argv)
+    args = cli.compare_parser(prog="python benchmarks/compare.py").parse_args(argv)
     s = settings_from(args)
     out = Path(args.out) if args.out else (
         ROOT / "runs" / f"compare-{datetime.datetime.now():%Y%m%d-%H%M%S}")

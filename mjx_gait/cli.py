@@ -7,13 +7,16 @@ run / evaluate / replay / report / steer / compare.
     mjx-gait replay runs/quick-... --name T2
     mjx-gait report runs/quick-...           # rewrite report.html from the run's files
     mjx-gait steer yaw --genome 30,30,40,10,-5,10,8   # closed loop (docs/closed-loop.md)
-    mjx-gait compare                         # benchmarks/compare.py (a source checkout)
+    mjx-gait compare --algorithms ga,nsga2   # benchmarks/compare.py (a source checkout)
 
-The parsers of run, evaluate, replay and report live here, and this module imports nothing
-of the package but :mod:`mjx_gait.experiments` (no JAX, no MuJoCo; the commands are named by
-string): ``--help`` and usage errors answer before the heavy imports, and the subcommand's
-module is imported only once its arguments parse. ``python -m mjx_gait.run`` (``.evaluate``,
-``.replay``) goes through :func:`module_main` for the same reason.
+The parsers of every subcommand live here (steer's demos and compare's options too), and
+this module imports nothing of the package but :mod:`mjx_gait.experiments` (no JAX, no
+MuJoCo; the commands are named by string): ``--help`` and usage errors answer before the
+heavy imports, each under its own name (``usage: mjx-gait steer yaw ...``), and the
+subcommand's module is imported only once its arguments parse. ``python -m mjx_gait.run``
+(``.evaluate``, ``.replay``, ``.app.steer``) goes through :func:`module_main`, and
+``python benchmarks/compare.py`` parses with :func:`compare_parser` first, for the same reason.
+A missing optional dependency is one line too (:mod:`mjx_gait.sim.checks`), before any work.
 """
 
 from __future__ import annotations
@@ -150,6 +153,233 @@ def replay_parser(prog: str = "mjx-gait replay") -> argparse.ArgumentParser:
     return p
 
 
+# --- steer (mjx_gait.app.steer) ----------------------------------------------------------------
+
+#: The CPG's gait families (`mjx_gait.sim.gaits.NAMES`, its DEFAULT; tests/test_cli.py checks).
+GAITS = ("crawl", "walk", "trot", "pace", "bound")
+DEFAULT_GAIT = "crawl"
+#: The slow crawl that steers monotonically (docs/closed-loop.md), and the fast amble of
+#: docs/fidelity.md.
+STEER_GENOME = "30,30,40,10,-5,10,8"
+AMBLE_GENOME = "45,40,50,5,-5,15,11"
+_GENES = "A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw (degrees x6, rad/s)"
+
+
+def floats(text: str) -> list[float]:
+    """argparse type: a comma-separated list of finite numbers."""
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"not a comma-separated list of numbers: {text!r}") from None
+    if not vals or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"numbers must be finite: {text!r}")
+    return vals
+
+
+def _steers(text):
+    vals = floats(text)
+    if any(abs(v) > 1 for v in vals):
+        raise argparse.ArgumentTypeError(f"steering inputs must be in [-1, 1], got {text!r}")
+    return vals
+
+
+def _shares(text):
+    vals = floats(text)
+    if any(not 0 <= v <= 1 for v in vals):
+        raise argparse.ArgumentTypeError(f"each must be in [0, 1], got {text!r}")
+    return vals
+
+
+def genome(text: str):
+    """argparse type: a feasible genome, (7,) float32 (`mjx_gait.sim.genome.parse_genome`,
+    imported when a genome is parsed: never for --help)."""
+    from mjx_gait.sim import genome as genome_lib
+    try:
+        return genome_lib.parse_genome(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def genomes(text: str):
+    """argparse type: genomes separated by ';', (G, 7) float32."""
+    import numpy as np
+    return np.stack([genome(g) for g in text.split(";")])
+
+
+_count = int_in(1, 4096)
+
+
+def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
+    """The parser of ``mjx-gait steer`` / ``python -m mjx_gait.app.steer`` (its demos)."""
+    p = argparse.ArgumentParser(
+        prog=prog, description="Closed-loop CPG demos and studies on MuJoCo C "
+        "(docs/closed-loop.md). Units: yaw rate deg/s (positive = a left turn), speeds mm/s, "
+        "distances mm, times s, vibration g, WSM mm. `%(prog)s DEMO --help` for a demo's "
+        "options.")
+    p.add_argument("--json", metavar="FILE", help="also write the results to this JSON file")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    sub = p.add_subparsers(dest="cmd", required=True, metavar="DEMO",
+                           help="the demo (`DEMO --help` for its options)")
+
+    def demo(name, text):
+        return sub.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".")
+
+    def genome_arg(q, default, what):
+        q.add_argument("--genome", type=genome, default=default, metavar="G",
+                       help=f"the gait, {_GENES} (default: {what}, {default})")
+
+    def seconds_arg(q, default):
+        q.add_argument("--seconds", type=positive, default=default,
+                       help=f"gait duration (s), default {default:g}")
+
+    def gain_arg(q):
+        q.add_argument("--gain", type=float, default=0.5,
+                       help="steering gain: hip-amplitude change per unit steering, in [0, 1] "
+                            "(default 0.5)")
+
+    def pi_args(q):
+        q.add_argument("--kp", type=float, default=0.05,
+                       help="proportional gain of the heading controller, 1/deg (default 0.05)")
+        q.add_argument("--ki", type=float, default=0.005,
+                       help="integral gain, 1/(deg s) (default 0.005)")
+
+    y = demo("yaw", "yaw rate vs steering input")
+    genome_arg(y, STEER_GENOME, "the slow crawl")
+    y.add_argument("--steer", type=_steers, default=[-1, -0.5, 0, 0.5, 1], metavar="S,S,...",
+                   help="steering inputs in [-1, 1], comma-separated (default -1,-0.5,0,0.5,1; "
+                        "write --steer=-1,0,1 for a list that starts with a minus)")
+    gain_arg(y)
+    seconds_arg(y, 6.0)
+    y.add_argument("--gait", choices=GAITS, default=DEFAULT_GAIT,
+                   help=f"the CPG's gait family (sim/gaits.py), default {DEFAULT_GAIT}")
+    h = demo("heading", "a heading step: the PI controller on the sensed yaw")
+    genome_arg(h, STEER_GENOME, "the slow crawl")
+    h.add_argument("--heading-deg", type=float, default=45.0,
+                   help="the heading setpoint (deg, positive = left), default 45")
+    pi_args(h)
+    h.add_argument("--band-deg", type=positive, default=5.0,
+                   help="settled once the error stays within this band (deg), default 5")
+    gain_arg(h)
+    seconds_arg(h, 30.0)
+    q = demo("path", "follow a square with the heading controller")
+    genome_arg(q, STEER_GENOME, "the slow crawl")
+    q.add_argument("--side-mm", type=positive, default=2000.0,
+                   help="the square's side (mm), default 2000")
+    pi_args(q)
+    q.add_argument("--radius-mm", type=positive, default=500.0,
+                   help="turn onto the next side this far before a corner; the end is reached "
+                        "within it (mm, default 500)")
+    q.add_argument("--lookahead-mm", type=positive, default=300.0,
+                   help="the aim point's distance ahead along the side (mm), default 300")
+    gain_arg(q)
+    seconds_arg(q, 200.0)
+    q.add_argument("--png", metavar="FILE", help="also write a top-view plot (PNG)")
+    f = demo("feedback", "posture feedback against the amble")
+    genome_arg(f, AMBLE_GENOME, "the fast amble")
+    f.add_argument("--roll-gains", type=floats, default=[0, 0.25, 0.5, 1.0],
+                   help="roll feedback gains to try, knee deg per deg of body roll, "
+                        "comma-separated (default 0,0.25,0.5,1)")
+    f.add_argument("--pitch-gain", type=float, default=0.0,
+                   help="pitch feedback gain, knee deg per deg of body pitch (default 0)")
+    f.add_argument("--paw-heights", type=_shares, default=[0.0],
+                   help="shares in [0, 1] of the paw-height-keeping knee "
+                        "(LoopOptions.paw_height), comma-separated (default 0)")
+    seconds_arg(f, 6.0)
+    for s in (demo("switch", "gait switching on a floor that turns rough"),
+              demo("switch-clip", "a clip (GIF/WebP/MP4) of one switching run")):
+        s.add_argument("--gaits", type=genomes, default=None, metavar="G1;G2",
+                       help="the gaits, fastest first, separated by ';' (default: the fast "
+                            f"amble {AMBLE_GENOME}, then the slow crawl {STEER_GENOME})")
+        s.add_argument("--worlds", type=_count, default=64,
+                       help="randomised flat-then-rough worlds, 1..4096 (default 64)")
+        s.add_argument("--roughness-mm", type=positive, default=35.0,
+                       help="height of the rough part of the floor (mm), default 35")
+        seconds_arg(s, 12.0)
+        s.add_argument("--up-deg", type=positive, default=12.0,
+                       help="filtered tilt (deg) above which to switch up, default 12")
+        s.add_argument("--down-deg", type=positive, default=3.0,
+                       help="... and below which to switch back down (deg), default 3")
+        s.add_argument("--filter-s", type=positive, default=0.5,
+                       help="tilt filter time constant (s), default 0.5")
+        s.add_argument("--dwell-s", type=positive, default=1.0,
+                       help="least time between switches (s), default 1")
+        s.add_argument("--tau-s", type=positive, default=0.5,
+                       help="gene transition time constant (s), default 0.5")
+        s.add_argument("--seed", type=int, default=0, help="the worlds' random key (default 0)")
+    s.add_argument("--out", required=True, help="the clip: .webp, .gif or .mp4 (MP4 needs ffmpeg)")
+    s.add_argument("--world", type=int, default=0,
+                   help="which of the study's worlds, 0-based (default 0)")
+    s.add_argument("--fps", type=positive, default=15.0, help="frames per second (default 15)")
+    s.add_argument("--width", type=int, default=320, help="frame width px (default 320)")
+    s.add_argument("--height", type=int, default=240, help="frame height px (default 240)")
+    c = demo("cost", "a chunk's cost against the open-loop rollout")
+    c.add_argument("--n", type=_count, default=32, help="gaits in the batch, 1..4096 (default 32)")
+    seconds_arg(c, 4.0)
+    c.add_argument("--repeat", type=_count, default=3,
+                   help="timed repeats, the best of each kept (default 3)")
+    return p
+
+
+# --- compare (benchmarks/compare.py) ------------------------------------------------------------
+
+#: benchmarks/compare.py's optimisers (its ALGORITHMS), and the name accepted for the first.
+COMPARE_ALGORITHMS = ("tchebycheff", "normalized", "nsga2", "pymoo", "moead", "cmaes")
+COMPARE_ALIASES = {"ga": "tchebycheff"}
+_counts = int_in(1, 10**6)
+
+
+def compare_parser(prog: str = "mjx-gait compare") -> argparse.ArgumentParser:
+    """The parser of ``mjx-gait compare`` / ``python benchmarks/compare.py`` (a source checkout;
+    the options override the settings file's keys)."""
+    shipped = experiments.DIR / "compare.yaml"
+    try:
+        import yaml  # PyYAML, light: the shipped values for the help text
+        values = yaml.safe_load(shipped.read_text()) or {}
+    except Exception:  # noqa: BLE001 - a missing or broken file must not break --help
+        values = {}
+
+    def default(key):
+        v = values.get(key, "?")
+        v = ",".join(map(str, v)) if isinstance(v, list) else v
+        return f" (shipped compare.yaml: {v})"
+
+    p = argparse.ArgumentParser(
+        prog=prog, description="Compare the optimisers on the gait problem at equal "
+        "evaluations, by hypervolume and per weight vector (docs/compare.md). A source "
+        "checkout's benchmarks/compare.py; pymoo and CMA-ES need the [compare] extra "
+        "(pip install -e '.[compare]').")
+    p.add_argument("config", nargs="?", default=str(shipped), metavar="SETTINGS",
+                   help="YAML settings of the comparison (default: the shipped "
+                        "experiments/compare.yaml); the options below override its keys")
+    p.add_argument("--seconds", type=positive,
+                   help="gait duration of one evaluation (s)" + default("seconds"))
+    p.add_argument("--generations", type=_counts,
+                   help="generations of every algorithm" + default("generations"))
+    p.add_argument("--population-per-weight", dest="population_per_weight", type=_counts,
+                   help="gaits per weight vector (NSGA-II: 19 x this in one population)"
+                        + default("population_per_weight"))
+    p.add_argument("--seeds", type=_counts,
+                   help="independent runs of each algorithm" + default("seeds"))
+    p.add_argument("--seed", type=int, help="the first seed" + default("seed"))
+    p.add_argument("--backend", choices=BACKENDS,
+                   help="physics: auto (Warp or MJX on a GPU, MuJoCo C on a CPU), mjx, warp "
+                        "or mujoco" + default("backend"))
+    p.add_argument("--algorithms", metavar="A,B,...",
+                   help=f"comma-separated, of {','.join(COMPARE_ALGORITHMS)} (ga: "
+                        "tchebycheff)" + default("algorithms"))
+    p.add_argument("--normalize", choices=("initial", "defaults"),
+                   help="the normalised GA's ideal/nadir: estimated from each seed's initial "
+                        "population, or the defaults" + default("normalize"))
+    p.add_argument("--out", metavar="DIR",
+                   help="output directory (default runs/compare-<timestamp>); an algorithm "
+                        "whose result is there already is read back, not re-run")
+    p.add_argument("--merge", nargs="+", metavar="DIR",
+                   help="tabulate finished comparisons together (same budget, other --seed): "
+                        "their algorithms/<name>.npz stacked over seeds; nothing is run")
+    return p
+
+
 def _compare_main(argv: Sequence[str]) -> int:
     script = Path(__file__).resolve().parents[1] / "benchmarks" / "compare.py"
     if not script.is_file():
@@ -168,9 +398,10 @@ COMMANDS = {
     "replay": ("re-simulate a gait and write a video", "mjx_gait.replay:main", replay_parser),
     "report": ("rewrite a run's report.html", "mjx_gait.app.page:main", report_parser),
     "steer": ("closed-loop CPG: yaw vs steering, heading, path following, posture feedback, "
-              "gait switching, a switch clip", "mjx_gait.app.steer:main", None),
-    "compare": ("compare the optimisers (benchmarks/compare.py; needs the [compare] extra)",
-                "mjx_gait.cli:_compare_main", None),
+              "gait switching, a switch clip", "mjx_gait.app.steer:main", steer_parser),
+    "compare": ("compare the optimisers (benchmarks/compare.py of a source checkout; pymoo "
+                "and CMA-ES need the [compare] extra)", "mjx_gait.cli:_compare_main",
+                compare_parser),
 }
 
 
@@ -180,7 +411,8 @@ def _top_parser() -> argparse.ArgumentParser:
         description="Multiobjective GA tuning of a CPG crawl gait for the Sony AIBO ERS-7 in "
                     "MuJoCo MJX. `mjx-gait COMMAND --help` for a command's options.",
         epilog="shipped experiments: " + ", ".join(experiments.names()))
-    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND",
+                           help="the subcommand (`COMMAND --help` for its options)")
     for name, (text, _, _) in COMMANDS.items():
         sub.add_parser(name, help=text, add_help=False)
     return p
@@ -204,12 +436,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def module_main(command: str) -> None:
-    """``python -m mjx_gait.<command>`` (run, evaluate, replay): the command's fast parser on
-    sys.argv (``--help`` and usage errors answer before JAX is imported), then the command's
-    main in its module; exits with its status. The module calls this first thing when it runs
-    as ``__main__``, so the rest of that copy never executes."""
+    """``python -m <the command's module>`` (mjx_gait.run, .evaluate, .replay, .app.steer): the
+    command's fast parser on sys.argv (``--help`` and usage errors answer before JAX is
+    imported), then the command's main in its module; exits with its status. The module calls
+    this first thing when it runs as ``__main__``, so the rest of that copy never executes."""
     _, target, parser = COMMANDS[command]
-    argv = sys.argv[1:]
-    parser(prog=f"python -m mjx_gait.{command}").parse_args(argv)
     module, func = target.split(":")
+    argv = sys.argv[1:]
+    parser(prog=f"python -m {module}").parse_args(argv)
     sys.exit(getattr(importlib.import_module(module), func)(argv) or 0)

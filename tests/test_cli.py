@@ -1,9 +1,14 @@
 """The `mjx-gait` command: subcommands, shipped experiments by name, fast --help (no JAX
-import before argparse), and the parsers agreeing with the modules they stand in for."""
+import before argparse, checked by what is imported, not by timing) under each subcommand's
+own name with help text on every option, and the parsers agreeing with the modules they stand
+in for."""
 
+import argparse
+import json
+import os
+import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -18,44 +23,144 @@ def _mjx_gait(*args, cwd=None):
                           text=True, timeout=300, cwd=cwd)
 
 
-def test_help_imports_no_jax_and_lists_the_commands():
-    code = ("import sys\nfrom mjx_gait import cli\n"
-            "for argv in ([ '--help'], ['run', '--help'], ['evaluate', '--help'],"
-            " ['report', '--help']):\n"
-            "    try:\n        cli.main(argv)\n    except SystemExit:\n        pass\n"
-            "assert 'jax' not in sys.modules and 'mujoco' not in sys.modules, 'heavy import'\n")
-    t = time.perf_counter()
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+def _subparsers(parser):
+    """{name: parser} of `parser`'s subcommands ({} if it has none)."""
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            return dict(a.choices)
+    return {}
+
+
+STEER_DEMOS = tuple(_subparsers(cli.steer_parser()))
+HELP_ARGVS = ([["--help"]] + [[c, "--help"] for c in cli.COMMANDS]
+              + [["steer", d, "--help"] for d in STEER_DEMOS])
+
+# In a fresh process: every `--help` through cli.main, the output of each, then whether JAX or
+# MuJoCo was imported (sys.modules, not a timing: it cannot flake on a loaded machine).
+_HELP_CODE = """
+import contextlib, io, json, sys
+from mjx_gait import cli
+out = []
+for argv in json.loads(sys.argv[1]):
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        try:
+            code = cli.main(argv)
+        except SystemExit as e:
+            code = e.code
+    out.append([code, buf.getvalue()])
+heavy = sorted(m for m in ("jax", "mujoco", "numpy") if m in sys.modules)
+print(json.dumps({"out": out, "heavy": heavy}))
+"""
+
+
+def test_every_subcommand_answers_help_under_its_own_name_without_jax():
+    p = subprocess.run([sys.executable, "-c", _HELP_CODE, json.dumps(HELP_ARGVS)],
+                       capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr[-2000:]
-    assert time.perf_counter() - t < 5.0  # ~0.1 s alone; generous for a loaded 2-core CI box
+    res = json.loads(p.stdout)
+    assert res["heavy"] == [], f"--help imported {res['heavy']}"
+    assert {"yaw", "heading", "path", "feedback", "switch", "switch-clip", "cost"} <= set(
+        STEER_DEMOS)
+    for argv, (code, text) in zip(HELP_ARGVS, res["out"]):
+        name = " ".join(["mjx-gait", *argv[:-1]])
+        assert code in (0, None), (argv, code)
+        assert text.startswith(f"usage: {name} "), (argv, text[:200])
+    top = res["out"][0][1]
     for name in cli.COMMANDS:
-        assert name in p.stdout
-    assert "quick" in p.stdout and "eval.randomize.friction" in p.stdout
+        assert name in top
+    assert "shipped experiments: " in top and "quick" in top
+    assert "eval.randomize.friction" in res["out"][1][1]  # run's --set
+    assert "--algorithms" in res["out"][HELP_ARGVS.index(["compare", "--help"])][1]
 
 
-@pytest.mark.parametrize("command", ["run", "evaluate", "replay"])
-def test_module_entry_points_answer_help_without_jax(command):
-    """`python -m mjx_gait.<command> --help` is the command's fast parser (its own prog name),
-    run before the module's JAX and MuJoCo imports; a usage error exits 2 the same way."""
+def _all_parsers() -> dict:
+    """{"run": parser, ..., "steer yaw": parser, ...}: every subcommand's and demo's parser."""
+    out = {}
+    for name, (_, _, make) in cli.COMMANDS.items():
+        out[name] = parser = make()
+        out.update({f"{name} {sub}": sp for sub, sp in _subparsers(parser).items()})
+    return out
+
+
+@pytest.mark.parametrize("name", list(_all_parsers()))
+def test_every_option_has_help_text(name):
+    parser = _all_parsers()[name]
+    assert parser.prog == f"mjx-gait {name}"
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            for choice in a._choices_actions:  # each demo's line in the parent's help
+                assert choice.help, f"{name} {choice.dest}: no help text"
+        assert a.help and a.help != argparse.SUPPRESS, (
+            f"{name} {'/'.join(a.option_strings) or a.dest}: no help text")
+
+
+def _imports(stderr: str) -> set:
+    """Top-level modules in -X importtime's report (PYTHONPROFILEIMPORTTIME=1)."""
+    return {line.split("|")[-1].strip().split(".")[0] for line in stderr.splitlines()
+            if line.startswith("import time:") and "|" in line}
+
+
+def test_the_installed_command_answers_help_without_jax():
+    """The real entry point (the `mjx-gait` console script): `compare --help` and a steer
+    demo's, their imports listed by Python itself (no timing)."""
+    exe = shutil.which("mjx-gait", path=str(Path(sys.executable).parent)) or shutil.which(
+        "mjx-gait")
+    if exe is None:
+        pytest.skip("the mjx-gait script is not installed (pip install -e .)")
+    env = dict(os.environ, PYTHONPROFILEIMPORTTIME="1")
+    for argv in (["compare", "--help"], ["steer", "switch-clip", "--help"]):
+        p = subprocess.run([exe, *argv], capture_output=True, text=True, timeout=120, env=env)
+        assert p.returncode == 0, p.stderr[-2000:]
+        assert p.stdout.startswith(f"usage: mjx-gait {' '.join(argv[:-1])} "), p.stdout[:200]
+        heavy = _imports(p.stderr) & {"jax", "mujoco", "numpy"}
+        assert not heavy, f"mjx-gait {' '.join(argv)} imported {heavy}"
+
+
+@pytest.mark.parametrize("module", ["mjx_gait.run", "mjx_gait.evaluate", "mjx_gait.replay",
+                                    "mjx_gait.app.steer"])
+def test_module_entry_points_answer_help_without_jax(module):
+    """`python -m <module> --help` is the command's fast parser (its own prog name), run
+    before the module's JAX and MuJoCo imports; a usage error exits 2 the same way."""
     code = ("import runpy, sys\n"
-            f"sys.argv = ['x', *sys.argv[1:]]\n"
+            "sys.argv = ['x', *sys.argv[1:]]\n"
             "try:\n"
-            f"    runpy.run_module('mjx_gait.{command}', run_name='__main__')\n"
+            f"    runpy.run_module('{module}', run_name='__main__')\n"
             "except SystemExit as e:\n"
             "    print('exit', e.code)\n"
             "assert 'jax' not in sys.modules and 'mujoco' not in sys.modules, 'heavy import'\n")
-    t = time.perf_counter()
     p = subprocess.run([sys.executable, "-c", code, "--help"], capture_output=True, text=True,
                        timeout=60)
     assert p.returncode == 0, p.stderr[-2000:]
-    assert time.perf_counter() - t < 5.0  # ~0.1 s alone (JAX's import alone takes 3-5 s)
-    assert p.stdout.startswith(f"usage: python -m mjx_gait.{command}")
+    assert p.stdout.startswith(f"usage: python -m {module}")
     assert p.stdout.strip().endswith("exit 0")
     p = subprocess.run([sys.executable, "-c", code, "--no-such-option"], capture_output=True,
                        text=True, timeout=60)
     assert p.returncode == 0, p.stderr[-2000:]
     assert p.stdout.strip() == "exit 2"
-    assert f"python -m mjx_gait.{command}: error:" in p.stderr, p.stderr
+    assert f"python -m {module}: error:" in p.stderr, p.stderr
+
+
+@pytest.mark.skipif(not (ROOT / "benchmarks" / "compare.py").is_file(), reason="no checkout")
+def test_the_compare_script_answers_help_before_its_heavy_imports():
+    env = dict(os.environ, PYTHONPROFILEIMPORTTIME="1")
+    p = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "compare.py"), "--help"],
+                       capture_output=True, text=True, timeout=120, env=env)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.startswith("usage: python benchmarks/compare.py ")
+    assert "--algorithms" in p.stdout
+    assert not _imports(p.stderr) & {"jax", "mujoco"}
+
+
+def test_usage_errors_name_the_subcommand(capsys):
+    with pytest.raises(SystemExit) as e:
+        cli.main(["steer", "yaw", "--steer", "0,2"])
+    assert e.value.code == 2
+    assert "mjx-gait steer yaw: error: argument --steer" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        cli.main(["compare", "--seconds", "-1"])
+    assert e.value.code == 2
+    assert "mjx-gait compare: error: argument --seconds" in capsys.readouterr().err
 
 
 def test_unknown_command_and_bad_usage_exit_2():
@@ -93,11 +198,15 @@ def test_run_by_name_from_another_directory_validates_the_config(tmp_path):
 
 
 def test_constants_agree_with_the_modules():
+    from mjx_gait.app import switching
     from mjx_gait.opt import optimizer
-    from mjx_gait.sim import physics
+    from mjx_gait.sim import gaits, physics
 
     assert cli.BACKENDS == physics.BACKENDS
     assert cli.ALGORITHMS == tuple(optimizer.REGISTRY)
+    assert cli.GAITS == gaits.NAMES and cli.DEFAULT_GAIT == gaits.DEFAULT
+    amble, crawl = (",".join(f"{v:g}" for v in g) for g in switching.DEFAULT_GAITS)
+    assert (cli.AMBLE_GENOME, cli.STEER_GENOME) == (amble, crawl)
 
 
 @pytest.mark.slow
@@ -106,8 +215,3 @@ def test_report_of_a_non_run_exits_2(tmp_path):
     assert p.returncode == 2 and "results.csv" in p.stderr
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(not (ROOT / "benchmarks" / "compare.py").is_file(), reason="no checkout")
-def test_compare_help_runs_the_benchmark_script():
-    p = _mjx_gait("compare", "--help")
-    assert p.returncode == 0 and "--algorithms" in p.stdout

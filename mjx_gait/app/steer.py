@@ -1,29 +1,35 @@
 """Closed-loop demos and studies (MuJoCo C, `sim/chunked.py`): steering, path following, posture
-feedback, gait switching, the cost of a chunk.
+feedback, gait switching, the cost of a chunk. ``mjx-gait steer DEMO`` (``python -m
+mjx_gait.app.steer DEMO`` the same; the parser is `mjx_gait.cli.steer_parser`):
 
-    python -m mjx_gait.app.steer yaw      [--genome G] [--steer -1,-0.5,0,0.5,1] [--gain 0.5]
-                                          [--gait crawl|walk|trot|pace|bound]
-    python -m mjx_gait.app.steer heading  [--genome G] [--heading-deg 45] [--kp 0.05] [--ki 0.005]
-    python -m mjx_gait.app.steer path     [--genome G] [--side-mm 2000] [--kp 0.05] [--ki 0.005]
-                                          [--seconds 200] [--png runs/path.png]
-    python -m mjx_gait.app.steer feedback [--genome G] [--roll-gains 0,0.25,0.5,1] [--pitch-gain 0]
-                                          [--paw-heights 0,0.5,1]
-    python -m mjx_gait.app.steer switch   [--gaits G1;G2] [--worlds 64] [--roughness-mm 35]
-                                          [--up-deg 12] [--down-deg 3]
-    python -m mjx_gait.app.steer switch-clip --out runs/switch.webp [--world 0] [the switch
-                                          options] [--fps 15] [--width 320] [--height 240]
-    python -m mjx_gait.app.steer cost     [--n 32] [--seconds 4]
+    mjx-gait steer yaw      [--genome G] [--steer=-1,-0.5,0,0.5,1] [--gain 0.5]
+                            [--gait crawl|walk|trot|pace|bound]
+    mjx-gait steer heading  [--genome G] [--heading-deg 45] [--kp 0.05] [--ki 0.005]
+    mjx-gait steer path     [--genome G] [--side-mm 2000] [--kp 0.05] [--ki 0.005]
+                            [--seconds 200] [--png runs/path.png]
+    mjx-gait steer feedback [--genome G] [--roll-gains 0,0.25,0.5,1] [--pitch-gain 0]
+                            [--paw-heights 0,0.5,1]
+    mjx-gait steer switch   [--gaits G1;G2] [--worlds 64] [--roughness-mm 35]
+                            [--up-deg 12] [--down-deg 3]
+    mjx-gait steer switch-clip --out runs/switch.webp [--world 0] [the switch options]
+                            [--fps 15] [--width 320] [--height 240]
+    mjx-gait steer cost     [--n 32] [--seconds 4]
 
 Units: yaw rate deg/s (positive = counter-clockwise seen from above = a left turn), speeds
 mm/s, distances and cross-track error mm, times s, vibration g, WSM mm. Bad input: one line
-and exit 2 (argparse's usage line before it); nothing is overwritten without --force.
+and exit 2 (argparse's usage line before it), also for a missing offscreen OpenGL or ffmpeg
+(switch-clip), before the physics; nothing is overwritten without --force.
 """
 
 from __future__ import annotations
 
-import argparse
+# ruff: noqa: E402
+# (the module run as __main__ hands over to mjx_gait.cli before the imports below)
+if __name__ == "__main__":  # python -m mjx_gait.app.steer: mjx_gait.cli parses (--help) first
+    from mjx_gait.cli import module_main
+    module_main("steer")
+
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -31,52 +37,12 @@ from pathlib import Path
 import numpy as np
 
 from mjx_gait import cli
-from mjx_gait.sim import gaits
+from mjx_gait.sim import checks
 
 #: The slow crawl that steers monotonically (docs/closed-loop.md), and the fast amble of
-#: docs/fidelity.md (45, 40, 50, 5, -5, 15, 11).
-STEER_GENOME = "30,30,40,10,-5,10,8"
-AMBLE_GENOME = "45,40,50,5,-5,15,11"
-
-
-def _floats(text):
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a comma-separated list of numbers: {text!r}")
-    if not vals or not all(math.isfinite(v) for v in vals):
-        raise argparse.ArgumentTypeError(f"numbers must be finite: {text!r}")
-    return vals
-
-
-def _steers(text):
-    vals = _floats(text)
-    if any(abs(v) > 1 for v in vals):
-        raise argparse.ArgumentTypeError(f"steering inputs must be in [-1, 1], got {text!r}")
-    return vals
-
-
-def _shares(text):
-    vals = _floats(text)
-    if any(not 0 <= v <= 1 for v in vals):
-        raise argparse.ArgumentTypeError(f"each must be in [0, 1], got {text!r}")
-    return vals
-
-
-_positive = cli.positive
-_count = cli.int_in(1, 4096)
-
-
-def _genome(text):
-    from mjx_gait.sim import genome as genome_lib
-    try:
-        return genome_lib.parse_genome(text)
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(str(e)) from None
-
-
-def _genomes(text):
-    return np.stack([_genome(g) for g in text.split(";")])
+#: docs/fidelity.md (45, 40, 50, 5, -5, 15, 11). The parser is `mjx_gait.cli.steer_parser`.
+STEER_GENOME = cli.STEER_GENOME
+AMBLE_GENOME = cli.AMBLE_GENOME
 
 
 # --- measures ---------------------------------------------------------------------------------
@@ -281,70 +247,6 @@ def cmd_switch_clip(args):
     return switchclip.clip(args)
 
 
-def _parser():
-    p = argparse.ArgumentParser(prog="python -m mjx_gait.app.steer", description=__doc__.split(
-        "\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--json", help="also write the results to this JSON file")
-    p.add_argument("--force", action="store_true", help="overwrite existing output files")
-    sub = p.add_subparsers(dest="cmd", required=True)
-    y = sub.add_parser("yaw", help="yaw rate vs steering input")
-    y.add_argument("--genome", type=_genome, default=_genome(STEER_GENOME))
-    y.add_argument("--steer", type=_steers, default=[-1, -0.5, 0, 0.5, 1])
-    y.add_argument("--gain", type=float, default=0.5, help="hip amplitude change per unit s")
-    y.add_argument("--seconds", type=_positive, default=6.0)
-    y.add_argument("--gait", choices=gaits.NAMES, default=gaits.DEFAULT,
-                   help="the CPG's gait family (sim/gaits.py)")
-    h = sub.add_parser("heading", help="a heading step: the PI controller on the sensed yaw")
-    h.add_argument("--genome", type=_genome, default=_genome(STEER_GENOME))
-    h.add_argument("--heading-deg", type=float, default=45.0)
-    h.add_argument("--kp", type=float, default=0.05, help="1/deg")
-    h.add_argument("--ki", type=float, default=0.005, help="1/(deg s)")
-    h.add_argument("--band-deg", type=_positive, default=5.0)
-    h.add_argument("--gain", type=float, default=0.5)
-    h.add_argument("--seconds", type=_positive, default=30.0)
-    q = sub.add_parser("path", help="follow a square with the heading controller")
-    q.add_argument("--genome", type=_genome, default=_genome(STEER_GENOME))
-    q.add_argument("--side-mm", type=_positive, default=2000.0)
-    q.add_argument("--kp", type=float, default=0.05, help="1/deg")
-    q.add_argument("--ki", type=float, default=0.005, help="1/(deg s)")
-    q.add_argument("--radius-mm", type=_positive, default=500.0,
-                   help="turn onto the next side this far before a corner; the end is reached "
-                        "within it")
-    q.add_argument("--lookahead-mm", type=_positive, default=300.0)
-    q.add_argument("--gain", type=float, default=0.5)
-    q.add_argument("--seconds", type=_positive, default=200.0)
-    q.add_argument("--png", help="top-view plot (PNG)")
-    f = sub.add_parser("feedback", help="posture feedback against the amble")
-    f.add_argument("--genome", type=_genome, default=_genome(AMBLE_GENOME))
-    f.add_argument("--roll-gains", type=_floats, default=[0, 0.25, 0.5, 1.0])
-    f.add_argument("--pitch-gain", type=float, default=0.0)
-    f.add_argument("--paw-heights", type=_shares, default=[0.0],
-                   help="shares of the paw-height-keeping knee (LoopOptions.paw_height)")
-    f.add_argument("--seconds", type=_positive, default=6.0)
-    for s in (sub.add_parser("switch", help="gait switching on a floor that turns rough"),
-              sub.add_parser("switch-clip", help="a clip (GIF/WebP/MP4) of one switching run")):
-        s.add_argument("--gaits", type=_genomes, default=None, help="G1;G2 (fastest first)")
-        s.add_argument("--worlds", type=_count, default=64)
-        s.add_argument("--roughness-mm", type=_positive, default=35.0)
-        s.add_argument("--seconds", type=_positive, default=12.0)
-        s.add_argument("--up-deg", type=_positive, default=12.0, help="filtered tilt to switch up")
-        s.add_argument("--down-deg", type=_positive, default=3.0, help="... and back down")
-        s.add_argument("--filter-s", type=_positive, default=0.5, help="tilt filter time constant")
-        s.add_argument("--dwell-s", type=_positive, default=1.0, help="least time between switches")
-        s.add_argument("--tau-s", type=_positive, default=0.5, help="gene transition time constant")
-        s.add_argument("--seed", type=int, default=0, help="the worlds' key")
-    s.add_argument("--out", required=True, help="the clip: .webp, .gif or .mp4")
-    s.add_argument("--world", type=int, default=0, help="which of the study's worlds (0-based)")
-    s.add_argument("--fps", type=_positive, default=15.0)
-    s.add_argument("--width", type=int, default=320)
-    s.add_argument("--height", type=int, default=240)
-    c = sub.add_parser("cost", help="a chunk's cost against the open-loop rollout")
-    c.add_argument("--n", type=_count, default=32)
-    c.add_argument("--seconds", type=_positive, default=4.0)
-    c.add_argument("--repeat", type=_count, default=3)
-    return p
-
-
 def _check_out(path, force):
     if path and Path(path).exists() and not force:
         raise FileExistsError(f"{path}: exists (use --force to overwrite)")
@@ -354,7 +256,7 @@ def _check_out(path, force):
 
 def main(argv=None) -> int:
     """The command line; returns the exit status (2 for a user error)."""
-    args = _parser().parse_args(argv)
+    args = cli.steer_parser(prog="python -m mjx_gait.app.steer").parse_args(argv)
     try:
         gain = getattr(args, "gain", None)
         if gain is not None and not 0 <= gain <= 1:
@@ -363,7 +265,7 @@ def main(argv=None) -> int:
         _check_out(getattr(args, "png", None), args.force)
         res = {"yaw": cmd_yaw, "heading": cmd_heading, "path": cmd_path, "feedback": cmd_feedback,
                "cost": cmd_cost, "switch": cmd_switch, "switch-clip": cmd_switch_clip}[args.cmd](args)
-    except (ValueError, FileExistsError, FileNotFoundError) as e:
+    except (ValueError, FileExistsError, FileNotFoundError, checks.MissingDependency) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     if args.json:
