@@ -25,6 +25,7 @@ all with ``python -c "from mjx_gait import config; print(config.dump(config.Conf
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 from pathlib import Path
@@ -38,7 +39,7 @@ from mjx_gait.opt import cmaes as cmaes_lib
 from mjx_gait.opt import ga as ga_lib
 from mjx_gait.opt import moead as moead_lib
 from mjx_gait.opt import optimizer
-from mjx_gait.sim import model, objectives, settings, worlds
+from mjx_gait.sim import checks, model, objectives, settings, worlds
 
 
 class ConfigError(ValueError):
@@ -271,16 +272,33 @@ def from_dict(raw: Any) -> Config:
 
 def _check_ranges(c: Config) -> None:
     """The checks across sections and of the top-level keys (each section checks itself)."""
-    def need(ok, key, what, value):
-        if not ok:
-            raise ConfigError(f"{key}: {what}, got {value!r}")
-
+    need = functools.partial(checks.need, error=ConfigError)
     need(re.fullmatch(r"[A-Za-z0-9._-]+", c.name) is not None, "name",
          "must be letters, digits, '.', '_' or '-'", c.name)
     need(c.seed >= 0, "seed", "must be >= 0", c.seed)
     need(c.seeds >= 1, "seeds", "must be >= 1", c.seeds)
     need(c.algorithm in ALGORITHMS, "algorithm", f"must be one of {', '.join(ALGORITHMS)}",
          c.algorithm)
+
+
+def check_dependencies(cfg: Config, video: bool = True) -> None:
+    """Raises ConfigError (one line naming what to install) when this machine lacks an
+    optional dependency that a run of `cfg` needs: evosax for ``algorithm: cmaes``, warp-lang
+    for ``physics.backend: warp``, and with `video` an offscreen OpenGL for the clips
+    (:func:`mjx_gait.app.render.check_gl`). Cheap (no dependency is imported; the OpenGL
+    check is a library lookup), so a run calls it before it creates its directory. Not part of :func:`load`: reading a finished
+    run's config (report, replay) needs none of them."""
+    if cfg.algorithm == "cmaes":
+        checks.require("evosax", "algorithm: cmaes", error=ConfigError)
+    if cfg.physics.backend == "warp":
+        checks.require("warp", "physics.backend: warp", error=ConfigError)
+    if video:
+        from mjx_gait.app import render  # MuJoCo's renderer; the check itself is a file lookup
+
+        try:
+            render.check_gl("rendering the run's gait clips")
+        except render.ReplayError as e:
+            raise ConfigError(f"{e}; or run with --no-video") from None
 
 
 def load(path: str | Path, overrides: list[str] = ()) -> Config:

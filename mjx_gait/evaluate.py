@@ -320,7 +320,8 @@ def _main(argv=None) -> int:
             raise ValueError(f"--seconds: must be in [{model.SAMPLE_S:g}, 600] s, got "
                              f"{args.seconds:g}")
         weights = None if args.weights is None else _parse_weights(args.weights)
-    except ValueError as e:
+        physics.resolve_backend(args.backend)  # warp-lang missing: one line, before the compile
+    except (ValueError, ImportError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     res = evaluate(x[None, :], seconds=args.seconds, backend=args.backend)

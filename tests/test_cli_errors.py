@@ -1,8 +1,11 @@
-"""The error paths of run, evaluate and replay (issue 25): one line on stderr, exit 2, nothing
-created or overwritten. No physics runs here (every case is refused before it)."""
+"""The error paths of run, evaluate, replay, steer and compare (issues 25 and 33): one line on
+stderr, exit 2, nothing created or overwritten, also for a missing optional dependency (evosax,
+pymoo, scipy, warp-lang, ffmpeg, offscreen OpenGL), which names what to install. No physics
+runs here (every case is refused before it)."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +15,7 @@ from mjx_gait import config as config_lib
 from mjx_gait import evaluate as evaluate_lib
 from mjx_gait import replay
 from mjx_gait.app import results, rundir
-from mjx_gait.sim import physics
+from mjx_gait.sim import checks, physics
 from mjx_gait import run as run_lib
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -101,7 +104,7 @@ def test_os_error_at_the_run_boundary_is_one_line(tmp_path, capsys, monkeypatch)
     monkeypatch.setattr(run_lib.Path, "mkdir", refuse)
     out = tmp_path / "x" / "y"
     sets = [a for s in TINY for a in ("--set", s)]
-    assert run_lib.main([QUICK, "--out", str(out), *sets]) == 2
+    assert run_lib.main([QUICK, "--out", str(out), "--no-video", *sets]) == 2
     monkeypatch.undo()
     _one_line(capsys, "Permission denied (errno 13)", "nothing of a run was written")
     assert not (tmp_path / "x").exists()
@@ -169,3 +172,161 @@ def test_replay_seconds_out_of_range(capsys, seconds):
         replay.main(["--genome", "45,40,50,5,-5,15,11", "--seconds", seconds])
     assert e.value.code == 2
     assert "--seconds: must be in [0.03, 600] s" in capsys.readouterr().err
+
+
+# --- optional dependencies missing (issue 33): one line naming the install, exit 2, before
+# any work (no run directory, no compile, no output file) ---------------------------------------
+
+def _without(monkeypatch, *modules):
+    """Makes `modules` unimportable for this test (a None entry in sys.modules)."""
+    for m in modules:
+        monkeypatch.setitem(sys.modules, m, None)
+
+
+def _no_gl(monkeypatch):
+    """No offscreen OpenGL library to be found, MUJOCO_GL unset, none chosen before."""
+    from mjx_gait.app import render
+
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    monkeypatch.setattr(render, "_gl_selected", None)
+    monkeypatch.setattr(render.ctypes.util, "find_library", lambda name: None)
+
+
+def _no_ffmpeg(monkeypatch, tmp_path):
+    empty = tmp_path / "empty-bin"
+    empty.mkdir()
+    monkeypatch.setenv("PATH", str(empty))
+    _without(monkeypatch, "imageio_ffmpeg")
+
+
+def test_checks_need_and_require():
+    with pytest.raises(ValueError, match=r"^seeds: must be >= 1, got 0$"):
+        checks.need(False, "seeds", "must be >= 1", 0)
+    checks.need(True, "seeds", "must be >= 1", 0)
+    with pytest.raises(config_lib.ConfigError):
+        checks.need(False, "k", "bad", 1, error=config_lib.ConfigError)
+    assert checks.available("yaml") and not checks.available("no_such_module_mjx_gait")
+    with pytest.raises(checks.MissingDependency, match=r"^x needs no_such_module_mjx_gait: "):
+        checks.INSTALL["no_such_module_mjx_gait"] = "pip install nothing"
+        try:
+            checks.require("no_such_module_mjx_gait.sub", "x")
+        finally:
+            del checks.INSTALL["no_such_module_mjx_gait"]
+
+
+def test_cmaes_without_evosax_exits_2_before_a_run_directory(tmp_path, capsys, monkeypatch):
+    """`mjx-gait run cmaes` (the shipped experiment, default --out runs/...)."""
+    _without(monkeypatch, "evosax", "evosax.algorithms")
+    monkeypatch.chdir(tmp_path)
+    assert run_lib.main(["cmaes"]) == 2
+    assert _one_line(capsys) == ("error: algorithm: cmaes needs evosax: "
+                                 "pip install -e '.[compare]'")
+    assert list(tmp_path.iterdir()) == []  # no runs/
+    assert run_lib.main([QUICK, "--set", "algorithm=cmaes", "--no-video"]) == 2
+    _one_line(capsys, "evosax", "pip install -e '.[compare]'")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cmaes_strategy_without_evosax_is_one_line(monkeypatch):
+    from mjx_gait.opt import cmaes
+
+    _without(monkeypatch, "evosax", "evosax.algorithms")
+    with pytest.raises(checks.MissingDependency) as e:
+        cmaes.make_strategy(4)
+    assert str(e.value) == "algorithm: cmaes needs evosax: pip install -e '.[compare]'"
+
+
+def test_warp_backend_without_warp_lang_exits_2(tmp_path, capsys, monkeypatch):
+    _without(monkeypatch, "warp")
+    out = tmp_path / "out"
+    assert run_lib.main([QUICK, "--out", str(out), "--set", "physics.backend=warp",
+                         "--no-video"]) == 2
+    assert _one_line(capsys) == ("error: physics.backend: warp needs warp-lang: "
+                                 "pip install -e '.[warp]'")
+    assert not out.exists()
+    assert evaluate_lib._main(["--genome", "45,40,50,5,-5,15,11", "--backend", "warp"]) == 2
+    _one_line(capsys, "warp-lang", "pip install -e '.[warp]'")
+
+
+def test_clips_without_offscreen_gl_exit_2_and_suggest_no_video(tmp_path, capsys, monkeypatch):
+    _no_gl(monkeypatch)
+    out = tmp_path / "out"
+    assert run_lib.main([QUICK, "--out", str(out)]) == 2
+    line = _one_line(capsys, "offscreen OpenGL", "apt-get install libegl1", "libosmesa6",
+                     "--no-video")
+    assert line.startswith("error: rendering the run's gait clips needs an offscreen OpenGL")
+    assert not out.exists()
+    config_lib.check_dependencies(config_lib.load(QUICK), video=False)  # --no-video: no GL
+
+
+def test_mp4_without_ffmpeg_exits_2_before_the_physics(tmp_path, capsys, monkeypatch):
+    from mjx_gait.app import steer
+
+    _no_ffmpeg(monkeypatch, tmp_path)
+    before = sorted(tmp_path.rglob("*"))
+    assert replay.main(["--genome", "45,40,50,5,-5,15,11", "--out",
+                        str(tmp_path / "x.mp4")]) == 2
+    _one_line(capsys, "x.mp4: MP4 needs ffmpeg: apt-get install ffmpeg",
+              "pip install imageio-ffmpeg", "GIF")
+    assert steer.main(["switch-clip", "--out", str(tmp_path / "s.mp4")]) == 2
+    _one_line(capsys, "s.mp4: MP4 needs ffmpeg")
+    assert sorted(tmp_path.rglob("*")) == before
+
+
+def test_pymoo_problem_without_pymoo_is_one_line(monkeypatch):
+    import importlib
+
+    _without(monkeypatch, "pymoo", "pymoo.core", "pymoo.core.problem")
+    monkeypatch.delitem(sys.modules, "mjx_gait.opt.pymoo_problem", raising=False)
+    with pytest.raises(checks.MissingDependency) as e:
+        importlib.import_module("mjx_gait.opt.pymoo_problem")
+    assert str(e.value) == ("the pymoo comparison (mjx_gait.opt.pymoo_problem) needs pymoo: "
+                            "pip install -e '.[compare]'")
+
+
+@pytest.fixture
+def compare():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("compare_under_test",
+                                                  ROOT / "benchmarks" / "compare.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.skipif(not (ROOT / "benchmarks" / "compare.py").is_file(), reason="no checkout")
+@pytest.mark.parametrize("algorithms,missing,words", [
+    ("ga,pymoo", ("pymoo",), "--algorithms pymoo needs pymoo: pip install -e '.[compare]'"),
+    ("cmaes", ("evosax",), "--algorithms cmaes needs evosax: pip install -e '.[compare]'"),
+    ("ga", ("scipy",), "benchmarks/compare.py needs scipy: pip install -e '.[compare]'"),
+])
+def test_compare_without_its_extras_exits_2_before_anything(compare, tmp_path, capsys,
+                                                           monkeypatch, algorithms, missing,
+                                                           words):
+    _without(monkeypatch, *missing)
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as e:
+        compare.main(["--algorithms", algorithms, "--backend", "mujoco", "--out", str(out)])
+    assert e.value.code == 2
+    assert _one_line(capsys) == f"error: {words}"
+    assert not out.exists()
+
+
+def test_replay_and_switch_clip_without_gl_exit_2_before_the_physics(tmp_path, capsys,
+                                                                     monkeypatch):
+    """No platform renders (each probe fails): one line naming the packages, nothing written."""
+    from mjx_gait.app import render, steer, switching
+
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    monkeypatch.setattr(render, "_gl_selected", None)
+    monkeypatch.setattr(render, "_probe_gl", lambda backend: "cannot load library")
+    monkeypatch.setattr(replay, "simulate", lambda *a, **kw: pytest.fail("simulated"))
+    assert replay.main(["--genome", "45,40,50,5,-5,15,11", "--out",
+                        str(tmp_path / "x.gif")]) == 2
+    _one_line(capsys, "rendering needs an offscreen OpenGL (EGL or OSMesa): apt-get install "
+              "libegl1", "libosmesa6", "egl: cannot load library")
+    monkeypatch.setattr(switching, "setup", lambda *a: pytest.fail("simulated"))
+    assert steer.main(["switch-clip", "--out", str(tmp_path / "s.gif")]) == 2
+    _one_line(capsys, "rendering needs an offscreen OpenGL")
+    assert list(tmp_path.iterdir()) == []

@@ -3,7 +3,8 @@
 :func:`select_gl` picks the offscreen OpenGL platform once per process: a ``MUJOCO_GL`` set
 by the user is kept, else EGL, then OSMesa, are each tried in a subprocess (a failed GL
 platform cannot be unloaded from a process) and the first that renders is used. On Debian,
-EGL needs ``libegl1 libegl-mesa0 libgl1-mesa-dri``, OSMesa ``libosmesa6``.
+EGL needs ``libegl1 libegl-mesa0 libgl1-mesa-dri``, OSMesa ``libosmesa6``. :func:`check_gl`
+is the cheap test a command makes before any work (is a platform's library installed at all).
 :class:`FrameRenderer` draws states from a camera that tracks the torso over the checker floor
 (0.1 m squares), with lines of text on the frames; :func:`render_frames` turns a
 :class:`mjx_gait.app.trajectory.Trajectory` into frames. Video files: :mod:`mjx_gait.app.video`.
@@ -12,6 +13,7 @@ EGL needs ``libegl1 libegl-mesa0 libgl1-mesa-dri``, OSMesa ``libosmesa6``.
 from __future__ import annotations
 
 import copy
+import ctypes.util
 import importlib
 import math
 import os
@@ -24,14 +26,18 @@ import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from mjx_gait.sim import model, objectives
+from mjx_gait.sim import checks, model, objectives
 from mjx_gait.app.trajectory import FULL_STATE, Trajectory
 
 GL_BACKENDS = ("egl", "osmesa")
 """Offscreen OpenGL platforms tried, in this order, when ``MUJOCO_GL`` is unset."""
 
-GL_PACKAGES = {"egl": "libegl1 libegl-mesa0 libgl1-mesa-dri", "osmesa": "libosmesa6"}
+GL_PACKAGES = checks.GL_PACKAGES
 """Debian packages each platform needs (``apt-get install -y --no-install-recommends ...``)."""
+
+GL_LIBRARIES = {"egl": "EGL", "osmesa": "OSMesa"}
+"""The shared library of each platform (``libEGL.so.1``, ``libOSMesa.so.8``), as
+:func:`ctypes.util.find_library` names it."""
 
 
 #: Tracking camera: distance (m) from the torso's centre of mass, azimuth and elevation (deg).
@@ -88,6 +94,27 @@ def _gl_context_module():
         return importlib.import_module("mujoco.gl_context")
 
 
+def check_gl(needs: str = "rendering") -> None:
+    """Raises ReplayError (one line: what to install) when no offscreen OpenGL is installed:
+    the library of ``MUJOCO_GL``'s platform if it is egl or osmesa (another, e.g. glfw, is
+    MuJoCo's to check), else of EGL or OSMesa. Cheap (a library lookup, ~0.1 s; nothing is
+    loaded): commands call it before any work. Whether the platform renders is
+    :func:`select_gl`'s test.
+
+    Args:
+      needs: what needs it, for the message (``"rendering the gait clips"``).
+    """
+    if _gl_selected is not None:
+        return
+    chosen = os.environ.get("MUJOCO_GL", "").strip().lower()
+    for backend in [chosen] if chosen else GL_BACKENDS:
+        lib = GL_LIBRARIES.get(backend)
+        if lib is None or ctypes.util.find_library(lib):
+            return
+    found = f" (MUJOCO_GL={chosen}: no lib{GL_LIBRARIES[chosen]} found)" if chosen else ""
+    raise ReplayError(checks.missing(needs, "gl") + found)
+
+
 def select_gl() -> str:
     """Chooses the offscreen OpenGL platform for :class:`mujoco.Renderer`, once per process.
 
@@ -115,10 +142,8 @@ def select_gl() -> str:
                 break
             reasons.append(f"{backend}: {why}")
         else:
-            raise ReplayError(
-                "no offscreen OpenGL for rendering (" + "; ".join(reasons) + "); install "
-                f"EGL (Debian: apt-get install {GL_PACKAGES['egl']}) or OSMesa (Debian: "
-                f"apt-get install {GL_PACKAGES['osmesa']}), or set MUJOCO_GL")
+            raise ReplayError(checks.missing("rendering", "gl")
+                              + " (none renders here: " + "; ".join(reasons) + ")")
         os.environ["MUJOCO_GL"] = chosen
         gl_context = _gl_context_module()
         if getattr(gl_context, "_MUJOCO_GL", None) != chosen:

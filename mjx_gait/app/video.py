@@ -19,6 +19,7 @@ from PIL import Image, features
 
 from mjx_gait.app.render import FrameRenderer, ReplayError, render_frames
 from mjx_gait.app.trajectory import Trajectory
+from mjx_gait.sim import checks
 
 VIDEO_SUFFIXES = (".gif", ".mp4", ".webp")
 """Video formats by extension: GIF and animated WebP (Pillow), MP4 (H.264 through ffmpeg)."""
@@ -66,8 +67,8 @@ def check_output(path, force: bool = False) -> pathlib.Path:
     if suffix == ".webp" and not webp_available():
         raise ReplayError(f"{path}: this Pillow has no WebP support; write a GIF or an MP4")
     if suffix == ".mp4" and ffmpeg_exe() is None:
-        raise ReplayError(f"{path}: MP4 needs ffmpeg (Debian: apt-get install ffmpeg, or pip "
-                          "install imageio-ffmpeg); or write a GIF (--out NAME.gif)")
+        raise ReplayError(checks.missing(f"{path}: MP4", "ffmpeg")
+                          + "; or write a GIF (--out NAME.gif)")
     if path.exists() and not force:
         raise ReplayError(f"{path}: exists; pass --force to overwrite it")
     if not path.parent.is_dir():
@@ -116,7 +117,7 @@ def write_video(frames, path, fps: float) -> pathlib.Path:
     else:
         exe = ffmpeg_exe()
         if exe is None:
-            raise ReplayError(f"{path}: MP4 needs ffmpeg")
+            raise ReplayError(checks.missing(f"{path}: MP4", "ffmpeg"))
         proc = None
         try:
             for f in frames:

@@ -25,7 +25,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from mjx_gait.sim import genome
+from mjx_gait.sim import checks, genome
 from mjx_gait.opt.algorithm import Algorithm, effective_fitness, per_weight, split_runs
 from mjx_gait.sim.genome import LOWER, UPPER
 
@@ -58,9 +58,12 @@ class CMAESState(NamedTuple):
 
 
 def make_strategy(population, num_dims=genome.NUM_GENES):
-    """evosax's CMA-ES for ``population`` samples of ``num_dims`` genes (static; hashable)."""
-    from evosax.algorithms import CMA_ES
+    """evosax's CMA-ES for ``population`` samples of ``num_dims`` genes (static; hashable).
 
+    Raises:
+      checks.MissingDependency: evosax is not installed (one line: what to install).
+    """
+    CMA_ES = checks.load("evosax.algorithms", "algorithm: cmaes").CMA_ES
     return CMA_ES(population_size=population, solution=jnp.zeros((num_dims,), jnp.float32))
 
 

@@ -26,12 +26,14 @@ import time
 import jax
 import jax.numpy as jnp
 import numpy as np
-from pymoo.core.problem import Problem
-from pymoo.core.repair import Repair
 
 from mjx_gait.opt import nsga2
-from mjx_gait.sim import genome, parallel
+from mjx_gait.sim import checks, genome, parallel
 from mjx_gait.evaluate import Evaluator
+
+_NEEDS = "the pymoo comparison (mjx_gait.opt.pymoo_problem)"
+Problem = checks.load("pymoo.core.problem", _NEEDS).Problem  # one line naming the install
+Repair = checks.load("pymoo.core.repair", _NEEDS).Repair
 
 
 @jax.jit

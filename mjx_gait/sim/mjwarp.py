@@ -17,6 +17,8 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
+from mjx_gait.sim import checks
+
 if TYPE_CHECKING:  # annotations only: physics imports mujoco.mjx when an MJX backend runs
     from mujoco import mjx
 
@@ -69,12 +71,13 @@ def contact_capacity(m: mujoco.MjModel) -> tuple[int, int]:
 
 
 def check_warp() -> None:
-    """Raises RuntimeError (one line) unless MJX's Warp implementation can be imported."""
+    """Raises `checks.MissingDependency` (one line: what to install) unless MJX's Warp
+    implementation can be imported."""
+    checks.require("warp", "physics.backend: warp")
     from mujoco.mjx import warp as mjx_warp
 
     if not mjx_warp.WARP_INSTALLED:
-        raise RuntimeError("physics.backend warp: warp-lang is not installed "
-                           "(pip install -e '.[warp]')")
+        raise checks.MissingDependency(checks.missing("physics.backend: warp", "warp"))
     warp = mjx_warp.warp
     warp.config.log_level = max(warp.config.log_level, warp.LOG_WARNING)  # start, builds: stdout
 
