@@ -19,8 +19,8 @@ step, history, checkpoint, progress; then the outputs.
 
 Run directory: config.yaml (resolved), run.json (backend, device, versions), history.jsonl,
 checkpoint.npz (after every generation, atomic), evaluated.npz, results.csv,
-results_seeds.csv, results.md, hypervolume.json, fig2a/2b/2c/3.png, convergence.png,
-report.html (+ videos/ unless --no-video).
+results_seeds.csv, hypervolume.json, fig2a/2b/2c/3.png, convergence.png, results.md and
+report.html (one report model, :mod:`mjx_gait.app.page`; + videos/ unless --no-video).
 """
 
 from __future__ import annotations
@@ -143,17 +143,17 @@ def _history_records(names, metrics, s_best, seconds) -> list[dict]:
 
 
 def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: optimizer.Carry,
-                  video: bool = True, log=sys.stderr) -> dict:
-    """results.csv/md, results_seeds.csv, the figures, hypervolume.json, report.html; returns
-    the hypervolume summary."""
+                  video: bool = True, log=sys.stderr) -> tuple[dict, dict]:
+    """results.csv, results_seeds.csv, the figures, hypervolume.json, then results.md and
+    report.html from them; returns the hypervolume summary and {clip: why it was not
+    written} (:func:`mjx_gait.app.page.write_report`)."""
     names, weights = cfg.weight_names(), cfg.weight_matrix()
     obj, fx, gen = optimizer.best_over_seeds(carry)
     best = jax.tree.map(np.asarray, carry.best)
     spread = None
     if best.spread is not None:  # the chosen seed's spread over the worlds (S, W, 7) -> (W, 7)
         spread = best.spread[np.argmin(best.fitness, axis=0), np.arange(len(names))]
-    report.write_results(run_dir, names, weights, obj, fx, gen,
-                         np.asarray(cfg.scalarize.reference), spread=spread)
+    report.write_results(run_dir, names, weights, obj, fx, gen, spread=spread)
     gaits = cfg.cpg.gaits()
     report.write_seed_results(run_dir, names, weights, best.objectives, best.fx, best.genome,
                               None if len(gaits) == 1 else
@@ -165,11 +165,7 @@ def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: optimizer.Carry,
     fell = np.min(best.fitness, axis=0) >= algorithm.FALL_PENALTY
     hv = hypervolume.summary(obj, fell, *rundir.read_evaluated(run_dir))
     rundir.write_hypervolume(run_dir, hv)
-    report.append_hypervolume(run_dir, hv)
-    page.write_html(run_dir, video=video, log=log)
-    if len(gaits) > 1:
-        gaitfamilies.add_to_html(run_dir)
-    return hv
+    return hv, page.write_report(run_dir, video=video, log=log).failed
 
 
 _COMPILED: dict = {}
@@ -315,7 +311,7 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
         rundir.save_checkpoint(run_dir, carry, g + 1, cfg, backend)
         progress_fn(g + 1, {"generations": total, "names": names, "seconds": seconds,
                             "best_fx": m["best_fx"][s_best, np.arange(len(names))]})
-    hv = write_outputs(run_dir, cfg, carry, video=video, log=log)
+    hv, clip_failures = write_outputs(run_dir, cfg, carry, video=video, log=log)
     print(f"{run_dir}: results.csv, results.md, plots, report.html written", file=log)
     obj, fx, gen = optimizer.best_over_seeds(carry)
     best = jax.tree.map(np.asarray, carry.best)
@@ -323,7 +319,7 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
                      objectives=obj, fx=fx, genomes_per_seed=best.genome,
                      objectives_per_seed=best.objectives, fx_per_seed=best.fx,
                      history=rundir.read_history(run_dir), hypervolume=hv, carry=carry,
-                     config=cfg)
+                     config=cfg, clip_failures=clip_failures)
 
 
 def _enable_compilation_cache() -> None:
@@ -337,6 +333,11 @@ def _enable_compilation_cache() -> None:
 
 
 def main(argv=None) -> int:
+    """``python -m mjx_gait.run`` / ``mjx-gait run``. Exit 0; 1 when the run finished but a
+    gait clip could not be written (one line at the end naming them; results.csv and every
+    other output are written: ``mjx-gait report RUN`` renders them again); 2 for bad input,
+    a damaged or locked run directory, a full disk or out of memory before the outputs were
+    complete (one line; ``--resume`` continues)."""
     # i23: the parser lives in mjx_gait.cli (no JAX import before --help)
     p = cli.run_parser(prog="python -m mjx_gait.run")
     args = p.parse_args(argv)
@@ -376,7 +377,7 @@ def main(argv=None) -> int:
         run_dir = Path(os.environ.get("TMPDIR", "/tmp")) / f"mjx_gait-{os.getpid()}"
     _enable_compilation_cache()
     try:
-        run(cfg, run_dir, resume=bool(args.resume), video=not args.no_video)
+        result = run(cfg, run_dir, resume=bool(args.resume), video=not args.no_video)
     except config_lib.ConfigError as e:  # e.g. a checkpoint that does not match the config
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -390,6 +391,9 @@ def main(argv=None) -> int:
               f"ga.population, seeds or eval.worlds; {rundir.kept_line(run_dir)}",
               file=sys.stderr)
         return 2
+    if result.clip_failures:
+        print(f"error: {page.failure_line(run_dir, result.clip_failures)}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -17,7 +17,7 @@ import pytest
 
 from mjx_gait import config as config_lib
 from mjx_gait import run as run_lib
-from mjx_gait.app import gaitfamilies
+from mjx_gait.app import gaitfamilies, report
 from mjx_gait.evaluate import EvalOptions, make_evaluate_fn, make_timing
 from mjx_gait.opt import optimizer
 from mjx_gait.opt.algorithm import FALL_PENALTY
@@ -274,7 +274,6 @@ def test_gait_outputs_name_the_winner_and_margin(tmp_path):
     fx = np.where(fitness >= FALL_PENALTY, fitness - FALL_PENALTY, fitness)
     obj = np.arange(4 * 3 * 3, dtype=float).reshape(4, 3, 3)
     best = optimizer.Best(fitness=fitness, fx=fx, genome=np.zeros((4, 3, 7)), objectives=obj)
-    (tmp_path / "results.md").write_text("# Results\n\ntext\n\n## Over seeds\n\nold\n")
     with open(tmp_path / "results.csv", "w") as fh:
         fh.write("name,fx\nT1,0.5\nT2,4\nT3,2\n")
     per = gaitfamilies.write(tmp_path, names, gs, best)
@@ -282,8 +281,8 @@ def test_gait_outputs_name_the_winner_and_margin(tmp_path):
     np.testing.assert_array_equal(per.fell, [[False, False, False], [False, False, True]])
     rows = list(csv.DictReader(open(tmp_path / "results.csv")))
     assert [r["gait"] for r in rows] == ["trot", "crawl", "crawl"]
-    md = (tmp_path / "results.md").read_text()
-    assert "## Over seeds" not in md and "## Gait families" in md
+    md = report.markdown(report.Report("run", (gaitfamilies.section(tmp_path),)))
+    assert "## Gait families" in md
     assert "| T1 | trot | 0.5 |" in md  # crawl's best 1.0 minus trot's 0.5
     assert "| T3 | crawl | — |" in md and "fell" in md  # trot fell on T3: no margin
     assert (tmp_path / "gaits.png").stat().st_size > 1000

@@ -13,7 +13,7 @@ from mjx_gait.app import render, report, results, trajectory, video
 from mjx_gait.sim import model
 from mjx_gait.evaluate import evaluate
 from mjx_gait.sim.genome import GENES
-from mjx_gait.opt.scalarize import PAPER_REFERENCE, PAPER_WEIGHTS
+from mjx_gait.opt.scalarize import PAPER_WEIGHTS
 
 GENOME = np.array([45, 40, 50, 5, -5, 15, 11], np.float32)  # the README's fast gait
 
@@ -34,7 +34,7 @@ def make_run(path, names=("T2", "T3")):
     idx = [int(n[1:]) - 1 for n in names]
     objectives = np.tile([0.5, 100.0, 20.0], (len(names), 1))
     report.write_results(path, names, PAPER_WEIGHTS[idx], objectives, np.ones(len(names)),
-                         np.tile(GENOME, (len(names), 1)), PAPER_REFERENCE)
+                         np.tile(GENOME, (len(names), 1)))
     return path
 
 

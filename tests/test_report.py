@@ -1,14 +1,21 @@
-"""Tests of mjx_gait.app.report on synthetic data (the paper's own Table 1); no physics."""
+"""Tests of mjx_gait.app.report (the report model, results.md) on synthetic data (the paper's
+own Table 1), no physics; and of the report a run writes and ``mjx-gait report`` rewrites."""
 
 import csv
+import errno
+import json
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 
-from mjx_gait.app import figures, report
+from mjx_gait import run as run_lib
+from mjx_gait.app import clips, figures, page, report
 from mjx_gait.sim.genome import GENES, LOWER, UPPER
-from mjx_gait.opt.scalarize import PAPER_NAMES, PAPER_REFERENCE, PAPER_WEIGHTS, paper_table
+from mjx_gait.opt.scalarize import PAPER_NAMES, PAPER_WEIGHTS, paper_table
 
 TABLE = paper_table()
 NAMES = [row.name for row in TABLE]
@@ -37,6 +44,12 @@ def read_csv(path):
         return list(csv.reader(fh))
 
 
+def results_md(run_dir):
+    """results.md as the report writes it (:func:`mjx_gait.app.page.write_report`)."""
+    page.write_report(run_dir, video=False)
+    return (Path(run_dir) / "results.md").read_text()
+
+
 def md_row(text, name):
     """Cells of the first Markdown table row of ``text`` whose first cell is ``name``."""
     for line in text.splitlines():
@@ -48,7 +61,7 @@ def md_row(text, name):
 
 def test_results_csv_round_trips(tmp_path):
     weights, objectives, fx, genomes = synthetic()
-    report.write_results(tmp_path, NAMES, weights, objectives, fx, genomes, PAPER_REFERENCE)
+    report.write_results(tmp_path, NAMES, weights, objectives, fx, genomes)
     rows = read_csv(tmp_path / "results.csv")
     assert ",".join(rows[0]) == HEADER
     assert len(rows) == 1 + 19
@@ -63,8 +76,8 @@ def test_results_csv_round_trips(tmp_path):
 def test_results_md_has_paper_columns(tmp_path):
     weights, objectives, fx, genomes = synthetic()
     objectives[1, 1] = 120.04  # our T2 velocity, to tell it from the paper's 138.5492
-    report.write_results(tmp_path, NAMES, weights, objectives, fx, genomes, PAPER_REFERENCE)
-    text = (tmp_path / "results.md").read_text()
+    report.write_results(tmp_path, NAMES, weights, objectives, fx, genomes)
+    text = results_md(tmp_path)
     for name in NAMES:
         md_row(text, name)
     # | T | w_a w_v w_wsm | ours: vib vel wsm f(x) | paper: vib vel wsm f(x) |
@@ -89,11 +102,11 @@ def test_results_md_custom_weights_have_no_paper_values(tmp_path):
     weights, objectives, fx, genomes = synthetic()
     names = ["T2", "mine"]
     w = np.array([[0.1, 0.8, 0.1], [0.0, 1.0, 0.0]])  # T2 with other weights; a new name
-    report.write_results(tmp_path, names, w, objectives[:2], fx[:2], genomes[:2],
-                         PAPER_REFERENCE)
-    text = (tmp_path / "results.md").read_text()
-    for name in names:
-        assert md_row(text, name)[8:] == ["—"] * 4
+    report.write_results(tmp_path, names, w, objectives[:2], fx[:2], genomes[:2])
+    text = results_md(tmp_path)
+    for name in names:  # no paper columns, no paper note, no dagger note
+        assert len(md_row(text, name)) == 8
+    assert "paper f(x)" not in text and "Table 1" not in text and "†" not in text
     assert "138.5" not in text.split("## Genomes")[0].split("|---")[1]
 
 
@@ -101,21 +114,19 @@ def test_paper_weights_rounded_to_four_decimals_still_match(tmp_path):
     # The paper prints T16's weights as 0.3333.
     weights, objectives, fx, genomes = synthetic()
     w = np.full((1, 3), 0.3333)
-    report.write_results(tmp_path, ["T16"], w, objectives[15:16], fx[15:16], genomes[15:16],
-                         PAPER_REFERENCE)
-    assert md_row((tmp_path / "results.md").read_text(), "T16")[9] == "103.6"
+    report.write_results(tmp_path, ["T16"], w, objectives[15:16], fx[15:16], genomes[15:16])
+    assert md_row(results_md(tmp_path), "T16")[9] == "103.6"
 
 
 def test_shape_mismatch_is_an_error(tmp_path):
     weights, objectives, fx, genomes = synthetic()
     with pytest.raises(ValueError, match="objectives"):
-        report.write_results(tmp_path, NAMES, weights, objectives[:5], fx, genomes,
-                             PAPER_REFERENCE)
+        report.write_results(tmp_path, NAMES, weights, objectives[:5], fx, genomes)
 
 
 def test_seed_results(tmp_path):
     weights, objectives, fx, genomes = synthetic()
-    report.write_results(tmp_path, NAMES, weights, objectives, fx, genomes, PAPER_REFERENCE)
+    report.write_results(tmp_path, NAMES, weights, objectives, fx, genomes)
     _, obj_s, fx_s, gen_s = synthetic(num_seeds=3)
     report.write_seed_results(tmp_path, NAMES, weights, obj_s, fx_s, gen_s)
     rows = read_csv(tmp_path / "results_seeds.csv")
@@ -128,38 +139,37 @@ def test_seed_results(tmp_path):
     np.testing.assert_allclose([float(v) for v in t7_seed2[5:9]],
                                [*obj_s[2, 6], fx_s[2, 6]], rtol=5e-6)
 
-    text = (tmp_path / "results.md").read_text()
+    text = results_md(tmp_path)
     assert text.count("## Over seeds") == 1
-    assert "## Genomes" in text  # write_results' part is kept
+    assert "## Genomes" in text
     seeds_part = text.split("## Over seeds")[1]
     # T2 velocity: mean ± sample std over the 3 seeds, 1 decimal.
     v = obj_s[:, 1, 1]
     assert md_row(seeds_part, "T2")[5] == f"{v.mean():.1f} ± {v.std(ddof=1):.1f}"
     assert md_row(seeds_part, "T2")[-1] == "3/3"
 
-    # Calling it again replaces the section instead of adding a second one.
-    report.write_seed_results(tmp_path, NAMES, weights, obj_s, fx_s, gen_s)
-    assert (tmp_path / "results.md").read_text().count("## Over seeds") == 1
+    # results.md is written from the files: writing it again gives the same file
+    assert results_md(tmp_path) == text
 
 
 def test_seed_results_leave_out_non_finite_seeds(tmp_path):
     weights, objectives, fx, genomes = synthetic()
-    report.write_results(tmp_path, NAMES, weights, objectives, fx, genomes, PAPER_REFERENCE)
+    report.write_results(tmp_path, NAMES, weights, objectives, fx, genomes)
     _, obj_s, fx_s, gen_s = synthetic(num_seeds=3)
     fx_s[0, 0] = np.inf
     report.write_seed_results(tmp_path, NAMES, weights, obj_s, fx_s, gen_s)
-    seeds_part = (tmp_path / "results.md").read_text().split("## Over seeds")[1]
+    seeds_part = results_md(tmp_path).split("## Over seeds")[1]
     assert md_row(seeds_part, "T1")[-1] == "2/3"
     assert read_csv(tmp_path / "results_seeds.csv")[1][8] == "inf"
 
 
 def test_single_seed_writes_csv_only(tmp_path):
     weights, objectives, fx, genomes = synthetic()
-    report.write_results(tmp_path, NAMES, weights, objectives, fx, genomes, PAPER_REFERENCE)
+    report.write_results(tmp_path, NAMES, weights, objectives, fx, genomes)
     _, obj_s, fx_s, gen_s = synthetic(num_seeds=1)
     report.write_seed_results(tmp_path, NAMES, weights, obj_s, fx_s, gen_s)
     assert len(read_csv(tmp_path / "results_seeds.csv")) == 1 + 19
-    assert "Over seeds" not in (tmp_path / "results.md").read_text()
+    assert "Over seeds" not in results_md(tmp_path)
 
 
 def assert_png(path):
@@ -281,7 +291,148 @@ def test_agreement_with_the_paper(tmp_path):
     assert m["ratio_rows"] == int(np.sum(paper[3:, 2] != 0)) and m["median_ratio"] == 1.0
     assert report.spearman([1, 2, 2, 3], [10, 20, 20, 30]) == pytest.approx(1.0)  # ties
     assert np.isnan(report.spearman([1, 2], [1, 2]))
-    report.write_results(tmp_path, NAMES, weights, paper, fx, genomes, PAPER_REFERENCE)
-    md = (tmp_path / "results.md").read_text()
+    report.write_results(tmp_path, NAMES, weights, paper, fx, genomes)
+    md = results_md(tmp_path)
     assert "## Agreement with the paper" in md and "median ours - paper" in md
     assert "| velocity | 1.00 | +0 mm/s | 1.00 (n = 19) |" in md
+
+
+# --- the report model, and the report a run writes ----------------------------------------------
+
+def test_one_model_renders_as_markdown_and_html():
+    """Every block type renders in both; report.html's interactive view is HTML only, a clip
+    link goes to the file in Markdown and to the figure on the page in HTML."""
+    rep = report.Report("run x", (
+        report.Section("Run", (report.Items(("algorithm: ga",)),
+                               report.Text(("Files: ", report.Link("a b.csv", "a b.csv"))))),
+        report.Section("Objective space", (report.SpaceView((), {}, {}),)),
+        report.Section("Table", (report.Table(("T", "paper x"), (
+            ("T2", "1.0"), (report.Link("clip", "videos/T2.gif", "gait-T2"), "<2>")),
+            ("", "paper")),)),
+        report.Section("Clips", (report.Figures((
+            report.Figure("videos/T2.gif", "T2 gait", "gait-T2"),
+            report.Figure("videos/T3.mp4", "T3 gait")), "clips"),)),
+    ))
+    md = report.markdown(rep)
+    assert md.startswith("# run x\n\n## Run\n\n- algorithm: ga\n\nFiles: [a b.csv](a%20b.csv)\n")
+    assert "Objective space" not in md  # nothing of it in Markdown
+    assert "| T | paper x |\n|---|---|\n| T2 | 1.0 |\n| [clip](videos/T2.gif) | <2> |" in md
+    assert "![T2 gait](videos/T2.gif)" in md and "[T3 gait](videos/T3.mp4)" in md
+    text = page.html(rep)
+    assert [h for h in rep.headings()] == ["Run", "Objective space", "Table", "Clips"]
+    for h in ("Run", "Table", "Clips"):
+        assert f"<h2>{h}</h2>" in text
+    assert "<h2>Objective space</h2>" not in text  # no rows: the view is empty
+    assert "<tr><th>T</th><th class='paper'>paper x</th></tr>" in text
+    assert "<tr><td><a href='#gait-T2'>clip</a></td><td class='paper'>&lt;2&gt;</td></tr>" in text
+    assert "<figure id='gait-T2'><img src='videos/T2.gif' alt='T2 gait'>" in text
+    assert "<video src='videos/T3.mp4'" in text and "<a href='a%20b.csv'>a b.csv</a>" in text
+
+
+def _gif(path):
+    path.parent.mkdir(exist_ok=True)
+    Image.new("RGB", (8, 8), (200, 0, 0)).save(path)
+
+
+def test_report_without_video_keeps_the_clips_there(tmp_path):
+    """``--no-video`` renders no clip and shows those in videos/: every one of a directory
+    rendered before the index; with the index, those that show the row's genome (a clip of
+    an earlier best is left out), their worst-world clips with their captions."""
+    weights, objectives, fx, genomes = synthetic()
+    idx = [1, 2, 3]  # T2, T3, T4
+    names = [NAMES[i] for i in idx]
+    report.write_results(tmp_path, names, weights[idx], objectives[idx], fx[idx], genomes[idx])
+    _gif(tmp_path / "videos" / "T2.gif")
+    _gif(tmp_path / "videos" / "T3.gif")
+    text = page.write_html(tmp_path, video=False).read_text()
+    md = (tmp_path / "results.md").read_text()
+    for name in ("T2", "T3"):
+        assert f"<figure id='gait-{name}'><img src='videos/{name}.gif'" in text
+        assert f"href='#gait-{name}'" in text and f"[clip](videos/{name}.gif)" in md
+        assert f"![{name}: w = " in md
+    assert "gait-T4" not in text and md_row(md, "T4")[-1] == "—"
+
+    _gif(tmp_path / "videos" / "T2_worst.gif")
+    stale = genomes[idx[1]] + 1  # T3's clip shows another genome
+    (tmp_path / clips.INDEX).write_text(json.dumps({"seconds": 2.5, "fps": 5, "clips": {
+        "T2": {"file": "videos/T2.gif", "genome": genomes[idx[0]].astype(np.float32).tolist(),
+               "worst": "videos/T2_worst.gif", "worst_caption": "T2 in its worst world (test)"},
+        "T3": {"file": "videos/T3.gif", "genome": stale.astype(np.float32).tolist()}}}))
+    text = page.write_html(tmp_path, video=False).read_text()
+    assert "videos/T2.gif" in text and "videos/T3.gif" not in text
+    assert "<img src='videos/T2_worst.gif' alt='T2 in its worst world (test)'>" in text
+    assert "the first 2.5 s of the gait after the settle, 5 frames/s" in text
+    assert (tmp_path / "videos" / "T3.gif").is_file()  # left where it is
+
+
+TINY = ["ga.population=6", "ga.generations=1", "ga.elite=2", "eval.seconds=0.3",
+        "physics.backend=mujoco", "scalarize.weights=[[0,1,0],[1,0,0]]"]
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _run_args(out, *extra):
+    args = [str(ROOT / "experiments" / "quick.yaml"), "--out", str(out), *extra]
+    for o in TINY:
+        args += ["--set", o]
+    return args
+
+
+@pytest.mark.slow
+def test_report_rewrites_a_two_gait_runs_page_as_the_run_wrote_it(tmp_path, capsys):
+    """`mjx-gait report RUN` on a [crawl, trot] run writes the very report.html and
+    results.md the run wrote, "Gait families" included; results.md names the experiment and
+    its budget."""
+    out = tmp_path / "run"
+    assert run_lib.main(_run_args(out, "--no-video", "--set", "cpg.gait=[crawl, trot]")) == 0
+    html, md = (out / "report.html").read_text(), (out / "results.md").read_text()
+    assert html.count("<h2>Gait families</h2>") == 1 and md.count("## Gait families") == 1
+    assert "<img src='gaits.png'" in html and "Over seeds" not in md
+    assert page.main([str(out), "--no-video"]) == 0
+    assert (out / "report.html").read_text() == html
+    assert (out / "results.md").read_text() == md
+    run_part = md[md.index("## Run"):md.index("## Best gait")]
+    for words in ("experiment: quick, the shipped experiments/quick.yaml (`mjx-gait run quick`) "
+                  "with ga.population 6 (its 12), ga.generations 1 (its 10), ga.elite 2 (its 3)",
+                  'cpg.gait ["crawl", "trot"] (its crawl)', "algorithm: tchebycheff_ga", "population 6, 1 generation, 1 seed (seed 0), "
+                  "2 weight vectors, 2 gait families (crawl, trot)",
+                  "evaluation: 0.3 s of gait per evaluation, 1 world (nominal)",
+                  "physics: backend mujoco on cpu"):
+        assert words in run_part, (words, run_part)
+    headings = [ln[3:] for ln in md.splitlines() if ln.startswith("## ")]
+    assert headings == ["Run", "Best gait per weight vector", "Gait families", "Hypervolume",
+                        "Genomes", "Figures"]
+    for h in headings:
+        assert f"<h2>{h}</h2>" in html
+
+
+@pytest.mark.slow
+def test_a_clip_that_cannot_be_written_is_one_line_and_exit_1(tmp_path, capsys, monkeypatch):
+    """A full disk under the clips: the run finishes with its results and pages, says which
+    clips are missing in one line at the end and exits 1 (after the first ENOSPC the other
+    clips are not tried); `mjx-gait report` says the same."""
+    from mjx_gait.app import video
+
+    def full(frames, path, fps):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+    monkeypatch.setattr(video, "write_video", full)
+    out = tmp_path / "run"
+    capsys.readouterr()
+    assert run_lib.main(_run_args(out)) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert [ln for ln in err if ln.startswith("error:")] == err[-1:], err
+    assert "2 gait clips not written (W1, W2)" in err[-1], err
+    assert "No space left on device (errno 28)" in err[-1] and "mjx-gait report" in err[-1]
+    for f in ("results.csv", "results_seeds.csv", "results.md", "report.html"):
+        assert (out / f).is_file(), f
+    text = (out / "report.html").read_text()
+    assert "W1: clip failed" in text and "Not tried after the full disk: W2" in text
+    assert "videos/W1.webp: No space left on device (errno 28)" in text  # relative path
+    assert "src='videos/" not in text and str(tmp_path) not in text
+
+    monkeypatch.setattr(clips, "render_clips", lambda *a: (
+        [], {"W1": "videos/W1.webp: No space left on device (errno 28)"}))
+    assert page.main([str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("error: ") and "1 gait clip not written (W1)" in err[-1], err
+    assert page.main([str(out), "--no-video"]) == 0  # nothing to render, nothing failed

@@ -10,7 +10,7 @@ import pytest
 
 from mjx_gait.app import figures, render, report, rundir
 from mjx_gait.app import page as page_lib
-from mjx_gait.opt.scalarize import PAPER_REFERENCE, PAPER_WEIGHTS, paper_table
+from mjx_gait.opt.scalarize import PAPER_WEIGHTS, paper_table
 
 TABLE = paper_table()
 NAMES = [row.name for row in TABLE]
@@ -62,7 +62,7 @@ def make_run(path, names=NAMES, plots=True):
     objectives = np.stack([TABLE[i].objectives for i in idx])
     fx = np.array([TABLE[i].fx for i in idx])
     report.write_results(path, names, PAPER_WEIGHTS[idx], objectives, fx,
-                         np.tile(GENOME, (len(names), 1)), PAPER_REFERENCE)
+                         np.tile(GENOME, (len(names), 1)))
     if plots:
         figures.plot_figures(path, names, objectives)
         figures.plot_convergence(path, [{"generation": g, "name": n, "best_f": 1.0 / (g + 1),
@@ -114,6 +114,11 @@ def test_html_with_clips(tmp_path):
     assert lines[0].startswith("report: rendering 3 clips")
     assert lines[1].startswith("report: clip 1/3 done")
     assert lines[2].startswith("report: clip 2/3 done") and ", ETA " in lines[2]
+    # without video, the page keeps the clips there (and renders none): the same page
+    before = page.read_text()
+    again = page_lib.write_html(run, video=False, log=log)
+    assert set(assert_refs_exist(again)) == set(files)
+    assert again.read_text() == before
 
 
 @pytest.mark.slow
@@ -140,7 +145,8 @@ def test_html_without_gl_still_written(tmp_path, monkeypatch):
 
 def test_html_holds_every_section_of_results_md(tmp_path):
     """report.html has each "## " section results.md has (agreement, over seeds,
-    hypervolume), with its numbers, and the objective-space view names every row."""
+    hypervolume), with its numbers (one report model: the same cells), and the
+    objective-space view names every row."""
     run = make_run(tmp_path / "run", plots=False)
     objectives = np.stack([row.objectives for row in TABLE])
     rng = np.random.default_rng(0)
@@ -150,9 +156,8 @@ def test_html_holds_every_section_of_results_md(tmp_path):
     hv = {"reference": [1.0, 0.0, 0.0], "bests": 123.4, "evaluated_all": 234.5,
           "evaluated_per_seed": [200.0, 210.0]}
     rundir.write_hypervolume(run, hv)
-    report.append_hypervolume(run, hv)
-    md = (run / "results.md").read_text()
     text = page_lib.write_html(run, video=False).read_text()
+    md = (run / "results.md").read_text()
     headings = [ln[3:] for ln in md.splitlines() if ln.startswith("## ")]
     assert {"Agreement with the paper", "Over seeds", "Hypervolume"} <= set(headings)
     for h in headings:

@@ -42,8 +42,8 @@ SAME = ("results.csv", "results.md", "results_seeds.csv", "hypervolume.json",
 #: The writes of a 3-generation run, in order (each one a kill point).
 WRITES = ["config.yaml", "run.json", "history.jsonl",
           *["history.jsonl+", "evaluated.npz", "checkpoint.npz"] * 3,
-          "results.csv", "results.md", "results_seeds.csv", "results.md", "convergence.png",
-          "hypervolume.json", "results.md", "report.html"]
+          "results.csv", "results_seeds.csv", "convergence.png", "hypervolume.json",
+          "results.md", "report.html"]
 
 
 def _args(out):
@@ -330,7 +330,7 @@ class _FullDisk:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("k", [1, 3, 7, 11, 13, 17],
+@pytest.mark.parametrize("k", [1, 3, 7, 11, 13, 15],
                          ids=lambda k: f"{k}-{[w for w in WRITES if w != 'convergence.png'][k]}")
 def test_disk_full_is_one_line_exit_2_and_resumes_to_the_same_run(ref, tmp_path, monkeypatch,
                                                                   capsys, k):

@@ -5,29 +5,35 @@ A run with G gaits holds G x S (gait-major) best individuals per weight vector
 
 * a ``gait`` column to ``results.csv`` (the winning gait of each row; single-gait runs keep the
   file unchanged);
-* a "Gait families" section to ``results.md`` (and report.html): per weight vector each gait's
-  best f(x) over its seeds, the winner, its margin over the runner-up, and the winner's
-  objectives beside the crawl's (or the first listed gait's); it replaces the "Over seeds"
-  section, whose means would mix gaits;
+* ``gaits.csv``: per weight vector and gait, that gait's best over its seeds (its effective
+  fitness, f(x), whether it fell, its objectives);
 * ``gaits.png``: velocity vs WSM of every gait's best per weight vector, one colour per gait.
+
+:func:`section` is the report's "Gait families" section, from gaits.csv and gaits.png: per
+weight vector each gait's best f(x), the winner, its margin over the runner-up, and the
+winner's objectives beside the crawl's (or the first listed gait's). A multi-gait report has
+it instead of "Over seeds", whose means would mix gaits.
 """
 
 from __future__ import annotations
 
 import csv
-import html
 import io
 import pathlib
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_gait.app import figures, page, report, safeio
+from mjx_gait.app import figures, report, rundir, safeio
 from mjx_gait.opt.algorithm import FALL_PENALTY
 
 HEADING = "Gait families"
 FIGURE = "gaits.png"
 FIGURE_CAPTION = "Velocity vs WSM of each gait's best per weight vector (x: fell)"
+TABLE = "gaits.csv"
+TABLE_HEADER = ("name", "gait", "fitness", "fx", "fell", "vibration", "velocity", "wsm")
+"""Columns of ``gaits.csv`` (fitness: the effective fitness the optimiser ranks by, the fall
+penalty included)."""
 
 
 class PerGait:
@@ -57,7 +63,13 @@ def write(run_dir, names, gaits, best) -> PerGait:
     run_dir = pathlib.Path(run_dir)
     per = PerGait(best.fitness, best.fx, best.objectives, len(gaits))
     _add_csv_column(run_dir / "results.csv", [gaits[g] for g in per.winner])
-    _write_md(run_dir / "results.md", names, gaits, per)
+    buf = io.StringIO()
+    out = csv.writer(buf, lineterminator="\n")
+    out.writerow(TABLE_HEADER)
+    out.writerows([name, gait, f"{per.effective[k, w]:.9g}", f"{per.fx[k, w]:.6g}",
+                   int(per.fell[k, w]), *(f"{v:.6g}" for v in per.objectives[k, w])]
+                  for w, name in enumerate(names) for k, gait in enumerate(gaits))
+    safeio.atomic_write(run_dir / TABLE, buf.getvalue())
     plot(run_dir / FIGURE, names, gaits, per)
     return per
 
@@ -72,43 +84,52 @@ def _add_csv_column(path, values):
     safeio.atomic_write(path, buf.getvalue())
 
 
-def _cell(fx, fell):
-    return "fell" if fell else report._MD_FORMAT["fx"](fx)
+def section(run_dir) -> report.Section | None:
+    """The report's "Gait families" section from ``gaits.csv`` (and ``gaits.png``); None
+    without gaits.csv."""
+    path = pathlib.Path(run_dir) / TABLE
+    if not path.is_file():
+        return None
+    with open(path, newline="") as fh:
+        recs = list(csv.DictReader(fh))
+    try:
+        return _section(path.parent, recs)
+    except (KeyError, TypeError, ValueError) as e:
+        raise rundir.RunDirError(f"{path}: malformed ({e!r})") from None
 
 
-def _write_md(path, names, gaits, per):
+def _section(run_dir, recs) -> report.Section:
+    names = list(dict.fromkeys(r["name"] for r in recs))
+    gaits = list(dict.fromkeys(r["gait"] for r in recs))
+    by = {(r["name"], r["gait"]): r for r in recs}
     base = gaits.index("crawl") if "crawl" in gaits else 0
+    fmt = report._MD_FORMAT
+
+    def obj(r):
+        return " / ".join(fmt[k](float(r[k])) for k in ("vibration", "velocity", "wsm"))
+
     rows = []
-    for w, name in enumerate(names):
-        g = per.winner[w]
-        eff = per.effective[:, w]
-        others = np.delete(eff, g)
-        margin = others.min() - eff[g]
+    wins = dict.fromkeys(gaits, 0)
+    for name in names:
+        per = [by[name, g] for g in gaits]
+        eff = np.array([float(r["fitness"]) for r in per])
+        g = int(np.argmin(eff))
+        wins[gaits[g]] += 1
+        margin = np.delete(eff, g).min() - eff[g] if len(gaits) > 1 else np.nan
         won = f"{margin:.4g}" if np.isfinite(margin) and margin < FALL_PENALTY / 2 else "—"
-        obj = lambda k: " / ".join(  # noqa: E731
-            report._MD_FORMAT[key](per.objectives[k, w, i])
-            for i, key in enumerate(("vibration", "velocity", "wsm")))
-        rows.append([name, gaits[g], won, *(_cell(per.fx[k, w], per.fell[k, w])
-                                            for k in range(len(gaits))),
-                     obj(g), obj(base)])
-    header = ["T", "winner", "margin f(x)", *(f"f(x) {g}" for g in gaits),
-              "winner vib / vel / WSM", f"{gaits[base]} vib / vel / WSM"]
-    wins = {g: int(np.sum(per.winner == k)) for k, g in enumerate(gaits)}
-    section = [
-        f"## {HEADING}",
-        "",
-        f"Each gait's best f(x) over its seeds per weight vector (lowest wins; 'fell': its best "
-        f"fell). Margin: the runner-up's f(x) minus the winner's. Objectives in g, mm/s, mm. "
-        f"Wins: {', '.join(f'{g} {n}' for g, n in wins.items())}.",
-        "",
-        report._md_table(header, rows),
-        "",
-    ]
-    text = path.read_text(encoding="utf-8") if path.is_file() else "# Results\n"
-    cut = text.find("\n" + report._SEEDS_HEADING)  # its means would mix the gaits
-    if cut >= 0:
-        text = text[:cut + 1]
-    safeio.atomic_write(path, text.rstrip("\n") + "\n\n" + "\n".join(section))
+        rows.append((name, gaits[g], won,
+                     *("fell" if int(r["fell"]) else fmt["fx"](float(r["fx"])) for r in per),
+                     obj(per[g]), obj(per[base])))
+    header = ("T", "winner", "margin f(x)", *(f"f(x) {g}" for g in gaits),
+              "winner vib / vel / WSM", f"{gaits[base]} vib / vel / WSM")
+    blocks = [report.Text(
+        "Each gait's best f(x) over its seeds per weight vector (lowest wins; 'fell': its best "
+        "fell). Margin: the runner-up's f(x) minus the winner's. Objectives in g, mm/s, mm. "
+        f"Wins: {', '.join(f'{g} {n}' for g, n in wins.items())}."),
+        report.Table(header, tuple(rows))]
+    if (run_dir / FIGURE).is_file():
+        blocks.append(report.Figures((report.Figure(FIGURE, FIGURE_CAPTION),)))
+    return report.Section(HEADING, tuple(blocks))
 
 
 def plot(path, names, gaits, per):
@@ -125,19 +146,3 @@ def plot(path, names, gaits, per):
     ax.set_title(FIGURE_CAPTION, fontsize=9)
     ax.legend(fontsize=8)
     figures._save(fig, path)
-
-
-def add_to_html(run_dir) -> None:
-    """Puts the "Gait families" section of results.md and gaits.png into report.html, before
-    its genome table (report.html is written by :mod:`mjx_gait.app.page`)."""
-    run_dir = pathlib.Path(run_dir)
-    out = run_dir / "report.html"
-    text = out.read_text(encoding="utf-8")
-    mark = "<h2>Genomes</h2>"
-    if mark not in text:
-        return
-    section = page._html_md_section(run_dir, HEADING)
-    if (run_dir / FIGURE).is_file():
-        section.append(f"<figure><img src='{FIGURE}' alt='{html.escape(FIGURE_CAPTION)}'>"
-                       f"<figcaption>{html.escape(FIGURE_CAPTION)}</figcaption></figure>")
-    safeio.atomic_write(out, text.replace(mark, "\n".join(section) + "\n" + mark, 1))

@@ -1,42 +1,45 @@
-"""``report.html``: the results beside the paper's Table 1, the agreement with the paper, the
-hypervolume, the genomes, the figures, the gait clips and an interactive objective-space view
-(inline SVG and a few lines of vanilla JavaScript) of a run directory: one offline page, no
-external resources.
+"""A run directory's report: results.md and report.html, two renderings of one report model
+(:mod:`mjx_gait.app.report`) built from the directory's files (:func:`build`).
+
+report.html (:func:`html`) is one offline page: the results beside the paper's Table 1, the
+agreement with the paper, the hypervolume, the genomes, the figures, the gait clips and an
+interactive objective-space view (inline SVG and a few lines of vanilla JavaScript); no
+external resources. :func:`write_report` renders the clips (:mod:`mjx_gait.app.clips`) and
+writes both files; ``mjx-gait report RUN`` (:func:`main`) is it on the command line.
 """
 
-import html
+from __future__ import annotations
+
+import dataclasses
+import html as html_lib
 import json
 import math
 import pathlib
+import shlex
 import sys
 import time
 from urllib.parse import quote
 
-import numpy as np
 from PIL import features
 
 from mjx_gait import config as config_lib
+from mjx_gait import experiments
 from mjx_gait.app import clips as clips_lib
 from mjx_gait.app import figures as figures_lib
-from mjx_gait.app import results, safeio, space
-from mjx_gait.app.report import (_DASH, _MD_FORMAT, _UNIT_LABELS, AGREEMENT_HEADER,
-                                 AGREEMENT_NOTE, _fixed, _fmt_weight, _fx_note,
-                                 _inconsistent_note, _inconsistent_rows, _paper_cells,
-                                 agreement_rows, hypervolume_lines)
-from mjx_gait.app.results import RESULTS_HEADER
-from mjx_gait.opt.scalarize import OBJECTIVES, PAPER_REFERENCE
-from mjx_gait.sim.genome import GENES
-from mjx_gait.sim.genome import UNITS as GENE_UNITS
+from mjx_gait.app import gaitfamilies, report, results, rundir, safeio, space
+from mjx_gait.app.report import (Figure, Figures, Items, Link, Section, SpaceView, Table, Text,
+                                 _fixed, _fmt_weight)
+from mjx_gait.opt.scalarize import PAPER_REFERENCE
 
 REPORT_FIGURES = (
     *((f"{stem}.png", title) for stem, (_, _, title) in figures_lib.FIGURES.items()),
     ("convergence.png", figures_lib.CONVERGENCE_CAPTION),
 )
-"""Images the HTML report shows, when the run directory has them, with their captions."""
+"""Images the report shows, when the run directory has them, with their captions."""
 
 REPORT_LINKS = ("results.md", "results.csv", "results_seeds.csv", "config.yaml", "run.json",
                 "history.jsonl")
-"""Files the HTML report links to, when present."""
+"""Files the report links to, when present."""
 
 _CSS = """
 body { font-family: system-ui, sans-serif; margin: 1.5em auto; max-width: 1200px;
@@ -46,11 +49,11 @@ table { border-collapse: collapse; font-size: 0.85em; margin: 0.5em 0; }
 th, td { border: 1px solid #ccc; padding: 0.2em 0.45em; text-align: right; }
 th { background: #f2f2f2; text-align: center; } td:first-child { text-align: left; }
 td.paper, th.paper { background: #f7f7fb; color: #555; font-style: italic; }
-.meta, .note { color: #555; font-size: 0.9em; }
+.note, ul { color: #555; font-size: 0.9em; }
 .figs, .clips { display: flex; flex-wrap: wrap; gap: 1em; }
 figure { margin: 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
 .figs figure { width: 560px; } .clips figure { width: 480px; }
-.clips figure img { width: 480px; }
+.clips figure img, .clips figure video { width: 480px; }
 figcaption { font-size: 0.8em; color: #444; }
 #space { max-width: 100%; height: auto; } #space .frame { fill: #fafafa; stroke: #bbb; }
 #space .ttl { font-size: 12px; font-weight: 600; } #space .lbl { font-size: 11px; }
@@ -59,128 +62,236 @@ figcaption { font-size: 0.8em; color: #444; }
 """
 
 
-def _row_cells(row: results.ResultRow) -> dict:
-    """A results.csv row as {column: value} (the columns of :data:`RESULTS_HEADER`)."""
-    values = (*row.weights, *row.objectives, row.fx, *row.genome)
-    return {"name": row.name, **dict(zip(RESULTS_HEADER[1:], map(float, values)))}
+# --- the model of a run directory --------------------------------------------------------------
+
+def _caption(r) -> str:
+    return (f"{r['name']}: w = ({_fmt_weight(r['w_a'])}, {_fmt_weight(r['w_v'])}, "
+            f"{_fmt_weight(r['w_wsm'])}); vibration {_fixed(r['vibration'], 3)} g, "
+            f"velocity {_fixed(r['velocity'], 1)} mm/s, WSM {_fixed(r['wsm'], 1)} mm")
 
 
-def _html_results_table(rows, clips):
-    """Table 1 form: weights, ours, the paper's (where name and weights match), clip links.
-
-    Args:
-      rows: parsed ``results.csv`` rows.
-      clips: ``{name: relative path}`` of the rendered clips; no clip column if empty.
-    """
-    inconsistent = dict(_inconsistent_rows())
-    units = _UNIT_LABELS
-    head = (
-        "<tr><th rowspan='2'>T</th><th colspan='3'>weights</th><th colspan='4'>ours</th>"
-        "<th class='paper' colspan='4'>paper (Table 1)</th>"
-        + ("<th rowspan='2'>gait</th>" if clips else "") + "</tr>\n<tr>"
-        + "".join(f"<th>{w}</th>" for w in ("w_a", "w_v", "w_wsm"))
-        + "".join(f"<th>{html.escape(u)}</th>" for u in (*units, "f(x)"))
-        + "".join(f"<th class='paper'>{html.escape(u)}</th>" for u in (*units, "f(x)"))
-        + "</tr>")
-    body = []
-    for r in rows:
-        name = r["name"]
-        weights = [r["w_a"], r["w_v"], r["w_wsm"]]
-        ours = [_MD_FORMAT[k](r[k]) for k in (*OBJECTIVES, "fx")]
-        theirs = _paper_cells(name, weights, inconsistent)
-        link = ""
-        if clips:
-            link = (f"<td><a href='#gait-{html.escape(name, quote=True)}'>clip</a></td>"
-                    if name in clips else f"<td>{_DASH}</td>")
-        body.append(
-            f"<tr><td>{html.escape(name)}</td>"
-            + "".join(f"<td>{_fmt_weight(w)}</td>" for w in weights)
-            + "".join(f"<td>{html.escape(v)}</td>" for v in ours)
-            + "".join(f"<td class='paper'>{html.escape(v)}</td>" for v in theirs)
-            + link + "</tr>")
-    return "<table>\n" + head + "\n" + "\n".join(body) + "\n</table>"
+def _worlds(cfg) -> str:
+    r, k = cfg.eval.randomize, cfg.eval.worlds
+    if not r.randomized:  # several worlds need eval.randomize
+        return "1 world (nominal)"
+    parts = [f"{key} {getattr(r, key)[0]:g}-{getattr(r, key)[1]:g}"
+             for key in ("friction", "mass_scale", "servo_scale") if getattr(r, key) is not None]
+    if r.roughness_mm > 0:
+        parts.append(f"floor roughness {r.roughness_mm:g} mm")
+    return (f"{k} randomised world{'s' if k > 1 else ''} ({', '.join(parts)}), aggregate "
+            f"{cfg.eval.aggregate}")
 
 
-def _html_genome_table(rows):
-    head = "<tr><th>T</th>" + "".join(
-        f"<th>{html.escape(g)} ({html.escape(u)})</th>" for g, u in zip(GENES, GENE_UNITS))
-    body = ["<tr><td>" + html.escape(r["name"]) + "</td>"
-            + "".join(f"<td>{_fixed(r[g], 2)}</td>" for g in GENES) + "</tr>" for r in rows]
-    return "<table>\n" + head + "</tr>\n" + "\n".join(body) + "\n</table>"
-
-
-
-def _html_agreement(rows) -> list[str]:
-    """results.md's "Agreement with the paper" section as HTML (nothing under 3 paper rows)."""
-    n, table = agreement_rows([r["name"] for r in rows],
-                              np.array([[r[k] for k in OBJECTIVES] for r in rows]).reshape(-1, 3))
-    if not n:
-        return []
-    head = "<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in AGREEMENT_HEADER) + "</tr>"
-    body = ["<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>"
-            for row in table]
-    return ["<h2>Agreement with the paper</h2>",
-            f"<p class='note'>Over the {n} rows that are the paper's: "
-            f"{html.escape(AGREEMENT_NOTE)}</p>",
-            "<table>\n" + head + "\n" + "\n".join(body) + "\n</table>"]
-
-
-def _html_hypervolume(run_dir) -> list[str]:
-    """results.md's "Hypervolume" section from ``hypervolume.json`` (nothing without it)."""
-    path = pathlib.Path(run_dir) / "hypervolume.json"
-    try:
-        hv = json.loads(path.read_text())
-        note, items = hypervolume_lines(hv)
-    except (OSError, ValueError, KeyError, TypeError):
-        return []
-    return ["<h2>Hypervolume</h2>", f"<p class='note'>{html.escape(note)}</p>",
-            "<ul>" + "".join(f"<li>{html.escape(i)}</li>" for i in items) + "</ul>"]
-
-
-def _html_md_section(run_dir, heading: str) -> list[str]:
-    """A "## heading" section of ``results.md`` (paragraphs and one table, as
-    :mod:`mjx_gait.app.report` writes them) as HTML; nothing if absent."""
-    path = pathlib.Path(run_dir) / "results.md"
-    text = path.read_text(encoding="utf-8") if path.is_file() else ""
-    start = text.find(f"\n## {heading}\n")
-    if start < 0:
-        return []
-    body = text[start + len(heading) + 5:]
-    body = body[:body.find("\n## ")] if "\n## " in body else body
-    out, table = [f"<h2>{html.escape(heading)}</h2>"], []
-    for line in body.splitlines() + [""]:
-        if line.startswith("|"):
-            cells = [c.strip() for c in line.strip().strip("|").split("|")]
-            if not all(set(c) <= set("-: ") for c in cells):
-                tag = "th" if not table else "td"
-                table.append("<tr>" + "".join(f"<{tag}>{html.escape(c)}</{tag}>"
-                                              for c in cells) + "</tr>")
-            continue
-        if table:
-            out.append("<table>\n" + "\n".join(table) + "\n</table>")
-            table = []
-        if line.strip():
-            out.append(f"<p class='note'>{html.escape(line.strip())}</p>")
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        out |= _flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v}
     return out
 
 
-def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
-               fps: float = 10.0, width: int = 320, height: int = 240,
-               video_format: str | None = None, log=None) -> pathlib.Path:
-    """Writes ``run_dir/report.html``: the results beside the paper's, the plots and the gaits.
+def _experiment(cfg) -> str:
+    """The experiment's name and, for a shipped one, how the run's config differs from it."""
+    if cfg.name not in experiments.names():
+        return f"experiment: {cfg.name} (config.yaml is its resolved config)"
+    shipped, ours = _flat(config_lib.load(cfg.name).to_dict()), _flat(cfg.to_dict())
+    show = lambda v: v if isinstance(v, str) else json.dumps(v)  # noqa: E731
+    changed = [f"{k} {show(v)} (its {show(shipped.get(k))})" for k, v in ours.items()
+               if v != shipped.get(k)]
+    return (f"experiment: {cfg.name}, the shipped experiments/{cfg.name}.yaml (`mjx-gait run "
+            f"{cfg.name}`)" + (f" with {', '.join(changed)}" if changed else ""))
 
-    The page is self-contained apart from files of the run directory, which it references by
-    relative paths (so it can be moved or opened offline with the directory): the results
-    table in Table-1 form with the paper's numbers beside ours (from ``results.csv`` and
-    :func:`mjx_gait.opt.scalarize.paper_table`), the agreement with the paper, results.md's
-    "Over seeds" section, the hypervolume (``hypervolume.json``), the objective-space view
-    (inline SVG; hovering or clicking a point names its gait and plays its clip; ``#select=T2``
-    in the URL clicks T2 on load), the genomes, the figures of
-    :data:`REPORT_FIGURES` that exist, links to :data:`REPORT_LINKS` that exist and, with
-    ``video``, one clip per weight vector of its best gait re-simulated with MuJoCo C
-    (:mod:`mjx_gait.replay`) in ``run_dir/videos/<name>.webp`` (or ``.gif``, ``.mp4``),
-    rewritten on every call. Its only script is inline; no external resources. If no clip can be
-    rendered (e.g. no offscreen OpenGL), the page says why and is still written.
+
+def _run_section(run_dir, cfg, info, num_w) -> Section:
+    """Which experiment and budget the results came from, and the run's files."""
+    items = []
+    if cfg is not None:
+        gaits = cfg.cpg.gaits()
+        items += [
+            _experiment(cfg),
+            f"algorithm: {cfg.algorithm}",
+            f"budget: population {cfg.ga.population}, {cfg.ga.generations} generation"
+            f"{'s' if cfg.ga.generations > 1 else ''}, "
+            f"{cfg.seeds} seed{'s' if cfg.seeds > 1 else ''} (seed {cfg.seed}), {num_w} weight "
+            "vectors" + (f", {len(gaits)} gait families ({', '.join(gaits)})"
+                         if len(gaits) > 1 else ""),
+            f"evaluation: {cfg.eval.seconds:g} s of gait per evaluation, {_worlds(cfg)}"]
+    if "backend" in info:
+        physics = f"physics: backend {info['backend']}"
+        physics += f" on {info['device']}" if "device" in info else ""
+        if "timestep_s" in info and "physics_steps_per_eval" in info:
+            physics += (f", timestep {info['timestep_s']:g} s, {info['physics_steps_per_eval']} "
+                        "physics steps per evaluation")
+        versions = [f"{k} {info[k.lower()]}" for k in ("MuJoCo", "JAX") if k.lower() in info]
+        items.append(physics + (f"; {', '.join(versions)}" if versions else ""))
+    files = ["Files: "]
+    for n in REPORT_LINKS:  # results.md: written with the page
+        if n == "results.md" or (run_dir / n).is_file():
+            files += [" · ", Link(n, n)] if len(files) > 1 else [Link(n, n)]
+    return Section("Run", ((Items(tuple(items)),) if items else ()) + (Text(tuple(files)),))
+
+
+def _gaits_section(rows, clips, index, notes) -> Section | None:
+    """The clips (:func:`mjx_gait.app.clips.existing`), what they show and the notes of their
+    rendering; None with neither."""
+    if not clips and not notes:
+        return None
+    length = (f"the first {index['seconds']:g} s of the gait after the settle, "
+              f"{index['fps']:g} frames/s" if {"seconds", "fps"} <= set(index)
+              else "the start of the gait after the settle")
+    blocks = [Text("Each weight vector's best gait re-simulated with MuJoCo C (same model, "
+                   f"timestep and targets as the run): {length}, camera tracking the torso; "
+                   "floor squares are 0.1 m. The objectives on the frames are the run's."),
+              *(Text(n) for n in notes)]
+    shown = []
+    for r in rows:
+        clip = clips.get(r["name"])
+        if clip is None:
+            continue
+        shown.append(Figure(clip.file, _caption(r), f"gait-{r['name']}"))
+        if clip.worst is not None:
+            shown.append(Figure(clip.worst, clip.worst_caption
+                                or f"{r['name']} in its worst world of the last generation"))
+    if shown:
+        blocks.append(Figures(tuple(shown), "clips"))
+    return Section("Gaits", tuple(blocks))
+
+
+def build(run_dir, notes=()) -> report.Report:
+    """The report model of a run directory, from its files: ``results.csv`` (the results
+    table, the agreement with the paper, the genomes), ``config.yaml`` and ``run.json`` (the
+    experiment and its budget), ``results_seeds.csv`` ("Over seeds"), ``gaits.csv`` ("Gait
+    families", :func:`mjx_gait.app.gaitfamilies.section`), ``hypervolume.json``, the figures
+    of :data:`REPORT_FIGURES` and the clips in ``videos/`` that show the rows' genomes;
+    `notes`: lines on the clips' rendering (failures) for the "Gaits" section.
+
+    Raises:
+      RunDirError: no results.csv, or a malformed file.
+    """
+    run_dir = pathlib.Path(run_dir)
+    res = results.load_run(run_dir)
+    rows, cfg = res.to_records(), res.config
+    try:
+        info = json.loads((run_dir / "run.json").read_text())
+    except (OSError, ValueError):
+        info = {}
+    info = info if isinstance(info, dict) else {}
+    clips = clips_lib.existing(run_dir, rows)
+    files = {name: c.file for name, c in clips.items()}
+    families = gaitfamilies.section(run_dir)
+    seeds = None
+    if families is None and res.fx_per_seed is not None and (cfg is None
+                                                             or len(cfg.cpg.gaits()) == 1):
+        seeds = report.seeds_section(res.names, res.weights, res.objectives_per_seed,
+                                     res.fx_per_seed)
+    figs = tuple(Figure(f, cap) for f, cap in REPORT_FIGURES if (run_dir / f).is_file())
+    sections = [
+        _run_section(run_dir, cfg, info, len(rows)),
+        Section("Objective space", (SpaceView(tuple(rows), files,
+                                              {r["name"]: _caption(r) for r in rows}),)),
+        report.results_section(rows, PAPER_REFERENCE if cfg is None
+                               else cfg.scalarize.reference, files),
+        report.agreement_section(rows),
+        seeds or families,
+        report.hypervolume_section(res.hypervolume) if res.hypervolume else None,
+        report.genomes_section(rows),
+        Section("Figures", (Figures(figs),)) if figs else None,
+        _gaits_section(rows, clips, clips_lib.read_index(run_dir), list(notes)),
+    ]
+    return report.Report(f"mjx_gait run {run_dir.resolve().name}",
+                         tuple(s for s in sections if s is not None))
+
+
+# --- HTML -------------------------------------------------------------------------------------
+
+def _esc(text) -> str:
+    """Text for an attribute value."""
+    return html_lib.escape(str(text), quote=True)
+
+
+def _text(text) -> str:
+    """Text for an element's content."""
+    return html_lib.escape(str(text), quote=False)
+
+
+def _src(rel) -> str:
+    return _esc(quote(rel))
+
+
+def _inline(x) -> str:
+    if isinstance(x, Link):
+        return (f"<a href='{'#' + _esc(x.anchor) if x.anchor else _src(x.href)}'>"
+                f"{_text(x.text)}</a>")
+    if isinstance(x, tuple):
+        return "".join(map(_inline, x))
+    return _text(x)
+
+
+def _cells(tag, cells, classes) -> str:
+    out = []
+    for x, c in zip(cells, classes or [""] * len(cells)):
+        out.append(f"<{tag} class='{_esc(c)}'>" if c else f"<{tag}>")
+        out.append(f"{_inline(x)}</{tag}>")
+    return "<tr>" + "".join(out) + "</tr>"
+
+
+def _figure(f: Figure) -> str:
+    ident = f" id='{_esc(f.anchor)}'" if f.anchor else ""
+    media = (f"<video src='{_src(f.src)}' autoplay loop muted playsinline controls></video>"
+             if f.src.endswith(".mp4") else f"<img src='{_src(f.src)}' alt='{_esc(f.caption)}'>")
+    return f"<figure{ident}>{media}<figcaption>{_text(f.caption)}</figcaption></figure>"
+
+
+def _block(b) -> str:
+    if isinstance(b, Text):
+        return f"<p class='note'>{_inline(b.content)}</p>"
+    if isinstance(b, Items):
+        return "<ul>" + "".join(f"<li>{_inline(i)}</li>" for i in b.items) + "</ul>"
+    if isinstance(b, Table):
+        return "\n".join(["<table>", _cells("th", b.header, b.classes),
+                          *(_cells("td", r, b.classes) for r in b.rows), "</table>"])
+    if isinstance(b, Figures):
+        return "\n".join([f"<div class='{_esc(b.kind)}'>", *map(_figure, b.figures), "</div>"])
+    if isinstance(b, SpaceView):
+        return space.objective_space(list(b.rows), b.clips, b.captions)
+    raise TypeError(f"not a report block: {b!r}")
+
+
+def html(rep: report.Report) -> str:
+    """report.html: the report as one page (the objective-space view's script inline)."""
+    parts = ["<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
+             f"<title>{_text(rep.title)}</title>", f"<style>{_CSS}</style></head><body>",
+             f"<h1>{_text(rep.title)}</h1>"]
+    for section in rep.sections:
+        body = [t for t in map(_block, section.blocks) if t]
+        if body:
+            parts += [f"<h2>{_text(section.heading)}</h2>", *body]
+    return "\n".join(parts + ["</body></html>\n"])
+
+
+# --- writing ----------------------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class Written:
+    """What :func:`write_report` wrote; `failed`: {clip: why it was not written}."""
+
+    markdown: pathlib.Path
+    html: pathlib.Path
+    failed: dict
+
+
+def write_report(run_dir, video: bool = True, seconds: float | None = None, *,
+                 fps: float = 10.0, width: int = 320, height: int = 240,
+                 video_format: str | None = None, log=None) -> Written:
+    """Writes ``run_dir/results.md`` and ``run_dir/report.html`` from the directory's files
+    (:func:`build`), after rendering the gait clips with `video`.
+
+    report.html references files of the run directory by relative paths only (it can be
+    moved or opened offline with the directory). With `video`, each weight vector's best
+    gait is re-simulated with MuJoCo C (:mod:`mjx_gait.replay`) and rendered anew into
+    ``run_dir/videos/<name>.webp`` (or ``.gif``, ``.mp4``), results.md written first (the
+    clips take minutes); without, the clips already there that show the rows' genomes are
+    kept and shown. If no clip can be rendered (e.g. no offscreen OpenGL), the page says
+    why. A clip that fails is left out, named in the returned `failed`.
 
     Args:
       run_dir: a run directory with ``results.csv`` (``config.yaml`` gives the timestep).
@@ -196,12 +307,10 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
         webp if Pillow supports it, else gif.
       log: text stream for progress and warnings (default ``sys.stderr``).
 
-    Returns:
-      The path of ``report.html``.
-
     Raises:
       FileNotFoundError: ``run_dir`` has no ``results.csv``.
       ValueError: bad ``seconds``, ``fps`` or ``video_format``.
+      RunDirError: a malformed file of the run directory.
     """
     log = sys.stderr if log is None else log
     run_dir = pathlib.Path(run_dir)
@@ -215,118 +324,47 @@ def write_html(run_dir, video: bool = True, seconds: float | None = None, *,
         raise ValueError(f"fps must be > 0, got {fps}")
     if video_format is None:
         video_format = "webp" if features.check("webp") else "gif"
-    if video_format not in ("webp", "gif", "mp4"):
+    if f".{video_format}" not in clips_lib.SUFFIXES:
         raise ValueError(f"video_format must be 'webp', 'gif' or 'mp4', got {video_format!r}")
-    rows = [_row_cells(r) for r in results.load_results(run_dir)]
-
-    clips, worst, notes = {}, {}, []
+    md = run_dir / "results.md"
+    notes, failed = [], {}
     if video:
+        safeio.atomic_write(md, report.markdown(build(run_dir)))
         t0 = time.perf_counter()
-        clips, worst, notes = clips_lib.render_clips(run_dir, rows, seconds, fps, width, height,
-                                            "." + video_format, log)
-        if clips:
-            print(f"report: {len(clips)} gait clips in {run_dir / 'videos'} "
+        notes, failed = clips_lib.render_clips(run_dir, seconds, fps, width, height,
+                                               "." + video_format, log)
+        done = len(clips_lib.read_index(run_dir).get("clips", {}))
+        if done:
+            print(f"report: {done} gait clips in {run_dir / 'videos'} "
                   f"({time.perf_counter() - t0:.0f} s)", file=log)
-
-    meta = []
-    run_json = run_dir / "run.json"
-    if run_json.is_file():
-        try:
-            info = json.loads(run_json.read_text())
-            meta.append(", ".join(f"{k} {info[k]}" for k in
-                                  ("backend", "device", "timestep_s", "physics_steps_per_eval",
-                                   "started") if k in info))
-        except (ValueError, OSError):
-            pass
-    reference = PAPER_REFERENCE
-    config_path = run_dir / "config.yaml"
-    if config_path.is_file():
-        try:
-            cfg = config_lib.load(config_path)
-            meta.append(f"population {cfg.ga.population}, generations {cfg.ga.generations}, "
-                        f"seeds {cfg.seeds}, gait {cfg.eval.seconds:g} s per evaluation")
-            reference = cfg.scalarize.reference
-        except (ValueError, OSError):
-            pass
-
-    def src(rel):
-        return html.escape(quote(rel), quote=True)
-
-    def media(rel, alt):
-        if rel.endswith(".mp4"):
-            return (f"<video src='{src(rel)}' width='{width}' height='{height}' "
-                    "autoplay loop muted playsinline controls></video>")
-        return (f"<img src='{src(rel)}' width='{width}' height='{height}' "
-                f"alt='{html.escape(alt, quote=True)}'>")
-
-    def caption(r):
-        return (f"{r['name']}: w = ({_fmt_weight(r['w_a'])}, {_fmt_weight(r['w_v'])}, "
-                f"{_fmt_weight(r['w_wsm'])}); vibration {_fixed(r['vibration'], 3)} g, "
-                f"velocity {_fixed(r['velocity'], 1)} mm/s, WSM {_fixed(r['wsm'], 1)} mm")
-
-    title = f"mjx_gait run {run_dir.resolve().name}"
-    parts = [
-        "<!DOCTYPE html>",
-        "<html lang='en'><head><meta charset='utf-8'>",
-        f"<title>{html.escape(title)}</title>",
-        f"<style>{_CSS}</style></head><body>",
-        f"<h1>{html.escape(title)}</h1>",
-        *(f"<p class='meta'>{html.escape(m)}</p>" for m in meta),
-    ]
-    links = [name for name in REPORT_LINKS if (run_dir / name).is_file()]
-    if links:
-        parts.append("<p class='meta'>Files: " + " · ".join(
-            f"<a href='{src(n)}'>{html.escape(n)}</a>" for n in links) + "</p>")
-    parts += [
-        space.objective_space(rows, clips, {r["name"]: caption(r) for r in rows}),
-        "<h2>Best gait per weight vector, beside the paper's Table 1</h2>",
-        f"<p class='note'>{html.escape(_fx_note(reference))}</p>",
-        _html_results_table(rows, clips),
-        f"<p class='note'>{html.escape(_inconsistent_note())}</p>",
-        *_html_agreement(rows),
-        *_html_md_section(run_dir, "Over seeds"),
-        *_html_hypervolume(run_dir),
-        "<h2>Genomes</h2>",
-        _html_genome_table(rows),
-    ]
-    figs = [(f, cap) for f, cap in REPORT_FIGURES if (run_dir / f).is_file()]
-    if figs:
-        parts.append("<h2>Figures</h2><div class='figs'>")
-        parts += [f"<figure><img src='{src(f)}' alt='{html.escape(cap, quote=True)}'>"
-                  f"<figcaption>{html.escape(cap)}</figcaption></figure>" for f, cap in figs]
-        parts.append("</div>")
-    if video:
-        parts.append("<h2>Gaits</h2>")
-        parts.append(
-            f"<p class='note'>Each weight vector's best gait re-simulated with MuJoCo C (same "
-            f"model, timestep and targets as the run): the first {seconds:g} s of the gait "
-            f"after the settle, {fps:g} frames/s, camera tracking the torso; floor squares are "
-            "0.1 m. The objectives on the frames are the run's.</p>")
-        parts += [f"<p class='note'>{html.escape(n)}</p>" for n in notes]
-        if clips:
-            parts.append("<div class='clips'>")
-            for r in rows:
-                rel = clips.get(r["name"])
-                if rel is None:
-                    continue
-                cap = caption(r)
-                parts.append(f"<figure id='gait-{html.escape(r['name'], quote=True)}'>"
-                             f"{media(rel, r['name'] + ' gait')}"
-                             f"<figcaption>{html.escape(cap)}</figcaption></figure>")
-                if r["name"] in worst:
-                    wrel, wcap = worst[r["name"]]
-                    parts.append(f"<figure>{media(wrel, r['name'] + ' in its worst world')}"
-                                 f"<figcaption>{html.escape(wcap)}</figcaption></figure>")
-            parts.append("</div>")
-    parts.append("</body></html>\n")
+    rep = build(run_dir, notes)
+    safeio.atomic_write(md, report.markdown(rep))
     out = run_dir / "report.html"
-    safeio.atomic_write(out, "\n".join(parts))
-    return out
+    safeio.atomic_write(out, html(rep))
+    return Written(md, out, failed)
+
+
+def write_html(run_dir, video: bool = True, seconds: float | None = None, **kw) -> pathlib.Path:
+    """:func:`write_report`; returns the path of ``report.html``."""
+    return write_report(run_dir, video, seconds, **kw).html
+
+
+def failure_line(run_dir, failed: dict) -> str:
+    """One line on the clips :func:`write_report` could not write, and what to do."""
+    why = list(dict.fromkeys(w for w in failed.values() if w != "not tried after a full disk"))
+    return (f"{run_dir}: {len(failed)} gait clip{'s' if len(failed) > 1 else ''} not written "
+            f"({', '.join(failed)}): {'; '.join(why) or 'not tried'}; the results, results.md "
+            f"and report.html are written without them: fix it and run mjx-gait report "
+            f"{shlex.quote(str(run_dir))}")
 
 
 def main(argv=None) -> int:
-    """``mjx-gait report RUN_DIR [--no-video]``: rewrites the run's report.html (exit 2 when
-    RUN_DIR has no results.csv)."""
+    """``mjx-gait report RUN_DIR [--no-video]``: rewrites the run's results.md and report.html
+    from its files, rendering the clips anew (``--no-video``: none, those in videos/ kept).
+
+    Exit 0; 1 when a clip could not be written (one line at the end; everything else is
+    written); 2 when RUN_DIR is not a finished run directory, a file of it is malformed or
+    results.md / report.html cannot be written (one line)."""
     from mjx_gait import cli
 
     args = cli.report_parser().parse_args(argv)
@@ -334,5 +372,17 @@ def main(argv=None) -> int:
     if not (run_dir / "results.csv").is_file():
         print(f"error: {run_dir}: no results.csv: not a finished run directory", file=sys.stderr)
         return 2
-    print(f"{write_html(run_dir, video=not args.no_video)} written", file=sys.stderr)
+    try:
+        written = write_report(run_dir, video=not args.no_video)
+    except rundir.RunDirError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"error: {e.filename or run_dir}: {e.strerror or e} (errno {e.errno})",
+              file=sys.stderr)
+        return 2
+    print(f"{written.markdown} and {written.html} written", file=sys.stderr)
+    if written.failed:
+        print(f"error: {failure_line(run_dir, written.failed)}", file=sys.stderr)
+        return 1
     return 0

@@ -1,29 +1,40 @@
-"""Results tables and statistics of a finished run (results.md), beside the paper's Table 1.
+"""The report of a finished run, beside the paper's Table 1: one model of its sections,
+rendered as Markdown here (results.md, :func:`markdown`) and as HTML by
+:mod:`mjx_gait.app.page` (report.html), which builds it from the run directory's files.
 
 Oliveira, Santos, Costa, Rocha, Ferreira, "Multiobjective Optimization of a Quadruped Robot
 Locomotion using a Genetic Algorithm". The paper reports, per weight vector T1..T19, the
-objectives of the best gait and its Tchebycheff value f(x) (Table 1). This module writes the
-same table for our run, beside the paper's numbers:
+objectives of the best gait and its Tchebycheff value f(x) (Table 1). This module holds:
 
-* :func:`write_results` -> ``results.csv`` (through :mod:`mjx_gait.app.rundir`), ``results.md``
-  (Table 1 form, agreement with the paper, the genomes);
-* :func:`write_seed_results` -> ``results_seeds.csv`` and an "Over seeds" section of
-  ``results.md`` (call it after :func:`write_results`, which rewrites ``results.md``);
-* :func:`append_hypervolume` -> a "Hypervolume" section of ``results.md``;
-* ``report.html`` is :mod:`mjx_gait.app.page`, its clips :mod:`mjx_gait.app.clips`.
+* the results' data files: :func:`write_results` -> ``results.csv``, :func:`write_seed_results`
+  -> ``results_seeds.csv`` (through :mod:`mjx_gait.app.results`);
+* the report model: a :class:`Report` is a title and :class:`Section` s, a section a heading
+  and blocks: :class:`Text`, :class:`Items`, :class:`Table`, :class:`Figures` and
+  :class:`SpaceView` (report.html's interactive view, which Markdown leaves out); inline
+  content is a string, a :class:`Link` or a tuple of them;
+* the results' sections: :func:`results_section` (Table 1 form), :func:`agreement_section`,
+  :func:`seeds_section`, :func:`hypervolume_section`, :func:`genomes_section` (a multi-gait
+  run's is :func:`mjx_gait.app.gaitfamilies.section`, the run's and the clips'
+  :mod:`mjx_gait.app.page`'s);
+* :func:`markdown`, and the statistics :func:`agreement` and :func:`spearman`.
 
 Objective arrays are ``(..., 3)`` with columns (vibration g, velocity mm/s, wsm mm) as
 reported (all positive), genomes ``(..., 7)`` in the order of :data:`mjx_gait.sim.genome.GENES`
-(degrees, rad/s).
+(degrees, rad/s). A results row is a dict of ``results.csv``'s columns
+(:meth:`mjx_gait.app.results.RunResult.to_records`).
 """
 
+from __future__ import annotations
+
+import dataclasses
 import math
 import pathlib
 import re
+from urllib.parse import quote
 
 import numpy as np
 
-from mjx_gait.app import results, safeio
+from mjx_gait.app import results
 from mjx_gait.sim.genome import GENES, UNITS as GENE_UNITS
 from mjx_gait.opt.scalarize import (OBJECTIVE_LABELS, OBJECTIVE_UNITS, OBJECTIVES, PAPER_NAMES,
                                     PAPER_WEIGHTS, paper_rows, paper_table)
@@ -32,7 +43,6 @@ _UNIT_LABELS = list(OBJECTIVE_LABELS.values())
 
 # Tolerance for "these are the paper's weights": accepts the paper's printed 0.3333 for 1/3.
 _WEIGHT_ATOL = 1e-4
-_SEEDS_HEADING = "## Over seeds"
 _DASH = "—"
 _DAGGER = "†"
 
@@ -77,16 +87,6 @@ def _paper_cells(name, weights, inconsistent):
     return cells
 
 
-def _fx_note(reference) -> str:
-    """What the table's numbers are: units and the f(x) definition with its reference point."""
-    ref = ", ".join(f"{float(v):.6g}" for v in np.asarray(reference, np.float64).reshape(3))
-    return ("Units: vibration in g (std of the body accelerometer per axis, summed), velocity in "
-            "mm/s, WSM (wide stability margin) in mm. f(x) = max_i w_i |F_i - m_i| with m = "
-            f"(vibration, -velocity, -WSM) and the reference point F = ({ref}) in (g, mm/s, mm). "
-            "The paper columns are its Table 1, shown only where the row's name and weights are "
-            "the paper's (else '—').")
-
-
 def _inconsistent_note() -> str:
     """The note on the paper rows whose f(x) its own eq. 2 does not reproduce."""
     rows = _inconsistent_rows()
@@ -106,6 +106,89 @@ def _inconsistent_rows():
     return out
 
 
+# --- the model ------------------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class Link:
+    """Inline: `text` linking to `href`, a path relative to the run directory; report.html
+    links to its ``#anchor`` instead where the target is shown on the page (a clip)."""
+
+    text: str
+    href: str
+    anchor: str | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class Text:
+    """A paragraph of inline content (a string, a :class:`Link` or a tuple of them)."""
+
+    content: object
+
+
+@dataclasses.dataclass(frozen=True)
+class Items:
+    """A bullet list, an item of inline content each."""
+
+    items: tuple
+
+
+@dataclasses.dataclass(frozen=True)
+class Table:
+    """A table of inline cells; `classes`: a CSS class per column for report.html ("paper":
+    the paper's numbers; "" none), none for all if empty."""
+
+    header: tuple
+    rows: tuple
+    classes: tuple = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class Figure:
+    """An image or clip of the run directory (`src` relative) with its caption; `anchor`:
+    its id on report.html (a clip: ``gait-T2``)."""
+
+    src: str
+    caption: str
+    anchor: str | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class Figures:
+    """Figures side by side; `kind`: report.html's layout, "figs" (plots) or "clips"."""
+
+    figures: tuple
+    kind: str = "figs"
+
+
+@dataclasses.dataclass(frozen=True)
+class SpaceView:
+    """report.html's interactive objective-space view (:mod:`mjx_gait.app.space`) of the
+    results rows, with {name: clip} and {name: caption}; Markdown has none."""
+
+    rows: tuple
+    clips: dict
+    captions: dict
+
+
+@dataclasses.dataclass(frozen=True)
+class Section:
+    heading: str
+    blocks: tuple
+
+
+@dataclasses.dataclass(frozen=True)
+class Report:
+    """What results.md and report.html say: a title and sections, in order."""
+
+    title: str
+    sections: tuple
+
+    def headings(self) -> list[str]:
+        return [s.heading for s in self.sections]
+
+
+# --- the data files ---------------------------------------------------------------------------
+
 def _check(names, arrays):
     """Validates trailing shapes against ``names``; returns float64 arrays.
 
@@ -124,22 +207,13 @@ def _check(names, arrays):
     return out
 
 
-def _md_table(header, rows):
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
+def write_results(run_dir, names, weights, objectives, fx, genomes, spread=None):
+    """Writes ``results.csv``: the best gait per weight vector.
 
-
-def write_results(run_dir, names, weights, objectives, fx, genomes, reference, spread=None):
-    """Writes ``results.csv`` and ``results.md``: the best gait per weight vector.
-
-    ``results.csv`` has the header :data:`mjx_gait.app.results.RESULTS_HEADER` (plus
+    It has the header :data:`mjx_gait.app.results.RESULTS_HEADER` (plus
     :data:`mjx_gait.app.results.SPREAD_HEADER` with `spread`) and one row per weight vector,
-    numbers with 6 significant digits. ``results.md`` holds the table in the form of the
-    paper's Table 1 (ours beside the paper's numbers where the row's name is a paper name
-    T1..T19 *and* its weights are the paper's, else '—'), a note on the paper rows whose
-    f(x) is inconsistent with its own eq. 2, and the genomes. It is rewritten from scratch,
-    so call :func:`write_seed_results` after this.
+    numbers with 6 significant digits. results.md and report.html are written from it (and
+    the other files) by :func:`mjx_gait.app.page.write_report`.
 
     Args:
       run_dir: directory to write into (created if missing).
@@ -148,7 +222,6 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference, s
       objectives: best objectives (W, 3), columns (vibration g, velocity mm/s, wsm mm).
       fx: their Tchebycheff values f(x), shape (W,), mixed units as in the paper.
       genomes: the best genomes (W, 7), order of :data:`mjx_gait.sim.genome.GENES` (deg, rad/s).
-      reference: reference point F (3,) on (vibration, -velocity, -wsm): (g, mm/s, mm).
       spread: None, or (W, 7) the spread over randomised worlds: appended to ``results.csv``
         as the columns :data:`SPREAD_HEADER` (absent without it, so a nominal run's file is
         unchanged).
@@ -164,39 +237,109 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, reference, s
     for label, ndim in (("weights", 2), ("objectives", 2), ("fx", 1), ("genomes", 2)):
         if a[label].ndim != ndim:
             raise ValueError(f"{label} must have {ndim} dimensions, got shape {a[label].shape}")
-    weights, objectives, fx, genomes = a["weights"], a["objectives"], a["fx"], a["genomes"]
-    reference = np.asarray(reference, np.float64).reshape(3)
+    results.write_results_csv(run_dir, names, a["weights"], a["objectives"], a["fx"],
+                              a["genomes"], spread)
 
-    results.write_results_csv(run_dir, names, weights, objectives, fx, genomes, spread)
 
+def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, seeds=None):
+    """Writes ``results_seeds.csv``: header :data:`mjx_gait.app.results.SEED_RESULTS_HEADER`,
+    one row per (weight vector, seed), weight-vector major (the "Over seeds" section of the
+    report is :func:`seeds_section` of it).
+
+    Args:
+      run_dir: directory to write into (created if missing).
+      names: W weight-vector names.
+      weights: weights (W, 3), columns (w_a, w_v, w_wsm).
+      objectives_s: best objectives per seed (S, W, 3): (vibration g, velocity mm/s, wsm mm).
+      fx_s: their f(x), shape (S, W).
+      genomes_s: best genomes per seed (S, W, 7), order of :data:`mjx_gait.sim.genome.GENES`.
+      seeds: S seed labels for the ``seed`` column; default ``0..S-1``.
+
+    Raises:
+      ValueError: an array's shape does not match ``names`` or the others' S.
+    """
+    run_dir = pathlib.Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    names = [str(n) for n in names]
+    a = _check(names, {"weights": (weights, (3,)), "objectives_s": (objectives_s, (3,)),
+                       "fx_s": (fx_s, ()), "genomes_s": (genomes_s, (len(GENES),))})
+    weights, obj, fx, gen = a["weights"], a["objectives_s"], a["fx_s"], a["genomes_s"]
+    if weights.ndim != 2 or obj.ndim != 3 or fx.ndim != 2 or gen.ndim != 3:
+        raise ValueError(
+            f"expected weights (W, 3), objectives_s (S, W, 3), fx_s (S, W), genomes_s (S, W, 7);"
+            f" got {weights.shape}, {obj.shape}, {fx.shape}, {gen.shape}")
+    num_s = obj.shape[0]
+    if fx.shape[0] != num_s or gen.shape[0] != num_s:
+        raise ValueError(f"objectives_s, fx_s, genomes_s disagree on S: "
+                         f"{obj.shape[0]}, {fx.shape[0]}, {gen.shape[0]}")
+    seeds = list(range(num_s)) if seeds is None else list(seeds)
+    if len(seeds) != num_s:
+        raise ValueError(f"seeds has {len(seeds)} labels for S = {num_s}")
+    results.write_seed_results_csv(run_dir, names, weights, obj, fx, gen, seeds)
+
+
+# --- the results' sections --------------------------------------------------------------------
+
+PAPER_BUDGET = "a GA of population 30 x 50 generations, 12 s gaits (mjx-gait run paper)"
+"""The paper's experiment, which its Table 1 columns come from."""
+
+
+def _weights(row):
+    return [row["w_a"], row["w_v"], row["w_wsm"]]
+
+
+def _fx_note(reference, paper: bool) -> str:
+    """What the table's numbers are: units and the f(x) definition with its reference point
+    (and, with `paper`, what the paper's columns are)."""
+    ref = ", ".join(f"{float(v):.6g}" for v in np.asarray(reference, np.float64).reshape(3))
+    note = ("Units: vibration in g (std of the body accelerometer per axis, summed), velocity "
+            "in mm/s, WSM (wide stability margin) in mm. f(x) = max_i w_i |F_i - m_i| with m = "
+            f"(vibration, -velocity, -WSM) and the reference point F = ({ref}) in (g, mm/s, "
+            "mm). Ours: this run (its budget under Run).")
+    if paper:
+        note += (" The paper columns are Table 1 of Oliveira et al., " + PAPER_BUDGET + ", "
+                 "shown only where the row's name and weights are the paper's (else '—').")
+    return note
+
+
+def results_section(rows, reference, clips=None) -> Section:
+    """The best gait per weight vector in the form of the paper's Table 1: weights, ours and,
+    where any row's name and weights are the paper's, the paper's numbers (a dagger on the
+    f(x) eq. 2 does not reproduce, with a note), and a column of links to the `clips`
+    ({name: file}) if any."""
+    clips = clips or {}
     inconsistent = dict(_inconsistent_rows())
-    rows = []
-    for i, name in enumerate(names):
-        ours = [_MD_FORMAT[k](v) for k, v in zip((*OBJECTIVES, "fx"), (*objectives[i], fx[i]))]
-        theirs = _paper_cells(name, weights[i], inconsistent)
-        rows.append([name, *map(_fmt_weight, weights[i]), *ours, *theirs])
-    units = _UNIT_LABELS
-    header = ["T", "w_a", "w_v", "w_wsm", *units, "f(x)",
-              *(f"paper {u}" for u in units), "paper f(x)"]
+    paper = [_paper_cells(r["name"], _weights(r), inconsistent) for r in rows]
+    with_paper = any(c != [_DASH] * 4 for c in paper)
+    header = ["T", "w_a", "w_v", "w_wsm", *_UNIT_LABELS, "f(x)"]
+    classes = [""] * len(header)
+    if with_paper:
+        header += [*(f"paper {u}" for u in _UNIT_LABELS), "paper f(x)"]
+        classes += ["paper"] * 4
+    if clips:
+        header.append("gait")
+        classes.append("")
+    body = []
+    for r, theirs in zip(rows, paper):
+        name = r["name"]
+        cells = [name, *map(_fmt_weight, _weights(r)),
+                 *(_MD_FORMAT[k](r[k]) for k in (*OBJECTIVES, "fx"))]
+        cells += theirs if with_paper else []
+        if clips:
+            cells.append(Link("clip", clips[name], f"gait-{name}") if name in clips else _DASH)
+        body.append(tuple(cells))
+    blocks = [Text(_fx_note(reference, with_paper)),
+              Table(tuple(header), tuple(body), tuple(classes))]
+    if any(c[-1].endswith(_DAGGER) for c in paper):
+        blocks.append(Text(_inconsistent_note()))
+    return Section("Best gait per weight vector" + (", beside the paper's Table 1"
+                                                     if with_paper else ""), tuple(blocks))
 
-    lines = [
-        "# Results",
-        "",
-        "Best gait per weight vector, in the form of Table 1 of Oliveira et al. "
-        + _fx_note(reference),
-        "",
-        _md_table(header, rows),
-        "",
-        _inconsistent_note(),
-        "",
-        *_agreement_lines(names, objectives),
-        "## Genomes",
-        "",
-        _md_table(["T", *(f"{g} ({u})" for g, u in zip(GENES, GENE_UNITS))],
-                  [[name, *(_fixed(v, 2) for v in genomes[i])] for i, name in enumerate(names)]),
-        "",
-    ]
-    safeio.atomic_write(run_dir / "results.md", "\n".join(lines))
+
+def genomes_section(rows) -> Section:
+    header = ("T", *(f"{g} ({u})" for g, u in zip(GENES, GENE_UNITS)))
+    return Section("Genomes", (Table(header, tuple(
+        (r["name"], *(_fixed(r[g], 2) for g in GENES)) for r in rows)),))
 
 
 def _ranks(a: np.ndarray) -> np.ndarray:
@@ -271,65 +414,30 @@ def agreement_rows(names, objectives) -> tuple[int, list[list[str]]]:
          f"{_fixed(a[k]['median_ratio'], 2)} (n = {a[k]['ratio_rows']})"] for k in OBJECTIVES]
 
 
-def _agreement_lines(names, objectives) -> list[str]:
-    n, rows = agreement_rows(names, objectives)
+def agreement_section(rows) -> Section | None:
+    """How our best objectives follow Table 1's (:func:`agreement`); None under 3 paper rows."""
+    n, table = agreement_rows([r["name"] for r in rows],
+                              np.array([[r[k] for k in OBJECTIVES] for r in rows]).reshape(-1, 3))
     if not n:
-        return []
-    return ["## Agreement with the paper", "",
-            f"Over the {n} rows that are the paper's: {AGREEMENT_NOTE}", "",
-            _md_table(AGREEMENT_HEADER, rows), ""]
+        return None
+    return Section("Agreement with the paper", (
+        Text(f"Over the {n} rows that are the paper's: {AGREEMENT_NOTE}"),
+        Table(tuple(AGREEMENT_HEADER), tuple(map(tuple, table)))))
 
 
-def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, seeds=None):
-    """Writes ``results_seeds.csv`` and the "Over seeds" section of ``results.md``.
-
-    ``results_seeds.csv`` has the header :data:`mjx_gait.app.results.SEED_RESULTS_HEADER`, one row per (weight
-    vector, seed), weight-vector major. If S > 1 the section "Over seeds" (mean ± sample std,
-    ddof = 1, of each objective and f(x) per weight vector, non-finite seeds left out) is
-    appended to ``results.md``, replacing one written before; with S == 1 only the csv is
-    written.
+def seeds_section(names, weights, objectives_s, fx_s) -> Section | None:
+    """"Over seeds": mean ± sample std (ddof = 1) of each objective and f(x) per weight
+    vector over the seeds whose values are all finite, the best f(x) and how many seeds
+    that was; None for one seed.
 
     Args:
-      run_dir: directory to write into (created if missing).
-      names: W weight-vector names.
-      weights: weights (W, 3), columns (w_a, w_v, w_wsm).
-      objectives_s: best objectives per seed (S, W, 3): (vibration g, velocity mm/s, wsm mm).
-      fx_s: their f(x), shape (S, W).
-      genomes_s: best genomes per seed (S, W, 7), order of :data:`mjx_gait.sim.genome.GENES`.
-      seeds: S seed labels for the ``seed`` column; default ``0..S-1``.
-
-    Raises:
-      ValueError: an array's shape does not match ``names`` or the others' S.
+      names: W weight-vector names; weights (W, 3).
+      objectives_s: (S, W, 3) each seed's best objectives; fx_s (S, W) their f(x).
     """
-    run_dir = pathlib.Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    names = [str(n) for n in names]
-    a = _check(names, {"weights": (weights, (3,)), "objectives_s": (objectives_s, (3,)),
-                       "fx_s": (fx_s, ()), "genomes_s": (genomes_s, (len(GENES),))})
-    weights, obj, fx, gen = a["weights"], a["objectives_s"], a["fx_s"], a["genomes_s"]
-    if weights.ndim != 2 or obj.ndim != 3 or fx.ndim != 2 or gen.ndim != 3:
-        raise ValueError(
-            f"expected weights (W, 3), objectives_s (S, W, 3), fx_s (S, W), genomes_s (S, W, 7);"
-            f" got {weights.shape}, {obj.shape}, {fx.shape}, {gen.shape}")
+    obj, fx = np.asarray(objectives_s, np.float64), np.asarray(fx_s, np.float64)
     num_s = obj.shape[0]
-    if fx.shape[0] != num_s or gen.shape[0] != num_s:
-        raise ValueError(f"objectives_s, fx_s, genomes_s disagree on S: "
-                         f"{obj.shape[0]}, {fx.shape[0]}, {gen.shape[0]}")
-    seeds = list(range(num_s)) if seeds is None else list(seeds)
-    if len(seeds) != num_s:
-        raise ValueError(f"seeds has {len(seeds)} labels for S = {num_s}")
-
-    results.write_seed_results_csv(run_dir, names, weights, obj, fx, gen, seeds)
-
-    md_path = run_dir / "results.md"
-    text = md_path.read_text() if md_path.exists() else "# Results\n"
-    cut = text.find("\n" + _SEEDS_HEADING)
-    if cut >= 0:
-        text = text[:cut + 1]
     if num_s <= 1:
-        safeio.atomic_write(md_path, text)
-        return
-
+        return None
     values = np.concatenate([obj, fx[..., None]], axis=-1)  # (S, W, 4)
     rows = []
     for i, name in enumerate(names):
@@ -343,21 +451,12 @@ def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, s
             std = np.std(v[:, k], ddof=1) if len(v) > 1 else float("nan")
             cells.append(f"{_MD_FORMAT[key](v[:, k].mean())} ± {_MD_FORMAT[key](std)}")
         best = _MD_FORMAT["fx"](v[:, 3].min()) if len(v) else _DASH
-        rows.append([name, *map(_fmt_weight, weights[i]), *cells, best, f"{len(v)}/{num_s}"])
-    units = _UNIT_LABELS
-    section = [
-        _SEEDS_HEADING,
-        "",
-        f"Best gait per weight vector and seed, {num_s} seeds: mean ± sample standard deviation "
-        "(ddof = 1) over the seeds whose values are all finite (column n).",
-        "",
-        _md_table(["T", "w_a", "w_v", "w_wsm", *units, "f(x)", "best f(x)", "n"], rows),
-        "",
-    ]
-    if not text.endswith("\n"):
-        text += "\n"
-    safeio.atomic_write(md_path, text + ("\n" if not text.endswith("\n\n") else "")
-                        + "\n".join(section))
+        rows.append((name, *map(_fmt_weight, weights[i]), *cells, best, f"{len(v)}/{num_s}"))
+    return Section("Over seeds", (
+        Text(f"Best gait per weight vector and seed, {num_s} seeds: mean ± sample standard "
+             "deviation (ddof = 1) over the seeds whose values are all finite (column n)."),
+        Table(("T", "w_a", "w_v", "w_wsm", *_UNIT_LABELS, "f(x)", "best f(x)", "n"),
+              tuple(rows))))
 
 
 def hypervolume_lines(hv: dict) -> tuple[str, list[str]]:
@@ -374,10 +473,50 @@ def hypervolume_lines(hv: dict) -> tuple[str, list[str]]:
     return note, items
 
 
-def append_hypervolume(run_dir, hv: dict) -> None:
-    """Appends the "Hypervolume" section (:func:`mjx_gait.opt.hypervolume.summary`) to results.md."""
-    note, items = hypervolume_lines(hv)
-    lines = ["", "## Hypervolume", "", note, "", *(f"- {i}" for i in items)]
-    md_path = pathlib.Path(run_dir) / "results.md"  # rewritten whole: never half appended
-    text = md_path.read_text() if md_path.exists() else ""
-    safeio.atomic_write(md_path, text + "\n".join(lines) + "\n")
+def hypervolume_section(hv: dict) -> Section | None:
+    """"Hypervolume" of ``hypervolume.json`` (:func:`mjx_gait.opt.hypervolume.summary`);
+    None without one (or a summary that lacks its keys)."""
+    try:
+        note, items = hypervolume_lines(hv)
+    except (KeyError, TypeError, ValueError):
+        return None
+    return Section("Hypervolume", (Text(note), Items(tuple(items))))
+
+
+# --- Markdown ---------------------------------------------------------------------------------
+
+def _md_inline(x) -> str:
+    if isinstance(x, Link):
+        return f"[{x.text}]({quote(x.href)})"
+    if isinstance(x, tuple):
+        return "".join(map(_md_inline, x))
+    return str(x)
+
+
+def _md_table(header, rows):
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(map(_md_inline, r)) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _md_block(block) -> str:
+    if isinstance(block, Text):
+        return _md_inline(block.content)
+    if isinstance(block, Items):
+        return "\n".join(f"- {_md_inline(i)}" for i in block.items)
+    if isinstance(block, Table):
+        return _md_table(block.header, block.rows)
+    if isinstance(block, Figures):  # an image shows inline; a video is a link
+        return "\n\n".join((f"[{f.caption}]" if f.src.endswith(".mp4") else f"![{f.caption}]")
+                            + f"({quote(f.src)})" for f in block.figures)
+    return ""  # SpaceView: report.html's only
+
+
+def markdown(report: Report) -> str:
+    """results.md: the title, then each section with something to show in Markdown."""
+    out = [f"# {report.title}", ""]
+    for section in report.sections:
+        body = [t for t in map(_md_block, section.blocks) if t]
+        if body:
+            out += [f"## {section.heading}", ""] + [x for t in body for x in (t, "")]
+    return "\n".join(out)

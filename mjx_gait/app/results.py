@@ -175,6 +175,7 @@ class RunResult:
       carry: the final optimiser state (:class:`mjx_gait.opt.optimizer.Carry`); None when
         loaded (the state is in ``checkpoint.npz``; ``--resume`` reads it).
       config: the run's :class:`mjx_gait.config.Config` (None: no ``config.yaml``).
+      clip_failures: {clip: why it was not written} of the run's report ({} when loaded).
     """
 
     run_dir: Path
@@ -190,6 +191,7 @@ class RunResult:
     hypervolume: dict
     carry: Any = None
     config: Any = None
+    clip_failures: dict = dataclasses.field(default_factory=dict)
 
     @property
     def rows(self) -> list[ResultRow]:

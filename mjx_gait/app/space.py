@@ -117,8 +117,9 @@ def _panel_svg(rows, paper, x_key, y_key, title, colours):
 
 
 def objective_space(rows, clips, captions):
-    """The interactive objective-space view: three projections as inline SVG, a panel naming
-    the selected gait and playing its clip, and the few lines of script that select."""
+    """The interactive objective-space view (the body of report.html's "Objective space"):
+    three projections as inline SVG, a panel naming the selected gait and playing its clip,
+    and the few lines of script that select."""
     if not rows:
         return ""
     paper = paper_rows()
@@ -131,7 +132,6 @@ def objective_space(rows, clips, captions):
     data = {r["name"]: {"clip": clips.get(r["name"]), "caption": captions[r["name"]]}
             for r in rows}
     return "\n".join([
-        "<h2>Objective space</h2>",
         "<p class='note'>Our best gait of each weight vector (dots) and the paper's Table 1 "
         "(squares), on the axes of Fig. 2a-c. Hover or click a point: it is named below"
         + (" and its clip plays." if clips else ".") + "</p>",
