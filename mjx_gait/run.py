@@ -225,7 +225,7 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
         ``seconds`` of that generation; default: :class:`Progress` on `log`.
 
     Returns:
-      The :class:`RunResult`.
+      The :class:`RunResult` (its ``clip_failures``: the clips that could not be written).
     """
     run_dir = Path(run_dir)
     check_memory(cfg, make_timing(cfg.eval.seconds, cfg.physics_options()))  # before creating
