@@ -228,6 +228,7 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
       The :class:`RunResult` (its ``clip_failures``: the clips that could not be written).
     """
     run_dir = Path(run_dir)
+    config_lib.check_dependencies(cfg, video=video)  # a missing extra: one line, before anything
     check_memory(cfg, make_timing(cfg.eval.seconds, cfg.physics_options()))  # before creating
     made = safeio.make_dirs(run_dir)
     lock = rundir.lock(run_dir)  # one writer for the life of the run: others get RunDirError
