@@ -78,10 +78,12 @@ def evaluate_parser(prog: str = "mjx-gait evaluate") -> argparse.ArgumentParser:
 def report_parser(prog: str = "mjx-gait report") -> argparse.ArgumentParser:
     """The parser of ``mjx-gait report``."""
     p = argparse.ArgumentParser(
-        prog=prog, description="Rewrite a finished run's report.html (and its clips) from the "
-                               "files of its directory.")
+        prog=prog, description="Rewrite a finished run's results.md and report.html (and the "
+                               "clips they lack) from the files of its directory. Exit 1 if "
+                               "some clip could not be written.")
     p.add_argument("run_dir", metavar="RUN_DIR", help="a finished run directory")
-    p.add_argument("--no-video", action="store_true", help="skip rendering the gait clips")
+    p.add_argument("--no-video", action="store_true",
+                   help="render no clips (those in videos/ that show the current results are kept)")
     return p
 
 
