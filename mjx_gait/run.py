@@ -300,6 +300,8 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
     for g in range(done, total):
         carry, metrics = step(eval_params, carry, key(g))
         m = jax.tree.map(np.asarray, metrics)
+        if g == done:
+            check_motion(m, backend)  # before any of its results is written
         now = time.perf_counter()
         seconds = round(now - t_gen, 3)
         s_best = np.argmin(np.asarray(carry.best.fitness), axis=0)
@@ -323,6 +325,22 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
                      config=cfg, clip_failures=clip_failures)
 
 
+class NoMotion(RuntimeError):
+    """Every gait of a generation came back exactly motionless: the physics did not run."""
+
+
+def check_motion(metrics: dict, backend: str) -> None:
+    """Raises :class:`NoMotion` when every gait evaluated in a generation has all objectives
+    exactly 0 and counts as fallen: no simulated robot does that (a standing one still has a
+    margin); a physics backend that returned no simulation does (MuJoCo Warp on a GPU under an
+    unsupported JAX, docs/benchmarks.md#gpu)."""
+    obj, fell = np.asarray(metrics["evaluated_objectives"]), np.asarray(metrics["evaluated_fallen"])
+    if obj.size and np.all(obj == 0) and np.all(fell):
+        raise NoMotion(f"physics.backend {backend}: all {fell.size} gaits of the generation came "
+                       "back motionless (every objective exactly 0, all fallen): the backend "
+                       "returned no simulation; check its install (docs/benchmarks.md#gpu)")
+
+
 def _enable_compilation_cache() -> None:
     cache = Path(os.environ.get("MJX_GAIT_CACHE", Path.home() / ".cache" / "mjx_gait" / "jax"))
     try:
@@ -334,8 +352,9 @@ def _enable_compilation_cache() -> None:
 
 
 def main(argv=None) -> int:
-    """``python -m mjx_gait.run`` / ``mjx-gait run``. Exit 0; 1 when the run finished but a
-    gait clip could not be written (one line at the end naming them; results.csv and every
+    """``python -m mjx_gait.run`` / ``mjx-gait run``. Exit 0; 1 when the physics backend
+    returned no motion for a whole generation (:func:`check_motion`), or when the run finished
+    but a gait clip could not be written (one line at the end naming them; results.csv and every
     other output are written: ``mjx-gait report RUN`` renders them again); 2 for bad input,
     a damaged or locked run directory, a full disk or out of memory before the outputs were
     complete (one line; ``--resume`` continues)."""
@@ -392,6 +411,9 @@ def main(argv=None) -> int:
               f"ga.population, seeds or eval.worlds; {rundir.kept_line(run_dir)}",
               file=sys.stderr)
         return 2
+    except NoMotion as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
     if result.clip_failures:
         print(f"error: {page.failure_line(run_dir, result.clip_failures)}", file=sys.stderr)
         return 1

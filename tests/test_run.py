@@ -12,6 +12,7 @@ from pathlib import Path
 
 import chex
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -317,3 +318,35 @@ def test_other_algorithms_write_a_row_per_weight_vector_and_resume_identically(t
         assert sorted(a.files) == sorted(b.files)
         for k in a.files:
             np.testing.assert_array_equal(a[k], b[k])
+
+
+def test_a_backend_that_returns_no_motion_is_an_error(tmp_path, monkeypatch, capsys):
+    """Every gait exactly motionless (all objectives 0, all fallen) is no simulation: MuJoCo
+    Warp on a GPU under an unsupported JAX returned that for batches > 1. The run stops at its
+    first generation with one line and exit 1, before any result is written."""
+    real = run_lib.make_evaluate_fn
+
+    def no_motion(*args, **kwargs):
+        fn, params = real(*args, **kwargs)
+
+        def zero(*a):
+            r = fn(*a)
+            return r._replace(objectives=jnp.zeros_like(r.objectives),
+                              details=r.details._replace(fallen=jnp.ones_like(r.details.fallen)))
+        return zero, params
+
+    monkeypatch.setattr(run_lib, "make_evaluate_fn", no_motion)
+    monkeypatch.setattr(run_lib, "_COMPILED", {})
+    out = tmp_path / "run"
+    assert run_lib.main(["quick", "--out", str(out), "--no-video", "--set", "ga.population=4",
+                         "--set", "ga.elite=1", "--set", "ga.generations=2", "--set",
+                         "eval.seconds=0.1", "--set", "physics.backend=mujoco", "--set",
+                         "scalarize.weights=[[0,1,0]]"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("error: physics.backend mujoco: all 4 gaits") and "motionless" in err
+    assert not (out / "results.csv").exists() and not (out / "checkpoint.npz").exists()
+    with pytest.raises(run_lib.NoMotion):  # and a standing robot is motion enough
+        run_lib.check_motion({"evaluated_objectives": np.zeros((1, 2, 3)),
+                              "evaluated_fallen": np.ones((1, 2), bool)}, "warp")
+    run_lib.check_motion({"evaluated_objectives": np.array([[[0.0, 0.0, 57.8]]]),
+                          "evaluated_fallen": np.zeros((1, 1), bool)}, "warp")
