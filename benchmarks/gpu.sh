@@ -41,10 +41,12 @@ if [ -d .whl ] && [ ! -d /tmp/site/mujoco ]; then
 fi
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 MJX_GAIT_CACHE=/tmp/jax_cache
 if [ "${1:-}" = part ]; then  # stage part K of warp.tar.xz; once all NPARTS are there, unpack
-  mkdir -p .stash && cp ".part$2/p$2" .stash/
-  n=${NPARTS:-2}; have=$(ls .stash/p[0-9]* 2>/dev/null | wc -l)
+  # staged outside the checkout: the device tool lays the repository anew for every call
+  # (an ignored .stash/ there did not survive to the next call, 2026-12-19)
+  mkdir -p /tmp/stash && cp ".part$2/p$2" /tmp/stash/
+  n=${NPARTS:-2}; have=$(ls /tmp/stash/p[0-9]* 2>/dev/null | wc -l)
   if [ "$have" -ge "$n" ] && [ ! -d /tmp/site/warp ]; then
-    mkdir -p /tmp/site && cat $(ls .stash/p[0-9]* | sort -V) | python3 -c "import sys, tarfile; \
+    mkdir -p /tmp/site && cat $(ls /tmp/stash/p[0-9]* | sort -V) | python3 -c "import sys, tarfile; \
 tarfile.open(fileobj=sys.stdin.buffer, mode='r|xz').extractall('/tmp/site')" \
       && echo "warp-lang installed in /tmp/site"
   fi
@@ -91,7 +93,7 @@ case "${1:-figures-jax}" in
       timeout 90 python3 benchmarks/throughput.py --backends warp --repeats 1 --seconds 12 \
         --n 570 $lever --json "$OUT/lever_$f.json" 2>&1 | tee -a "$OUT/levers_warp.txt" || true
     done
-    timeout 150 python3 -m pytest -q -x tests/test_warp.py 2>&1 | tail -5 | tee "$OUT/test_warp.txt" || true
+    timeout 150 python3 -m pytest -q -x -o addopts="" tests/test_warp.py  # no xdist there 2>&1 | tail -5 | tee "$OUT/test_warp.txt" || true
     timeout 60 python3 - <<'PY' 2>&1 | tee "$OUT/warp_determinism.txt" || true
 import numpy as np, jax
 from mjx_gait.sim import genome
