@@ -4,7 +4,6 @@ gait measured from the oscillator states, the crawl unchanged, the multi-gait ba
 from __future__ import annotations
 
 import csv
-import hashlib
 import json
 import os
 from pathlib import Path
@@ -18,7 +17,7 @@ import pytest
 from mjx_gait import config as config_lib
 from mjx_gait import run as run_lib
 from mjx_gait.app import gaitfamilies, report
-from mjx_gait.evaluate import EvalOptions, make_evaluate_fn, make_timing
+from mjx_gait.evaluate import EvalOptions, gait_controls, make_evaluate_fn, make_timing
 from mjx_gait.opt import optimizer
 from mjx_gait.opt.algorithm import FALL_PENALTY
 from mjx_gait.sim import cpg, gaits
@@ -144,24 +143,82 @@ def test_period_follows_the_duty():
     assert float(cpg.nominal_period(1.0, "walk")) == pytest.approx(np.pi / 0.35)
 
 
-# --- the crawl is today's, bit for bit --------------------------------------------------------
+# --- the crawl is the one of docs/design.md#the-cpg ------------------------------------------
 
 GOLDEN_GENOMES = np.array([[40, 30, 40, 20, -5, 10, 10], [55, 50, 65, 10, -10, 10, 12],
                            [5, 5, 30, 0, 0, 0, 1], [20, 45, 50, 30, -15, 5, 4.5]], np.float32)
-#: sha256 of batch_joint_targets(GOLDEN_GENOMES, 2.0, 1e-3, 2) computed by cpg.py before the
-#: gait families (commit 358e5c6), XLA CPU. The quick sweep's results.csv was byte-identical
-#: too (docs/gaits.md).
-GOLDEN_SHA256 = "1b0523d40d2ec2f41fd4e086711d461db873ef67c4389803cfe3f3981e2b16aa"
 
 
-@pytest.mark.skipif(jax.default_backend() != "cpu", reason="recorded on XLA CPU")
-def test_crawl_targets_are_bit_for_bit_those_before_the_gait_families():
+def crawl_reference(genomes, seconds, dt_s=1e-3, stride=1):
+    """The crawl's joint targets (N, rows, 4, 2), degrees, in float64 numpy, written from
+    docs/design.md#the-cpg with its constants typed in (not read from cpg.py or gaits.py): the
+    Hopf network (alpha 10, b 50, beta 0.75, c 0.02, phases LF 0, RF 1/2, LH 3/4, RH 1/4), the
+    uncoupled sharp-switch start, 3 nominal periods of 500 Euler steps of transient, then Euler
+    at dt_s, every stride-th row, through the output map (knee lift A/2)."""
+    g = np.asarray(genomes, np.float64)
+    alpha, b, beta, c = 10.0, 50.0, 0.75, 0.02
+    phi = np.array([0.0, 0.5, 0.75, 0.25])
+    theta = 2 * np.pi * (phi[None, :] - phi[:, None])  # theta_ij = 2 pi (phi_j - phi_i)
+    cos, sin = np.cos(theta), np.sin(theta)
+    w_sw = g[:, 6:7]  # (N, 1)
+    w_st = w_sw * (1 - beta) / beta
+
+    def derivative(x, z):  # x, z: (N, 4)
+        w = w_st / (1 + np.exp(-b * z)) + w_sw / (1 + np.exp(b * z))
+        radial = alpha * (1 - x * x - z * z)
+        # sum_j [R(theta_ij) u_j - u_i]: the j = i term is 0, so over all 4 legs
+        cx = x @ cos.T - z @ sin.T - 4 * x
+        cz = x @ sin.T + z @ cos.T - 4 * z
+        return radial * x - w * z + c * w_sw * cx, radial * z + w * x + c * w_sw * cz
+
+    p = np.mod(-phi, 1.0)  # time phase after LF's start of stance
+    angle = np.where(p < beta, np.pi * p / beta, np.pi + np.pi * (p - beta) / (1 - beta))
+    x, z = np.tile(np.cos(angle), (len(g), 1)), np.tile(np.sin(angle), (len(g), 1))
+    h = np.pi / (w_sw * (1 - beta)) / 500  # a nominal period in 500 steps
+    for _ in range(3 * 500):
+        dx, dz = derivative(x, z)
+        x, z = x + h * dx, z + h * dz
+    xs, zs = [], []
+    for step in range(round(seconds / dt_s)):
+        if step % stride == 0:
+            xs.append(x)
+            zs.append(z)
+        dx, dz = derivative(x, z)
+        x, z = x + dt_s * dx, z + dt_s * dz
+    x, z = np.stack(xs, 1), np.stack(zs, 1)  # (N, rows, 4)
+    pair, sign = [0, 0, 1, 1], np.array([1.0, 1.0, -1.0, -1.0])
+    amp, knee0, offset = (g[:, cols][:, pair][:, None] for cols in ([0, 1], [2, 3], [4, 5]))
+    return np.stack([offset + sign * amp / 2 * x, knee0 + amp / 2 * np.maximum(-z, 0.0)], -1)
+
+
+#: degrees: float32 XLA against the float64 reference above, 2 s of GOLDEN_GENOMES every 2 ms.
+#: Measured 2026-12-19 on a 2-core AMD EPYC (AVX-512), max over the 4 genomes: 1.53e-4 with
+#: the test session's XLA flags, LLVM level 3, the newer fusion emitters or fast math (all
+#: bitwise the same targets), 1.57e-4 with --xla_cpu_max_isa=SSE4_2 or AVX (no FMA: targets
+#: that differ from the others by up to 1.7e-5); 1e-3 is 6x that. The smallest changes of the
+#: crawl tried move the targets 2-700x more: alpha 10 -> 10.05 by 1.7e-3, c 0.02 -> 0.0201 by
+#: 0.07, b 50 -> 51 by 0.24, beta 0.75 -> 0.7501 by 0.25, RF's phase 0.5 -> 0.501 by 0.33, one
+#: transient step fewer by 0.70.
+CRAWL_ATOL_DEG = 1e-3
+
+
+@pytest.mark.xla_sensitive
+def test_crawl_targets_are_the_documented_network():
+    """The crawl of the gait families is still the network of docs/design.md#the-cpg: the
+    default path and gaits=("crawl",) give bitwise the same targets (the same program), within
+    float32 rounding of an independent float64 reference. (This replaces a SHA-256 of the
+    targets recorded on one machine before the gait families: XLA's float32 code, and so the
+    last bits, differ from one CPU to another.)"""
     g = jnp.asarray(GOLDEN_GENOMES)
-    for out in (cpg.batch_joint_targets(g, 2.0, 1e-3, 2),
-                cpg.batch_joint_targets(g, 2.0, 1e-3, 2, gaits=("crawl",))):
-        out = np.asarray(out)
-        assert out.shape == (4, 1000, 4, 2) and out.dtype == np.float32
-        assert hashlib.sha256(out.tobytes()).hexdigest() == GOLDEN_SHA256
+    default = np.asarray(cpg.batch_joint_targets(g, 2.0, 1e-3, 2))
+    named = np.asarray(cpg.batch_joint_targets(g, 2.0, 1e-3, 2, gaits=("crawl",)))
+    assert default.shape == (4, 1000, 4, 2) and default.dtype == np.float32
+    np.testing.assert_array_equal(named, default)
+    ref = crawl_reference(GOLDEN_GENOMES, 2.0, 1e-3, 2)
+    np.testing.assert_allclose(default, ref, rtol=0, atol=CRAWL_ATOL_DEG)
+    # and the reference is the crawl, not any gait: the trot's targets are degrees away
+    trot = np.asarray(cpg.batch_joint_targets(g, 2.0, 1e-3, 2, gaits=("trot",)))
+    assert np.abs(trot - ref).max() > 1.0
 
 
 # --- the multi-gait batch ---------------------------------------------------------------------
@@ -173,6 +230,7 @@ def _tagged(genomes, count):
 
 
 @pytest.mark.slow
+@pytest.mark.xla_sensitive
 def test_tagged_rows_get_their_own_gait():
     g = GOLDEN_GENOMES
     multi = np.asarray(cpg.batch_joint_targets(jnp.asarray(_tagged(g, 5)), 1.0, 1e-3, 2,
@@ -184,7 +242,9 @@ def test_tagged_rows_get_their_own_gait():
                                                   2, gaits=(name,)))[4 * k:4 * k + 4]
         np.testing.assert_array_equal(block, same)
         # a batch of that gait alone: XLA CPU's vectorisation of a batch's last rows differs by
-        # float32 rounding (docs/gaits.md), far below a servo's resolution
+        # float32 rounding (docs/gaits.md), far below a servo's resolution: 9.5e-6 degrees with
+        # the session's XLA flags, AVX2 or the newer fusion emitters, 1.5e-5 with SSE4_2 or XLA's
+        # defaults (2026-12-19, AMD EPYC; `same` above bitwise with each); 1e-4 is 6.5x that
         alone = np.asarray(cpg.batch_joint_targets(jnp.asarray(g), 1.0, 1e-3, 2,
                                                    gaits=(name,)))
         np.testing.assert_allclose(block, alone, rtol=0, atol=1e-4)
@@ -250,18 +310,42 @@ def test_multi_gait_run_is_the_single_gait_runs_side_by_side(algorithm):
 
 
 @pytest.mark.slow
+@pytest.mark.xla_sensitive
 def test_multi_gait_physics_rows_match_single_gait_physics():
-    """MuJoCo C: the objectives of a gait-tagged batch equal those of each gait's own batch
-    (to float32 rounding of the CPG targets; docs/gaits.md)."""
+    """MuJoCo C: the objectives of a gait-tagged batch are those of each gait's own batch. A
+    row whose servo targets are bitwise those of its own batch scores bitwise the same (MuJoCo
+    C is deterministic); XLA may round a row's CPG targets differently in the two batches
+    (a batch's vectorisation tail, docs/gaits.md), and 0.6 s of MuJoCo amplifies that, so such
+    a row is held to ROUNDING_MOVES."""
     timing = make_timing(0.6)
     names = ("crawl", "trot")
+    tagged = jnp.asarray(_tagged(GOLDEN_GENOMES, 2))
     fn_multi, p = make_evaluate_fn(timing, "mujoco", eval_options=EvalOptions(gaits=names))
-    multi = np.asarray(jax.jit(fn_multi)(p, jnp.asarray(_tagged(GOLDEN_GENOMES, 2))).objectives)
+    multi = np.asarray(jax.jit(fn_multi)(p, tagged).objectives)
+    controls = np.asarray(gait_controls(tagged, timing, eval_options=EvalOptions(gaits=names)))
     for k, name in enumerate(names):
-        fn, p = make_evaluate_fn(timing, "mujoco", eval_options=EvalOptions(gaits=(name,)))
+        eo = EvalOptions(gaits=(name,))
+        fn, p = make_evaluate_fn(timing, "mujoco", eval_options=eo)
         alone = np.asarray(jax.jit(fn)(p, jnp.asarray(GOLDEN_GENOMES)).objectives)
-        np.testing.assert_allclose(multi[4 * k:4 * k + 4], alone, rtol=1e-3, atol=1e-3)
+        own = np.asarray(gait_controls(jnp.asarray(GOLDEN_GENOMES), timing, eval_options=eo))
+        for i in range(4):
+            row = 4 * k + i
+            np.testing.assert_allclose(controls[row], own[i], rtol=0, atol=np.radians(1e-4))
+            if np.array_equal(controls[row], own[i]):
+                np.testing.assert_array_equal(multi[row], alone[i])
+            else:
+                assert np.all(np.abs(multi[row] - alone[i]) <= ROUNDING_MOVES["rel"] * np.abs(
+                    alone[i]) + ROUNDING_MOVES["abs"]), (name, i, multi[row], alone[i])
     assert np.abs(multi[:4] - multi[4:]).max() > 1e-2  # crawl and trot are different gaits
+
+
+#: How far rounding-level changes of the targets move the objectives of these 0.6 s gaits in
+#: MuJoCo C: with w_sw nudged by 1..19 float32 ulps (2026-12-19, AMD EPYC; the tagged and the
+#: own batches' targets were bitwise equal here with each of 5 XLA CPU flag sets), every row
+#: moved by at most 0.015 g, 1.85 mm/s and 0.79 mm (1.6 %, 1.9 %, 1.2 % of its values); this
+#: bound, 5 % of the value + (0.01 g, 1 mm/s, 1 mm), is 3.2x that. Crawl and trot rows differ
+#: far more (the first genome: 39 against 124 mm/s).
+ROUNDING_MOVES = {"rel": 0.05, "abs": np.array([0.01, 1.0, 1.0])}
 
 
 # --- the outputs ------------------------------------------------------------------------------
