@@ -73,41 +73,65 @@ def test_walks_forward_and_stands(mjx_run):
 
 
 @pytest.mark.slow
+@pytest.mark.xla_sensitive
 def test_backends_agree(mjx_run, c_eval):
     """MJX (float32) against MuJoCo C (float64) from the same state, same targets."""
     check_agreement(mjx_run["details"], c_eval(GENOMES).details)
 
 
 def check_agreement(a, b):
-    """Measures `a` of a float32 backend (MJX, Warp) against `b` of MuJoCo C (float64)."""
+    """Measures `a` of a float32 backend (MJX, Warp) against `b` of MuJoCo C (float64).
+
+    float32 against float64 over 3 s of contact-rich gait: the gaits' contacts amplify
+    rounding, and which contact comes first on the fast gaits (whose shins touch the floor,
+    Webots shapes) is decided by it, in both backends: GENOMES[3:7] moved by up to 9 mm/s from
+    one rounding to another (AGREE_TOL's measurement), the other four by < 0.1. So each genome
+    is compared loosely and the median tightly; a backend that differs in kind (e.g. 1 solver
+    iteration) moves them all (-46 %)."""
+    tol = AGREE_TOL
     vel_a, vel_b = np.asarray(a.velocity), np.asarray(b.velocity)
-    # float32 against float64 over 3 s of contact-rich gait: a gait's contacts amplify the
-    # rounding differently on each CPU (XLA's float32 code differs), most on the fastest genome,
-    # whose shins touch the floor (Webots shapes): 5.2 % on a 2-core Xeon, 7.5 % on a 2-core
-    # AMD EPYC, where the other seven were within 4.2 % and their median 0.5 %. So: every
-    # genome within 5 mm/s or 10 %, and the median within 2 % (a backend that differs in kind,
-    # e.g. 1 solver iteration, moves them all: -46 %)
-    rel = np.abs(vel_a - vel_b) / np.maximum(np.abs(vel_b), 1e-6)
-    assert np.all(np.abs(vel_a - vel_b) <= np.maximum(5.0, 0.10 * np.abs(vel_b))), (vel_a, vel_b)
-    assert np.median(rel) <= 0.02, (vel_a, vel_b)
-    # the 4-paw hull margin is continuous: 3 mm; the paper's margin over the paws in contact
-    # jumps when a paw's touch crosses 0.05 N at a sample, which float32 and float64 time a
-    # step apart on the fastest gaits: 5 mm (4.1 mm measured)
-    assert np.all(np.abs(np.asarray(a.wsm_hull) - np.asarray(b.wsm_hull)) <= 3.0)
-    assert np.all(np.abs(np.asarray(a.wsm) - np.asarray(b.wsm)) <= 5.0)
+    err = np.abs(vel_a - vel_b)
+    assert np.all(err <= np.maximum(tol["vel_mm_s"], tol["vel_rel"] * np.abs(vel_b))), (
+        vel_a, vel_b)
+    # relative to at least 5 mm/s: the standing genome's 0.2 mm/s is 0.01 mm/s of rounding
+    assert np.median(err / np.maximum(np.abs(vel_b), 5.0)) <= tol["vel_median_rel"], (
+        vel_a, vel_b)
+    # the 4-paw hull margin is continuous; the paper's margin over the paws in contact jumps
+    # when a paw's touch crosses 0.05 N at a sample, which the two backends time a step apart
+    # on the fast gaits
+    assert np.all(np.abs(np.asarray(a.wsm_hull) - np.asarray(b.wsm_hull)) <= tol["hull_mm"])
+    assert np.all(np.abs(np.asarray(a.wsm) - np.asarray(b.wsm)) <= tol["wsm_mm"])
     vib_a, vib_b = np.asarray(a.vibration), np.asarray(b.vibration)
-    assert np.all(np.abs(vib_a - vib_b) <= 0.15 * vib_b), (vib_a, vib_b)
+    assert np.all(np.abs(vib_a - vib_b) <= tol["vib_rel"] * vib_b), (vib_a, vib_b)
+
+
+#: MJX against MuJoCo C on GENOMES over 3 s, measured 2026-12-19 on a 2-core AMD EPYC over 50
+#: roundings: 5 sets of XLA CPU flags that each change MJX's float32 arithmetic (the test
+#: session's; with --xla_cpu_max_isa=AVX2; SSE4_2; XLA's defaults; LLVM level 1 with the newer
+#: fusion emitters) x 10 copies of GENOMES whose w_sw is nudged by 0..9 float32 ulps (the same
+#: gaits, other roundings; MuJoCo C's fast gaits moved by up to 7 mm/s over them too). Max over
+#: the 50: velocity 8.5 mm/s on one genome (8.0 % of its 107 mm/s; 5.2 % was measured on a
+#: 2-core Xeon before), the median over the 8 genomes 2.1 % of max(velocity, 5 mm/s) (90 % of
+#: the roundings <= 2.0 %: the median is not far from the chaotic genomes, 4 of 8); hull WSM
+#: 0.69 mm; contact WSM 5.1 mm; vibration 3.3 %. Each tolerance is 1.6-4.5x that (the earlier
+#: median 2 % and contact WSM 5 mm failed 11 and 1 of the 50); Warp on its CPU device is held
+#: to the same (tests/test_warp.py).
+AGREE_TOL = {"vel_mm_s": 5.0, "vel_rel": 0.15, "vel_median_rel": 0.04, "hull_mm": 3.0,
+             "wsm_mm": 8.0, "vib_rel": 0.15}
 
 
 @pytest.mark.slow
+@pytest.mark.xla_sensitive
 def test_com_trajectories_close_for_the_first_second(mjx_run):
-    """The COM of both backends' rollouts (the 3 s rollouts above) over the first second."""
+    """The COM of both backends' rollouts (the 3 s rollouts above) over the first second,
+    before the contacts' rounding has grown: 3.2e-5 m apart at most over the 50 roundings of
+    AGREE_TOL (on the standing and slow genomes; < 1e-5 m on the others); 5e-4 m is 16x that."""
     timing = mjx_run["timing"]
     k = round(1.0 / timing.sample_period_s) + 1
     a = mjx_run["sensors"][:, :k]
     b = physics.MujocoSim(timing).rollout(np.asarray(mjx_run["ctrl"]))[:, :k]
     lo, hi = mjx_run["slices"]["com"]
-    assert np.max(np.abs(a[..., lo:hi] - b[..., lo:hi])) < 5e-3  # m
+    assert np.max(np.abs(a[..., lo:hi] - b[..., lo:hi])) < 5e-4  # m
 
 
 @pytest.mark.slow

@@ -182,6 +182,7 @@ def test_aggregates_and_fall_rules():
 
 
 @pytest.mark.slow
+@pytest.mark.xla_sensitive
 def test_generation_step_scores_each_genome_over_the_same_worlds(timing):
     cfg = config_lib.apply_overrides({}, [
         "ga.population=4", "ga.elite=1", "eval.seconds=0.3", "physics.backend=mujoco",
@@ -200,6 +201,8 @@ def test_generation_step_scores_each_genome_over_the_same_worlds(timing):
     best_genome = np.asarray(new.best.genome)[0, 0][None]
     wkey = worlds.world_key(cfg.seed, key, "generation")
     per = jax.jit(per_fn)(params, best_genome, wkey)
+    # two programs: their rounding used <= 12 % of these tolerances with each of the 5 XLA CPU
+    # flag sets of tests/test_cpg.py's reference check (2026-12-19)
     np.testing.assert_allclose(np.asarray(new.best.objectives)[0, 0],
                                np.asarray(per.stacked()).min(axis=1)[0] * [0, 1, 1]
                                + np.asarray(per.stacked()).max(axis=1)[0] * [1, 0, 0],
@@ -227,6 +230,7 @@ def test_nominal_run_keeps_its_results_csv_and_checkpoint_layout(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xla_sensitive
 def test_backends_agree_on_the_same_randomised_worlds(timing):
     """MJX (float32, model fields vmapped over the worlds) against MuJoCo C (float64, one
     model per world) on the same 2 worlds, 1 s gaits: friction, trunk mass, servos and a rough
@@ -234,11 +238,14 @@ def test_backends_agree_on_the_same_randomised_worlds(timing):
     tests/test_evaluate.py's check, the batched fields are checked equal to the C models'
     above, and tests/test_warp.py checks flat randomised worlds in Warp). MJX collides the paws
     with the height field's prisms by convex collision, MuJoCo C with its own height-field
-    routine, so contacts differ more than on the flat floor (ROUGH_TOL, measured in
-    docs/robust.md). The XML's paw spheres (physics.paw: sphere), not the Webots paws: the
-    worlds are the same fields either way, and MJX's box-against-prism collisions of the Webots
-    paws cost this program 2x its compile and 7x its run time (175 against ~70 CPU-s here;
-    the Webots paws' rough-floor agreement is measured in docs/robust.md)."""
+    routine, so contacts differ more than on the flat floor. On 5 mm bumps MJX's float32
+    rounding decides which bump a paw catches: the fast gait in the first world scored 58.6 to
+    74.4 mm/s over 100 roundings of this program (ROUGH_TOL; MuJoCo C 70.6 in every one), so
+    the velocity is compared where it is stable, the median over the 6 gait-worlds, and each
+    gait-world only loosely. The XML's paw spheres (physics.paw: sphere), not the Webots paws:
+    the worlds are the same fields either way, and MJX's box-against-prism collisions of the
+    Webots paws cost this program 2x its compile and 7x its run time (175 against ~70 CPU-s
+    here; the Webots paws' rough-floor agreement is measured in docs/robust.md)."""
     spec = worlds.WorldSpec(count=2, friction=(0.5, 1.2), mass_scale=(0.9, 1.1),
                             servo_scale=(0.8, 1.2), roughness_mm=5.0)
     key = jax.random.key(7)
@@ -250,25 +257,42 @@ def test_backends_agree_on_the_same_randomised_worlds(timing):
     assert a.velocity.shape == b.velocity.shape == (3, 2)
     tol = ROUGH_TOL
     vel_a, vel_b = np.asarray(a.velocity), np.asarray(b.velocity)
+    rel = np.abs(vel_a - vel_b) / np.abs(vel_b)
+    assert np.median(rel) <= tol["vel_median_rel"], (vel_a, vel_b)
     assert np.all(np.abs(vel_a - vel_b) <= np.maximum(tol["vel_mm_s"], tol["vel_rel"] * np.abs(
         vel_b))), (vel_a, vel_b)
+    # each gait's worlds are its own: MJX's are nearer C's same worlds than C's other ones
+    swapped = np.abs(vel_a - vel_b[:, ::-1]) / np.abs(vel_b[:, ::-1])
+    assert np.median(swapped) > tol["swap_ratio"] * np.median(rel), (vel_a, vel_b)
     assert np.all(np.abs(np.asarray(a.wsm_hull) - np.asarray(b.wsm_hull)) <= tol["hull_mm"]), (
         a.wsm_hull, b.wsm_hull)
     # not the WSM of the paws in contact: on 5 mm bumps which paw touches at a sample is
-    # decided by float32 rounding (docs/robust.md: two compiles of this MJX program moved it
-    # by 14 mm on the fast gait); the hull WSM above is where the paws are
+    # decided by float32 rounding (docs/robust.md: up to 22 mm apart); the hull WSM above is
+    # where the paws are
     vib_a, vib_b = np.asarray(a.vibration), np.asarray(b.vibration)
+    assert np.median(np.abs(vib_a - vib_b) / vib_b) <= tol["vib_median_rel"], (vib_a, vib_b)
     assert np.all(np.abs(vib_a - vib_b) <= np.maximum(tol["vib_g"], tol["vib_rel"] * vib_b)), (
         vib_a, vib_b)
     assert np.asarray(a.fallen).tolist() == np.asarray(b.fallen).tolist()
-    # and the worlds matter: on the fast gait the two worlds differ by more than the backends
-    assert abs(vel_b[2, 0] - vel_b[2, 1]) > np.max(np.abs(vel_a[2] - vel_b[2])), (vel_a, vel_b)
 
 
-#: rough floor: 1.2-1.5x what was measured on these worlds (docs/robust.md; the paw spheres the
-#: test uses, three sets of XLA flags: velocity up to 2.9 mm/s, hull WSM 0.8 mm, vibration
-#: 0.021 g, i.e. 22-58 % of the slow gait's 0.035 g, 3 % of the fast gait's 0.64 g)
-ROUGH_TOL = {"vel_mm_s": 5.0, "vel_rel": 0.12, "hull_mm": 3.0, "vib_g": 0.03, "vib_rel": 0.3}
+#: The rough floor's tolerances, from 100 roundings of the test's two programs (docs/robust.md,
+#: 2026-12-19, a 2-core AMD EPYC): 5 sets of XLA CPU flags that each change MJX's float32
+#: arithmetic (the test session's; with --xla_cpu_max_isa=AVX2; with SSE4_2; XLA's defaults;
+#: LLVM level 1 with the newer fusion emitters) x 20 copies of GENOMES whose w_sw is nudged
+#: by 0..19 float32 ulps (the same gaits, other roundings). MuJoCo C moved by < 4e-4 mm/s over
+#: them; MJX, measured against it (max over the 100):
+#:   velocity, median over the 6 gait-worlds of |MJX - C| / C: 0.063 (90 % of them <= 0.036);
+#:     with the two worlds swapped >= 0.121, and >= 3.2x the matched median in every rounding;
+#:   velocity, each gait-world: slow gait, first world 2.9 mm/s (28 % of its 10 mm/s, a steady
+#:     offset); fast gait 12.0 mm/s (17 % of its 70.6);
+#:   hull WSM 0.79 mm; vibration, median 10.5 %, each gait-world 0.020 g (58 % of the slow
+#:     gait's 0.035 g), 0.032 g (20 % of the medium's 0.165), 0.112 g (17 % of the fast
+#:     gait's 0.643).
+#: Each tolerance is 1.5-2.5x the measurement (vel_rel 25 % against 17 %, swap_ratio 1.5
+#: against 3.2, hull 2 mm against 0.79).
+ROUGH_TOL = {"vel_median_rel": 0.10, "vel_mm_s": 5.0, "vel_rel": 0.25, "swap_ratio": 1.5,
+             "hull_mm": 2.0, "vib_median_rel": 0.20, "vib_g": 0.03, "vib_rel": 0.3}
 
 
 @pytest.mark.slow
