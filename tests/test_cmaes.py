@@ -50,6 +50,7 @@ def _optimise(seed, generations=GENS, sigma=0.3):
 
 
 @pytest.mark.slow
+@pytest.mark.xla_sensitive
 def test_improves_a_quadratic_per_weight_vector_inside_the_box():
     state, xs, fs = _optimise(0)
     assert xs.shape == (GENS, W, P, 7)

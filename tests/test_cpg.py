@@ -143,6 +143,7 @@ def test_bad_inputs_are_clear_errors():
         cpg.batch_joint_targets(g, 1.0)
 
 
+@pytest.mark.xla_sensitive
 def test_targets_are_the_sony_sign_map_of_the_states(gait):
     genomes, states, targets, _ = gait
     for k in range(NUM_GENOMES):
@@ -216,6 +217,7 @@ def test_hip_mean_is_offset(gait):
             assert abs(mean - offset[i]) <= 1.0 + 0.08 * amp[i] / 2, (k, i)
 
 
+@pytest.mark.xla_sensitive
 def test_period_is_four_pi_over_w_sw(gait):
     genomes, _, _, events = gait
     for k in range(NUM_GENOMES):
@@ -226,6 +228,7 @@ def test_period_is_four_pi_over_w_sw(gait):
             np.testing.assert_allclose(periods, nominal_period_steps(genomes[k]), rtol=0.05)
 
 
+@pytest.mark.xla_sensitive
 def test_duty_factor_is_three_quarters(gait):
     _, _, _, events = gait
     for k in range(NUM_GENOMES):
@@ -234,6 +237,7 @@ def test_duty_factor_is_three_quarters(gait):
             np.testing.assert_allclose(duty_factors(lift[i], touch[i]), cpg.BETA, atol=0.05)
 
 
+@pytest.mark.xla_sensitive
 def test_lift_off_order_lf_rh_rf_lh(gait):
     _, _, _, events = gait
     for k in range(NUM_GENOMES):
@@ -243,6 +247,7 @@ def test_lift_off_order_lf_rh_rf_lh(gait):
             np.testing.assert_allclose(lift_off_lags(lift, cycle), cpg.PHASES, atol=0.05)
 
 
+@pytest.mark.xla_sensitive
 def test_starts_phase_locked(gait):
     """The first cycle already meets the gait checks, and matches the last one closely."""
     genomes, _, _, events = gait
@@ -335,25 +340,33 @@ def numpy_reference(w_sw, num_steps, dt_s=DT_S):
 
 
 @pytest.mark.parametrize("w_sw", [1.0, 12.0])
+@pytest.mark.xla_sensitive
 def test_matches_numpy_reference_without_jit(w_sw):
     genome = jnp.array([30.0, 20.0, 40.0, 15.0, -5.0, 10.0, w_sw])
     states = np.asarray(cpg.oscillator_states(genome, 0.2))
+    # measured 3.2e-6 with each of 5 XLA CPU flag sets (the session's; with
+    # --xla_cpu_max_isa=AVX2; SSE4_2; XLA's defaults; the newer fusion emitters: each changes
+    # MJX's float32 results, SSE4_2 the CPG's too; 2026-12-19, AMD EPYC): 2e-5 is 6x that
     np.testing.assert_allclose(states, numpy_reference(w_sw, 200), atol=2e-5)
 
 
+@pytest.mark.xla_sensitive
 def test_jit_equals_no_jit():
     genome = jnp.asarray(sample_genomes(np.random.default_rng(1), [5.0])[0])
     eager = cpg.joint_targets(genome, 0.2)
     jitted = jax.jit(cpg.joint_targets, static_argnames=("duration_s", "dt_s"))(genome, 0.2)
-    np.testing.assert_allclose(eager, jitted, atol=1e-3)  # degrees; float32 rounding differs
+    # degrees; float32 rounding differs: 1.1e-5 with each of the 5 flag sets above
+    np.testing.assert_allclose(eager, jitted, atol=1e-3)
 
 
 @pytest.mark.slow
+@pytest.mark.xla_sensitive
 def test_vmap_equals_loop_and_batch_stride_subsamples():
     genomes = jnp.asarray(sample_genomes(np.random.default_rng(2), [1.0, 4.5, 12.0]))
     one = jax.jit(cpg.joint_targets, static_argnames=("duration_s", "dt_s"))
     looped = np.stack([np.asarray(one(g, 0.25)) for g in genomes])
     vmapped = np.asarray(jax.vmap(lambda g: one(g, 0.25))(genomes))
+    # degrees: <= 1.9e-6 with each of the 5 flag sets of the test above (0 with AVX2 or SSE4_2)
     np.testing.assert_allclose(vmapped, looped, atol=1e-3)
     batch = np.asarray(cpg.batch_joint_targets(genomes, 0.25))
     np.testing.assert_allclose(batch, looped, atol=1e-3)

@@ -235,6 +235,7 @@ def test_sbx_and_pm_children_inside_bounds_and_finite(ta, tb, snap, eta, seed):
         assert np.all((child >= LOWER) & (child <= UPPER))
 
 
+@pytest.mark.xla_sensitive
 def test_sbx_and_pm_extreme_parents_with_and_without_jit():
     # Under jit, XLA may round (upper - lower) / (upper - lower) to 1 + 1 ulp: PM once took
     # a fractional power of -1e-7 there and gave NaN only when jitted.
@@ -249,6 +250,8 @@ def test_sbx_and_pm_extreme_parents_with_and_without_jit():
                 child = np.asarray(child)
                 assert np.all(np.isfinite(child))
                 assert np.all((child >= LOWER) & (child <= UPPER))
+    # rounding used <= 5 % of the tolerance with each of the 5 XLA CPU flag sets of
+    # tests/test_cpg.py's reference check (2026-12-19)
     for x in (lo, hi):
         np.testing.assert_allclose(operators.polynomial_mutation(k2, x, LOWER, UPPER, 0.5, 1.0),
                                    pm(k2, x, LOWER, UPPER, 0.5, 1.0), rtol=1e-5, atol=1e-5)
@@ -369,6 +372,7 @@ def test_tell_fallen_never_survive_over_upright():
 
 
 @pytest.mark.slow
+@pytest.mark.xla_sensitive
 def test_vmap_ask_tell_matches_loop():
     # Two runs with different seeds and different (traced) hyper-parameters.
     states = [evaluated_state(0), evaluated_state(1)]
@@ -389,6 +393,8 @@ def test_vmap_ask_tell_matches_loop():
     for i in range(2):
         children = ask(keys[i], states[i], params[i], LOWER, UPPER)
         want = tell(states[i], children, sphere(children))
+        # rounding used <= 9 % of these tolerances with each of the 5 XLA CPU flag sets of
+        # tests/test_cpg.py's reference check (2026-12-19)
         np.testing.assert_allclose(got.population[i], want.population, rtol=1e-6, atol=1e-5)
         np.testing.assert_allclose(got.fitness[i], want.fitness, rtol=1e-5, atol=1e-7)
         assert int(got.generation[i]) == int(want.generation) == 2

@@ -80,12 +80,14 @@ def test_repair_is_idempotent(x):
     np.testing.assert_array_equal(repair(r), r)
 
 
+@pytest.mark.xla_sensitive
 @settings(max_examples=100, deadline=None)
 @given(unit)
 def test_feasible_point_is_unchanged(t):
     x = feasible_from_unit(t)
     assert np.all(feasible(x))
-    # The float32 rounding of the construction can leave a point 1 ulp outside an interval.
+    # The float32 rounding of the construction can leave a point 1 ulp outside an interval
+    # (1.9e-6 measured with XLA_FLAGS=--xla_cpu_max_isa=SSE4_2, 0 with 4 other flag sets).
     np.testing.assert_allclose(repair(x), x, rtol=0, atol=1e-5)
     np.testing.assert_allclose(clip_repair(x), x, rtol=0, atol=1e-5)
 

@@ -29,6 +29,7 @@ def finished(request, tmp_path_factory):
 
 
 @pytest.mark.slow
+@pytest.mark.xla_sensitive
 def test_every_result_reevaluates_to_the_runs_numbers(finished):
     cfg, out = finished
     found = reproduce.origins(out, cfg)
@@ -69,6 +70,7 @@ def test_a_run_evaluated_as_one_program_is_refused(finished):
 
 
 @pytest.mark.slow
+@pytest.mark.xla_sensitive
 def test_trajectory_in_the_runs_layout_agrees_to_rounding(finished):
     cfg, out = finished
     origin = reproduce.locate(out, "W2", cfg)
@@ -76,6 +78,8 @@ def test_trajectory_in_the_runs_layout_agrees_to_rounding(finished):
                              layout=reproduce.layout(origin))
     o = tr.objectives
     if not cfg.world_spec().active:  # a nominal run: the same physics as the run
+        # (another program: its rounding used at most 8 % of this tolerance with each of
+        # the 5 XLA CPU flag sets of tests/test_cpg.py's reference check, 2026-12-19)
         np.testing.assert_allclose([o.vibration, o.velocity, o.wsm], origin.objectives,
                                    rtol=1e-5, atol=1e-5)
 
