@@ -11,6 +11,11 @@ compiled once. The directory:
 A cached program is the same executable XLA would compile (the key is the program, the
 compiler and its flags), so the tests check the same code either way. Programs with host
 callbacks (the MuJoCo C backend's steps) are never cached by JAX.
+
+Also here: with CI=true a skipped test fails unless its reason holds on every machine
+(SKIPS_ON_EVERY_MACHINE below). The marker `xla_sensitive` (pyproject.toml) names the tests
+that compare XLA's float results with a reference or a measured tolerance; .ci/run runs them a
+second time with XLA_FLAGS=--xla_cpu_max_isa=SSE4_2 (other rounding, as on another CPU).
 """
 
 from __future__ import annotations
@@ -72,7 +77,72 @@ def pytest_configure(config):
 
 def pytest_report_header(config):
     return (f"JAX compilation cache: {config.stash.get(_DIR, '?')}; "
-            f"XLA_FLAGS: {os.environ.get('XLA_FLAGS', '')}")
+            f"XLA_FLAGS: {os.environ.get('XLA_FLAGS', '')}"
+            + ("; CI: a skip is a failure unless its reason holds on every machine"
+               if IN_CI else ""))
+
+
+# --- CI: a skipped test is a failure --------------------------------------------------------
+
+#: CI=true (GitHub, GitLab and .ci/run set it): CI installs everything the tests need (the
+#: [test,compare] extras, OpenGL, Chromium, ffmpeg), so a test that skips there for want of
+#: something would hide a check that users' machines run. Every skip then fails, unless its
+#: reason starts with one of these, reasons that hold on every machine CI could be:
+SKIPS_ON_EVERY_MACHINE = (
+    "needs a GPU",          # no GPU on CI's machine (none of today's tests asks for one)
+    "needs several hosts",  # one host (none of today's tests asks for them)
+    # tests/test_reproduce.py: a check that applies to one of its module fixture's two runs
+    "an NSGA-II run",
+    "one replay is enough",
+)
+IN_CI = os.environ.get("CI", "").strip().lower() in ("1", "true", "yes")
+
+
+def _skip_reason(report) -> str:
+    longrepr = report.longrepr
+    reason = longrepr[2] if isinstance(longrepr, tuple) and len(longrepr) == 3 else str(longrepr)
+    return reason.removeprefix("Skipped: ")
+
+
+def _skip_is_a_failure(report) -> bool:
+    return (IN_CI and report.skipped and not hasattr(report, "wasxfail")
+            and not _skip_reason(report).startswith(SKIPS_ON_EVERY_MACHINE))
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item, call):
+    # where the test runs (an xdist worker sends the report as it is left here)
+    report = yield
+    if _skip_is_a_failure(report):
+        reason = _skip_reason(report)
+        report.outcome = "failed"
+        report.longrepr = (f"skipped on CI (CI={os.environ.get('CI')}): {reason}\n"
+                           "CI installs what the tests need, so this skip is a failure "
+                           "(tests/conftest.py, SKIPS_ON_EVERY_MACHINE lists the reasons "
+                           "that hold on every machine)")
+    return report
+
+
+_SKIPPED_MODULES: list[str] = []
+
+
+def pytest_collectreport(report):
+    # a module skipped as a whole (pytest.importorskip at import), in the process that reports
+    # (xdist's controller gets its workers' skipped collections, once each)
+    if _skip_is_a_failure(report):
+        _SKIPPED_MODULES.append(f"{report.nodeid}: {_skip_reason(report)}")
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    if _SKIPPED_MODULES:
+        terminalreporter.section("modules skipped on CI (failures)", red=True)
+        for line in _SKIPPED_MODULES:
+            terminalreporter.line(f"FAILED (skipped on CI) {line}", red=True)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if _SKIPPED_MODULES and not hasattr(session.config, "workerinput"):
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 # --- the MJX sweep on 4 fake devices, shared by test_sharding and test_multidevice ------------

@@ -1,6 +1,7 @@
-"""report.html in a real browser: headless Chromium (Debian: apt-get install chromium) loads
-the page, the objective-space figure renders, and clicking a point selects its gait (names it
-and points the player at its clip). Skipped when no Chromium is installed.
+"""report.html in a real browser: headless Chromium (Debian: apt-get install
+chromium-headless-shell, or chromium) loads the page, the objective-space figure renders, and
+clicking a point selects its gait (names it and points the player at its clip). Skipped when no
+Chromium is installed (a failure on CI, which installs it: tests/conftest.py).
 
 No browser-automation dependency: ``--dump-dom`` prints the DOM after the page's script ran,
 and ``report.html#select=NAME`` makes the page dispatch a click on NAME's point on load (the
@@ -18,13 +19,19 @@ from PIL import Image
 from mjx_gait.app import page as page_lib
 from test_report_html import make_run
 
-CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome"))
-                 if p), None)
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium (apt-get install chromium)")
+#: the browsers tried, in order: Debian's chromium (a full browser), its chromium-headless-shell
+#: (the headless-only build, much smaller: what .ci/run installs), other distributions' names
+BROWSERS = ("chromium", "chromium-headless-shell", "chromium-browser", "google-chrome")
+CHROMIUM = next((p for p in map(shutil.which, BROWSERS) if p), None)
+pytestmark = pytest.mark.skipif(
+    CHROMIUM is None,
+    reason="no chromium (apt-get install chromium-headless-shell, or chromium)")
 
 
 def _chromium(tmp_path, url, *args):
     profile = tmp_path / f"profile{len(list(tmp_path.glob('profile*')))}"
+    # --headless: the full browser's headless mode; chromium-headless-shell is headless
+    # whatever the flags and accepts it (its --dump-dom and --screenshot are the same)
     cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
            "--disable-background-networking", "--disable-component-update", "--disable-sync",
            "--no-first-run", f"--user-data-dir={profile}", "--virtual-time-budget=3000", *args,
