@@ -49,8 +49,11 @@ def test_trajectory_shapes_and_timing(traj):
 
 
 @pytest.mark.slow
+@pytest.mark.xla_sensitive
 def test_replay_reproduces_the_evaluation():
-    """Same model, timestep, initial state and targets as the MuJoCo C backend of a run."""
+    """Same model, timestep, initial state and targets as the MuJoCo C backend of a run. The
+    tolerance: measured 7.6e-6 (3.8e-6 with XLA_FLAGS=--xla_cpu_max_isa=SSE4_2), the float32
+    CPG targets rounded differently by the replay's and the run's XLA programs."""
     tr = trajectory.simulate(GENOME, seconds=1.0)
     res = evaluate(GENOME[None], seconds=1.0, backend="mujoco")
     ours = np.array([tr.objectives.vibration, tr.objectives.velocity, tr.objectives.wsm])
