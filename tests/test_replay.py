@@ -113,7 +113,7 @@ def test_webp_written(traj, renderer, tmp_path):
         assert im.n_frames == 3 and im.size == (160, 120)
 
 
-@pytest.mark.skipif(video.ffmpeg_exe() is None, reason="no ffmpeg for MP4")
+@pytest.mark.skipif(video.ffmpeg_exe() is None, reason="no ffmpeg for MP4 (apt-get install ffmpeg)")
 def test_mp4_written(traj, renderer, tmp_path):
     path = video.render_clip(traj, tmp_path / "x.mp4", renderer, fps=10, seconds=0.3)
     assert path.stat().st_size > 1000
