@@ -8,6 +8,8 @@ Sections and the types they are (the defaults live in those types, nowhere else;
 all with ``python -c "from mjx_gait import config; print(config.dump(config.Config()))"``):
 
     name, algorithm, seed, seeds      # algorithm: a name of mjx_gait.opt.optimizer.REGISTRY
+    robot      # a shipped robot (mjx_gait/robots/<name>/, default ers7) or a robot.yaml path
+               # (relative to the working directory; docs/robots.md) -> mjx_gait.sim.robot
     ga:        mjx_gait.opt.ga.GAOptions (sizes of every algorithm, the GA's operators)
     eval:      mjx_gait.sim.settings.EvalSettings (seconds, the worlds; .randomize:
                RandomizeSettings) -> mjx_gait.sim.worlds.WorldSpec
@@ -40,6 +42,8 @@ from mjx_gait.opt import ga as ga_lib
 from mjx_gait.opt import moead as moead_lib
 from mjx_gait.opt import optimizer
 from mjx_gait.sim import checks, model, objectives, settings, worlds
+from mjx_gait.sim import genome as genome_lib
+from mjx_gait.sim import robot as robot_lib
 
 
 class ConfigError(ValueError):
@@ -86,6 +90,8 @@ class Config:
     algorithm: str = "tchebycheff_ga"
     seed: int = 0
     seeds: int = 1
+    # a shipped robot's name or a robot.yaml's path (stored absolute once checked)
+    robot: str = robot_lib.DEFAULT
     ga: ga_lib.GAOptions = ga_lib.GAOptions()
     eval: settings.EvalSettings = settings.EvalSettings()
     physics: settings.PhysicsSettings = settings.PhysicsSettings()
@@ -112,8 +118,19 @@ class Config:
             raise ConfigError(f"physics.{e}") from None
 
     def physics_options(self):
-        """The `model.PhysicsOptions` of this config (timestep, robot variants)."""
-        return self.physics.options()
+        """The `model.PhysicsOptions` of this config (the robot, timestep, robot variants)."""
+        options = self.physics.options()
+        if self.robot != options.robot:
+            options = dataclasses.replace(options, robot=self.robot)
+        return options
+
+    def robot_spec(self) -> robot_lib.Robot:
+        """The :class:`mjx_gait.sim.robot.Robot` of ``robot:``."""
+        return robot_lib.get(self.robot)
+
+    def genome_space(self) -> genome_lib.Space:
+        """The robot's genome bounds and repair (:func:`mjx_gait.sim.genome.space`)."""
+        return genome_lib.space(self.robot_spec().genome)
 
     def world_spec(self):
         """The `worlds.WorldSpec` of this config (K, ranges, aggregate rule)."""
@@ -222,10 +239,12 @@ def from_dict(raw: Any) -> Config:
         if k not in top:
             raise ConfigError(f"{k}: unknown key (known: {', '.join(top)})")
     vals = {}
-    for k in ("name", "seed", "seeds", "algorithm"):
+    for k in ("name", "seed", "seeds", "algorithm", "robot"):
         if k in raw:
             vals[k] = _scalar(k, raw[k], {"name": str, "seed": int, "seeds": int,
-                                          "algorithm": str}[k])
+                                          "algorithm": str, "robot": str}[k])
+    if "robot" in raw:
+        vals["robot"] = _robot(vals["robot"])
     for sec, cls in _SECTIONS.items():
         sub = raw.get(sec, {}) or {}
         if not isinstance(sub, dict):
@@ -268,6 +287,19 @@ def from_dict(raw: Any) -> Config:
     cfg = Config(**vals)
     _check_ranges(cfg)
     return cfg
+
+
+def _robot(value: str) -> str:
+    """``robot:``: a shipped robot's name as it is, a robot.yaml path made absolute; the spec
+    is read and checked against its model now (a missing joint, site or sensor is a
+    ConfigError naming it)."""
+    try:
+        path = robot_lib.find(value)
+        robot_lib.get(value)
+    except robot_lib.RobotError as e:
+        raise ConfigError(f"robot: {e}" if not str(e).startswith("robot:") else str(e)) from None
+    return value if path == robot_lib.find(robot_lib.DEFAULT) or (
+        robot_lib.DIR / value / "robot.yaml").is_file() else str(path)
 
 
 def _check_ranges(c: Config) -> None:

@@ -194,7 +194,13 @@ def gait_controls(genomes: jax.Array, timing: physics.Timing,
     servo model of `options` (`physics.controls`)."""
     eo, options = eval_options, options or model.PhysicsOptions()
     return physics.controls(genomes, timing, eo.knee_swing_deg, eo.knee_lift, options.servo,
-                            eo.gaits)
+                            eo.gaits, robot=model.robot_of(options))
+
+
+def fall_rules(options: model.PhysicsOptions | None = None) -> tuple:
+    """(height m, tilt deg): the fall rules of the options' robot (`objectives.compute`)."""
+    robot = model.robot_of(options)
+    return (robot.fall_height_m, robot.fall_tilt_deg)
 
 
 def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None):
@@ -226,9 +232,11 @@ def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None
     def prepare(genomes: jax.Array) -> jax.Array:
         return gait_controls(genomes, timing, options, eval_options)
 
+    fall = fall_rules(options)
+
     def finish(sensors: jax.Array) -> objectives.Measures:
         samples = model.split_sensordata(sensors, slices)
-        return objectives.compute(samples, timing.sample_period_s, eval_options.measure)
+        return objectives.compute(samples, timing.sample_period_s, eval_options.measure, fall)
 
     def measure(params, genomes: jax.Array, w=None) -> objectives.Measures:
         return finish(rollout(params, prepare(genomes), w))

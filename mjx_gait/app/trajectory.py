@@ -131,7 +131,7 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
         m = worlds_lib.mj_models(sim.m, one)[0]
     ctrl = np.asarray(physics.controls(x, timing, eval_options.knee_swing_deg,
                                        eval_options.knee_lift, options.servo,
-                                       gaits), np.float64)[row:row + 1]
+                                       gaits, robot=sim.robot), np.float64)[row:row + 1]
     return from_controls(m, sim, ctrl[0], eval_options.measure)
 
 
@@ -155,7 +155,8 @@ def from_controls(m: mujoco.MjModel, sim: physics.MujocoSim, ctrl,
     # float32 samples, as the MuJoCo C backend hands them to the objectives.
     samples = model.split_sensordata(
         sensordata[sim.sample_index + 1].astype(np.float32), sim.slices)
-    obj = objectives.compute(samples, timing.sample_period_s, measure)
+    obj = objectives.compute(samples, timing.sample_period_s, measure,
+                             (sim.robot.fall_height_m, sim.robot.fall_tilt_deg))
     obj = objectives.Measures(*(np.asarray(v) for v in obj))
     return Trajectory(m=m, timing=timing, states=states, sensordata=sensordata,
                       objectives=obj)

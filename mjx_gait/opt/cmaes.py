@@ -156,10 +156,12 @@ def make(cfg) -> Algorithm:
     ``cfg.ga.population``, initial step size ``cmaes.sigma`` box widths."""
     num_s, num_w, num_p = cfg.seeds, len(cfg.weight_matrix()), cfg.ga.population
     strategy, sigma = make_strategy(num_p), cfg.cmaes.sigma
+    space = cfg.genome_space()
+    box = (space.lower, space.upper, space.repair)
 
     def ask_runs(key, state):
         k_ask, k_tell = jax.random.split(key)
-        children, samples, state = per_weight(lambda k, s: ask(k, s, strategy, sigma))(
+        children, samples, state = per_weight(lambda k, s: ask(k, s, strategy, sigma, *box))(
             split_runs(k_ask, num_s, num_w), state)  # (S, W, P, 7), (S, W, P, 7)
         return state, children.reshape(num_s, num_w * num_p, -1), (samples, k_tell)
 

@@ -167,18 +167,26 @@ def tell(state, children, fitness, elite=3, fallen=None):
     )
 
 
+def _box(cfg) -> tuple:
+    """(lower, upper, repair_fn) of the run's robot (`cfg.genome_space()`; the ERS-7's are this
+    module's defaults)."""
+    space = cfg.genome_space()
+    return space.lower, space.upper, space.repair
+
+
 def make(cfg) -> Algorithm:
     """``algorithm: tchebycheff_ga``: one GA per (seed, weight vector), population
     ``cfg.ga.population``, operators and elitism from ``cfg.ga``."""
     num_s, num_w = cfg.seeds, len(cfg.weight_matrix())
     params, elite = cfg.ga.params(), cfg.ga.elite
+    box = _box(cfg)
 
     def init_runs(key):
         keys = jax.random.split(key, num_s * num_w)
-        return to_runs(jax.vmap(lambda k: init(k, cfg.ga.population))(keys), num_s, num_w)
+        return to_runs(jax.vmap(lambda k: init(k, cfg.ga.population, *box))(keys), num_s, num_w)
 
     def ask_runs(key, state):
-        children = per_weight(lambda k, s: ask(k, s, params))(split_runs(key, num_s, num_w),
+        children = per_weight(lambda k, s: ask(k, s, params, *box))(split_runs(key, num_s, num_w),
                                                               state)  # (S, W, P, 7)
         return state, children.reshape(num_s, -1, genome.NUM_GENES), ()
 

@@ -260,10 +260,11 @@ def make(cfg) -> Algorithm:
     num_s, num_w, num_p = cfg.seeds, len(weights), cfg.ga.population
     nb = neighbourhoods(weights, min(cfg.moead.neighbours, num_w))
     params, delta, n_r = cfg.ga.params(), cfg.moead.delta, cfg.moead.n_r
+    box = ga._box(cfg)
 
     def ask_seeds(key, state):
         k_ask, k_tell = jax.random.split(key)
-        children, local = jax.vmap(lambda k, s: ask(k, s, nb, params, delta))(
+        children, local = jax.vmap(lambda k, s: ask(k, s, nb, params, delta, *box))(
             jax.random.split(k_ask, num_s), state)  # (S, W, P, 7), (S, W, P)
         return state, children.reshape(num_s, num_w * num_p, -1), (local, k_tell)
 
@@ -275,5 +276,6 @@ def make(cfg) -> Algorithm:
             jax.random.split(k_tell, num_s), state, candidates.reshape(state.population.shape),
             g, local)
 
-    return Algorithm(lambda key: init_batch(key, num_s, num_w, num_p), ask_seeds, tell_seeds,
+    return Algorithm(lambda key: init_batch(key, num_s, num_w, num_p, *box), ask_seeds,
+                     tell_seeds,
                      shared=True)

@@ -372,13 +372,15 @@ def make(cfg) -> Algorithm:
     competes for every weight vector's best."""
     num_s, num_p = cfg.seeds, cfg.ga.population * len(cfg.weight_matrix())
     params = cfg.ga.params()
+    box = ga._box(cfg)
 
     def ask_seeds(key, state):
-        children = jax.vmap(lambda k, s: ask(k, s, params))(jax.random.split(key, num_s), state)
+        children = jax.vmap(lambda k, s: ask(k, s, params, *box))(jax.random.split(key, num_s),
+                                                                   state)
         return state, children, ()
 
     def tell_seeds(state, candidates, pending, scores):
         return jax.vmap(tell)(state, candidates, scores.objectives, scores.fallen)
 
-    return Algorithm(lambda key: init_batch(key, num_s, num_p), ask_seeds, tell_seeds,
+    return Algorithm(lambda key: init_batch(key, num_s, num_p, *box), ask_seeds, tell_seeds,
                      shared=True)

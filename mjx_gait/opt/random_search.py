@@ -10,7 +10,6 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from mjx_gait.sim import genome
 from mjx_gait.opt.algorithm import Algorithm
 
 
@@ -24,12 +23,13 @@ def make(cfg) -> Algorithm:
     """``algorithm: random``: S seeds x (W x ``cfg.ga.population``) uniform feasible genomes a
     generation."""
     num_s, num_c = cfg.seeds, len(cfg.weight_matrix()) * cfg.ga.population
+    space = cfg.genome_space()
 
     def init(key):
         return RandomState(jnp.zeros((num_s,), jnp.int32))
 
     def ask(key, state):
-        draw = jax.vmap(lambda k: genome.random_feasible(k, num_c))
+        draw = jax.vmap(lambda k: space.random_feasible(k, num_c))
         return state, draw(jax.random.split(key, num_s)), ()
 
     def tell(state, candidates, pending, scores):

@@ -29,8 +29,15 @@ keep.
 
 Constraint handling (eq. 5 then repair): clip every gene to its box, then clip O into its
 A-dependent interval, then K into its (A, O)-dependent interval. The result is feasible.
+
+These are the ERS-7's constants (its spec, mjx_gait/robots/ers7/robot.yaml, holds the same).
+Another robot has its own (:class:`mjx_gait.sim.robot.GenomeSpec`, rule "joint_limits":
+``lo_hip + A/2 <= O <= hi_hip - A/2`` and ``lo_knee <= K <= hi_knee - A/2`` from its joint
+ranges); :func:`space` binds every function here to a robot's bounds and rule.
 """
 
+import dataclasses
+import functools
 import math
 
 import jax
@@ -74,39 +81,51 @@ def clip(x, lower=LOWER, upper=UPPER):
     return jnp.clip(jnp.asarray(x), jnp.asarray(lower), jnp.asarray(upper))
 
 
-def offset_limits(x):
+RULES = ("eq4", "joint_limits")
+
+
+def offset_limits(x, offset_bounds=OFFSET_BOUNDS):
     """Eq. 4 interval of the hip offsets given the amplitudes.
 
     Args:
       x: genomes, shape (..., 7).
+      offset_bounds: ((lo, hi) fore, (lo, hi) hind), degrees (default the ERS-7's).
 
     Returns:
       ``(lo, hi)``, each shape (..., 2) in degrees, columns (O_FL, O_HL).
     """
     x = jnp.asarray(x)
     half_a = 0.5 * x[..., A_FL:A_HL + 1]
-    lo = jnp.array([b[0] for b in OFFSET_BOUNDS], x.dtype) + half_a
-    hi = jnp.array([b[1] for b in OFFSET_BOUNDS], x.dtype) - half_a
+    lo = jnp.array([b[0] for b in offset_bounds], x.dtype) + half_a
+    hi = jnp.array([b[1] for b in offset_bounds], x.dtype) - half_a
     return lo, hi
 
 
-def knee_limits(x):
-    """Eq. 4 interval of the knee stance values given the amplitudes and offsets.
+def knee_limits(x, knee_bounds=KNEE_BOUNDS, rule="eq4"):
+    """Interval of the knee stance values given the amplitudes and offsets: eq. 4
+    (``rule="eq4"``) or the knee joint's range less the swing lift A/2 (``"joint_limits"``).
 
     Args:
       x: genomes, shape (..., 7).
+      knee_bounds: ((lo, hi) fore, (lo, hi) hind), degrees (default the ERS-7's).
+      rule: "eq4" or "joint_limits".
 
     Returns:
       ``(lo, hi)``, each shape (..., 2) in degrees, columns (K_FL, K_HL).
     """
     x = jnp.asarray(x)
+    if rule == "joint_limits":
+        half_a = 0.5 * x[..., A_FL:A_HL + 1]
+        lo = jnp.broadcast_to(jnp.array([b[0] for b in knee_bounds], x.dtype), half_a.shape)
+        hi = jnp.array([b[1] for b in knee_bounds], x.dtype) - half_a
+        return lo, hi
     base = 0.5 * x[..., A_FL:A_HL + 1] - x[..., O_FL:O_HL + 1]
-    lo = base + jnp.array([b[0] for b in KNEE_BOUNDS], x.dtype)
-    hi = base + jnp.array([b[1] for b in KNEE_BOUNDS], x.dtype)
+    lo = base + jnp.array([b[0] for b in knee_bounds], x.dtype)
+    hi = base + jnp.array([b[1] for b in knee_bounds], x.dtype)
     return lo, hi
 
 
-def repair(x):
+def repair(x, offset_bounds=OFFSET_BOUNDS, knee_bounds=KNEE_BOUNDS, rule="eq4"):
     """Moves a box-feasible genome into the eq. 4 set: O first, then K.
 
     O is clipped into its A-dependent interval, then K into its interval computed from A and
@@ -120,13 +139,14 @@ def repair(x):
       Repaired genomes, shape of ``x``.
     """
     x = jnp.asarray(x)
-    o_lo, o_hi = offset_limits(x)
+    o_lo, o_hi = offset_limits(x, offset_bounds)
     x = x.at[..., O_FL:O_HL + 1].set(jnp.clip(x[..., O_FL:O_HL + 1], o_lo, o_hi))
-    k_lo, k_hi = knee_limits(x)
+    k_lo, k_hi = knee_limits(x, knee_bounds, rule)
     return x.at[..., K_FL:K_HL + 1].set(jnp.clip(x[..., K_FL:K_HL + 1], k_lo, k_hi))
 
 
-def is_feasible(x, atol=1e-4):
+def is_feasible(x, atol=1e-4, lower=LOWER, upper=UPPER, offset_bounds=OFFSET_BOUNDS,
+                knee_bounds=KNEE_BOUNDS, rule="eq4"):
     """Whether genomes satisfy the boxes (eq. 3 and the K boxes) and eq. 4.
 
     Args:
@@ -137,27 +157,28 @@ def is_feasible(x, atol=1e-4):
       Bool array, shape (...).
     """
     x = jnp.asarray(x)
-    ok = jnp.all((x >= LOWER - atol) & (x <= UPPER + atol), axis=-1)
-    o_lo, o_hi = offset_limits(x)
+    ok = jnp.all((x >= lower - atol) & (x <= upper + atol), axis=-1)
+    o_lo, o_hi = offset_limits(x, offset_bounds)
     o = x[..., O_FL:O_HL + 1]
     ok &= jnp.all((o >= o_lo - atol) & (o <= o_hi + atol), axis=-1)
-    k_lo, k_hi = knee_limits(x)
+    k_lo, k_hi = knee_limits(x, knee_bounds, rule)
     k = x[..., K_FL:K_HL + 1]
     return ok & jnp.all((k >= k_lo - atol) & (k <= k_hi + atol), axis=-1)
 
 
-def random_feasible(key, n):
+def random_feasible(key, n, lower=LOWER, upper=UPPER, repair_fn=repair):
     """Draws genomes uniformly in the box, then repairs them.
 
     Args:
       key: a ``jax.random`` key.
       n: number of genomes (static Python int).
+      lower, upper, repair_fn: another robot's box and repair (:func:`space`).
 
     Returns:
       Feasible genomes, shape (n, 7), float32.
     """
-    x = jax.random.uniform(key, (n, NUM_GENES), jnp.float32, LOWER, UPPER)
-    return repair(x)
+    x = jax.random.uniform(key, (n, NUM_GENES), jnp.float32, lower, upper)
+    return repair_fn(x)
 
 
 def _fmt(v):
@@ -168,7 +189,8 @@ def _signed(c):
     return f"{'+' if c >= 0 else '-'} {abs(c):g}"
 
 
-def check_feasible(x, atol=1e-4):
+def check_feasible(x, atol=1e-4, lower=LOWER, upper=UPPER, offset_bounds=OFFSET_BOUNDS,
+                   knee_bounds=KNEE_BOUNDS, rule="eq4"):
     """Raises if a genome is infeasible, naming the first violated bound.
 
     The boxes are checked in gene order, then eq. 4 in the order O_FL, O_HL, K_FL, K_HL.
@@ -184,28 +206,33 @@ def check_feasible(x, atol=1e-4):
     if x.shape != (NUM_GENES,):
         raise ValueError(f"a genome has {NUM_GENES} genes, got shape {x.shape}")
     for i, name in enumerate(GENES):
-        if not LOWER[i] - atol <= x[i] <= UPPER[i] + atol:
+        if not lower[i] - atol <= x[i] <= upper[i] + atol:
             raise ValueError(
-                f"{name} = {_fmt(x[i])} is outside its box [{_fmt(LOWER[i])}, "
-                f"{_fmt(UPPER[i])}] {UNITS[i]}")
+                f"{name} = {_fmt(x[i])} is outside its box [{_fmt(lower[i])}, "
+                f"{_fmt(upper[i])}] {UNITS[i]}")
     intervals = []
     for pair, leg in enumerate(("FL", "HL")):
         a, o = x[A_FL + pair], x[O_FL + pair]
-        (o_lo, o_hi), (k_lo, k_hi) = OFFSET_BOUNDS[pair], KNEE_BOUNDS[pair]
+        (o_lo, o_hi), (k_lo, k_hi) = offset_bounds[pair], knee_bounds[pair]
         intervals.append((f"O_{leg}", O_FL + pair, f"{o_lo:g} + A_{leg}/2", f"{o_hi:g} - A_{leg}/2",
                           o_lo + a / 2, o_hi - a / 2))
-        knee = f"-O_{leg} + A_{leg}/2 "
-        intervals.append((f"K_{leg}", K_FL + pair, knee + _signed(k_lo), knee + _signed(k_hi),
-                          -o + a / 2 + k_lo, -o + a / 2 + k_hi))
+        if rule == "joint_limits":
+            intervals.append((f"K_{leg}", K_FL + pair, f"{k_lo:g}", f"{k_hi:g} - A_{leg}/2",
+                              k_lo, k_hi - a / 2))
+        else:
+            knee = f"-O_{leg} + A_{leg}/2 "
+            intervals.append((f"K_{leg}", K_FL + pair, knee + _signed(k_lo),
+                              knee + _signed(k_hi), -o + a / 2 + k_lo, -o + a / 2 + k_hi))
     intervals = [intervals[i] for i in (0, 2, 1, 3)]  # O_FL, O_HL, K_FL, K_HL
+    what = "the joint limits" if rule == "joint_limits" else "eq. 4"
     for name, i, lo_text, hi_text, lo, hi in intervals:
         if not lo - atol <= x[i] <= hi + atol:
             raise ValueError(
-                f"{name} = {_fmt(x[i])} violates eq. 4: it must lie in [{lo_text}, {hi_text}]"
+                f"{name} = {_fmt(x[i])} violates {what}: it must lie in [{lo_text}, {hi_text}]"
                 f" = [{_fmt(lo)}, {_fmt(hi)}] deg")
 
 
-def parse_genome(text):
+def parse_genome(text, space=None):
     """Parses ``"A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw"`` into a feasible genome.
 
     Args:
@@ -233,5 +260,63 @@ def parse_genome(text):
             raise ValueError(f"{name} is not finite: {field!r}")
         values.append(v)
     x = np.array(values, dtype=np.float32)
-    check_feasible(x)
+    (check_feasible if space is None else space.check_feasible)(x)
     return x
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Space:
+    """Every genome function bound to one robot's bounds and rule (:func:`space`): ``lower``,
+    ``upper`` (7,) float32 and ``repair``, ``is_feasible``, ``random_feasible``,
+    ``check_feasible``, ``parse`` as the module's functions. The ERS-7's is the module's own
+    (its functions, its arrays)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    offset_bounds: tuple
+    knee_bounds: tuple
+    rule: str
+
+    def repair(self, x):
+        if self.rule == "eq4" and self.offset_bounds == OFFSET_BOUNDS and (
+                self.knee_bounds == KNEE_BOUNDS):
+            return repair(x)
+        return repair(x, self.offset_bounds, self.knee_bounds, self.rule)
+
+    def clip(self, x):
+        return clip(x, self.lower, self.upper)
+
+    def is_feasible(self, x, atol=1e-4):
+        return is_feasible(x, atol, self.lower, self.upper, self.offset_bounds,
+                           self.knee_bounds, self.rule)
+
+    def random_feasible(self, key, n):
+        return random_feasible(key, n, self.lower, self.upper, self.repair)
+
+    def check_feasible(self, x, atol=1e-4):
+        check_feasible(x, atol, self.lower, self.upper, self.offset_bounds, self.knee_bounds,
+                       self.rule)
+
+    def parse(self, text):
+        return parse_genome(text, self)
+
+
+@functools.lru_cache(maxsize=32)
+def _space(lower: tuple, upper: tuple, offset_bounds: tuple, knee_bounds: tuple,
+           rule: str) -> Space:
+    lo, hi = np.array(lower, np.float32), np.array(upper, np.float32)
+    if np.array_equal(lo, LOWER) and np.array_equal(hi, UPPER):
+        lo, hi = LOWER, UPPER  # the ERS-7's: the module's own arrays
+    return Space(lo, hi, tuple(map(tuple, offset_bounds)), tuple(map(tuple, knee_bounds)), rule)
+
+
+def space(spec=None) -> Space:
+    """The :class:`Space` of a :class:`mjx_gait.sim.robot.GenomeSpec` (None: the ERS-7's, this
+    module's constants)."""
+    if spec is None:
+        return _space(tuple(LOWER.tolist()), tuple(UPPER.tolist()), OFFSET_BOUNDS, KNEE_BOUNDS,
+                      "eq4")
+    if spec.rule not in RULES:
+        raise ValueError(f"genome rule: must be one of {RULES}, got {spec.rule!r}")
+    return _space(tuple(spec.lower), tuple(spec.upper), tuple(spec.offset_bounds),
+                  tuple(spec.knee_bounds), spec.rule)

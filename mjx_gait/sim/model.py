@@ -1,60 +1,49 @@
-"""The ERS-7 model: the only module that knows `assets/ers7.xml`.
+"""The robot model: loads a robot's MJCF (its spec, :mod:`mjx_gait.sim.robot`) with the run's
+physics variants, and answers for its actuator order, sensor layout and standing pose.
 
-Everything else asks this module for the model, its actuator order, the layout of its sensor
-data and the nominal standing pose. Sign convention (Sony's, see the XML header): fore J1
-positive swings the leg forward, hind J1 positive swings it backward, J3 positive bends the
-knee on both pairs. Angles here are degrees unless a name ends in `_rad`.
+Everything else asks this module for the model; which robot is `PhysicsOptions.robot` (the
+default ``ers7``: `assets/ers7.xml`, through `mjx_gait/robots/ers7/robot.yaml`). Sign
+convention of the CPG's angles (Sony's, see the ERS-7 XML header): fore hip positive swings the
+leg forward, hind hip positive swings it backward, knee positive bends the knee on both pairs;
+a robot's spec maps them onto its joints (`Robot.signs`). Angles here are degrees unless a name
+ends in `_rad`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import importlib.resources
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
-
-def _xml_path() -> Path:
-    """`assets/ers7.xml`, shipped in the package as `mjx_gait.assets` (pyproject maps the
-    top-level folder there); a source checkout on `PYTHONPATH` without an install reads it
-    from the folder beside the package."""
-    try:
-        res = importlib.resources.files("mjx_gait.assets") / "ers7.xml"
-        if res.is_file():
-            return Path(str(res))
-    except ModuleNotFoundError:
-        pass
-    return Path(__file__).resolve().parents[2] / "assets" / "ers7.xml"
+from mjx_gait.sim import robot as robot_lib
 
 
-XML_PATH = _xml_path()
+#: The default robot's spec (mjx_gait/robots/ers7/robot.yaml): the module constants below are
+#: its names and numbers, kept for the callers that predate robot specs. Code that may run
+#: another robot reads `robot_of(options)` instead.
+ERS7 = robot_lib.get(robot_lib.DEFAULT)
+XML_PATH = ERS7.xml_path
 
 #: The sensor sample period (s): the paper's 30 ms "sensorial cycle" (`physics.Timing.sample_s`).
 SAMPLE_S = 0.03
 
-LEGS = ("LF", "RF", "LH", "RH")
-JOINTS = ("J1", "J3")  # hip pitch, knee
+LEGS = robot_lib.LEGS
+JOINTS = ("J1", "J3")  # the ERS-7's hip pitch, knee
 #: Actuator names in control order: index = 2 * leg + joint, matching cpg's (n, 4, 2) targets.
-ACTUATORS = tuple(f"{leg}_{joint}" for leg in LEGS for joint in JOINTS)
-PAW_GEOMS = tuple(f"{leg}_paw" for leg in LEGS)
+ACTUATORS = ERS7.actuator_names
+PAW_GEOMS = ERS7.paw_geoms
 
 #: Nominal standing pose (degrees): hips straight, knees bent 30 deg (docs/design.md#the-robot-model: ~0.143 m).
-STAND_HIP_DEG = 0.0
-STAND_KNEE_DEG = 30.0
+STAND_HIP_DEG, STAND_KNEE_DEG = ERS7.stand_deg[0]
 
 #: Sensor names as in the XML, grouped into the sample fields the objectives use.
-SENSOR_FIELDS = {
-    "accelerometer": ("imu_acc",),  # (3,) m/s^2 in the torso (site) frame, gravity included
-    "com": ("com",),  # (3,) m, whole-body centre of mass in the world frame
-    "torso_pos": ("torso_pos",),  # (3,) m, torso frame origin (hip-axis height)
-    "torso_quat": ("torso_quat",),  # (4,) w, x, y, z
-    "paw_pos": tuple(f"{leg}_paw_pos" for leg in LEGS),  # (4, 3) m, paw sphere centres
-    "touch": tuple(f"{leg}_touch" for leg in LEGS),  # (4,) N, normal force on each paw
-    "imu_vel": ("imu_vel",),  # (3,) m/s, the accelerometer point's velocity, world frame
-}
+SENSOR_FIELDS = ERS7.sensors
+# accelerometer (3,) m/s^2 in the torso (site) frame, gravity included; com (3,) m, whole-body
+# centre of mass in the world frame; torso_pos (3,) m, torso frame origin (hip-axis height);
+# torso_quat (4,) w, x, y, z; paw_pos (4, 3) m, paw sphere centres; touch (4,) N, normal force
+# on each paw; imu_vel (3,) m/s, the accelerometer point's velocity, world frame.
 FIELD_SHAPES = {
     "accelerometer": (3,),
     "com": (3,),
@@ -70,20 +59,20 @@ PAWS = ("sphere", "webots")
 SERVOS = ("position", "webots")
 CONTACTS = ("mujoco", "webots")
 
-#: Webots' position control of the ERS-7 leg motors (AiboErs7.proto, WbMotor): each step the
-#: motor is driven at v = P (target - q), clipped to maxVelocity, by a joint motor with force
-#: limit maxTorque. P is Webots' default controlPID (the proto sets none).
-WEBOTS_SERVO_P = 10.0  # 1/s
-WEBOTS_MAX_VELOCITY = {"J1": 2.8143, "J3": 2.8361}  # rad/s
-WEBOTS_MAX_TORQUE = 5.4542  # N m
+#: Webots' position control of the ERS-7 leg motors (AiboErs7.proto, WbMotor; the spec's
+#: `servo`): each step the motor is driven at v = P (target - q), clipped to maxVelocity, by a
+#: joint motor with force limit maxTorque. P is Webots' default controlPID (the proto sets none).
+WEBOTS_SERVO_P = ERS7.servo.p  # 1/s
+WEBOTS_MAX_VELOCITY = dict(zip(JOINTS, ERS7.servo.max_velocity))  # rad/s
+WEBOTS_MAX_TORQUE = ERS7.servo.max_torque[0]  # N m
 #: The stiff tracker that stands in for ODE's velocity motor (which meets v exactly while the
 #: torque stays under the cap): a position servo on the rate-limited reference.
-WEBOTS_TRACK_KP = 100.0  # N m / rad
-WEBOTS_TRACK_KV = 2.0  # N m s / rad
+WEBOTS_TRACK_KP = ERS7.servo.track_kp  # N m / rad
+WEBOTS_TRACK_KV = ERS7.servo.track_kv  # N m s / rad
 #: Webots' default contact (ContactProperties softCFM 0.001, softERP 0.2) at the default
 #: basicTimeStep of 32 ms, as the spring-damper ODE makes of it: k = ERP / (CFM dt),
 #: c = (1 - ERP) / CFM; MuJoCo takes it directly as solref = (-k, -c).
-WEBOTS_CONTACT_SOLREF = (-0.2 / (1e-3 * 0.032), -0.8 / 1e-3)  # (-6250 N/m, -800 N s/m)
+WEBOTS_CONTACT_SOLREF = ERS7.webots_contact_solref  # (-6250 N/m, -800 N s/m)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,6 +83,8 @@ class PhysicsOptions:
     shin collision shapes and its rate-limited servos on the XML's model.
 
     Attributes:
+      robot: a shipped robot's name (``mjx_gait/robots/<name>/``) or the absolute path of a
+        robot.yaml (:func:`mjx_gait.sim.robot.get`); default the ERS-7.
       timestep_s: physics step (s); None keeps the XML's value.
       iterations: constraint-solver iterations; None keeps the XML's value.
       ls_iterations: line-search iterations; None keeps the XML's value.
@@ -125,6 +116,7 @@ class PhysicsOptions:
     rough_floor_mm: float = 0.0
     contact_buffer: float = 1.0
     warp_graph: str | None = None
+    robot: str = robot_lib.DEFAULT
 
     def __post_init__(self):
         for name, allowed in (("paw", PAWS), ("servo", SERVOS), ("contact", CONTACTS)):
@@ -139,33 +131,43 @@ class PhysicsOptions:
                              f"{self.warp_graph!r}")
 
 
+def robot_of(options: PhysicsOptions | None = None) -> robot_lib.Robot:
+    """The :class:`mjx_gait.sim.robot.Robot` spec of `options` (default: the ERS-7)."""
+    return robot_lib.get(robot_lib.DEFAULT if options is None else options.robot)
+
+
 def load(options: PhysicsOptions = PhysicsOptions()) -> mujoco.MjModel:
-    """Loads `assets/ers7.xml` with optional overrides.
+    """Loads the robot's MJCF (`options.robot`, default `assets/ers7.xml`) with optional
+    overrides.
 
     Raises:
       FileNotFoundError: if the XML is missing (message names the path).
     """
-    if not XML_PATH.is_file():
-        raise FileNotFoundError(f"{XML_PATH}: ERS-7 model file not found")
+    xml = robot_of(options).xml_path
+    if not xml.is_file():
+        raise FileNotFoundError(f"{xml}: robot model file not found")
     return _load_cached(options)
 
 
 def _variant_spec(options: PhysicsOptions) -> mujoco.MjSpec:
     """The XML as an MjSpec with the options' paw, servo and contact variants applied (none
     for sphere / position / mujoco: the XML as written)."""
-    spec = mujoco.MjSpec.from_file(str(XML_PATH))
-    if options.paw == "webots":
-        _webots_paws(spec)
+    robot = robot_of(options)
+    spec = mujoco.MjSpec.from_file(str(robot.xml_path))
+    if options.paw == "webots" and any(robot.paw_shapes.values()):
+        _webots_paws(spec, robot)
     if options.servo == "webots":
-        for name in ACTUATORS:
+        sv = robot.servo
+        for i, name in enumerate(robot.actuator_names):
             a = spec.actuator(name)
-            a.gainprm[0] = WEBOTS_TRACK_KP
-            a.biasprm[1], a.biasprm[2] = -WEBOTS_TRACK_KP, -WEBOTS_TRACK_KV
-            a.forcerange = [-WEBOTS_MAX_TORQUE, WEBOTS_MAX_TORQUE]
+            a.gainprm[0] = sv.track_kp
+            a.biasprm[1], a.biasprm[2] = -sv.track_kp, -sv.track_kv
+            torque = sv.max_torque[i % 2]
+            a.forcerange = [-torque, torque]
     if options.contact == "webots":
         for g in spec.geoms:
             if g.conaffinity or g.contype:
-                g.solref = list(WEBOTS_CONTACT_SOLREF)
+                g.solref = list(robot.webots_contact_solref)
     if options.rough_floor_mm > 0:
         _rough_floor(spec, options.rough_floor_mm * 1e-3)
     return spec
@@ -211,32 +213,28 @@ def _rough_floor(spec: mujoco.MjSpec, height_m: float) -> None:
     floor.pos = [floor.pos[0], floor.pos[1], -height_m]
 
 
-#: The Webots proto's shin bounding objects (AiboErs7.proto), in the shin frame of this model
-#: (origin at the knee axis, x forward, z up at J3 = 0; the proto's own shin frame is the same
-#: one with its axes permuted): (type, size, pos, pitch about y in rad). The boxes are the lower
-#: shin, not flat feet: their lowest corner stays 0.8-1.2 cm above the sphere's bottom with
-#: the shin upright, so the sphere carries the robot and a box touches only at large tilts.
-WEBOTS_SHIN = {
-    "fore": (("sphere", (0.017,), (-0.0019, 0.0, -0.0600), 0.0),
-             ("cylinder", (0.009, 0.0075), (0.0090, 0.0, -0.0660), None),  # claws, axis y
-             ("box", (0.0175, 0.0185, 0.023), (-0.0040, 0.0, -0.0400), -0.2264)),
-    "hind": (("sphere", (0.017,), (0.012972, 0.0, -0.06453), 0.0),
-             ("box", (0.0175, 0.0185, 0.040), (0.0045885, 0.0, -0.0290), -0.057204)),
-}
+#: The ERS-7's Webots shin bounding objects (AiboErs7.proto; the spec's `paw_shapes`), in the
+#: shin frame of this model (origin at the knee axis, x forward, z up at J3 = 0; the proto's
+#: own shin frame is the same one with its axes permuted): (type, size, pos, pitch about y in
+#: rad). The boxes are the lower shin, not flat feet: their lowest corner stays 0.8-1.2 cm above
+#: the sphere's bottom with the shin upright, so the sphere carries the robot and a box touches
+#: only at large tilts.
+WEBOTS_SHIN = ERS7.paw_shapes
 
 
-def _webots_paws(spec: mujoco.MjSpec) -> None:
-    """Adds the Webots proto's shin/paw collision shapes beside each paw sphere.
+def _webots_paws(spec: mujoco.MjSpec, robot: robot_lib.Robot = ERS7) -> None:
+    """Adds the robot's `paw_shapes` (the ERS-7's: the Webots proto's shin/paw collision
+    shapes) beside each paw sphere.
 
     The XML's paw sphere (r 0.015 at the paw) is the proto's TouchSensor, a solid that collides
     like the others and reaches 1-4 mm lower than the proto's r 0.017 paw sphere, so it stays:
     it carries the robot on flat ground, the added shapes touch only when the shin tilts."""
     types = {"sphere": mujoco.mjtGeom.mjGEOM_SPHERE, "box": mujoco.mjtGeom.mjGEOM_BOX,
              "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}
-    for leg in LEGS:
-        paw = spec.geom(f"{leg}_paw")
-        shin = spec.body(f"{leg}_shin")
-        for kind, size, pos, pitch in WEBOTS_SHIN["fore" if "F" in leg else "hind"]:
+    for i, leg in enumerate(LEGS):
+        paw = spec.geom(robot.paw_geoms[i])
+        shin = spec.body(robot.shin_bodies[i])
+        for kind, size, pos, pitch in robot.paw_shapes["fore" if i < 2 else "hind"]:
             g = shin.add_geom()
             g.name = f"{leg}_paw_{kind}"
             g.contype, g.conaffinity, g.group = paw.contype, paw.conaffinity, paw.group
@@ -260,60 +258,84 @@ def _load_cached(options: PhysicsOptions) -> mujoco.MjModel:
         m.opt.iterations = options.iterations
     if options.ls_iterations is not None:
         m.opt.ls_iterations = options.ls_iterations
-    _check_layout(m)
+    _check_layout(m, robot_of(options))
     return m
 
 
-def _check_layout(m: mujoco.MjModel) -> None:
-    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)]
-    if tuple(names) != ACTUATORS:
-        raise ValueError(f"{XML_PATH}: actuators {names} are not in the order {ACTUATORS}")
+def _check_layout(m: mujoco.MjModel, robot: robot_lib.Robot = ERS7) -> None:
+    names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu))
+    if names != robot.actuator_names:
+        raise ValueError(f"{robot.xml_path}: actuators {list(names)} are not in the order "
+                         f"{robot.actuator_names}")
 
 
-def sensor_slices(m: mujoco.MjModel) -> dict[str, tuple[int, int]]:
-    """(start, stop) into `sensordata` for each field of SENSOR_FIELDS (contiguous in the XML)."""
+def sensor_slices(m: mujoco.MjModel, robot: robot_lib.Robot = ERS7) -> dict:
+    """Where each field of the robot's sensors lies in `sensordata`: (start, stop) where the
+    field's sensors are contiguous (the ERS-7's XML lists them so), else an index array."""
     out = {}
-    for field, names in SENSOR_FIELDS.items():
+    for field, names in robot.sensors.items():
         ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, n) for n in names]
         if min(ids) < 0:
-            raise ValueError(f"{XML_PATH}: missing sensor(s) for {field}: {names}")
+            raise ValueError(f"{robot.xml_path}: missing sensor(s) for {field}: {names}")
         start = int(m.sensor_adr[ids[0]])
         stop = int(m.sensor_adr[ids[-1]] + m.sensor_dim[ids[-1]])
-        if stop - start != int(np.prod(FIELD_SHAPES[field])):
-            raise ValueError(f"{XML_PATH}: sensors of {field} are not contiguous")
-        out[field] = (start, stop)
+        idx = np.concatenate([np.arange(m.sensor_adr[i], m.sensor_adr[i] + m.sensor_dim[i])
+                              for i in ids])
+        if idx.size != int(np.prod(FIELD_SHAPES[field])):
+            raise ValueError(f"{robot.xml_path}: sensors of {field} have {idx.size} values, "
+                             f"not {int(np.prod(FIELD_SHAPES[field]))}")
+        contiguous = stop - start == idx.size and np.array_equal(idx, np.arange(start, stop))
+        out[field] = (start, stop) if contiguous else tuple(int(i) for i in idx)
     return out
 
 
-def split_sensordata(sensordata, slices: dict[str, tuple[int, int]]) -> dict:
+def split_sensordata(sensordata, slices: dict) -> dict:
     """Splits (..., nsensordata) arrays into the named fields of FIELD_SHAPES (numpy or jax)."""
     lead = sensordata.shape[:-1]
-    return {
-        k: sensordata[..., a:b].reshape(lead + FIELD_SHAPES[k]) for k, (a, b) in slices.items()
-    }
+    out = {}
+    for k, where in slices.items():
+        if len(where) == 2 and int(np.prod(FIELD_SHAPES[k])) != 2:
+            part = sensordata[..., where[0]:where[1]]
+        else:
+            part = sensordata[..., np.asarray(where)]
+        out[k] = part.reshape(lead + FIELD_SHAPES[k])
+    return out
 
 
 def joint_qpos_adr(m: mujoco.MjModel) -> np.ndarray:
-    """qpos address of each actuated joint, in ACTUATORS order."""
+    """qpos address of each actuated joint, in actuator (control) order."""
     return np.array([m.jnt_qposadr[m.actuator_trnid[i, 0]] for i in range(m.nu)])
 
 
-def stand_pose_deg() -> np.ndarray:
-    """The nominal standing pose, (4, 2) degrees in (LF, RF, LH, RH) x (hip, knee)."""
-    return np.tile(np.array([STAND_HIP_DEG, STAND_KNEE_DEG]), (4, 1))
+def stand_pose_deg(robot: robot_lib.Robot = ERS7) -> np.ndarray:
+    """The nominal standing pose, (4, 2) degrees in (LF, RF, LH, RH) x (hip, knee), in the
+    CPG's signs."""
+    if robot is ERS7:
+        return np.tile(np.array([STAND_HIP_DEG, STAND_KNEE_DEG]), (4, 1))
+    return robot.stand_pose_deg()
 
 
-def initial_qpos(m: mujoco.MjModel, pose_deg: np.ndarray | None = None) -> np.ndarray:
+def to_joint_rad(deg, robot: robot_lib.Robot = ERS7):
+    """CPG angles (degrees, (..., 8) control order) -> the model's joint angles (rad)."""
+    rad = np.radians(np.asarray(deg, dtype=float))
+    return rad if robot.identity_signs else rad * robot.sign_array
+
+
+def initial_qpos(m: mujoco.MjModel, pose_deg: np.ndarray | None = None,
+                 robot: robot_lib.Robot = ERS7) -> np.ndarray:
     """A qpos with the robot in `pose_deg` (default: nominal stand), torso level, paws on the floor.
 
     The torso is lowered so that the lowest paw just touches the floor (0.5 mm above it, so the
     first step starts without penetration) and pitched so that fore and hind paws are level.
     """
-    pose = stand_pose_deg() if pose_deg is None else np.asarray(pose_deg, dtype=float)
+    pose = stand_pose_deg(robot) if pose_deg is None else np.asarray(pose_deg, dtype=float)
     d = mujoco.MjData(m)
     qpos = m.qpos0.copy()
-    qpos[joint_qpos_adr(m)] = np.deg2rad(pose.reshape(-1))
-    paws = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in PAW_GEOMS]
+    qpos[joint_qpos_adr(m)] = (np.deg2rad(pose.reshape(-1)) if robot.identity_signs
+                               else to_joint_rad(pose.reshape(-1), robot))
+    paws = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in robot.paw_geoms]
+    # fore and hind hip axes: the ERS-7's are 0.13 m apart
+    span = 0.13 if robot is ERS7 else _hip_span(m, robot)
 
     def paw_z(pitch_rad: float, height: float) -> np.ndarray:
         qpos[2] = height
@@ -326,23 +348,33 @@ def initial_qpos(m: mujoco.MjModel, pose_deg: np.ndarray | None = None) -> np.nd
     pitch = 0.0
     for _ in range(4):
         z = paw_z(pitch, 0.3)
-        gap = z[:2].mean() - z[2:].mean()  # fore minus hind (m); hips are 0.13 m apart
-        pitch += np.arcsin(np.clip(gap / 0.13, -0.5, 0.5))
+        gap = z[:2].mean() - z[2:].mean()  # fore minus hind (m)
+        pitch += np.arcsin(np.clip(gap / span, -0.5, 0.5))
     z = paw_z(pitch, 0.3)
     paw_z(pitch, 0.3 - z.min() + 5e-4)
     return qpos.copy()
 
 
-def initial_data(m: mujoco.MjModel) -> mujoco.MjData:
+def _hip_span(m: mujoco.MjModel, robot: robot_lib.Robot) -> float:
+    """Distance (m) along x between the fore and the hind hip axes (model frame at qpos0)."""
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    x = [d.xanchor[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, robot.joints[i][0]), 0]
+         for i in range(4)]
+    return float(max(abs(np.mean(x[:2]) - np.mean(x[2:])), 1e-3))
+
+
+def initial_data(m: mujoco.MjModel, robot: robot_lib.Robot = ERS7) -> mujoco.MjData:
     """The state every evaluation starts from: nominal stand (:func:`initial_qpos`), servo
     targets at the stand pose, forward dynamics done."""
     d = mujoco.MjData(m)
-    d.qpos[:] = initial_qpos(m)
-    d.ctrl[:] = np.radians(stand_pose_deg().reshape(-1))
+    d.qpos[:] = initial_qpos(m, robot=robot)
+    d.ctrl[:] = (np.radians(stand_pose_deg(robot).reshape(-1)) if robot.identity_signs
+                 else to_joint_rad(stand_pose_deg(robot).reshape(-1), robot))
     mujoco.mj_forward(m, d)
     return d
 
 
-def nominal_torso_height(m: mujoco.MjModel) -> float:
+def nominal_torso_height(m: mujoco.MjModel, robot: robot_lib.Robot = ERS7) -> float:
     """Torso-origin height (m) of the nominal standing pose with the paws on the floor."""
-    return float(initial_qpos(m)[2])
+    return float(initial_qpos(m, robot=robot)[2])

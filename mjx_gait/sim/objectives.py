@@ -26,8 +26,10 @@ SIGNS = np.array([1.0, -1.0, -1.0], dtype=np.float32)
 worse in every column)."""
 G = 9.81  # m/s^2 per g
 
-#: A sample whose torso origin (hip-axis height, nominally ~0.146 m) is below this has fallen:
-#: the torso's collision spheres (r 0.062-0.064 m) are then about to touch the floor.
+#: The ERS-7's fall rules (its spec's `fall`, mjx_gait/robots/ers7/robot.yaml; another robot's
+#: come from its spec, `compute(..., fall=)`). A sample whose torso origin (hip-axis height,
+#: nominally ~0.146 m) is below FALL_HEIGHT_M has fallen: the torso's collision spheres
+#: (r 0.062-0.064 m) are then about to touch the floor.
 FALL_HEIGHT_M = 0.07
 #: A sample whose torso is tilted more than this from upright (roll or pitch combined) has fallen.
 FALL_TILT_DEG = 45.0
@@ -248,7 +250,8 @@ def roll_pitch_deg(quat):
 
 
 def compute(samples: dict, sample_period_s: float,
-            options: MeasureOptions = MeasureOptions()) -> Measures:
+            options: MeasureOptions = MeasureOptions(),
+            fall: tuple = (FALL_HEIGHT_M, FALL_TILT_DEG)) -> Measures:
     """The measures (objectives and diagnostics) of rollout samples.
 
     Args:
@@ -258,6 +261,8 @@ def compute(samples: dict, sample_period_s: float,
       sample_period_s: time between samples (s), nominally 0.030.
       options: which WSM and accelerometer definitions `wsm` and `vibration` carry (both are
         always computed: the other one is in `wsm_hull` / `wsm_contact`, `vibration_*`).
+      fall: (height m, tilt deg): the robot's fall rules (`Robot.fall_height_m`,
+        `fall_tilt_deg`; default the ERS-7's).
 
     Returns:
       Measures with batch shape (...).
@@ -292,7 +297,7 @@ def compute(samples: dict, sample_period_s: float,
     ez = jnp.broadcast_to(jnp.array([0.0, 0.0, 1.0], quat.dtype), quat.shape[:-1] + (3,))
     up_z = rotate_to_world(quat, ez)[..., 2]
     tilt_deg = jnp.degrees(jnp.arccos(jnp.clip(up_z, -1.0, 1.0)))
-    fallen = jnp.any(height < FALL_HEIGHT_M, -1) | jnp.any(tilt_deg > FALL_TILT_DEG, -1)
+    fallen = jnp.any(height < fall[0], -1) | jnp.any(tilt_deg > fall[1], -1)
     roll, pitch = roll_pitch_deg(quat)
 
     both = contact[..., 1:, :] & contact[..., :-1, :]  # (..., K, 4): in contact across a period

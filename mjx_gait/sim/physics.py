@@ -1,4 +1,4 @@
-"""Rollouts of the ERS-7 under precomputed joint targets: MJX and MuJoCo C backends.
+"""Rollouts of a robot (default the ERS-7) under precomputed joint targets: MJX and MuJoCo C backends.
 
 An evaluation is: ramp the servos from the nominal stand to the gait's first (phase-locked)
 target, hold it briefly so the robot settles, then play `seconds` of CPG targets. The CPG is
@@ -128,15 +128,18 @@ class Timing:
 
 def make_timing(seconds: float = 12.0, options: model.PhysicsOptions | None = None,
                 **timing) -> Timing:
-    """Timing for `seconds` of gait at the options' (default: the model's) timestep."""
+    """Timing for `seconds` of gait at the options' (default: the model's) timestep, with the
+    robot's settle (`Robot.ramp_s`, `hold_s`) unless `timing` names them."""
     options = options or model.PhysicsOptions()
     dt = options.timestep_s or float(model.load(options).opt.timestep)
+    robot = model.robot_of(options)
+    timing = {"ramp_s": robot.ramp_s, "hold_s": robot.hold_s, **timing}
     return Timing(seconds=seconds, timestep_s=dt, **timing)
 
 
 def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = None,
              knee_lift: str | None = None, servo: str = "position",
-             gaits: tuple | None = None) -> jax.Array:
+             gaits: tuple | None = None, robot=None) -> jax.Array:
     """Servo targets for every physics step of a batch of evaluations.
 
     Args:
@@ -148,11 +151,14 @@ def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = 
       servo: "position" (the targets go to the servos as they are) or "webots" (each servo
         follows Webots' rate-limited P control of the target, `webots_reference`).
       gaits: gait names (`mjx_gait.sim.gaits`); None: the crawl.
+      robot: the :class:`mjx_gait.sim.robot.Robot` (default the ERS-7): its standing pose, its
+        joint signs (CPG angle -> model angle) and its servo constants.
 
     Returns:
-      (N, timing.num_steps, 8) joint targets in radians, in `model.ACTUATORS` order: a
+      (N, timing.num_steps, 8) joint targets in radians, in the robot's actuator order: a
       smoothstep ramp from the nominal stand to the first gait target, a hold, then the CPG.
     """
+    robot = model.ERS7 if robot is None else robot
     kwargs = {} if knee_swing_deg is None else {"knee_swing_deg": knee_swing_deg}
     if knee_lift is not None:
         kwargs["knee_lift"] = knee_lift
@@ -163,7 +169,10 @@ def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = 
     )  # (N, num_gait, 4, 2) degrees
     num = genomes.shape[0]
     gait = jnp.radians(gait.reshape(num, timing.num_gait, 8))
-    stand = jnp.radians(jnp.asarray(model.stand_pose_deg().reshape(8), gait.dtype))
+    stand = jnp.radians(jnp.asarray(model.stand_pose_deg(robot).reshape(8), gait.dtype))
+    if not robot.identity_signs:  # the CPG's signs -> the model's joint angles
+        sign = jnp.asarray(robot.sign_array, gait.dtype)
+        gait, stand = gait * sign, stand * sign
     first = gait[:, :1, :]
     s = jnp.arange(1, timing.num_ramp + 1, dtype=gait.dtype) / max(timing.num_ramp, 1)
     s = (s * s * (3.0 - 2.0 * s))[None, :, None]
@@ -171,13 +180,13 @@ def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = 
     hold = jnp.broadcast_to(first, (num, timing.num_pre - timing.num_ramp, 8))
     ctrl = jnp.concatenate([ramp, hold, gait], axis=1)
     if servo == "webots":
-        ctrl = webots_reference(ctrl, stand, timing.timestep_s)
+        ctrl = webots_reference(ctrl, stand, timing.timestep_s, robot)
     elif servo not in model.SERVOS:
         raise ValueError(f"servo: must be one of {model.SERVOS}, got {servo!r}")
     return ctrl
 
 
-def webots_reference(target: jax.Array, q0: jax.Array, dt: float) -> jax.Array:
+def webots_reference(target: jax.Array, q0: jax.Array, dt: float, robot=None) -> jax.Array:
     """The joint path of Webots' position control, for a stiff servo to track.
 
     Webots drives each motor at v = P (target - q), clipped to the motor's maxVelocity
@@ -185,17 +194,19 @@ def webots_reference(target: jax.Array, q0: jax.Array, dt: float) -> jax.Array:
     with a rate limit. Integrated here on the reference (open loop, as the CPG), step by step.
 
     Args:
-      target: (N, T, 8) targets (rad), `model.ACTUATORS` order; q0: (8,) the start (rad).
+      target: (N, T, 8) targets (rad), actuator order; q0: (8,) the start (rad).
       dt: physics step (s).
+      robot: whose servo constants (`Robot.servo`; default the ERS-7's).
 
     Returns:
       (N, T, 8) reference positions (rad), row t after step t.
     """
-    vmax = jnp.asarray([model.WEBOTS_MAX_VELOCITY[a.split("_")[1]] for a in model.ACTUATORS],
-                       target.dtype)
+    robot = model.ERS7 if robot is None else robot
+    vmax = jnp.asarray(robot.max_velocity_array(), target.dtype)
+    p = robot.servo.p
 
     def step(q, u):
-        q = q + jnp.clip(model.WEBOTS_SERVO_P * (u - q), -vmax, vmax) * dt
+        q = q + jnp.clip(p * (u - q), -vmax, vmax) * dt
         return q, q
 
     q = jnp.broadcast_to(q0, target[:, 0].shape)
@@ -240,7 +251,8 @@ def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None 
         timing = Timing(timestep_s=float(m.opt.timestep))
     if abs(m.opt.timestep - timing.timestep_s) > 1e-12:
         m = model.load(dataclasses.replace(options, timestep_s=timing.timestep_s))
-    d = model.initial_data(m)
+    robot = model.robot_of(options)
+    d = model.initial_data(m, robot)
     fast = copy.deepcopy(m)
     fast.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
     dev = jax.local_devices()[0]  # this process's (jax.devices()[0] may be another host's)
@@ -256,7 +268,7 @@ def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None 
         d0 = mjx.put_data(m, d, device=dev, impl="warp", naconmax=nacon, njmax=njmax)
     else:
         raise ValueError(f"impl: must be 'jax' or 'warp', got {impl!r}")
-    return MjxSim(mx=put(m), mx_fast=put(fast), d0=d0, slices=model.sensor_slices(m),
+    return MjxSim(mx=put(m), mx_fast=put(fast), d0=d0, slices=model.sensor_slices(m, robot),
                   timing=timing, targets=worlds_lib.Targets.of(m))
 
 
@@ -441,11 +453,12 @@ class MujocoSim:
         options = dataclasses.replace(options or model.PhysicsOptions(),
                                       timestep_s=timing.timestep_s)
         self.m = model.load(options)
+        self.robot = model.robot_of(options)
         self.timing = timing
-        self.slices = model.sensor_slices(self.m)
+        self.slices = model.sensor_slices(self.m, self.robot)
         self.nthread = nthread or os.cpu_count() or 1
         self.group = group
-        d = model.initial_data(self.m)
+        d = model.initial_data(self.m, self.robot)
         spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         self.state0 = np.empty(mujoco.mj_stateSize(self.m, spec))
         mujoco.mj_getState(self.m, d, self.state0, spec)

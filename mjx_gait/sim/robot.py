@@ -1,0 +1,465 @@
+"""The robot spec: one object per robot that the rest of the simulation reads.
+
+A robot is one folder, ``mjx_gait/robots/<name>/``: its MJCF (or, for the ERS-7, a pointer to
+``assets/ers7.xml``, which pyproject ships as ``mjx_gait.assets``) and a ``robot.yaml`` that
+maps the model onto what the crawl-gait CPG and the objectives need (docs/robots.md):
+
+  - the four legs (LF, RF, LH, RH), each a hip-pitch and a knee joint, their actuators in
+    control order and the sign that turns the CPG's angle (Sony's convention: fore hip
+    positive swings the leg forward, hind hip positive swings it backward, knee positive
+    flexes) into the model's joint angle;
+  - the genome's box bounds and feasibility rule (the ERS-7's: the paper's eqs. 3-4; another
+    robot's: its joint limits, read from the MJCF);
+  - the servo model (Webots' rate-limited P control's constants), the standing pose and the
+    settle (ramp, hold) before the gait, the paw geoms (spheres), the sensors the objectives
+    read (IMU site, centre of mass, trunk pose, paw positions, touch), the fall rules, the
+    default timestep and the body length (for speeds in body lengths per second).
+
+``robot: <name>`` (a shipped folder) or ``robot: path/to/robot.yaml`` (a user's own) in a
+config picks one (:func:`get`). A spec that does not match its model (a mapped joint, site,
+geom or sensor the MJCF lacks) is refused in one line naming it (:class:`RobotError`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import importlib.resources
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+LEGS = ("LF", "RF", "LH", "RH")
+"""Leg order everywhere (the CPG's leg axis)."""
+JOINTS = ("hip", "knee")
+"""Joint order of a leg (hip pitch, knee)."""
+GENES = ("A_FL", "A_HL", "K_FL", "K_HL", "O_FL", "O_HL", "w_sw")
+"""The CPG's genome (:mod:`mjx_gait.sim.genome`); the same layout on every robot."""
+UNITS = ("deg", "deg", "deg", "deg", "deg", "deg", "rad/s")
+GENOME_RULES = ("eq4", "joint_limits")
+"""Feasibility rules: "eq4" (the paper's eq. 4 with the spec's constants) or "joint_limits"
+(every hip and knee target inside the joint's range: O +- A/2 in the hip's, K .. K + A/2 in
+the knee's)."""
+SENSOR_KEYS = ("accelerometer", "com", "torso_pos", "torso_quat", "paw_pos", "touch", "imu_vel")
+"""The sensor fields the objectives read (:data:`mjx_gait.sim.model.FIELD_SHAPES`)."""
+
+#: The shipped robots' folders (package data).
+DIR = Path(__file__).resolve().parents[1] / "robots"
+DEFAULT = "ers7"
+
+
+class RobotError(ValueError):
+    """A robot spec that cannot be used; str(e) is one line naming the key or the model part."""
+
+
+@dataclasses.dataclass(frozen=True)
+class GenomeSpec:
+    """The genome's bounds and feasibility rule (units of :data:`UNITS`).
+
+    Attributes:
+      lower, upper: box bounds (7,) (paper eq. 3 and the derived K boxes for the ERS-7).
+      rule: "eq4" or "joint_limits" (:data:`GENOME_RULES`).
+      offset_bounds: ((lo, hi) fore, (lo, hi) hind): c_lo + A/2 <= O <= c_hi - A/2 (both rules;
+        for "joint_limits" the hip joint's range in the CPG's signs).
+      knee_bounds: eq4: -O + A/2 + c_lo <= K <= -O + A/2 + c_hi; joint_limits:
+        c_lo <= K <= c_hi - A/2 (the knee joint's range: stance value plus the swing lift).
+    """
+
+    lower: tuple
+    upper: tuple
+    rule: str = "eq4"
+    offset_bounds: tuple = ((-40.0, 20.0), (-20.0, 40.0))
+    knee_bounds: tuple = ((20.0, 50.0), (-5.0, 40.0))
+
+    @property
+    def lower_array(self) -> np.ndarray:
+        return np.array(self.lower, dtype=np.float32)
+
+    @property
+    def upper_array(self) -> np.ndarray:
+        return np.array(self.upper, dtype=np.float32)
+
+
+@dataclasses.dataclass(frozen=True)
+class ServoSpec:
+    """Webots' position control of the leg motors (``physics.servo: webots``): each step the
+    reference moves at v = clip(p (target - q), +-max_velocity), tracked by a stiff servo
+    (track_kp N m/rad, track_kv N m s/rad) capped at max_torque (N m). Per joint kind
+    (hip, knee) where a pair is given."""
+
+    p: float  # 1/s
+    max_velocity: tuple  # (hip, knee) rad/s
+    max_torque: tuple  # (hip, knee) N m
+    track_kp: float
+    track_kv: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Robot:
+    """One robot: its model file and everything the simulation reads about it.
+
+    Angles are degrees, lengths m, times s. Per-leg tuples are in :data:`LEGS` order, per-joint
+    pairs (hip, knee).
+    """
+
+    name: str
+    xml_path: Path
+    joints: tuple  # ((hip, knee) joint names) x 4 legs
+    actuators: tuple  # ((hip, knee) actuator names) x 4 legs: the model's actuators 0..7
+    signs: tuple  # ((hip, knee) +-1) x 4: model angle = sign x CPG angle
+    paw_geoms: tuple  # 4 sphere geom names
+    shin_bodies: tuple  # 4 body names (where paw_shapes go)
+    sensors: dict  # SENSOR_KEYS -> tuple of sensor names
+    imu_site: str
+    trunk_body: str
+    stand_deg: tuple  # ((hip, knee) fore, (hip, knee) hind), CPG signs
+    ramp_s: float
+    hold_s: float
+    fall_height_m: float
+    fall_tilt_deg: float
+    timestep_s: float
+    body_length_m: float
+    genome: GenomeSpec
+    servo: ServoSpec
+    contact_webots: tuple  # (soft_cfm, soft_erp, basic_timestep_s)
+    paw_shapes: dict  # {"fore": shapes, "hind": shapes}: (type, size, pos, pitch)
+    description: str = ""
+
+    def __hash__(self):
+        return hash((self.name, str(self.xml_path)))
+
+    # Derived ------------------------------------------------------------------------------
+    @property
+    def actuator_names(self) -> tuple:
+        """Actuator names in control order: index = 2 * leg + joint."""
+        return tuple(a for pair in self.actuators for a in pair)
+
+    @property
+    def sign_array(self) -> np.ndarray:
+        """(8,) model sign per actuator, control order."""
+        return np.array([s for pair in self.signs for s in pair], dtype=np.float64)
+
+    @property
+    def identity_signs(self) -> bool:
+        return bool(np.all(self.sign_array == 1.0))
+
+    def stand_pose_deg(self) -> np.ndarray:
+        """(4, 2) degrees, CPG signs, (LF, RF, LH, RH) x (hip, knee)."""
+        fore, hind = self.stand_deg
+        return np.array([fore, fore, hind, hind], dtype=float)
+
+    @property
+    def webots_contact_solref(self) -> tuple:
+        """Webots' default soft contact as MuJoCo's spring-damper: k = ERP / (CFM dt),
+        c = (1 - ERP) / CFM, solref = (-k, -c)."""
+        cfm, erp, dt = self.contact_webots
+        return (-erp / (cfm * dt), -(1.0 - erp) / cfm)
+
+    def max_velocity_array(self) -> np.ndarray:
+        return np.tile(np.asarray(self.servo.max_velocity, float), 4)
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading
+
+
+def names() -> list[str]:
+    """The shipped robots (folders of mjx_gait/robots with a robot.yaml), sorted."""
+    return sorted(p.parent.name for p in DIR.glob("*/robot.yaml"))
+
+
+def _assets_xml(name: str) -> Path:
+    """A file of `assets/` (shipped as `mjx_gait.assets`); a source checkout on `PYTHONPATH`
+    without an install reads it from the folder beside the package."""
+    try:
+        res = importlib.resources.files("mjx_gait.assets") / name
+        if res.is_file():
+            return Path(str(res))
+    except ModuleNotFoundError:
+        pass
+    return Path(__file__).resolve().parents[2] / "assets" / name
+
+
+def find(name_or_path: str | Path) -> Path:
+    """The robot.yaml of a shipped robot's name, or a path (a yaml file or its folder)."""
+    text = str(name_or_path)
+    shipped = DIR / text / "robot.yaml"
+    if "/" not in text and not text.endswith((".yaml", ".yml")) and shipped.is_file():
+        return shipped
+    path = Path(text)
+    if path.is_dir():
+        path = path / "robot.yaml"
+    if not path.is_file():
+        raise RobotError(f"robot: {text!r} is neither a shipped robot ({', '.join(names())}) "
+                         f"nor a robot.yaml file")
+    return path.resolve()
+
+
+@functools.lru_cache(maxsize=32)
+def _get(path: str) -> Robot:
+    return from_yaml(Path(path))
+
+
+def get(name_or_path: str | Path = DEFAULT) -> Robot:
+    """The :class:`Robot` of a shipped robot's name or a robot.yaml path; checked against its
+    model (:func:`check_model`). Cached.
+
+    Raises:
+      RobotError: one line naming the file, key or missing model part.
+    """
+    robot = _get(str(find(name_or_path)))
+    return robot
+
+
+def _need(ok, key, what, value):
+    if not ok:
+        raise RobotError(f"{key}: {what}, got {value!r}")
+
+
+def _num(key, v):
+    _need(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v), key,
+          "must be a number", v)
+    return float(v)
+
+
+def _pair(key, v, kind=float):
+    _need(isinstance(v, (list, tuple)) and len(v) == 2, key, "must be a pair [hip, knee] / "
+          "[lo, hi]", v)
+    return tuple(_num(f"{key}[{i}]", x) if kind is float else _str(f"{key}[{i}]", x)
+                 for i, x in enumerate(v))
+
+
+def _str(key, v):
+    _need(isinstance(v, str) and v != "", key, "must be a name", v)
+    return v
+
+
+def _legs(key, raw, each):
+    _need(isinstance(raw, dict) and set(raw) == set(LEGS), key,
+          f"must map each of {', '.join(LEGS)}", raw)
+    return tuple(each(f"{key}.{leg}", raw[leg]) for leg in LEGS)
+
+
+_KNOWN = ("name", "description", "mjcf", "body_length_m", "timestep_s", "joints", "actuators",
+          "signs", "paws", "shins", "sensors", "imu_site", "trunk", "stand_deg", "settle",
+          "fall", "genome", "servo", "contact_webots", "paw_shapes")
+
+
+def from_yaml(path: Path) -> Robot:
+    """Reads and checks a robot.yaml (docs/robots.md), its MJCF path relative to the file."""
+    where = str(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, UnicodeDecodeError) as e:
+        raise RobotError(f"{where}: cannot read: {e}") from None
+    except yaml.YAMLError:
+        raise RobotError(f"{where}: malformed YAML") from None
+    _need(isinstance(raw, dict), where, "must be a mapping of keys", raw)
+    for k in raw:
+        _need(k in _KNOWN, f"{where}: {k}", f"unknown key (known: {', '.join(_KNOWN)})", k)
+    for k in ("name", "mjcf", "joints", "actuators", "paws", "sensors", "imu_site", "trunk",
+              "stand_deg", "fall", "genome", "servo", "body_length_m"):
+        _need(k in raw, f"{where}: {k}", "missing", None)
+
+    def key(k):
+        return f"{where}: {k}"
+
+    mjcf = _str(key("mjcf"), raw["mjcf"])
+    xml = _assets_xml(mjcf.split(":", 1)[1]) if mjcf.startswith("package:") else (
+        path.parent / mjcf).resolve()
+    _need(xml.is_file(), key("mjcf"), "model file not found", str(xml))
+    sens = raw["sensors"]
+    _need(isinstance(sens, dict) and set(sens) == set(SENSOR_KEYS), key("sensors"),
+          f"must map each of {', '.join(SENSOR_KEYS)}", sens)
+    sensors = {}
+    for k in SENSOR_KEYS:
+        v = sens[k]
+        if k in ("paw_pos", "touch"):
+            sensors[k] = _legs(key(f"sensors.{k}"), v, _str)
+        else:
+            sensors[k] = (_str(key(f"sensors.{k}"), v),)
+    stand = raw["stand_deg"]
+    _need(isinstance(stand, dict) and set(stand) == {"fore", "hind"}, key("stand_deg"),
+          "must map fore and hind to [hip, knee]", stand)
+    settle = raw.get("settle", {}) or {}
+    fall = raw["fall"]
+    _need(isinstance(fall, dict) and set(fall) == {"height_m", "tilt_deg"}, key("fall"),
+          "must map height_m and tilt_deg", fall)
+    servo = raw["servo"]
+    _need(isinstance(servo, dict), key("servo"), "must be a mapping", servo)
+    for k in ("p", "max_velocity", "max_torque", "track_kp", "track_kv"):
+        _need(k in servo, key(f"servo.{k}"), "missing", None)
+
+    def per_joint(k, v):
+        return (_num(k, v),) * 2 if isinstance(v, (int, float)) else _pair(k, v)
+
+    cw = raw.get("contact_webots", {"soft_cfm": 0.001, "soft_erp": 0.2,
+                                    "basic_timestep_s": 0.032})
+    shapes = raw.get("paw_shapes", {}) or {}
+    paw_shapes = {}
+    for pair in ("fore", "hind"):
+        rows = []
+        for i, s in enumerate(shapes.get(pair, []) or []):
+            k = key(f"paw_shapes.{pair}[{i}]")
+            _need(isinstance(s, dict) and s.get("type") in ("sphere", "box", "cylinder"), k,
+                  "must have type sphere, box or cylinder", s)
+            rows.append((s["type"], tuple(float(x) for x in s["size"]),
+                         tuple(float(x) for x in s["pos"]),
+                         None if s.get("pitch") is None else float(s["pitch"])))
+        paw_shapes[pair] = tuple(rows)
+    joints = _legs(key("joints"), raw["joints"], lambda k, v: _pair(k, v, str))
+    signs = _legs(key("signs"), raw.get("signs") or {leg: [1, 1] for leg in LEGS}, _pair)
+    for leg, s in zip(LEGS, signs):
+        _need(all(x in (1.0, -1.0) for x in s), key(f"signs.{leg}"), "must be +1 or -1", s)
+    robot = Robot(
+        name=_str(key("name"), raw["name"]),
+        description=str(raw.get("description", "")),
+        xml_path=xml,
+        joints=joints,
+        actuators=_legs(key("actuators"), raw["actuators"], lambda k, v: _pair(k, v, str)),
+        signs=signs,
+        paw_geoms=_legs(key("paws"), raw["paws"], _str),
+        shin_bodies=_legs(key("shins"), raw["shins"], _str) if "shins" in raw else (),
+        sensors=sensors,
+        imu_site=_str(key("imu_site"), raw["imu_site"]),
+        trunk_body=_str(key("trunk"), raw["trunk"]),
+        stand_deg=(_pair(key("stand_deg.fore"), stand["fore"]),
+                   _pair(key("stand_deg.hind"), stand["hind"])),
+        ramp_s=_num(key("settle.ramp_s"), settle.get("ramp_s", 0.5)),
+        hold_s=_num(key("settle.hold_s"), settle.get("hold_s", 0.25)),
+        fall_height_m=_num(key("fall.height_m"), fall["height_m"]),
+        fall_tilt_deg=_num(key("fall.tilt_deg"), fall["tilt_deg"]),
+        timestep_s=_num(key("timestep_s"), raw.get("timestep_s", 0.002)),
+        body_length_m=_num(key("body_length_m"), raw["body_length_m"]),
+        genome=GenomeSpec(lower=(), upper=()),  # filled in below (joint_limits reads the model)
+        servo=ServoSpec(p=_num(key("servo.p"), servo["p"]),
+                        max_velocity=per_joint(key("servo.max_velocity"), servo["max_velocity"]),
+                        max_torque=per_joint(key("servo.max_torque"), servo["max_torque"]),
+                        track_kp=_num(key("servo.track_kp"), servo["track_kp"]),
+                        track_kv=_num(key("servo.track_kv"), servo["track_kv"])),
+        contact_webots=tuple(_num(key(f"contact_webots.{k}"), cw[k])
+                             for k in ("soft_cfm", "soft_erp", "basic_timestep_s")),
+        paw_shapes=paw_shapes,
+    )
+    _need(robot.body_length_m > 0, key("body_length_m"), "must be > 0", robot.body_length_m)
+    _need(robot.fall_height_m >= 0, key("fall.height_m"), "must be >= 0", robot.fall_height_m)
+    if any(paw_shapes.values()):
+        _need(len(robot.shin_bodies) == 4, key("shins"), "paw_shapes need the shin bodies", None)
+    m = check_model(robot, where)
+    genome = _genome(key("genome"), raw["genome"], robot, m)
+    return dataclasses.replace(robot, genome=genome)
+
+
+def _genome(key, raw, robot: Robot, m) -> GenomeSpec:
+    """The genome spec of a robot.yaml's ``genome:``; "joint_limits" derives every bound but
+    the frequency's (and the amplitude's cap) from the model's joint ranges."""
+    _need(isinstance(raw, dict) and raw.get("rule") in GENOME_RULES, f"{key}.rule",
+          f"must be one of {', '.join(GENOME_RULES)}", raw)
+    if raw["rule"] == "eq4":
+        for k in ("lower", "upper", "offset_bounds", "knee_bounds"):
+            _need(k in raw, f"{key}.{k}", "missing", None)
+        lower = tuple(_num(f"{key}.lower[{i}]", v) for i, v in enumerate(raw["lower"]))
+        upper = tuple(_num(f"{key}.upper[{i}]", v) for i, v in enumerate(raw["upper"]))
+        _need(len(lower) == 7 and len(upper) == 7, f"{key}.lower/upper", "must have 7 genes",
+              (lower, upper))
+        return GenomeSpec(lower=lower, upper=upper, rule="eq4",
+                          offset_bounds=tuple(_pair(f"{key}.offset_bounds", p)
+                                              for p in raw["offset_bounds"]),
+                          knee_bounds=tuple(_pair(f"{key}.knee_bounds", p)
+                                            for p in raw["knee_bounds"]))
+    hip, knee = joint_ranges_deg(robot, m)  # (2 pairs, (lo, hi)) each, CPG signs
+    a_max = _num(f"{key}.amplitude_max", raw.get("amplitude_max", 60.0))
+    w_lo, w_hi = _pair(f"{key}.w_sw", raw.get("w_sw", [1.0, 12.0]))
+    a_hi = [min(a_max, h[1] - h[0], 2.0 * (k[1] - k[0])) for h, k in zip(hip, knee)]
+    for i, a in enumerate(a_hi):
+        _need(a > 0.01, f"{key}", "the joint ranges leave no amplitude", (hip, knee))
+    lower = (0.01, 0.01, knee[0][0], knee[1][0], hip[0][0], hip[1][0], w_lo)
+    upper = (a_hi[0], a_hi[1], knee[0][1], knee[1][1], hip[0][1], hip[1][1], w_hi)
+    return GenomeSpec(lower=lower, upper=upper, rule="joint_limits",
+                      offset_bounds=tuple(hip), knee_bounds=tuple(knee))
+
+
+def joint_ranges_deg(robot: Robot, m) -> tuple:
+    """The hip's and the knee's range (deg) of the fore and hind legs in the CPG's signs:
+    ((hip fore), (hip hind)), ((knee fore), (knee hind)), each (lo, hi), the tighter of the
+    left and right legs."""
+    import mujoco
+
+    out = {}
+    for j, kind in enumerate(JOINTS):
+        for pair, legs in (("fore", (0, 1)), ("hind", (2, 3))):
+            lo, hi = -np.inf, np.inf
+            for leg in legs:
+                jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, robot.joints[leg][j])
+                if not m.jnt_limited[jid]:
+                    raise RobotError(f"{robot.xml_path}: joint {robot.joints[leg][j]} has no "
+                                     "range (genome rule joint_limits needs one)")
+                r = np.degrees(m.jnt_range[jid]) * robot.signs[leg][j]
+                lo, hi = max(lo, float(r.min())), min(hi, float(r.max()))
+            out[kind, pair] = (round(lo, 6), round(hi, 6))
+    return ((out["hip", "fore"], out["hip", "hind"]), (out["knee", "fore"], out["knee", "hind"]))
+
+
+def check_model(robot: Robot, where: str = ""):
+    """Compiles the robot's MJCF and checks every name the spec maps; returns the MjModel.
+
+    Raises:
+      RobotError: one line naming the first missing joint, actuator, geom, site, body or
+        sensor (or a wrong actuator order, a paw that is not a sphere).
+    """
+    import mujoco
+
+    xml = robot.xml_path
+    try:
+        m = mujoco.MjModel.from_xml_path(str(xml))
+    except ValueError as e:
+        raise RobotError(f"{xml}: MuJoCo cannot load it: {str(e).splitlines()[0]}") from None
+    obj = mujoco.mjtObj
+
+    def find(kind, name, what):
+        i = mujoco.mj_name2id(m, kind, name)
+        if i < 0:
+            raise RobotError(f"{xml}: the model has no {what} {name!r} (mapped in "
+                             f"{where or robot.name})")
+        return i
+
+    for leg, pair in zip(LEGS, robot.joints):
+        for j, name in zip(JOINTS, pair):
+            jid = find(obj.mjOBJ_JOINT, name, f"{leg} {j} joint")
+            if m.jnt_type[jid] != mujoco.mjtJoint.mjJNT_HINGE:
+                raise RobotError(f"{xml}: joint {name!r} ({leg} {j}) is not a hinge")
+    want = robot.actuator_names
+    for i, name in enumerate(want):
+        aid = find(obj.mjOBJ_ACTUATOR, name, f"{LEGS[i // 2]} {JOINTS[i % 2]} actuator")
+        jname = robot.joints[i // 2][i % 2]
+        if mujoco.mj_id2name(m, obj.mjOBJ_JOINT, int(m.actuator_trnid[aid, 0])) != jname:
+            raise RobotError(f"{xml}: actuator {name!r} does not drive joint {jname!r}")
+    if m.nu != 8 or any(mujoco.mj_id2name(m, obj.mjOBJ_ACTUATOR, i) != n
+                        for i, n in enumerate(want)):
+        raise RobotError(f"{xml}: the model's actuators must be exactly {', '.join(want)}, in "
+                         f"that order (control order LF, RF, LH, RH x hip, knee); it has "
+                         f"{m.nu}")
+    for leg, name in zip(LEGS, robot.paw_geoms):
+        gid = find(obj.mjOBJ_GEOM, name, f"{leg} paw geom")
+        if m.geom_type[gid] != mujoco.mjtGeom.mjGEOM_SPHERE:
+            raise RobotError(f"{xml}: paw geom {name!r} ({leg}) must be a sphere")
+    for leg, name in zip(LEGS, robot.shin_bodies):
+        find(obj.mjOBJ_BODY, name, f"{leg} shin body")
+    find(obj.mjOBJ_SITE, robot.imu_site, "IMU site")
+    find(obj.mjOBJ_BODY, robot.trunk_body, "trunk body")
+    kinds = {"accelerometer": mujoco.mjtSensor.mjSENS_ACCELEROMETER,
+             "com": mujoco.mjtSensor.mjSENS_SUBTREECOM,
+             "torso_pos": mujoco.mjtSensor.mjSENS_FRAMEPOS,
+             "torso_quat": mujoco.mjtSensor.mjSENS_FRAMEQUAT,
+             "paw_pos": mujoco.mjtSensor.mjSENS_FRAMEPOS,
+             "touch": mujoco.mjtSensor.mjSENS_TOUCH,
+             "imu_vel": mujoco.mjtSensor.mjSENS_FRAMELINVEL}
+    for field, names_ in robot.sensors.items():
+        for name in names_:
+            sid = find(obj.mjOBJ_SENSOR, name, f"{field} sensor")
+            if m.sensor_type[sid] != kinds[field]:
+                raise RobotError(f"{xml}: sensor {name!r} ({field}) must be a "
+                                 f"{kinds[field].name[7:].lower()} sensor")
+    return m
