@@ -1,7 +1,7 @@
 """Throughput: the MJX and MuJoCo C backends through `evaluate`, against plain `mujoco.rollout`.
 
     python benchmarks/throughput.py [--n 30 570 2280] [--seconds 2] [--backends mjx mujoco baseline]
-                                    [--json FILE] [--no-csv]
+                                    [--robot ers7 go1lite] [--json FILE] [--no-csv]
 
 Rows (each measured in a fresh subprocess, so peak memory is the row's own):
   mjx       `Evaluator(backend="mjx")`: CPG + vmapped MJX scan + objectives, one jitted call.
@@ -15,6 +15,10 @@ Physics steps count every step of an evaluation (0.75 s settle + the measured ga
 time (first call minus a warm call) is reported apart. For `mujoco` the share of the call spent
 outside the physics (CPG, objectives, transfers) is measured by timing the host rollout inside
 the callback; `--generation` also times one full GA generation step at the largest N.
+
+`--robot` (names or robot.yaml paths, default ers7) measures each row on each robot (random
+feasible genomes of that robot's genome space); a row of another robot than the ERS-7 is
+labelled `backend[robot=NAME]`.
 
 Prints a table with the ratios a/c (mjx/baseline) and b/c (mujoco/baseline), writes `--json`,
 and appends one line per row to benchmarks/results.csv with the machine.
@@ -65,11 +69,13 @@ def append_results(rows: list[list]) -> None:
             w.writerow([stamp, *r])
 
 
-def _genomes(n: int):
+def _genomes(n: int, robot: str = "ers7"):
     import jax
 
-    from mjx_gait.sim import genome
-    return genome.random_feasible(jax.random.key(0), n)
+    from mjx_gait.sim import genome, robot as robot_lib
+    if robot == "ers7":
+        return genome.random_feasible(jax.random.key(0), n)
+    return genome.space(robot_lib.get(robot).genome).random_feasible(jax.random.key(0), n)
 
 
 def _peak_device_mb() -> float | None:
@@ -83,32 +89,35 @@ def _peak_device_mb() -> float | None:
 
 def measure_row(backend: str, n: int, seconds: float, repeats: int, unroll: int = 1,
                 iterations: int | None = None, ls_iterations: int | None = None,
-                contact_buffer: float = 1.0, warp_graph: str | None = None) -> dict:
+                contact_buffer: float = 1.0, warp_graph: str | None = None,
+                robot: str = "ers7") -> dict:
     import jax
     import numpy as np
 
     from mjx_gait.sim import model, physics
     from mjx_gait.evaluate import Evaluator, make_timing
 
-    x = _genomes(n)
+    x = _genomes(n, robot)
     options = model.PhysicsOptions(iterations=iterations, ls_iterations=ls_iterations,
-                                   contact_buffer=contact_buffer, warp_graph=warp_graph)
+                                   contact_buffer=contact_buffer, warp_graph=warp_graph,
+                                   robot=robot)
     timing = make_timing(seconds, options)
     m0 = model.load(options)
     row = {"backend": backend, "n": n, "seconds": seconds, "timestep_s": timing.timestep_s,
            "steps_per_eval": timing.num_steps, "unroll": unroll,
            "iterations": int(m0.opt.iterations), "ls_iterations": int(m0.opt.ls_iterations),
-           "contact_buffer": contact_buffer, "warp_graph": warp_graph,
+           "contact_buffer": contact_buffer, "warp_graph": warp_graph, "robot": robot,
            "iterations_set": iterations is not None or ls_iterations is not None}
     if backend == "baseline":
         import mujoco
         import mujoco.rollout
 
         from mjx_gait.sim import model
-        ctrl = np.asarray(physics.controls(x, timing), np.float64)
+        spec = model.robot_of(options)
+        ctrl = np.asarray(physics.controls(x, timing, robot=spec), np.float64)
         m = model.load(dataclasses.replace(options, timestep_s=timing.timestep_s))
         d = mujoco.MjData(m)
-        d.qpos[:] = model.initial_qpos(m)
+        d.qpos[:] = model.initial_qpos(m, robot=spec)
         mujoco.mj_forward(m, d)
         spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         s0 = np.empty(mujoco.mj_stateSize(m, spec))
@@ -192,8 +201,8 @@ def measure_generation(seconds: float) -> dict:
 
 def label(r: dict) -> str:
     """The row's backend with its non-default levers, e.g. `warp[graph=jax,buffer=0.5]`."""
-    levers = [f"{k}={r[k]}" for k, default in (("unroll", 1), ("contact_buffer", 1.0),
-                                               ("warp_graph", None))
+    levers = [f"{k}={r[k]}" for k, default in (("robot", "ers7"), ("unroll", 1),
+                                               ("contact_buffer", 1.0), ("warp_graph", None))
               if r.get(k, default) != default]
     if r.get("iterations_set"):
         levers.append(f"iterations={r['iterations']}/{r['ls_iterations']}")
@@ -211,11 +220,16 @@ def append_json(path: str) -> None:
     benchmarks/results.csv with that machine's names."""
     data = json.loads(Path(path).read_text())
     m = data["machine"]
-    base = {r["n"]: r["steps_per_s"] for r in data["rows"] if r["backend"] == "baseline"}
+    base = {(r.get("robot", "ers7"), r["n"]): r["steps_per_s"] for r in data["rows"]
+            if r["backend"] == "baseline"}
     append_results([[m["cpu"], m["cores"], m["device"], label(r), r["n"], r["seconds"],
                      r["timestep_s"], r["steps_per_s"], r["evals_per_s"], r["compile_s"],
-                     round(r["steps_per_s"] / base[r["n"]], 3) if r["n"] in base else "",
+                     round(r["steps_per_s"] / base[_key(r)], 3) if _key(r) in base else "",
                      r["peak_rss_mb"]] for r in data["rows"]])
+
+
+def _key(r: dict) -> tuple:
+    return (r.get("robot", "ers7"), r["n"])
 
 
 def _device_kind() -> str:
@@ -230,6 +244,8 @@ def main(argv=None) -> int:
                    help="measured gait seconds per evaluation (plus the 0.75 s settle)")
     p.add_argument("--backends", nargs="+", default=["mjx", "mujoco", "baseline"],
                    choices=["mjx", "warp", "mujoco", "baseline"])
+    p.add_argument("--robot", nargs="+", default=["ers7"],
+                   help="robots (shipped names or robot.yaml paths), each measured in turn")
     p.add_argument("--repeats", type=int, default=2)
     p.add_argument("--unroll", type=int, default=1, help="MJX inner-scan unroll")
     p.add_argument("--iterations", type=int, help="solver iterations (default: the model's)")
@@ -253,14 +269,15 @@ def main(argv=None) -> int:
     if args.row:  # child process: one measurement, JSON on stdout
         print(json.dumps(measure_row(args.row[0], int(args.row[1]), args.seconds, args.repeats,
                                      args.unroll, args.iterations, args.ls_iterations,
-                                     args.contact_buffer, args.warp_graph)))
+                                     args.contact_buffer, args.warp_graph, args.robot[0])))
         return 0
 
     rows = []
-    for n in args.n:
-        for backend in args.backends:
+    for robot, n, backend in ((r, n, b) for r in args.robot for n in args.n
+                              for b in args.backends):
             cmd = [sys.executable, __file__, "--row", backend, str(n), "--seconds",
-                   str(args.seconds), "--repeats", str(args.repeats), "--unroll", str(args.unroll)]
+                   str(args.seconds), "--repeats", str(args.repeats), "--unroll", str(args.unroll),
+                   "--robot", robot]
             for flag, val in (("--iterations", args.iterations),
                               ("--ls-iterations", args.ls_iterations),
                               ("--contact-buffer", args.contact_buffer),
@@ -276,7 +293,7 @@ def main(argv=None) -> int:
             if args.json:  # written as they come: a run cut short keeps its finished rows
                 Path(args.json).write_text(json.dumps({"machine": _machine(), "rows": rows,
                                                        "generation": None}, indent=2) + "\n")
-            print(f"  {backend:8s} n={n:5d}: {row['steps_per_s']:>11,.0f} steps/s "
+            print(f"  {label(row):8s} n={n:5d}: {row['steps_per_s']:>11,.0f} steps/s "
                   f"{row['ms_per_batched_step']:.3f} ms/step "
                   f"{row['evals_per_s']:8.2f} evals/s  compile {row['compile_s']:.1f} s  "
                   f"peak {row['peak_rss_mb']:.0f} MB host, {row['peak_device_mb']} MB device",
@@ -284,7 +301,7 @@ def main(argv=None) -> int:
     gen = measure_generation(args.seconds) if args.generation else None
 
     machine = _machine()
-    base = {r["n"]: r["steps_per_s"] for r in rows if r["backend"] == "baseline"}
+    base = {_key(r): r["steps_per_s"] for r in rows if r["backend"] == "baseline"}
     hdr = (f"Throughput, {args.seconds:g} s gaits (+0.75 s settle) at dt "
            f"{rows[0]['timestep_s'] * 1e3:g} ms; {machine['cpu']}, {machine['cores']} cores, "
            f"{machine['device']}")
@@ -292,7 +309,7 @@ def main(argv=None) -> int:
              "compile s | outside physics | peak host MB | peak device MB |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        ratio = r["steps_per_s"] / base[r["n"]] if r["n"] in base else float("nan")
+        ratio = r["steps_per_s"] / base[_key(r)] if _key(r) in base else float("nan")
         r["ratio_vs_baseline"] = round(ratio, 3)
         share = r.get("outside_physics_share")
         lines.append(f"| {label(r)} | {r['n']} | {r['steps_per_s']:,.0f} | "

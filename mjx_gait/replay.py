@@ -173,7 +173,9 @@ def _main(args) -> int:
         row = load_result(args.run_dir, args.name)
         genome, name, timestep_ms, cfg = row.genome, row.name, row.timestep_ms, row.config
         try:  # a run's genome is checked as --genome is
-            genome_lib.parse_genome(",".join(f"{float(v):.9g}" for v in genome))
+            # the run's robot's bounds
+            genome_lib.parse_genome(",".join(f"{float(v):.9g}" for v in genome),
+                                    None if cfg is None else cfg.genome_space())
         except ValueError as e:
             raise ReplayError(f"{args.run_dir}/results.csv row {name!r}: {e}") from None
         seconds = args.seconds or row.seconds

@@ -45,6 +45,9 @@ GL_LIBRARIES = {"egl": "EGL", "osmesa": "OSMesa"}
 #: robot's right side and a little of its front (the robot walks to the right of the frame,
 #: slightly towards the camera); elevation -20 shows the floor grid around the paws.
 CAMERA_DISTANCE_M = 0.75
+#: About the ERS-7's model extent (m, MjModel.stat.extent: 0.3595): another robot's camera
+#: distance scales by its extent over this one (never closer than the ERS-7's).
+ERS7_EXTENT_M = 0.36
 CAMERA_AZIMUTH_DEG = 120.0
 CAMERA_ELEVATION_DEG = -20.0
 
@@ -163,6 +166,8 @@ def select_gl() -> str:
 def _torso_body_id(m: mujoco.MjModel) -> int:
     """The torso body, found through the model's torso-position sensor (model owns the names)."""
     sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, model.SENSOR_FIELDS["torso_pos"][0])
+    if sid < 0:  # another robot's sensor names: its first body under the world, the trunk
+        return 1
     return int(m.sensor_objid[sid])
 
 
@@ -171,7 +176,8 @@ def tracking_camera(m: mujoco.MjModel) -> mujoco.MjvCamera:
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
     cam.trackbodyid = _torso_body_id(m)
-    cam.distance = CAMERA_DISTANCE_M
+    # a larger robot than the ERS-7 is seen from further away
+    cam.distance = CAMERA_DISTANCE_M * max(1.0, float(m.stat.extent) / ERS7_EXTENT_M)
     cam.azimuth = CAMERA_AZIMUTH_DEG
     cam.elevation = CAMERA_ELEVATION_DEG
     return cam
