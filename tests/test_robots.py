@@ -95,6 +95,13 @@ def test_go1lite_genome_bounds_come_from_its_joint_limits():
     eps = 1e-3
     assert np.all(o - a / 2 >= lo_h - eps) and np.all(o + a / 2 <= hi_h + eps)
     assert np.all(k >= lo_k - eps) and np.all(k + a / 2 <= hi_k + eps)
+    # and the stance shank pitch (model angles: hip sign x hip + knee sign x knee) in its window
+    (s_lo, s_hi), ((af, bf), (ah, bh)) = g.shank
+    for pair, (sa, sb) in enumerate(((af, bf), (ah, bh))):
+        for xs in (-1.0, 1.0):
+            pitch = sa * (o[:, pair] + xs * a[:, pair] / 2) + sb * k[:, pair]
+            assert np.all(pitch >= s_lo - eps) and np.all(pitch <= s_hi + eps)
+    assert g.shank[1] == ((-1.0, -1.0), (1.0, -1.0))  # fore, hind (hip, knee) signs
     with pytest.raises(ValueError, match="K_FL = 160 violates the joint limits"):
         space.check_feasible(np.array([30, 30, 160, 100, -40, 40, 6], np.float32))
 

@@ -128,7 +128,7 @@ def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
     if world is not None:
         draw, i = world
         one = worlds_lib.Worlds(*(None if a is None else np.asarray(a)[i:i + 1] for a in draw))
-        m = worlds_lib.mj_models(sim.m, one)[0]
+        m = worlds_lib.mj_models(sim.m, one, sim.targets)[0]
     ctrl = np.asarray(physics.controls(x, timing, eval_options.knee_swing_deg,
                                        eval_options.knee_lift, options.servo,
                                        gaits, robot=sim.robot), np.float64)[row:row + 1]

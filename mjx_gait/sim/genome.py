@@ -33,7 +33,10 @@ A-dependent interval, then K into its (A, O)-dependent interval. The result is f
 These are the ERS-7's constants (its spec, mjx_gait/robots/ers7/robot.yaml, holds the same).
 Another robot has its own (:class:`mjx_gait.sim.robot.GenomeSpec`, rule "joint_limits":
 ``lo_hip + A/2 <= O <= hi_hip - A/2`` and ``lo_knee <= K <= hi_knee - A/2`` from its joint
-ranges); :func:`space` binds every function here to a robot's bounds and rule.
+ranges; with a ``shank`` window also ``s_lo <= a (O +- A/2) + b K <= s_hi`` in stance, the
+shank's pitch in the model, a and b the model signs of the pair's hip and knee, and the O
+interval narrowed so that K's is never empty); :func:`space` binds every function here to a
+robot's bounds and rule.
 """
 
 import dataclasses
@@ -84,12 +87,14 @@ def clip(x, lower=LOWER, upper=UPPER):
 RULES = ("eq4", "joint_limits")
 
 
-def offset_limits(x, offset_bounds=OFFSET_BOUNDS):
-    """Eq. 4 interval of the hip offsets given the amplitudes.
+def offset_limits(x, offset_bounds=OFFSET_BOUNDS, knee_bounds=KNEE_BOUNDS, shank=None):
+    """Eq. 4 interval of the hip offsets given the amplitudes (with a `shank` window, narrowed
+    so that the knee's interval is not empty: :func:`knee_limits`).
 
     Args:
       x: genomes, shape (..., 7).
       offset_bounds: ((lo, hi) fore, (lo, hi) hind), degrees (default the ERS-7's).
+      knee_bounds, shank: the "joint_limits" rule's knee range and shank window.
 
     Returns:
       ``(lo, hi)``, each shape (..., 2) in degrees, columns (O_FL, O_HL).
@@ -98,10 +103,21 @@ def offset_limits(x, offset_bounds=OFFSET_BOUNDS):
     half_a = 0.5 * x[..., A_FL:A_HL + 1]
     lo = jnp.array([b[0] for b in offset_bounds], x.dtype) + half_a
     hi = jnp.array([b[1] for b in offset_bounds], x.dtype) - half_a
+    if shank is not None:
+        (s_lo, s_hi), ab = shank
+        a = np.array([p[0] for p in ab])
+        b = np.array([p[1] for p in ab])
+        k_lo = jnp.array([k[0] for k in knee_bounds], x.dtype)
+        k_hi = jnp.array([k[1] for k in knee_bounds], x.dtype)
+        # a O in [low, up]: K's two intervals (joint range, shank window) overlap
+        low = jnp.where(b < 0, k_lo + s_lo + half_a, s_lo + 2 * half_a - k_hi)
+        up = jnp.where(b < 0, k_hi + s_hi - 2 * half_a, s_hi - half_a - k_lo)
+        lo = jnp.maximum(lo, jnp.where(a > 0, low, -up))
+        hi = jnp.minimum(hi, jnp.where(a > 0, up, -low))
     return lo, hi
 
 
-def knee_limits(x, knee_bounds=KNEE_BOUNDS, rule="eq4"):
+def knee_limits(x, knee_bounds=KNEE_BOUNDS, rule="eq4", shank=None):
     """Interval of the knee stance values given the amplitudes and offsets: eq. 4
     (``rule="eq4"``) or the knee joint's range less the swing lift A/2 (``"joint_limits"``).
 
@@ -109,6 +125,8 @@ def knee_limits(x, knee_bounds=KNEE_BOUNDS, rule="eq4"):
       x: genomes, shape (..., 7).
       knee_bounds: ((lo, hi) fore, (lo, hi) hind), degrees (default the ERS-7's).
       rule: "eq4" or "joint_limits".
+      shank: "joint_limits" only: None or ((s_lo, s_hi), ((a, b) fore, (a, b) hind)): the
+        stance shank pitch a (O +- A/2) + b K (degrees, the model's) kept in [s_lo, s_hi].
 
     Returns:
       ``(lo, hi)``, each shape (..., 2) in degrees, columns (K_FL, K_HL).
@@ -118,6 +136,14 @@ def knee_limits(x, knee_bounds=KNEE_BOUNDS, rule="eq4"):
         half_a = 0.5 * x[..., A_FL:A_HL + 1]
         lo = jnp.broadcast_to(jnp.array([b[0] for b in knee_bounds], x.dtype), half_a.shape)
         hi = jnp.array([b[1] for b in knee_bounds], x.dtype) - half_a
+        if shank is not None:
+            (s_lo, s_hi), ab = shank
+            a = jnp.array([p[0] for p in ab], x.dtype)
+            b = jnp.array([p[1] for p in ab], x.dtype)
+            o = x[..., O_FL:O_HL + 1]
+            c1, c2 = b * (s_lo - a * o), b * (s_hi - a * o)
+            lo = jnp.maximum(lo, jnp.minimum(c1, c2) + half_a)
+            hi = jnp.minimum(hi, jnp.maximum(c1, c2) - half_a)
         return lo, hi
     base = 0.5 * x[..., A_FL:A_HL + 1] - x[..., O_FL:O_HL + 1]
     lo = base + jnp.array([b[0] for b in knee_bounds], x.dtype)
@@ -125,7 +151,7 @@ def knee_limits(x, knee_bounds=KNEE_BOUNDS, rule="eq4"):
     return lo, hi
 
 
-def repair(x, offset_bounds=OFFSET_BOUNDS, knee_bounds=KNEE_BOUNDS, rule="eq4"):
+def repair(x, offset_bounds=OFFSET_BOUNDS, knee_bounds=KNEE_BOUNDS, rule="eq4", shank=None):
     """Moves a box-feasible genome into the eq. 4 set: O first, then K.
 
     O is clipped into its A-dependent interval, then K into its interval computed from A and
@@ -139,14 +165,16 @@ def repair(x, offset_bounds=OFFSET_BOUNDS, knee_bounds=KNEE_BOUNDS, rule="eq4"):
       Repaired genomes, shape of ``x``.
     """
     x = jnp.asarray(x)
-    o_lo, o_hi = offset_limits(x, offset_bounds)
+    o_lo, o_hi = (offset_limits(x, offset_bounds) if shank is None else
+                  offset_limits(x, offset_bounds, knee_bounds, shank))
     x = x.at[..., O_FL:O_HL + 1].set(jnp.clip(x[..., O_FL:O_HL + 1], o_lo, o_hi))
-    k_lo, k_hi = knee_limits(x, knee_bounds, rule)
+    k_lo, k_hi = (knee_limits(x, knee_bounds, rule) if shank is None else
+                  knee_limits(x, knee_bounds, rule, shank))
     return x.at[..., K_FL:K_HL + 1].set(jnp.clip(x[..., K_FL:K_HL + 1], k_lo, k_hi))
 
 
 def is_feasible(x, atol=1e-4, lower=LOWER, upper=UPPER, offset_bounds=OFFSET_BOUNDS,
-                knee_bounds=KNEE_BOUNDS, rule="eq4"):
+                knee_bounds=KNEE_BOUNDS, rule="eq4", shank=None):
     """Whether genomes satisfy the boxes (eq. 3 and the K boxes) and eq. 4.
 
     Args:
@@ -158,10 +186,10 @@ def is_feasible(x, atol=1e-4, lower=LOWER, upper=UPPER, offset_bounds=OFFSET_BOU
     """
     x = jnp.asarray(x)
     ok = jnp.all((x >= lower - atol) & (x <= upper + atol), axis=-1)
-    o_lo, o_hi = offset_limits(x, offset_bounds)
+    o_lo, o_hi = offset_limits(x, offset_bounds, knee_bounds, shank)
     o = x[..., O_FL:O_HL + 1]
     ok &= jnp.all((o >= o_lo - atol) & (o <= o_hi + atol), axis=-1)
-    k_lo, k_hi = knee_limits(x, knee_bounds, rule)
+    k_lo, k_hi = knee_limits(x, knee_bounds, rule, shank)
     k = x[..., K_FL:K_HL + 1]
     return ok & jnp.all((k >= k_lo - atol) & (k <= k_hi + atol), axis=-1)
 
@@ -190,7 +218,7 @@ def _signed(c):
 
 
 def check_feasible(x, atol=1e-4, lower=LOWER, upper=UPPER, offset_bounds=OFFSET_BOUNDS,
-                   knee_bounds=KNEE_BOUNDS, rule="eq4"):
+                   knee_bounds=KNEE_BOUNDS, rule="eq4", shank=None):
     """Raises if a genome is infeasible, naming the first violated bound.
 
     The boxes are checked in gene order, then eq. 4 in the order O_FL, O_HL, K_FL, K_HL.
@@ -225,11 +253,21 @@ def check_feasible(x, atol=1e-4, lower=LOWER, upper=UPPER, offset_bounds=OFFSET_
                               knee + _signed(k_hi), -o + a / 2 + k_lo, -o + a / 2 + k_hi))
     intervals = [intervals[i] for i in (0, 2, 1, 3)]  # O_FL, O_HL, K_FL, K_HL
     what = "the joint limits" if rule == "joint_limits" else "eq. 4"
+    if shank is not None:  # the numbers of the narrowed intervals (no formula)
+        what = f"the joint limits and the shank window [{shank[0][0]:g}, {shank[0][1]:g}] deg"
+        o_lo, o_hi = (np.asarray(v, np.float64)[0] for v in offset_limits(
+            x[None], offset_bounds, knee_bounds, shank))
+        k_lo, k_hi = (np.asarray(v, np.float64)[0] for v in knee_limits(
+            x[None], knee_bounds, rule, shank))
+        intervals = [(n, i, "", "", lo, hi) for n, i, lo, hi in (
+            ("O_FL", O_FL, o_lo[0], o_hi[0]), ("O_HL", O_HL, o_lo[1], o_hi[1]),
+            ("K_FL", K_FL, k_lo[0], k_hi[0]), ("K_HL", K_HL, k_lo[1], k_hi[1]))]
     for name, i, lo_text, hi_text, lo, hi in intervals:
         if not lo - atol <= x[i] <= hi + atol:
+            texts = f"[{lo_text}, {hi_text}] = " if lo_text else ""
             raise ValueError(
-                f"{name} = {_fmt(x[i])} violates {what}: it must lie in [{lo_text}, {hi_text}]"
-                f" = [{_fmt(lo)}, {_fmt(hi)}] deg")
+                f"{name} = {_fmt(x[i])} violates {what}: it must lie in {texts}"
+                f"[{_fmt(lo)}, {_fmt(hi)}] deg")
 
 
 def parse_genome(text, space=None):
@@ -276,26 +314,27 @@ class Space:
     offset_bounds: tuple
     knee_bounds: tuple
     rule: str
+    shank: tuple | None = None
 
     def repair(self, x):
         if self.rule == "eq4" and self.offset_bounds == OFFSET_BOUNDS and (
                 self.knee_bounds == KNEE_BOUNDS):
             return repair(x)
-        return repair(x, self.offset_bounds, self.knee_bounds, self.rule)
+        return repair(x, self.offset_bounds, self.knee_bounds, self.rule, self.shank)
 
     def clip(self, x):
         return clip(x, self.lower, self.upper)
 
     def is_feasible(self, x, atol=1e-4):
         return is_feasible(x, atol, self.lower, self.upper, self.offset_bounds,
-                           self.knee_bounds, self.rule)
+                           self.knee_bounds, self.rule, self.shank)
 
     def random_feasible(self, key, n):
         return random_feasible(key, n, self.lower, self.upper, self.repair)
 
     def check_feasible(self, x, atol=1e-4):
         check_feasible(x, atol, self.lower, self.upper, self.offset_bounds, self.knee_bounds,
-                       self.rule)
+                       self.rule, self.shank)
 
     def parse(self, text):
         return parse_genome(text, self)
@@ -303,11 +342,12 @@ class Space:
 
 @functools.lru_cache(maxsize=32)
 def _space(lower: tuple, upper: tuple, offset_bounds: tuple, knee_bounds: tuple,
-           rule: str) -> Space:
+           rule: str, shank: tuple | None = None) -> Space:
     lo, hi = np.array(lower, np.float32), np.array(upper, np.float32)
     if np.array_equal(lo, LOWER) and np.array_equal(hi, UPPER):
         lo, hi = LOWER, UPPER  # the ERS-7's: the module's own arrays
-    return Space(lo, hi, tuple(map(tuple, offset_bounds)), tuple(map(tuple, knee_bounds)), rule)
+    return Space(lo, hi, tuple(map(tuple, offset_bounds)), tuple(map(tuple, knee_bounds)), rule,
+                 shank)
 
 
 def space(spec=None) -> Space:
@@ -319,4 +359,4 @@ def space(spec=None) -> Space:
     if spec.rule not in RULES:
         raise ValueError(f"genome rule: must be one of {RULES}, got {spec.rule!r}")
     return _space(tuple(spec.lower), tuple(spec.upper), tuple(spec.offset_bounds),
-                  tuple(spec.knee_bounds), spec.rule)
+                  tuple(spec.knee_bounds), spec.rule, getattr(spec, "shank", None))

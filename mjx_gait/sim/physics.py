@@ -269,7 +269,7 @@ def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None 
     else:
         raise ValueError(f"impl: must be 'jax' or 'warp', got {impl!r}")
     return MjxSim(mx=put(m), mx_fast=put(fast), d0=d0, slices=model.sensor_slices(m, robot),
-                  timing=timing, targets=worlds_lib.Targets.of(m))
+                  timing=timing, targets=worlds_lib.Targets.of(m, robot.trunk_body))
 
 
 def _scan_rollout(step_fast, step_sensors, d, ctrl: jax.Array, timing: Timing, unroll: int):
@@ -462,7 +462,7 @@ class MujocoSim:
         spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         self.state0 = np.empty(mujoco.mj_stateSize(self.m, spec))
         mujoco.mj_getState(self.m, d, self.state0, spec)
-        self.targets = worlds_lib.Targets.of(self.m)
+        self.targets = worlds_lib.Targets.of(self.m, self.robot.trunk_body)
         self._datas = [mujoco.MjData(self.m) for _ in range(self.nthread)]
         self._lock = threading.Lock()
         t = timing

@@ -65,6 +65,10 @@ class GenomeSpec:
         for "joint_limits" the hip joint's range in the CPG's signs).
       knee_bounds: eq4: -O + A/2 + c_lo <= K <= -O + A/2 + c_hi; joint_limits:
         c_lo <= K <= c_hi - A/2 (the knee joint's range: stance value plus the swing lift).
+      shank: joint_limits only: None or ((s_lo, s_hi), ((a, b) fore, (a, b) hind)): the
+        shank's pitch in stance, a (O +- A/2) + b K with a, b the model signs of the pair's
+        hip and knee (both joints about the same axis), kept in [s_lo, s_hi] degrees: the foot
+        stays below the knee (:func:`mjx_gait.sim.genome.knee_limits`).
     """
 
     lower: tuple
@@ -72,6 +76,7 @@ class GenomeSpec:
     rule: str = "eq4"
     offset_bounds: tuple = ((-40.0, 20.0), (-20.0, 40.0))
     knee_bounds: tuple = ((20.0, 50.0), (-5.0, 40.0))
+    shank: tuple | None = None
 
     @property
     def lower_array(self) -> np.ndarray:
@@ -369,16 +374,48 @@ def _genome(key, raw, robot: Robot, m) -> GenomeSpec:
                                               for p in raw["offset_bounds"]),
                           knee_bounds=tuple(_pair(f"{key}.knee_bounds", p)
                                             for p in raw["knee_bounds"]))
+    for k in raw:
+        _need(k in ("rule", "amplitude_max", "w_sw", "shank_deg"), f"{key}.{k}",
+              "unknown key (known: rule, amplitude_max, w_sw, shank_deg)", k)
     hip, knee = joint_ranges_deg(robot, m)  # (2 pairs, (lo, hi)) each, CPG signs
     a_max = _num(f"{key}.amplitude_max", raw.get("amplitude_max", 60.0))
     w_lo, w_hi = _pair(f"{key}.w_sw", raw.get("w_sw", [1.0, 12.0]))
+    shank = None
+    if raw.get("shank_deg") is not None:
+        s_lo, s_hi = _pair(f"{key}.shank_deg", raw["shank_deg"])
+        _need(s_lo < s_hi, f"{key}.shank_deg", "must be [lo, hi] with lo < hi", (s_lo, s_hi))
+        shank = ((s_lo, s_hi), (robot.signs[0], robot.signs[2]))  # fore (LF), hind (LH)
+        a_max = min(a_max, s_hi - s_lo)
     a_hi = [min(a_max, h[1] - h[0], 2.0 * (k[1] - k[0])) for h, k in zip(hip, knee)]
+    a_hi = [_largest_amplitude(a, pair, hip, knee, shank) for pair, a in enumerate(a_hi)]
     for i, a in enumerate(a_hi):
         _need(a > 0.01, f"{key}", "the joint ranges leave no amplitude", (hip, knee))
     lower = (0.01, 0.01, knee[0][0], knee[1][0], hip[0][0], hip[1][0], w_lo)
     upper = (a_hi[0], a_hi[1], knee[0][1], knee[1][1], hip[0][1], hip[1][1], w_hi)
     return GenomeSpec(lower=lower, upper=upper, rule="joint_limits",
-                      offset_bounds=tuple(hip), knee_bounds=tuple(knee))
+                      offset_bounds=tuple(hip), knee_bounds=tuple(knee), shank=shank)
+
+
+def _largest_amplitude(a_hi, pair, hip, knee, shank) -> float:
+    """The largest amplitude (<= a_hi, 0.01 steps down) at which the pair's hip offset still
+    has a feasible interval (the shank window narrows it as A grows)."""
+    if shank is None:
+        return float(a_hi)
+    from mjx_gait.sim import genome
+
+    def ok(a):
+        x = np.zeros((1, 7), np.float32)
+        x[0, pair] = a
+        lo, hi = genome.offset_limits(x, tuple(hip), tuple(knee), shank)
+        return float(np.asarray(lo)[0, pair]) <= float(np.asarray(hi)[0, pair])
+
+    lo, hi = 0.0, float(a_hi)
+    if ok(hi):
+        return hi
+    for _ in range(40):  # bisection: the interval shrinks monotonically with A
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return float(np.floor(lo * 100) / 100)
 
 
 def joint_ranges_deg(robot: Robot, m) -> tuple:

@@ -173,8 +173,12 @@ class Targets:
     hfield_adr: int  # start of the terrain in hfield_data (-1: no rough floor)
 
     @staticmethod
-    def of(m: mujoco.MjModel) -> "Targets":
-        t = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TRUNK_BODY)
+    def of(m: mujoco.MjModel, trunk: str = TRUNK_BODY) -> "Targets":
+        """The entries of `m` the worlds change; `trunk`: the robot's trunk body
+        (`Robot.trunk_body`; the ERS-7's "torso")."""
+        t = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, trunk)
+        if t < 0:
+            raise ValueError(f"the model has no trunk body {trunk!r}")
         anc, b = [], t
         while True:
             anc.append(b)

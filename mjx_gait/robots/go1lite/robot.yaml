@@ -41,11 +41,15 @@ settle: {ramp_s: 0.5, hold_s: 0.25}
 # trunk origin (hip-axis height, ~0.31 m standing) below 0.14 m: the trunk box (half height
 # 0.057 m) is close to the floor, the legs folded; tilt beyond 45 deg.
 fall: {height_m: 0.14, tilt_deg: 45.0}
-# From the joint ranges (MJCF): O +- A/2 inside the hip's, K .. K + A/2 inside the knee's.
+# From the joint ranges (MJCF): O +- A/2 inside the hip's, K .. K + A/2 inside the knee's;
+# and in stance the shank's pitch (thigh + calf angle, the model's, 0: vertical, negative: foot
+# ahead of the knee; standing -40) inside [-70, 20] deg, so that the foot stays well below the
+# knee: without it the optimiser found gaits that walk on their fore knees.
 genome:
   rule: joint_limits
   amplitude_max: 60.0
   w_sw: [1.0, 12.0]
+  shank_deg: [-70.0, 20.0]
 # physics.servo: webots on this robot: the same rate-limited P control with Go1's motor
 # limits (max velocity thigh 30.1, calf 20.06 rad/s; torque 23.7, 35.55 N m), a faster P
 # (20 /s) and a tracker scaled to the 8x heavier legs.
