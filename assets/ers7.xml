@@ -13,7 +13,8 @@
   rigidly attached to its hip housing. The head (neck, pan, head, ears: 0.225 kg) is frozen and
   lumped on the torso as a mass-carrying visual geom.
 
-  Only mjx_gait/model.py reads this file; everything else asks model.py for names and indices.
+  Only mjx_gait/sim/model.py reads this file, through its spec mjx_gait/robots/ers7/robot.yaml
+  (joint, actuator, geom, site and sensor names, signs, stand pose); everything else asks them.
 -->
 <mujoco model="ers7">
   <!-- Angles in this file are degrees, EXCEPT actuator ctrlrange, which MuJoCo never converts:

@@ -275,29 +275,29 @@ def main(argv=None) -> int:
     rows = []
     for robot, n, backend in ((r, n, b) for r in args.robot for n in args.n
                               for b in args.backends):
-            cmd = [sys.executable, __file__, "--row", backend, str(n), "--seconds",
-                   str(args.seconds), "--repeats", str(args.repeats), "--unroll", str(args.unroll),
-                   "--robot", robot]
-            for flag, val in (("--iterations", args.iterations),
-                              ("--ls-iterations", args.ls_iterations),
-                              ("--contact-buffer", args.contact_buffer),
-                              ("--warp-graph", args.warp_graph)):
-                if val is not None:
-                    cmd += [flag, str(val)]
-            out = subprocess.run(cmd, capture_output=True, text=True)
-            if out.returncode != 0:
-                print(f"{backend} n={n}: failed\n{out.stderr[-2000:]}", file=sys.stderr)
-                continue
-            row = json.loads(out.stdout.strip().splitlines()[-1])
-            rows.append(row)
-            if args.json:  # written as they come: a run cut short keeps its finished rows
-                Path(args.json).write_text(json.dumps({"machine": _machine(), "rows": rows,
-                                                       "generation": None}, indent=2) + "\n")
-            print(f"  {label(row):8s} n={n:5d}: {row['steps_per_s']:>11,.0f} steps/s "
-                  f"{row['ms_per_batched_step']:.3f} ms/step "
-                  f"{row['evals_per_s']:8.2f} evals/s  compile {row['compile_s']:.1f} s  "
-                  f"peak {row['peak_rss_mb']:.0f} MB host, {row['peak_device_mb']} MB device",
-                  file=sys.stderr, flush=True)
+        cmd = [sys.executable, __file__, "--row", backend, str(n), "--seconds",
+               str(args.seconds), "--repeats", str(args.repeats), "--unroll", str(args.unroll),
+               "--robot", robot]
+        for flag, val in (("--iterations", args.iterations),
+                          ("--ls-iterations", args.ls_iterations),
+                          ("--contact-buffer", args.contact_buffer),
+                          ("--warp-graph", args.warp_graph)):
+            if val is not None:
+                cmd += [flag, str(val)]
+        out = subprocess.run(cmd, capture_output=True, text=True)
+        if out.returncode != 0:
+            print(f"{backend} n={n}: failed\n{out.stderr[-2000:]}", file=sys.stderr)
+            continue
+        row = json.loads(out.stdout.strip().splitlines()[-1])
+        rows.append(row)
+        if args.json:  # written as they come: a run cut short keeps its finished rows
+            Path(args.json).write_text(json.dumps({"machine": _machine(), "rows": rows,
+                                                   "generation": None}, indent=2) + "\n")
+        print(f"  {label(row):8s} n={n:5d}: {row['steps_per_s']:>11,.0f} steps/s "
+              f"{row['ms_per_batched_step']:.3f} ms/step "
+              f"{row['evals_per_s']:8.2f} evals/s  compile {row['compile_s']:.1f} s  "
+              f"peak {row['peak_rss_mb']:.0f} MB host, {row['peak_device_mb']} MB device",
+              file=sys.stderr, flush=True)
     gen = measure_generation(args.seconds) if args.generation else None
 
     machine = _machine()

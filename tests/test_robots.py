@@ -16,6 +16,7 @@ import yaml
 from mjx_gait import config as config_lib
 from mjx_gait import evaluate as evaluate_lib
 from mjx_gait import run as run_lib
+from mjx_gait.app import rundir
 from mjx_gait.sim import genome, model, objectives, physics
 from mjx_gait.sim import robot as robot_lib
 
@@ -68,6 +69,10 @@ def test_ers7_spec_is_todays_constants():
     np.testing.assert_array_equal(np.asarray(space.random_feasible(jax.random.PRNGKey(3), 64)), x)
     assert config_lib.Config().robot == "ers7"
     assert config_lib.Config().physics_options() == model.PhysicsOptions()
+    # a run of the default robot keeps the config record (and fingerprint) of a run from
+    # before robot specs, so such a run resumes
+    assert "robot" not in rundir.config_record(config_lib.Config())
+    assert rundir.config_record(config_lib.Config(robot="go1lite"))["robot"] == "go1lite"
 
 
 def test_go1lite_genome_bounds_come_from_its_joint_limits():

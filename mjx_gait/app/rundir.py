@@ -190,6 +190,8 @@ def config_record(cfg: config_lib.Config) -> dict:
     """The resolved config as flat ``{dotted key: value}`` (JSON types), less
     :data:`RESUMABLE_KEYS`: what a resume must find unchanged."""
     flat = _flat(json.loads(json.dumps(cfg.to_dict())))
+    if flat.get("robot") == config_lib.Config.robot:  # the default ERS-7: the record (and
+        del flat["robot"]  # fingerprint) of a run from before robot specs, which resumes
     return {k: v for k, v in flat.items() if k not in RESUMABLE_KEYS}
 
 

@@ -66,6 +66,7 @@ from jax import lax
 
 from mjx_gait.sim import gaits as gaits_lib
 from mjx_gait.sim.genome import A_FL, A_HL, K_FL, K_HL, NUM_GENES, O_FL, O_HL, W_SW
+from mjx_gait.sim import robot as robot_legs
 
 # Oscillator constants (docs/design.md#the-cpg).
 ALPHA = 10.0
@@ -101,8 +102,8 @@ TRANSIENT_PERIODS = 3
 TRANSIENT_STEPS_PER_PERIOD = 500
 """Euler steps per nominal period in the pre-integrated transient."""
 
-LEGS = ("LF", "RF", "LH", "RH")
-"""Leg order of the leg axis."""
+LEGS = robot_legs.LEGS
+"""Leg order of the leg axis (the robot spec's, :data:`mjx_gait.sim.robot.LEGS`)."""
 JOINTS = ("hip", "knee")
 """Joint order of the joint axis (J1 hip pitch, J3 knee)."""
 # Genome indices (fore, hind pairs).
