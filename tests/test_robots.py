@@ -128,6 +128,8 @@ def test_go1lite_stands_and_walks(go1_measures):
     r = robot_lib.get("go1lite")
     m = model.load(model.PhysicsOptions(robot="go1lite"))
     assert 12.0 < mujoco.mj_getTotalmass(m) < 13.5  # Go1 class
+    assert m.opt.timestep == r.timestep_s == 0.002
+    assert float(r.body_lengths_per_s(376.2)) == pytest.approx(1.0)
     h0 = model.nominal_torso_height(m, r)
     assert 0.30 < h0 < 0.36
     obj = go1_measures
@@ -156,7 +158,7 @@ def test_go1lite_tiny_sweep_runs(tmp_path):
     assert "robot: go1lite" in (tmp_path / "run" / "config.yaml").read_text()
 
 
-def _byo(tmp_path: Path, drop: str | None = None) -> Path:
+def _byo(tmp_path: Path, drop: str | None = None, interleave: bool = False) -> Path:
     """The user's own model, made from go1lite's MJCF as a template: every joint, actuator,
     site, body and sensor renamed (and `drop`, an element's name, removed), mapped by a
     robot.yaml of the user's (its MJCF path relative to the yaml)."""
@@ -170,6 +172,12 @@ def _byo(tmp_path: Path, drop: str | None = None) -> Path:
         xml = xml.replace(a, b)
     if drop:
         xml = re.sub(rf'\s*<\w+ name="{drop}"[^>]*/>', "", xml)
+    if interleave:  # each paw's position and touch together: the fields are not contiguous
+        for leg in robot_lib.LEGS:
+            touch = re.search(rf'\n\s*<touch name="{leg}_contact"[^>]*/>', xml).group(0)
+            xml = xml.replace(touch, "")
+            pos = re.search(rf'<framepos name="{leg}_toe_xyz"[^>]*/>', xml).group(0)
+            xml = xml.replace(pos, pos + touch)
     (tmp_path / "model").mkdir(exist_ok=True)
     (tmp_path / "model" / "dog.xml").write_text(xml)
     spec = yaml.safe_load((GO1 / "robot.yaml").read_text())
@@ -198,6 +206,17 @@ def test_bring_your_own_robot(tmp_path, go1_measures, monkeypatch):
     assert r.genome == robot_lib.get("go1lite").genome
     # the same physics under other names: the same objectives as go1lite's
     obj = _stand_and_walk(cfg.robot)
+    for f in ("vibration", "velocity", "wsm", "fallen"):
+        np.testing.assert_array_equal(np.asarray(getattr(obj, f)),
+                                      np.asarray(getattr(go1_measures, f)), err_msg=f)
+    # and with its sensors in another order (gathered, not sliced)
+    other = tmp_path / "other"
+    other.mkdir()
+    path = _byo(other, interleave=True)
+    r = robot_lib.get(path)
+    slices = model.sensor_slices(model.load(model.PhysicsOptions(robot=str(path))), r)
+    assert len(slices["touch"]) == 4 and len(slices["paw_pos"]) == 12  # index lists
+    obj = _stand_and_walk(str(path))
     for f in ("vibration", "velocity", "wsm", "fallen"):
         np.testing.assert_array_equal(np.asarray(getattr(obj, f)),
                                       np.asarray(getattr(go1_measures, f)), err_msg=f)

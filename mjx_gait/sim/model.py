@@ -252,8 +252,11 @@ def _webots_paws(spec: mujoco.MjSpec, robot: robot_lib.Robot = ERS7) -> None:
 @functools.lru_cache(maxsize=16)
 def _load_cached(options: PhysicsOptions) -> mujoco.MjModel:
     m = _variant_spec(options).compile()
+    robot = robot_of(options)
     if options.timestep_s is not None:
         m.opt.timestep = options.timestep_s
+    elif robot.timestep_s is not None and robot.timestep_s != m.opt.timestep:
+        m.opt.timestep = robot.timestep_s  # the spec's default step over the MJCF's
     if options.iterations is not None:
         m.opt.iterations = options.iterations
     if options.ls_iterations is not None:

@@ -124,7 +124,7 @@ class Robot:
     hold_s: float
     fall_height_m: float
     fall_tilt_deg: float
-    timestep_s: float
+    timestep_s: float | None  # the default physics step; None: the MJCF's
     body_length_m: float
     genome: GenomeSpec
     servo: ServoSpec
@@ -161,6 +161,10 @@ class Robot:
         c = (1 - ERP) / CFM, solref = (-k, -c)."""
         cfm, erp, dt = self.contact_webots
         return (-erp / (cfm * dt), -(1.0 - erp) / cfm)
+
+    def body_lengths_per_s(self, velocity_mm_s):
+        """A speed in mm/s as body lengths per second (`body_length_m`)."""
+        return np.asarray(velocity_mm_s) * 1e-3 / self.body_length_m
 
     def max_velocity_array(self) -> np.ndarray:
         return np.tile(np.asarray(self.servo.max_velocity, float), 4)
@@ -336,7 +340,8 @@ def from_yaml(path: Path) -> Robot:
         hold_s=_num(key("settle.hold_s"), settle.get("hold_s", 0.25)),
         fall_height_m=_num(key("fall.height_m"), fall["height_m"]),
         fall_tilt_deg=_num(key("fall.tilt_deg"), fall["tilt_deg"]),
-        timestep_s=_num(key("timestep_s"), raw.get("timestep_s", 0.002)),
+        timestep_s=(None if raw.get("timestep_s") is None
+                    else _num(key("timestep_s"), raw["timestep_s"])),
         body_length_m=_num(key("body_length_m"), raw["body_length_m"]),
         genome=GenomeSpec(lower=(), upper=()),  # filled in below (joint_limits reads the model)
         servo=ServoSpec(p=_num(key("servo.p"), servo["p"]),

@@ -36,8 +36,10 @@
       <geom contype="0" conaffinity="0" group="1" rgba="0.3 0.3 0.33 1"/>
     </default>
     <default class="collision">
+      <!-- contact time constant 10 ms (MuJoCo's default 20 ms lets the 12.7 kg robot sink
+           6.5 mm into the floor at a foot; 10 ms = 5 steps of 2 ms, still stable) -->
       <geom contype="0" conaffinity="1" group="3" density="0" condim="3"
-            friction="1 0.005 0.0001" rgba="0.2 0.6 0.9 0.4"/>
+            friction="1 0.005 0.0001" solref="0.01 1" rgba="0.2 0.6 0.9 0.4"/>
       <default class="paw">
         <!-- rubber foot: r 0.02 m -->
         <geom type="sphere" size="0.02" friction="1 0.005 0.0001" rgba="0.1 0.1 0.1 1"/>
@@ -54,7 +56,7 @@
   <worldbody>
     <light name="sun" pos="0 0 3" dir="0 0 -1" directional="true"/>
     <geom name="floor" type="plane" size="0 0 0.05" material="grid"
-          contype="1" conaffinity="0" condim="3" friction="1 0.005 0.0001"/>
+          contype="1" conaffinity="0" condim="3" friction="1 0.005 0.0001" solref="0.01 1"/>
     <!-- trunk frame at the hip-axis height; initial_qpos puts the feet on the floor -->
     <body name="trunk" pos="0 0 0.35">
       <freejoint name="root"/>
