@@ -180,5 +180,24 @@
     <!-- world-frame velocity of the accelerometer point: Webots' accelerometer is the change
          of this over each sample period (objectives.webots_accelerometer) -->
     <framelinvel name="imu_vel" objtype="site" objname="imu"/>
+    <!-- after the sensors above (their values are unchanged): actuator force (N m, gear 1)
+         and joint velocity (rad/s) of the 8 leg joints, in actuator order, for the mechanical
+         power of the cost of transport (objectives.mechanical_power_w) -->
+    <actuatorfrc name="LF_J1_frc" actuator="LF_J1"/>
+    <actuatorfrc name="LF_J3_frc" actuator="LF_J3"/>
+    <actuatorfrc name="RF_J1_frc" actuator="RF_J1"/>
+    <actuatorfrc name="RF_J3_frc" actuator="RF_J3"/>
+    <actuatorfrc name="LH_J1_frc" actuator="LH_J1"/>
+    <actuatorfrc name="LH_J3_frc" actuator="LH_J3"/>
+    <actuatorfrc name="RH_J1_frc" actuator="RH_J1"/>
+    <actuatorfrc name="RH_J3_frc" actuator="RH_J3"/>
+    <jointvel name="LF_J1_vel" joint="LF_J1"/>
+    <jointvel name="LF_J3_vel" joint="LF_J3"/>
+    <jointvel name="RF_J1_vel" joint="RF_J1"/>
+    <jointvel name="RF_J3_vel" joint="RF_J3"/>
+    <jointvel name="LH_J1_vel" joint="LH_J1"/>
+    <jointvel name="LH_J3_vel" joint="LH_J3"/>
+    <jointvel name="RH_J1_vel" joint="RH_J1"/>
+    <jointvel name="RH_J3_vel" joint="RH_J3"/>
   </sensor>
 </mujoco>

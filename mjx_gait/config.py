@@ -8,6 +8,7 @@ Sections and the types they are (the defaults live in those types, nowhere else;
 all with ``python -c "from mjx_gait import config; print(config.dump(config.Config()))"``):
 
     name, algorithm, seed, seeds      # algorithm: a name of mjx_gait.opt.optimizer.REGISTRY
+    objectives                        # names of mjx_gait.sim.objectives.REGISTRY, M >= 2
     ga:        mjx_gait.opt.ga.GAOptions (sizes of every algorithm, the GA's operators)
     eval:      mjx_gait.sim.settings.EvalSettings (seconds, the worlds; .randomize:
                RandomizeSettings) -> mjx_gait.sim.worlds.WorldSpec
@@ -40,6 +41,7 @@ from mjx_gait.opt import ga as ga_lib
 from mjx_gait.opt import moead as moead_lib
 from mjx_gait.opt import optimizer
 from mjx_gait.sim import checks, model, objectives, settings, worlds
+from mjx_gait.sim import objectives as objectives_lib
 
 
 class ConfigError(ValueError):
@@ -86,10 +88,12 @@ class Config:
     algorithm: str = "tchebycheff_ga"
     seed: int = 0
     seeds: int = 1
+    # what is optimised: M >= 2 names of objectives_lib.REGISTRY (default the paper's three)
+    objectives: tuple = objectives_lib.OBJECTIVES
     ga: ga_lib.GAOptions = ga_lib.GAOptions()
     eval: settings.EvalSettings = settings.EvalSettings()
     physics: settings.PhysicsSettings = settings.PhysicsSettings()
-    measure: objectives.MeasureOptions = objectives.MeasureOptions()
+    measure: objectives_lib.MeasureOptions = objectives_lib.MeasureOptions()
     cpg: settings.CpgSettings = settings.CpgSettings()
     scalarize: optimizer.ScalarizeOptions = optimizer.ScalarizeOptions()
     moead: moead_lib.MOEADOptions = moead_lib.MOEADOptions()
@@ -97,11 +101,22 @@ class Config:
 
     # Derived views -------------------------------------------------------------------------
     def weight_matrix(self) -> np.ndarray:
-        """(W, 3) weights (w_a, w_v, w_wsm)."""
-        return self.scalarize.matrix()
+        """(W, M) weights, columns the objectives (the paper's (w_a, w_v, w_wsm) by default)."""
+        return self.scalarize.matrix(self.objectives)
 
     def weight_names(self) -> list[str]:
-        return self.scalarize.names()
+        return self.scalarize.names(self.objectives)
+
+    def objective_specs(self) -> tuple:
+        """The run's :class:`mjx_gait.sim.objectives.Objective` s, in order."""
+        return objectives.specs(self.objectives)
+
+    def weight_keys(self) -> tuple:
+        """results.csv's weight columns (w_a, w_v, w_wsm for the paper's objectives)."""
+        return tuple(o.weight_key for o in self.objective_specs())
+
+    def is_paper_objectives(self) -> bool:
+        return tuple(self.objectives) == objectives.OBJECTIVES
 
     def physics_chunk(self, platform: str, processes: int = 1,
                       backend: str = "mjx") -> int | None:
@@ -121,17 +136,20 @@ class Config:
 
     def eval_options(self):
         """The `objectives.EvalOptions` of this config (knee rule, gaits, objective definitions)."""
-        return objectives.EvalOptions(measure=self.measure, knee_lift=self.cpg.knee_lift,
+        return objectives.EvalOptions(measure=self.measure, objectives=self.objectives,
+                                      knee_lift=self.cpg.knee_lift,
                                       knee_swing_deg=self.cpg.knee_swing_deg,
                                       gaits=self.cpg.gaits())
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
+        d["objectives"] = list(self.objectives)
         w = d["scalarize"]["weights"]
-        if w != "paper":
+        if not isinstance(w, str):
             d["scalarize"]["weights"] = [list(r) for r in w]
         for k in ("reference", "ideal", "nadir"):
-            d["scalarize"][k] = list(d["scalarize"][k])
+            if d["scalarize"][k] is not None:
+                d["scalarize"][k] = list(d["scalarize"][k])
         if not isinstance(self.cpg.gait, str):
             d["cpg"]["gait"] = list(self.cpg.gait)
         rnd = d["eval"]["randomize"]
@@ -205,9 +223,11 @@ def _scalar(key: str, value, kind):
     raise AssertionError(kind)
 
 
-def _vector3(key: str, value) -> tuple:
-    if not isinstance(value, (list, tuple)) or len(value) != 3:
-        raise ConfigError(f"{key}: must be a list of 3 numbers [w_a, w_v, w_wsm], got {value!r}")
+def _vector(key: str, value) -> tuple:
+    """A list of numbers (one per objective; the length is checked against `objectives` by
+    :func:`_check_ranges`)."""
+    if not isinstance(value, (list, tuple)) or not value:
+        raise ConfigError(f"{key}: must be a list of numbers, one per objective, got {value!r}")
     return tuple(_scalar(f"{key}[{i}]", v, float) for i, v in enumerate(value))
 
 
@@ -226,6 +246,11 @@ def from_dict(raw: Any) -> Config:
         if k in raw:
             vals[k] = _scalar(k, raw[k], {"name": str, "seed": int, "seeds": int,
                                           "algorithm": str}[k])
+    if "objectives" in raw:
+        try:
+            vals["objectives"] = objectives.check_names(raw["objectives"])
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
     for sec, cls in _SECTIONS.items():
         sub = raw.get(sec, {}) or {}
         if not isinstance(sub, dict):
@@ -237,15 +262,16 @@ def from_dict(raw: Any) -> Config:
             if k not in fields:
                 raise ConfigError(f"{key}: unknown key (known: {', '.join(fields)})")
             if sec == "scalarize" and k == "weights":
-                if v == "paper":
-                    kw[k] = "paper"
+                if v in optimizer.WEIGHT_CHOICES:
+                    kw[k] = v
                 elif isinstance(v, (list, tuple)) and v:
-                    kw[k] = tuple(_vector3(f"{key}[{i}]", r) for i, r in enumerate(v))
+                    kw[k] = tuple(_vector(f"{key}[{i}]", r) for i, r in enumerate(v))
                 else:
                     raise ConfigError(
-                        f"{key}: must be 'paper' or a non-empty list of [w_a, w_v, w_wsm]")
+                        f"{key}: must be one of {', '.join(optimizer.WEIGHT_CHOICES)} or a "
+                        "non-empty list of rows (one weight per objective)")
             elif sec == "scalarize" and k in ("reference", "ideal", "nadir"):
-                kw[k] = _vector3(key, v)
+                kw[k] = None if v is None else _vector(key, v)
             elif sec == "scalarize" and k == "normalized":
                 if not isinstance(v, bool):
                     raise ConfigError(f"{key}: must be true or false, got {v!r}")
@@ -279,6 +305,10 @@ def _check_ranges(c: Config) -> None:
     need(c.seeds >= 1, "seeds", "must be >= 1", c.seeds)
     need(c.algorithm in ALGORITHMS, "algorithm", f"must be one of {', '.join(ALGORITHMS)}",
          c.algorithm)
+    try:
+        c.scalarize.check(c.objectives)
+    except ValueError as e:
+        raise ConfigError(f"scalarize.{e}") from None
 
 
 def check_dependencies(cfg: Config, video: bool = True) -> None:

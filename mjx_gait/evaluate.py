@@ -43,8 +43,10 @@ __all__ = ["EvalOptions", "EvalResult", "Evaluator", "WorldSpread", "evaluate",
 class WorldSpread(NamedTuple):
     """How a genome's K randomised worlds differ (`make_evaluate_fn` with worlds).
 
-    std: (N, 3) standard deviation over the worlds of (vibration g, velocity mm/s, wsm mm).
-    worst: (N, 3) the worst world's value of each: max vibration, min velocity, min wsm.
+    std: (N, M) standard deviation over the worlds of each objective (the run's, default
+      vibration g, velocity mm/s, wsm mm).
+    worst: (N, M) the worst world's value of each: max of a minimised one (vibration), min
+      of a maximised one (velocity, wsm).
     fall_rate: (N,) share of the worlds in which the robot fell.
     """
 
@@ -54,7 +56,8 @@ class WorldSpread(NamedTuple):
 
 
 class EvalResult(NamedTuple):
-    """objectives (N, 3) in the order (vibration g, velocity mm/s, wsm mm); details: the rest;
+    """objectives (N, M) in the order of `EvalOptions.objectives` (default vibration g,
+    velocity mm/s, wsm mm); details: all the measures;
     spread: the per-world spread when scored over randomised worlds (else None)."""
 
     objectives: jax.Array
@@ -62,26 +65,27 @@ class EvalResult(NamedTuple):
     spread: WorldSpread | None = None
 
 
-def aggregate_worlds(per_world: objectives.Measures,
-                     spec: worlds_lib.WorldSpec) -> tuple[objectives.Measures, WorldSpread]:
+def aggregate_worlds(per_world: objectives.Measures, spec: worlds_lib.WorldSpec,
+                     names=objectives.OBJECTIVES) -> tuple[objectives.Measures, WorldSpread]:
     """One result per genome from its K worlds (axis 1 of every field of `per_world`).
 
-    The three objectives get `spec.aggregate` (mean, worst, or the bad-side quantile);
+    The objectives `names` get `spec.aggregate` (mean, worst, or the bad-side quantile);
     `fallen` follows `spec.fall_rule`; every other diagnostic is the mean over the worlds
     (max_tilt_deg the max, min_height_m the min).
 
     Returns:
       (Measures with batch shape (N,), WorldSpread).
     """
-    obj = per_world.stacked()  # (N, K, 3)
-    bad = obj * objectives.SIGNS  # larger is worse in every column (the minimised m)
-    worst = jnp.max(bad, axis=1) * objectives.SIGNS
+    obj = per_world.stacked(names)  # (N, K, M)
+    sign = objectives.signs(names)
+    bad = obj * sign  # larger is worse in every column (the minimised m)
+    worst = jnp.max(bad, axis=1) * sign
     if spec.aggregate == "mean":
         agg = jnp.mean(obj, axis=1)
     elif spec.aggregate == "worst":
         agg = worst
     else:
-        agg = jnp.quantile(bad, 1.0 - spec.quantile, axis=1) * objectives.SIGNS
+        agg = jnp.quantile(bad, 1.0 - spec.quantile, axis=1) * sign
     fell = per_world.fallen
     rate = jnp.mean(fell.astype(jnp.float32), axis=1)
     if spec.fall_rule == "any":
@@ -90,9 +94,12 @@ def aggregate_worlds(per_world: objectives.Measures,
         tolerated = {"mean": 0.5, "worst": 0.0, "quantile": spec.quantile}[spec.aggregate]
         fallen = rate > tolerated
     mean = jax.tree.map(lambda a: jnp.mean(a, axis=1), per_world._replace(fallen=None))
-    out = mean._replace(vibration=agg[:, 0], velocity=agg[:, 1], wsm=agg[:, 2], fallen=fallen,
-                        max_tilt_deg=jnp.max(per_world.max_tilt_deg, axis=1),
-                        min_height_m=jnp.min(per_world.min_height_m, axis=1))
+    if tuple(names) == objectives.OBJECTIVES:  # as before the registry
+        out = mean._replace(vibration=agg[:, 0], velocity=agg[:, 1], wsm=agg[:, 2])
+    else:
+        out = objectives.with_objectives(mean, agg, names)
+    out = out._replace(fallen=fallen, max_tilt_deg=jnp.max(per_world.max_tilt_deg, axis=1),
+                       min_height_m=jnp.min(per_world.min_height_m, axis=1))
     return out, WorldSpread(std=jnp.std(obj, axis=1), worst=worst, fall_rate=rate)
 
 
@@ -121,9 +128,11 @@ def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
         per_world, params = make_world_evaluate_fn(timing, backend, options, unroll,
                                                    eval_options, worlds)
 
+        names = eval_options.objectives
+
         def aggregate(per: objectives.Measures) -> EvalResult:
-            agg, spread = aggregate_worlds(per, worlds)
-            return EvalResult(agg.stacked(), agg, spread)
+            agg, spread = aggregate_worlds(per, worlds, names)
+            return EvalResult(agg.stacked(names), agg, spread)
 
         def robust_fn(params, genomes: jax.Array, world_key: jax.Array) -> EvalResult:
             return aggregate(per_world(params, genomes, world_key))
@@ -137,7 +146,7 @@ def make_evaluate_fn(timing: physics.Timing, backend: str = "auto",
     measure, params = _make_measure_fn(timing, backend, options, unroll, eval_options)
 
     def result(obj: objectives.Measures) -> EvalResult:
-        return EvalResult(obj.stacked(), obj)
+        return EvalResult(obj.stacked(eval_options.objectives), obj)
 
     def fn(params, genomes: jax.Array) -> EvalResult:
         return result(measure(params, genomes))
@@ -226,9 +235,12 @@ def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None
     def prepare(genomes: jax.Array) -> jax.Array:
         return gait_controls(genomes, timing, options, eval_options)
 
+    mass_kg = model.total_mass_kg(options)
+
     def finish(sensors: jax.Array) -> objectives.Measures:
         samples = model.split_sensordata(sensors, slices)
-        return objectives.compute(samples, timing.sample_period_s, eval_options.measure)
+        return objectives.compute(samples, timing.sample_period_s, eval_options.measure,
+                                  mass_kg)
 
     def measure(params, genomes: jax.Array, w=None) -> objectives.Measures:
         return finish(rollout(params, prepare(genomes), w))

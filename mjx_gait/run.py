@@ -48,6 +48,7 @@ from mjx_gait import cli
 from mjx_gait import config as config_lib
 from mjx_gait.app import figures, gaitfamilies, page, report, results, rundir, safeio
 from mjx_gait.opt import algorithm, hypervolume, optimizer
+from mjx_gait.sim import objectives as objectives_lib
 from mjx_gait.sim import parallel, physics
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
@@ -111,6 +112,9 @@ def _run_info(cfg, backend, timing, options) -> dict:
         "physics_chunk": _chunk(cfg, backend),
         "model": {"paw": options.paw, "servo": options.servo, "contact": options.contact},
         "measure": {"wsm": cfg.measure.wsm, "accelerometer": cfg.measure.accelerometer},
+        **({} if cfg.is_paper_objectives() else {"objectives": [
+            {"name": o.name, "unit": o.unit, "direction": o.direction}
+            for o in cfg.objective_specs()]}),
         "cpg": {"knee_lift": cfg.cpg.knee_lift, "knee_swing_deg": cfg.cpg.knee_swing_deg,
                 "gait": list(cfg.cpg.gaits())},
         "mujoco": mujoco.__version__,
@@ -124,9 +128,10 @@ def _runs(cfg) -> int:
     return cfg.seeds * len(cfg.cpg.gaits())
 
 
-def _history_records(names, metrics, s_best, seconds) -> list[dict]:
+def _history_records(names, metrics, s_best, seconds,
+                     objective_names=objectives_lib.OBJECTIVES) -> list[dict]:
     """One history line per weight vector, from the seed holding its best (keys kept from the
-    first runs: best_f / mean_f are f(x))."""
+    first runs: best_f / mean_f are f(x)); one key per objective, in the run's order."""
     out = []
     for w, name in enumerate(names):
         s = s_best[w]
@@ -135,7 +140,7 @@ def _history_records(names, metrics, s_best, seconds) -> list[dict]:
             "generation": metrics["generation"], "name": name,
             "best_f": float(metrics["best_fx"][s, w]),
             "mean_f": float(np.mean(metrics["mean_fx"][:, w])),
-            "vibration": float(o[0]), "velocity": float(o[1]), "wsm": float(o[2]),
+            **{k: float(o[i]) for i, k in enumerate(objective_names)},
             "fallen_share": float(np.mean(metrics["fallen_share"][:, w])),
             "seconds": seconds,
         })
@@ -153,17 +158,20 @@ def write_outputs(run_dir: Path, cfg: config_lib.Config, carry: optimizer.Carry,
     spread = None
     if best.spread is not None:  # the chosen seed's spread over the worlds (S, W, 7) -> (W, 7)
         spread = best.spread[np.argmin(best.fitness, axis=0), np.arange(len(names))]
-    report.write_results(run_dir, names, weights, obj, fx, gen, spread=spread)
+    report.write_results(run_dir, names, weights, obj, fx, gen, spread=spread,
+                         objective_names=cfg.objectives)
     gaits = cfg.cpg.gaits()
     report.write_seed_results(run_dir, names, weights, best.objectives, best.fx, best.genome,
                               None if len(gaits) == 1 else
-                              gaitfamilies.seed_labels(gaits, cfg.seeds))
+                              gaitfamilies.seed_labels(gaits, cfg.seeds),
+                              objective_names=cfg.objectives)
     if len(gaits) > 1:
         gaitfamilies.write(run_dir, names, gaits, best)  # clips: each row's own gait
-    figures.plot_figures(run_dir, names, obj, best.objectives)
+    figures.plot_figures(run_dir, names, obj, best.objectives, cfg.objectives)
     figures.plot_convergence(run_dir, rundir.read_history(run_dir))
     fell = np.min(best.fitness, axis=0) >= algorithm.FALL_PENALTY
-    hv = hypervolume.summary(obj, fell, *rundir.read_evaluated(run_dir))
+    hv = hypervolume.summary(obj, fell, *(rundir.read_evaluated(run_dir) or (None, None)),
+                             names=cfg.objectives)
     rundir.write_hypervolume(run_dir, hv)
     return hv, page.write_report(run_dir, video=video, log=log).failed
 
@@ -304,7 +312,7 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
         seconds = round(now - t_gen, 3)
         s_best = np.argmin(np.asarray(carry.best.fitness), axis=0)
         rundir.append_history(run_dir, _history_records(names, {**m, "generation": g}, s_best,
-                                                        seconds))
+                                                        seconds, cfg.objectives))
         t_gen = now
         evaluated.append(m["evaluated_objectives"])
         evaluated_fallen.append(m["evaluated_fallen"])
@@ -320,7 +328,7 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
                      objectives=obj, fx=fx, genomes_per_seed=best.genome,
                      objectives_per_seed=best.objectives, fx_per_seed=best.fx,
                      history=rundir.read_history(run_dir), hypervolume=hv, carry=carry,
-                     config=cfg, clip_failures=clip_failures)
+                     config=cfg, clip_failures=clip_failures, objective_names=cfg.objectives)
 
 
 def _enable_compilation_cache() -> None:

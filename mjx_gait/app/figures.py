@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 
 from mjx_gait.app import safeio
 from mjx_gait.opt.scalarize import OBJECTIVE_LABELS, OBJECTIVES, paper_rows
+from mjx_gait.sim import objectives as objectives_mod
 
 FIGURES = {
     # file stem: (weight vectors shown, (y objective, x objective) or None for 3-D, title)
@@ -208,16 +209,56 @@ def _legend(ax, with_seeds, names_colours=None):
     ax.legend(handles=handles, fontsize=7, loc="best", framealpha=0.8)
 
 
-def plot_figures(run_dir, names, objectives, objectives_s=None):
-    """Writes :func:`figures` as PNG files into ``run_dir`` (created if missing).
+PAIRS_CAPTION = ("Pairwise objective scatter grid: the best gait of each weight vector in "
+                 "every pair of the run's objectives (runs whose objectives are not the "
+                 "paper's three)")
+
+
+def plot_figures(run_dir, names, objectives, objectives_s=None, objective_names=OBJECTIVES):
+    """Writes :func:`figures` as PNG files into ``run_dir`` (created if missing): the paper's
+    figures for its objectives, else ``pairs.png`` (:func:`pairs_figure`).
 
     Returns:
       The paths of the PNG files written, in the order fig2a, fig2b, fig2c, fig3.
     """
-    figs = figures(names, objectives, objectives_s)
+    if tuple(objective_names) != OBJECTIVES:
+        figs = {"pairs": pairs_figure(names, objectives, objective_names)}
+    else:
+        figs = figures(names, objectives, objectives_s)
     run_dir = pathlib.Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     return [_save(fig, run_dir / f"{stem}.png") for stem, fig in figs.items()]
+
+
+def pairs_figure(names, objectives, objective_names):
+    """A pairwise scatter grid of the best objectives (W, M) of a run: panel (i, j) shows
+    objective j (x) against objective i (y), each point labelled with its weight vector; the
+    diagonal holds each objective's name, unit and direction."""
+    specs = objectives_mod.specs(objective_names)
+    obj = np.asarray(objectives, np.float64).reshape(len(names), len(specs))
+    m = len(specs)
+    fig = Figure(figsize=(2.6 * m, 2.4 * m), layout="constrained")
+    axes = fig.subplots(m, m, squeeze=False)
+    for i in range(m):
+        for j in range(m):
+            ax = axes[i][j]
+            ax.tick_params(labelsize=6)
+            if i == j:
+                ax.set_xticks([]), ax.set_yticks([])
+                ax.text(0.5, 0.5, f"{specs[i].axis_label}\n({specs[i].direction}imised)",
+                        ha="center", va="center", fontsize=8, transform=ax.transAxes)
+                continue
+            ok = np.isfinite(obj[:, i]) & np.isfinite(obj[:, j])
+            ax.scatter(obj[ok, j], obj[ok, i], s=10, c="C0")
+            for k in np.flatnonzero(ok):
+                ax.annotate(str(names[k]), (obj[k, j], obj[k, i]), fontsize=5,
+                            xytext=(2, 2), textcoords="offset points")
+            if i == m - 1:
+                ax.set_xlabel(specs[j].axis_label, fontsize=7)
+            if j == 0:
+                ax.set_ylabel(specs[i].axis_label, fontsize=7)
+    fig.suptitle("Best gait per weight vector, every pair of objectives", fontsize=9)
+    return fig
 
 
 def figures(names, objectives, objectives_s=None) -> dict:

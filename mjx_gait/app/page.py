@@ -30,9 +30,12 @@ from mjx_gait.app import gaitfamilies, report, results, rundir, safeio, space
 from mjx_gait.app.report import (Figure, Figures, Items, Link, Section, SpaceView, Table, Text,
                                  _fixed, _fmt_weight)
 from mjx_gait.opt.scalarize import PAPER_REFERENCE
+from mjx_gait.sim import objectives as objectives_lib
+from mjx_gait.sim.objectives import OBJECTIVES
 
 REPORT_FIGURES = (
     *((f"{stem}.png", title) for stem, (_, _, title) in figures_lib.FIGURES.items()),
+    ("pairs.png", figures_lib.PAIRS_CAPTION),
     ("convergence.png", figures_lib.CONVERGENCE_CAPTION),
 )
 """Images the report shows, when the run directory has them, with their captions."""
@@ -64,7 +67,12 @@ figcaption { font-size: 0.8em; color: #444; }
 
 # --- the model of a run directory --------------------------------------------------------------
 
-def _caption(r) -> str:
+def _caption(r, objectives=OBJECTIVES) -> str:
+    if tuple(objectives) != OBJECTIVES:
+        specs = objectives_lib.specs(objectives)
+        w = ", ".join(_fmt_weight(r[o.weight_key]) for o in specs)
+        vals = ", ".join(f"{o.name} {_fixed(r[o.name], o.digits)} {o.unit}" for o in specs)
+        return f"{r['name']}: w = ({w}); {vals}"
     return (f"{r['name']}: w = ({_fmt_weight(r['w_a'])}, {_fmt_weight(r['w_v'])}, "
             f"{_fmt_weight(r['w_wsm'])}); vibration {_fixed(r['vibration'], 3)} g, "
             f"velocity {_fixed(r['velocity'], 1)} mm/s, WSM {_fixed(r['wsm'], 1)} mm")
@@ -130,7 +138,7 @@ def _run_section(run_dir, cfg, info, num_w) -> Section:
     return Section("Run", ((Items(tuple(items)),) if items else ()) + (Text(tuple(files)),))
 
 
-def _gaits_section(rows, clips, index, notes) -> Section | None:
+def _gaits_section(rows, clips, index, notes, objectives=OBJECTIVES) -> Section | None:
     """The clips (:func:`mjx_gait.app.clips.existing`), what they show and the notes of their
     rendering; None with neither."""
     if not clips and not notes:
@@ -147,7 +155,7 @@ def _gaits_section(rows, clips, index, notes) -> Section | None:
         clip = clips.get(r["name"])
         if clip is None:
             continue
-        shown.append(Figure(clip.file, _caption(r), f"gait-{r['name']}"))
+        shown.append(Figure(clip.file, _caption(r, objectives), f"gait-{r['name']}"))
         if clip.worst is not None:
             shown.append(Figure(clip.worst, clip.worst_caption
                                 or f"{r['name']} in its worst world of the last generation"))
@@ -170,6 +178,7 @@ def build(run_dir, notes=()) -> report.Report:
     run_dir = pathlib.Path(run_dir)
     res = results.load_run(run_dir)
     rows, cfg = res.to_records(), res.config
+    onames = res.objective_names
     try:
         info = json.loads((run_dir / "run.json").read_text())
     except (OSError, ValueError):
@@ -182,20 +191,22 @@ def build(run_dir, notes=()) -> report.Report:
     if families is None and res.fx_per_seed is not None and (cfg is None
                                                              or len(cfg.cpg.gaits()) == 1):
         seeds = report.seeds_section(res.names, res.weights, res.objectives_per_seed,
-                                     res.fx_per_seed)
+                                     res.fx_per_seed, onames)
     figs = tuple(Figure(f, cap) for f, cap in REPORT_FIGURES if (run_dir / f).is_file())
+    paper = tuple(onames) == OBJECTIVES  # the paper's objectives: its Table 1 and axes
     sections = [
         _run_section(run_dir, cfg, info, len(rows)),
         Section("Objective space", (SpaceView(tuple(rows), files,
-                                              {r["name"]: _caption(r) for r in rows}),)),
+                                              {r["name"]: _caption(r) for r in rows}),))
+        if paper else None,
         report.results_section(rows, PAPER_REFERENCE if cfg is None
-                               else cfg.scalarize.reference, files),
+                               else cfg.scalarize.reference_for(onames), files, onames),
         report.agreement_section(rows),
         seeds or families,
         report.hypervolume_section(res.hypervolume) if res.hypervolume else None,
         report.genomes_section(rows),
         Section("Figures", (Figures(figs),)) if figs else None,
-        _gaits_section(rows, clips, clips_lib.read_index(run_dir), list(notes)),
+        _gaits_section(rows, clips, clips_lib.read_index(run_dir), list(notes), onames),
     ]
     return report.Report(f"mjx_gait run {run_dir.resolve().name}",
                          tuple(s for s in sections if s is not None))

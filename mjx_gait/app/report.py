@@ -35,6 +35,7 @@ from urllib.parse import quote
 import numpy as np
 
 from mjx_gait.app import results
+from mjx_gait.sim import objectives as objectives_lib
 from mjx_gait.sim.genome import GENES, UNITS as GENE_UNITS
 from mjx_gait.opt.scalarize import (OBJECTIVE_LABELS, OBJECTIVE_UNITS, OBJECTIVES, PAPER_NAMES,
                                     PAPER_WEIGHTS, paper_rows, paper_table)
@@ -63,6 +64,21 @@ _MD_FORMAT = {
     "wsm": lambda v: _fixed(v, 1),
     "fx": lambda v: _fixed(v, 4),
 }
+
+
+def _fmt(key, v):
+    """A table cell of quantity `key`: the paper's precision for its objectives and f(x),
+    the registry's digits for the others."""
+    if key in _MD_FORMAT:
+        return _MD_FORMAT[key](v)
+    return _fixed(v, objectives_lib.REGISTRY[key].digits)
+
+
+def _labels(names) -> list[str]:
+    """Column labels with units of the objectives `names`."""
+    if tuple(names) == OBJECTIVES:
+        return _UNIT_LABELS
+    return [objectives_lib.REGISTRY[n].axis_label for n in names]
 
 
 def _paper_match(name, weights):
@@ -207,7 +223,8 @@ def _check(names, arrays):
     return out
 
 
-def write_results(run_dir, names, weights, objectives, fx, genomes, spread=None):
+def write_results(run_dir, names, weights, objectives, fx, genomes, spread=None,
+                  objective_names=OBJECTIVES):
     """Writes ``results.csv``: the best gait per weight vector.
 
     It has the header :data:`mjx_gait.app.results.RESULTS_HEADER` (plus
@@ -218,13 +235,15 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, spread=None)
     Args:
       run_dir: directory to write into (created if missing).
       names: W weight-vector names, e.g. ``["T1", ..., "T19"]``.
-      weights: weights (W, 3), columns (w_a, w_v, w_wsm).
-      objectives: best objectives (W, 3), columns (vibration g, velocity mm/s, wsm mm).
+      weights: weights (W, M), columns (w_a, w_v, w_wsm) for the paper's objectives.
+      objectives: best objectives (W, M), columns `objective_names` (default vibration g,
+        velocity mm/s, wsm mm).
       fx: their Tchebycheff values f(x), shape (W,), mixed units as in the paper.
       genomes: the best genomes (W, 7), order of :data:`mjx_gait.sim.genome.GENES` (deg, rad/s).
-      spread: None, or (W, 7) the spread over randomised worlds: appended to ``results.csv``
-        as the columns :data:`SPREAD_HEADER` (absent without it, so a nominal run's file is
-        unchanged).
+      spread: None, or (W, 2M + 1) the spread over randomised worlds: appended to
+        ``results.csv`` as the columns :data:`SPREAD_HEADER` (absent without it, so a nominal
+        run's file is unchanged).
+      objective_names: the M objectives (:data:`mjx_gait.sim.objectives.REGISTRY`).
 
     Raises:
       ValueError: an array's shape does not match ``names``.
@@ -232,16 +251,18 @@ def write_results(run_dir, names, weights, objectives, fx, genomes, spread=None)
     run_dir = pathlib.Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     names = [str(n) for n in names]
-    a = _check(names, {"weights": (weights, (3,)), "objectives": (objectives, (3,)),
+    m = len(objective_names)
+    a = _check(names, {"weights": (weights, (m,)), "objectives": (objectives, (m,)),
                        "fx": (fx, ()), "genomes": (genomes, (len(GENES),))})
     for label, ndim in (("weights", 2), ("objectives", 2), ("fx", 1), ("genomes", 2)):
         if a[label].ndim != ndim:
             raise ValueError(f"{label} must have {ndim} dimensions, got shape {a[label].shape}")
     results.write_results_csv(run_dir, names, a["weights"], a["objectives"], a["fx"],
-                              a["genomes"], spread)
+                              a["genomes"], spread, tuple(objective_names))
 
 
-def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, seeds=None):
+def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, seeds=None,
+                       objective_names=OBJECTIVES):
     """Writes ``results_seeds.csv``: header :data:`mjx_gait.app.results.SEED_RESULTS_HEADER`,
     one row per (weight vector, seed), weight-vector major (the "Over seeds" section of the
     report is :func:`seeds_section` of it).
@@ -261,12 +282,13 @@ def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, s
     run_dir = pathlib.Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     names = [str(n) for n in names]
-    a = _check(names, {"weights": (weights, (3,)), "objectives_s": (objectives_s, (3,)),
+    m = len(objective_names)
+    a = _check(names, {"weights": (weights, (m,)), "objectives_s": (objectives_s, (m,)),
                        "fx_s": (fx_s, ()), "genomes_s": (genomes_s, (len(GENES),))})
     weights, obj, fx, gen = a["weights"], a["objectives_s"], a["fx_s"], a["genomes_s"]
     if weights.ndim != 2 or obj.ndim != 3 or fx.ndim != 2 or gen.ndim != 3:
         raise ValueError(
-            f"expected weights (W, 3), objectives_s (S, W, 3), fx_s (S, W), genomes_s (S, W, 7);"
+            f"expected weights (W, M), objectives_s (S, W, M), fx_s (S, W), genomes_s (S, W, 7);"
             f" got {weights.shape}, {obj.shape}, {fx.shape}, {gen.shape}")
     num_s = obj.shape[0]
     if fx.shape[0] != num_s or gen.shape[0] != num_s:
@@ -275,7 +297,8 @@ def write_seed_results(run_dir, names, weights, objectives_s, fx_s, genomes_s, s
     seeds = list(range(num_s)) if seeds is None else list(seeds)
     if len(seeds) != num_s:
         raise ValueError(f"seeds has {len(seeds)} labels for S = {num_s}")
-    results.write_seed_results_csv(run_dir, names, weights, obj, fx, gen, seeds)
+    results.write_seed_results_csv(run_dir, names, weights, obj, fx, gen, seeds,
+                                   tuple(objective_names))
 
 
 # --- the results' sections --------------------------------------------------------------------
@@ -284,8 +307,20 @@ PAPER_BUDGET = "a GA of population 30 x 50 generations, 12 s gaits (mjx-gait run
 """The paper's experiment, which its Table 1 columns come from."""
 
 
-def _weights(row):
-    return [row["w_a"], row["w_v"], row["w_wsm"]]
+def _weights(row, names=OBJECTIVES):
+    return [row[k] for k in results.weight_keys(names)]
+
+
+def _generic_fx_note(reference, names) -> str:
+    """:func:`_fx_note` for objectives other than the paper's."""
+    specs = objectives_lib.specs(names)
+    ref = ", ".join(f"{float(v):.6g}" for v in np.asarray(reference, np.float64).reshape(-1))
+    units = ", ".join(f"{o.name} in {o.unit} ({o.direction}imised)" for o in specs)
+    m = ", ".join(("" if o.direction == "min" else "-") + o.name for o in specs)
+    return (f"Objectives: {units}. f(x) = max_i w_i |F_i - m_i| with m = ({m}) and the "
+            f"reference point F = ({ref}). Ours: this run (its budget under Run). The paper's "
+            "Table 1 and Fig. 2/3 are for its three objectives (vibration, velocity, wsm) "
+            "only.")
 
 
 def _fx_note(reference, paper: bool) -> str:
@@ -302,12 +337,26 @@ def _fx_note(reference, paper: bool) -> str:
     return note
 
 
-def results_section(rows, reference, clips=None) -> Section:
+def results_section(rows, reference, clips=None, objectives=OBJECTIVES) -> Section:
     """The best gait per weight vector in the form of the paper's Table 1: weights, ours and,
     where any row's name and weights are the paper's, the paper's numbers (a dagger on the
     f(x) eq. 2 does not reproduce, with a note), and a column of links to the `clips`
-    ({name: file}) if any."""
+    ({name: file}) if any. With other `objectives` than the paper's: a weight and a value
+    column per objective, no paper columns."""
     clips = clips or {}
+    if tuple(objectives) != OBJECTIVES:
+        wkeys = results.weight_keys(objectives)
+        header = ["W", *wkeys, *_labels(objectives), "f(x)"] + (["gait"] if clips else [])
+        body = []
+        for r in rows:
+            cells = [r["name"], *(_fmt_weight(r[k]) for k in wkeys),
+                     *(_fmt(k, r[k]) for k in (*objectives, "fx"))]
+            if clips:
+                cells.append(Link("clip", clips[r["name"]], f"gait-{r['name']}")
+                             if r["name"] in clips else _DASH)
+            body.append(tuple(cells))
+        return Section("Best gait per weight vector", (
+            Text(_generic_fx_note(reference, objectives)), Table(tuple(header), tuple(body))))
     inconsistent = dict(_inconsistent_rows())
     paper = [_paper_cells(r["name"], _weights(r), inconsistent) for r in rows]
     with_paper = any(c != [_DASH] * 4 for c in paper)
@@ -415,7 +464,10 @@ def agreement_rows(names, objectives) -> tuple[int, list[list[str]]]:
 
 
 def agreement_section(rows) -> Section | None:
-    """How our best objectives follow Table 1's (:func:`agreement`); None under 3 paper rows."""
+    """How our best objectives follow Table 1's (:func:`agreement`); None under 3 paper rows
+    (or rows without the paper's objectives)."""
+    if not rows or not all(k in rows[0] for k in OBJECTIVES):
+        return None
     n, table = agreement_rows([r["name"] for r in rows],
                               np.array([[r[k] for k in OBJECTIVES] for r in rows]).reshape(-1, 3))
     if not n:
@@ -425,46 +477,57 @@ def agreement_section(rows) -> Section | None:
         Table(tuple(AGREEMENT_HEADER), tuple(map(tuple, table)))))
 
 
-def seeds_section(names, weights, objectives_s, fx_s) -> Section | None:
+def seeds_section(names, weights, objectives_s, fx_s, objectives=OBJECTIVES) -> Section | None:
     """"Over seeds": mean ± sample std (ddof = 1) of each objective and f(x) per weight
     vector over the seeds whose values are all finite, the best f(x) and how many seeds
     that was; None for one seed.
 
     Args:
-      names: W weight-vector names; weights (W, 3).
-      objectives_s: (S, W, 3) each seed's best objectives; fx_s (S, W) their f(x).
+      names: W weight-vector names; weights (W, M).
+      objectives_s: (S, W, M) each seed's best objectives; fx_s (S, W) their f(x).
+      objectives: the M objectives (default the paper's).
     """
     obj, fx = np.asarray(objectives_s, np.float64), np.asarray(fx_s, np.float64)
     num_s = obj.shape[0]
     if num_s <= 1:
         return None
-    values = np.concatenate([obj, fx[..., None]], axis=-1)  # (S, W, 4)
+    values = np.concatenate([obj, fx[..., None]], axis=-1)  # (S, W, M + 1)
+    num_m = len(objectives)
     rows = []
     for i, name in enumerate(names):
         finite = np.all(np.isfinite(values[:, i]), axis=-1)
         v = values[finite, i]
         cells = []
-        for k, key in enumerate((*OBJECTIVES, "fx")):
+        for k, key in enumerate((*objectives, "fx")):
             if len(v) == 0:
                 cells.append(_DASH)
                 continue
             std = np.std(v[:, k], ddof=1) if len(v) > 1 else float("nan")
-            cells.append(f"{_MD_FORMAT[key](v[:, k].mean())} ± {_MD_FORMAT[key](std)}")
-        best = _MD_FORMAT["fx"](v[:, 3].min()) if len(v) else _DASH
+            cells.append(f"{_fmt(key, v[:, k].mean())} ± {_fmt(key, std)}")
+        best = _MD_FORMAT["fx"](v[:, num_m].min()) if len(v) else _DASH
         rows.append((name, *map(_fmt_weight, weights[i]), *cells, best, f"{len(v)}/{num_s}"))
     return Section("Over seeds", (
         Text(f"Best gait per weight vector and seed, {num_s} seeds: mean ± sample standard "
              "deviation (ddof = 1) over the seeds whose values are all finite (column n)."),
-        Table(("T", "w_a", "w_v", "w_wsm", *_UNIT_LABELS, "f(x)", "best f(x)", "n"),
-              tuple(rows))))
+        Table(("T" if tuple(objectives) == OBJECTIVES else "W",
+               *results.weight_keys(objectives), *_labels(objectives), "f(x)", "best f(x)",
+               "n"), tuple(rows))))
 
 
 def hypervolume_lines(hv: dict) -> tuple[str, list[str]]:
     """(the note, the items) of the "Hypervolume" section (results.md and report.html)."""
     ref = ", ".join(f"{v:g}" for v in hv["reference"])
-    note = ("Exact 3-D hypervolume (moocore) of non-dominated sets in the minimised space "
-            f"m = (vibration g, -velocity mm/s, -WSM mm), reference point ({ref}); fallen gaits "
-            "excluded.")
+    if "objectives" in hv:  # other objectives than the paper's
+        specs = objectives_lib.specs(hv["objectives"])
+        space = ", ".join(("" if o.direction == "min" else "-") + f"{o.name} {o.unit}"
+                          for o in specs)
+        note = (f"Exact {len(specs)}-D hypervolume (moocore) of non-dominated sets in the "
+                f"minimised space m = ({space}), reference point ({ref}); fallen gaits "
+                "excluded.")
+    else:
+        note = ("Exact 3-D hypervolume (moocore) of non-dominated sets in the minimised space "
+                f"m = (vibration g, -velocity mm/s, -WSM mm), reference point ({ref}); fallen "
+                "gaits excluded.")
     items = [f"the best gait of each weight vector: {hv['bests']:.1f}"]
     if "evaluated_all" in hv:
         per = np.asarray(hv["evaluated_per_seed"])

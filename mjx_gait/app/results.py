@@ -22,11 +22,48 @@ import numpy as np
 from mjx_gait import config as config_lib
 from mjx_gait.app import rundir, safeio
 from mjx_gait.sim.genome import GENES
+from mjx_gait.sim import objectives as objectives_lib
 from mjx_gait.sim.objectives import OBJECTIVES
 
 
 RESULTS_HEADER = ("name", "w_a", "w_v", "w_wsm", *OBJECTIVES, "fx", *GENES)
-"""Columns of ``results.csv``."""
+"""Columns of ``results.csv`` for the paper's objectives (:func:`results_header` for any)."""
+
+
+def weight_keys(names=OBJECTIVES) -> tuple:
+    """The weight columns of the objectives `names` (w_a, w_v, w_wsm for the paper's)."""
+    return tuple(objectives_lib.REGISTRY[n].weight_key for n in names)
+
+
+def results_header(names=OBJECTIVES) -> tuple:
+    """Columns of ``results.csv``: name, a weight per objective, the objectives, fx, genes."""
+    return ("name", *weight_keys(names), *names, "fx", *GENES)
+
+
+def spread_header(names=OBJECTIVES) -> tuple:
+    """:data:`SPREAD_HEADER` for the objectives `names`."""
+    return (*(f"{k}_std" for k in names), *(f"{k}_worst" for k in names), "fall_rate")
+
+
+def seed_results_header(names=OBJECTIVES) -> tuple:
+    """Columns of ``results_seeds.csv``."""
+    return ("name", "seed", *weight_keys(names), *names, "fx", *GENES)
+
+
+def objectives_of_header(header) -> tuple:
+    """The objective names of a results.csv / results_seeds.csv header: the columns between
+    the weight columns and ``fx``.
+
+    Raises:
+      ValueError: no ``fx`` column, or an unknown objective name.
+    """
+    header = list(header)
+    if "fx" not in header:
+        raise ValueError("no fx column")
+    cols = [c for c in header[:header.index("fx")] if c not in ("name", "seed")]
+    weight_cols = {o.weight_key for o in objectives_lib.REGISTRY.values()}
+    names = tuple(c for c in cols if c not in weight_cols)
+    return objectives_lib.check_names(names)
 
 #: Extra ``results.csv`` columns of a run over randomised worlds (``eval.randomize``): the
 #: best gait's std over its worlds, its worst world's value (max vibration, min velocity,
@@ -59,24 +96,25 @@ def _write_csv(path, header, rows):
 
 
 def write_results_csv(run_dir: Path, names, weights, objectives, fx, genomes,
-                      spread=None) -> None:
+                      spread=None, objective_names=OBJECTIVES) -> None:
     """``results.csv``: one row per weight vector (header :data:`RESULTS_HEADER`, plus
     :data:`SPREAD_HEADER` given the (W, 7) `spread` of a run over randomised worlds), numbers
     with 6 significant digits, genes with 9 (a float32 round-trips)."""
     rows = [[name, *map(_g, weights[i]), *map(_g, objectives[i]), _g(fx[i]),
              *map(_gene, genomes[i])] for i, name in enumerate(names)]
-    header = RESULTS_HEADER
+    header = results_header(objective_names)
     if spread is not None:
-        spread = np.asarray(spread, np.float64).reshape(len(names), len(SPREAD_HEADER))
-        header = RESULTS_HEADER + SPREAD_HEADER
+        extra = spread_header(objective_names)
+        spread = np.asarray(spread, np.float64).reshape(len(names), len(extra))
+        header = header + extra
         rows = [r + [_g(v) for v in spread[i]] for i, r in enumerate(rows)]
     _write_csv(Path(run_dir) / "results.csv", header, rows)
 
 
 def write_seed_results_csv(run_dir: Path, names, weights, objectives_s, fx_s, genomes_s,
-                           seeds) -> None:
+                           seeds, objective_names=OBJECTIVES) -> None:
     """``results_seeds.csv``: one row per (weight vector, seed), weight-vector major."""
-    _write_csv(Path(run_dir) / "results_seeds.csv", SEED_RESULTS_HEADER, [
+    _write_csv(Path(run_dir) / "results_seeds.csv", seed_results_header(objective_names), [
         [name, str(seeds[s]), *map(_g, weights[i]), *map(_g, objectives_s[s, i]),
          _g(fx_s[s, i]), *map(_gene, genomes_s[s, i])]
         for i, name in enumerate(names) for s in range(len(seeds))])
@@ -88,8 +126,8 @@ class ResultRow:
 
     Attributes:
       name: weight-vector name, e.g. "T2".
-      weights: (3,) (w_a, w_v, w_wsm).
-      objectives: (3,) vibration (g), velocity (mm/s), wsm (mm) found by the run.
+      weights: (M,) one per objective (w_a, w_v, w_wsm for the paper's).
+      objectives: (M,) the objectives found by the run (vibration g, velocity mm/s, wsm mm).
       fx: the row's Tchebycheff value f(x).
       genome: (7,) float32, degrees x6 and rad/s.
       seconds: the run's ``eval.seconds`` (s).
@@ -105,6 +143,7 @@ class ResultRow:
     seconds: float
     timestep_ms: float | None
     config: Any = None
+    objective_names: tuple = OBJECTIVES
 
 
 def load_results(run_dir) -> list[ResultRow]:
@@ -130,15 +169,22 @@ def load_results(run_dir) -> list[ResultRow]:
         seconds, timestep_ms = float(cfg.eval.seconds), cfg.physics.timestep_ms
     rows = []
     with open(csv_path, newline="") as fh:
-        for rec in csv.DictReader(fh):
+        reader = csv.DictReader(fh)
+        try:
+            onames = objectives_of_header(reader.fieldnames or ())
+        except ValueError as e:
+            raise rundir.RunDirError(f"{csv_path}: malformed header ({e})") from None
+        wkeys = weight_keys(onames)
+        for rec in reader:
             try:
                 rows.append(ResultRow(
                     name=rec["name"],
-                    weights=np.array([float(rec[k]) for k in ("w_a", "w_v", "w_wsm")]),
-                    objectives=np.array([float(rec[k]) for k in OBJECTIVES]),
+                    weights=np.array([float(rec[k]) for k in wkeys]),
+                    objectives=np.array([float(rec[k]) for k in onames]),
                     fx=float(rec["fx"]),
                     genome=np.array([float(rec[g]) for g in GENES], np.float32),
-                    seconds=seconds, timestep_ms=timestep_ms, config=cfg))
+                    seconds=seconds, timestep_ms=timestep_ms, config=cfg,
+                    objective_names=onames))
             except (KeyError, TypeError, ValueError) as e:
                 raise rundir.RunDirError(f"{csv_path}: malformed row {rec.get('name')!r} ({e})") from None
     return rows
@@ -165,9 +211,9 @@ class RunResult:
     Attributes:
       run_dir: the run directory (every file of :mod:`mjx_gait.app.rundir`).
       names: W weight-vector names (T1..T19 for the paper's).
-      weights: (W, 3) (w_a, w_v, w_wsm).
+      weights: (W, M) one column per objective ((w_a, w_v, w_wsm) for the paper's).
       genomes, objectives, fx: per weight vector, the best gait over seeds: (W, 7) genes
-        (degrees x6, rad/s), (W, 3) (vibration g, velocity mm/s, wsm mm), (W,) f(x).
+        (degrees x6, rad/s), (W, M) (default vibration g, velocity mm/s, wsm mm), (W,) f(x).
       genomes_per_seed, objectives_per_seed, fx_per_seed: the same per seed, leading axis S
         (None when a loaded run directory has no ``results_seeds.csv``).
       history: ``history.jsonl`` parsed, one dict per (generation, weight vector).
@@ -192,6 +238,7 @@ class RunResult:
     carry: Any = None
     config: Any = None
     clip_failures: dict = dataclasses.field(default_factory=dict)
+    objective_names: tuple = OBJECTIVES  # the M objectives, the columns of `objectives`
 
     @property
     def rows(self) -> list[ResultRow]:
@@ -205,13 +252,13 @@ class RunResult:
                 for p in sorted(Path(self.run_dir).rglob("*")) if p.is_file()}
 
     def to_arrays(self) -> dict[str, np.ndarray]:
-        """Columns of ``results.csv`` as arrays: ``name`` (W,) str, ``weights`` (W, 3),
-        ``objectives`` (W, 3), ``fx`` (W,), ``genomes`` (W, 7), and one (W,) array per
+        """Columns of ``results.csv`` as arrays: ``name`` (W,) str, ``weights`` (W, M),
+        ``objectives`` (W, M), ``fx`` (W,), ``genomes`` (W, 7), and one (W,) array per
         objective and gene (``vibration``, ..., ``A_FL``, ...)."""
         out = {"name": np.asarray(self.names), "weights": np.asarray(self.weights),
                "objectives": np.asarray(self.objectives), "fx": np.asarray(self.fx),
                "genomes": np.asarray(self.genomes)}
-        out |= {k: out["objectives"][:, i] for i, k in enumerate(OBJECTIVES)}
+        out |= {k: out["objectives"][:, i] for i, k in enumerate(self.objective_names)}
         out |= {g: out["genomes"][:, i] for i, g in enumerate(GENES)}
         return out
 
@@ -219,14 +266,14 @@ class RunResult:
         """One dict per weight vector with ``results.csv``'s columns (floats), e.g. for
         ``pandas.DataFrame(res.to_records())``."""
         a = self.to_arrays()
-        keys = ("w_a", "w_v", "w_wsm")
+        keys = weight_keys(self.objective_names)
         return [{"name": str(n), **{k: float(a["weights"][i, j]) for j, k in enumerate(keys)},
-                 **{k: float(a[k][i]) for k in OBJECTIVES}, "fx": float(a["fx"][i]),
+                 **{k: float(a[k][i]) for k in self.objective_names}, "fx": float(a["fx"][i]),
                  **{g: float(a[g][i]) for g in GENES}} for i, n in enumerate(a["name"])]
 
 
-def _seed_arrays(path: Path, names: list):
-    """``results_seeds.csv`` (weight-vector major) -> (S, W, 7), (S, W, 3), (S, W)."""
+def _seed_arrays(path: Path, names: list, onames=OBJECTIVES):
+    """``results_seeds.csv`` (weight-vector major) -> (S, W, 7), (S, W, M), (S, W)."""
     with open(path, newline="") as fh:
         recs = list(csv.DictReader(fh))
     w = len(names)
@@ -236,11 +283,11 @@ def _seed_arrays(path: Path, names: list):
     s = len(recs) // w
     try:
         gen = np.array([[float(r[g]) for g in GENES] for r in recs], np.float32)
-        obj = np.array([[float(r[k]) for k in OBJECTIVES] for r in recs])
+        obj = np.array([[float(r[k]) for k in onames] for r in recs])
         fx = np.array([float(r["fx"]) for r in recs])
     except (KeyError, TypeError, ValueError) as e:
         raise rundir.RunDirError(f"{path}: malformed row ({e})") from None
-    return (gen.reshape(w, s, 7).swapaxes(0, 1), obj.reshape(w, s, 3).swapaxes(0, 1),
+    return (gen.reshape(w, s, 7).swapaxes(0, 1), obj.reshape(w, s, len(onames)).swapaxes(0, 1),
             fx.reshape(w, s).T)
 
 
@@ -254,9 +301,10 @@ def load_run(run_dir) -> RunResult:
     run_dir = Path(run_dir)
     rows = load_results(run_dir)
     names = [r.name for r in rows]
+    onames = rows[0].objective_names if rows else OBJECTIVES
     per_seed = (None, None, None)
     if (run_dir / "results_seeds.csv").is_file():
-        per_seed = _seed_arrays(run_dir / "results_seeds.csv", names)
+        per_seed = _seed_arrays(run_dir / "results_seeds.csv", names, onames)
     history = rundir.read_history(run_dir)
     hv_path = run_dir / "hypervolume.json"
     try:
@@ -268,4 +316,4 @@ def load_run(run_dir) -> RunResult:
         genomes=np.array([r.genome for r in rows]),
         objectives=np.array([r.objectives for r in rows]), fx=np.array([r.fx for r in rows]), genomes_per_seed=per_seed[0],
         objectives_per_seed=per_seed[1], fx_per_seed=per_seed[2], history=history,
-        hypervolume=hv, config=rows[0].config if rows else None)
+        hypervolume=hv, config=rows[0].config if rows else None, objective_names=onames)

@@ -332,7 +332,8 @@ def save_evaluated(run_dir: Path, objectives: list, fallen: list) -> None:
 
 
 def read_evaluated(run_dir: Path) -> tuple:
-    """(objectives (G, S, M, 3), fallen (G, S, M)) of ``evaluated.npz``; () if there is none.
+    """(objectives (G, S, C, M), fallen (G, S, C)) of ``evaluated.npz`` (M objectives, the
+    run's); () if there is none.
 
     Raises:
       RunDirError: unreadable, or not those two arrays of matching shapes.
@@ -342,9 +343,9 @@ def read_evaluated(run_dir: Path) -> tuple:
         return ()
     z = _read_npz(path)
     obj, fallen = z.get("objectives"), z.get("fallen")
-    if (obj is None or fallen is None or obj.ndim != 4 or obj.shape[-1] != 3
+    if (obj is None or fallen is None or obj.ndim != 4 or obj.shape[-1] < 2
             or fallen.shape != obj.shape[:-1]):
-        raise RunDirError(f"{path}: not objectives (G, S, M, 3) and fallen (G, S, M)")
+        raise RunDirError(f"{path}: not objectives (G, S, C, M) and fallen (G, S, C)")
     return obj, fallen
 
 

@@ -19,5 +19,6 @@ physics:
   timestep_ms: null    # null: the model's timestep (assets/ers7.xml)
   unroll: 1            # MJX inner-scan unroll (GPU latency knob)
 scalarize:
-  weights: paper       # T1..T19
-  reference: [0, -150, -65]   # on (vibration, -velocity, -wsm): g, mm/s, mm
+  weights: auto        # the paper's T1..T19 for its objectives, else a simplex lattice
+  # reference: per objective on m = sign x value; default the registry's (the paper's
+  # F = [0, -150, -65] for vibration, velocity, wsm)

@@ -27,5 +27,6 @@ measure:
 cpg:
   knee_lift: amplitude # knee flexion in swing = A/2 (fixed: cpg.knee_swing_deg)
 scalarize:
-  weights: paper       # T1..T19
-  reference: [0, -150, -65]   # on (vibration, -velocity, -wsm): g, mm/s, mm
+  weights: auto        # the paper's T1..T19 for its objectives, else a simplex lattice
+  # reference: per objective on m = sign x value; default the registry's (the paper's
+  # F = [0, -150, -65] for vibration, velocity, wsm)

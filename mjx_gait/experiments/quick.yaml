@@ -26,5 +26,6 @@ measure:
 cpg:
   knee_lift: amplitude
 scalarize:
-  weights: paper
-  reference: [0, -150, -65]
+  weights: auto        # the paper's T1..T19 for its objectives, else a simplex lattice
+  # reference: per objective on m = sign x value; default the registry's (the paper's
+  # F = [0, -150, -65] for vibration, velocity, wsm)

@@ -9,10 +9,14 @@ docs/design.md ("The optimiser interface") says why this shape.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
+
+from mjx_gait.sim import genome
 
 FALL_PENALTY = 1e6
 """Added to the fitness of a fallen gait (see :func:`effective_fitness`)."""
@@ -38,6 +42,34 @@ def effective_fitness(fitness, fallen=None):
     return jnp.where(jnp.isnan(fitness), jnp.inf, fitness)
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class Problem:
+    """The shape of the problem an :class:`Algorithm` is built for (with its own options, not
+    the run's whole Config): ``make(problem, *options) -> Algorithm``.
+
+    Attributes:
+      seeds: S, independent runs (seeds x gaits in a multi-gait run: one copy per gait).
+      weights: (W, M) the weight vectors, columns the M objectives.
+      signs: (M,) float32, +1 for a minimised objective, -1 for a maximised one: reported
+        objectives times signs are the minimised m.
+      lower, upper: (D,) the genes' box bounds (genome units).
+    """
+
+    seeds: int
+    weights: np.ndarray
+    signs: np.ndarray
+    lower: np.ndarray = dataclasses.field(default_factory=lambda: genome.LOWER)
+    upper: np.ndarray = dataclasses.field(default_factory=lambda: genome.UPPER)
+
+    @property
+    def num_weights(self) -> int:
+        return int(np.shape(self.weights)[0])
+
+    @property
+    def num_objectives(self) -> int:
+        return int(np.shape(self.weights)[1])
+
+
 class Scores(NamedTuple):
     """What the generation step tells an algorithm about the C candidates of one ask.
 
@@ -46,7 +78,7 @@ class Scores(NamedTuple):
         for a per-weight algorithm (candidate ``w * P + p`` scored on weight vector w only),
         (S, W, C) for a shared one (every candidate on every weight vector).
       fallen: bool (S, C), True where the gait fell.
-      objectives: (S, C, 3) as reported (vibration g, velocity mm/s, wsm mm).
+      objectives: (S, C, M) as reported (default vibration g, velocity mm/s, wsm mm).
     """
 
     fx: jax.Array

@@ -26,7 +26,7 @@ import jax
 import jax.numpy as jnp
 
 from mjx_gait.sim import checks, genome
-from mjx_gait.opt.algorithm import Algorithm, effective_fitness, per_weight, split_runs
+from mjx_gait.opt.algorithm import Algorithm, Problem, effective_fitness, per_weight, split_runs
 from mjx_gait.sim.genome import LOWER, UPPER
 
 @dataclasses.dataclass(frozen=True)
@@ -151,15 +151,18 @@ def init_batch(key, seeds, num_weights, population, sigma=CMAESOptions.sigma):
     return jax.tree.map(lambda a: a.reshape((seeds, num_weights) + a.shape[1:]), states)
 
 
-def make(cfg) -> Algorithm:
+def make(problem: Problem, ga_options, options: CMAESOptions) -> Algorithm:
     """``algorithm: cmaes``: one CMA-ES per (seed, weight vector), population
-    ``cfg.ga.population``, initial step size ``cmaes.sigma`` box widths."""
-    num_s, num_w, num_p = cfg.seeds, len(cfg.weight_matrix()), cfg.ga.population
-    strategy, sigma = make_strategy(num_p), cfg.cmaes.sigma
+    ``ga.population`` (`ga_options`), initial step size ``cmaes.sigma`` box widths
+    (`options`), in the box ``problem.lower``..``problem.upper``."""
+    num_s, num_w, num_p = problem.seeds, problem.num_weights, ga_options.population
+    strategy, sigma = make_strategy(num_p), options.sigma
+    lower, upper = problem.lower, problem.upper
 
     def ask_runs(key, state):
         k_ask, k_tell = jax.random.split(key)
-        children, samples, state = per_weight(lambda k, s: ask(k, s, strategy, sigma))(
+        children, samples, state = per_weight(
+            lambda k, s: ask(k, s, strategy, sigma, lower, upper))(
             split_runs(k_ask, num_s, num_w), state)  # (S, W, P, 7), (S, W, P, 7)
         return state, children.reshape(num_s, num_w * num_p, -1), (samples, k_tell)
 

@@ -23,7 +23,8 @@ import jax.numpy as jnp
 from mjx_gait.opt import operators
 from mjx_gait.sim import genome
 from mjx_gait.sim.checks import need
-from mjx_gait.opt.algorithm import Algorithm, effective_fitness, per_weight, split_runs, to_runs
+from mjx_gait.opt.algorithm import (Algorithm, Problem, effective_fitness, per_weight,
+                                    split_runs, to_runs)
 from mjx_gait.sim.genome import LOWER, UPPER
 
 
@@ -167,19 +168,20 @@ def tell(state, children, fitness, elite=3, fallen=None):
     )
 
 
-def make(cfg) -> Algorithm:
+def make(problem: Problem, options: GAOptions) -> Algorithm:
     """``algorithm: tchebycheff_ga``: one GA per (seed, weight vector), population
-    ``cfg.ga.population``, operators and elitism from ``cfg.ga``."""
-    num_s, num_w = cfg.seeds, len(cfg.weight_matrix())
-    params, elite = cfg.ga.params(), cfg.ga.elite
+    ``ga.population``, operators and elitism from ``ga`` (`options`)."""
+    num_s, num_w = problem.seeds, problem.num_weights
+    params, elite, num_p = options.params(), options.elite, options.population
+    lower, upper = problem.lower, problem.upper
 
     def init_runs(key):
         keys = jax.random.split(key, num_s * num_w)
-        return to_runs(jax.vmap(lambda k: init(k, cfg.ga.population))(keys), num_s, num_w)
+        return to_runs(jax.vmap(lambda k: init(k, num_p, lower, upper))(keys), num_s, num_w)
 
     def ask_runs(key, state):
-        children = per_weight(lambda k, s: ask(k, s, params))(split_runs(key, num_s, num_w),
-                                                              state)  # (S, W, P, 7)
+        children = per_weight(lambda k, s: ask(k, s, params, lower, upper))(
+            split_runs(key, num_s, num_w), state)  # (S, W, P, 7)
         return state, children.reshape(num_s, -1, genome.NUM_GENES), ()
 
     def tell_runs(state, candidates, pending, scores):

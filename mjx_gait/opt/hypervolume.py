@@ -16,7 +16,8 @@ from __future__ import annotations
 import moocore
 import numpy as np
 
-from mjx_gait.opt import normalize, scalarize
+from mjx_gait.opt import normalize
+from mjx_gait.sim import objectives as objectives_lib
 
 HV_REFERENCE = np.array([2.0, 0.0, 100.0], dtype=np.float64)
 """Reference point (3,) on m: 2 g of vibration, 0 mm/s, a WSM of -100 mm. The paper's WSM
@@ -85,57 +86,80 @@ def nondominated(points_min):
     return mask
 
 
-def upright_minimised(objectives_reported, fallen=None):
+def reference_for(names=objectives_lib.OBJECTIVES) -> np.ndarray:
+    """The hypervolume reference point (M,) on m of the objectives `names`: each
+    objective's ``hv_reference`` (:data:`HV_REFERENCE` for the paper's three)."""
+    if tuple(names) == objectives_lib.OBJECTIVES:
+        return HV_REFERENCE
+    return np.array([o.hv_reference for o in objectives_lib.specs(names)], np.float64)
+
+
+def upright_minimised(objectives_reported, fallen=None, names=objectives_lib.OBJECTIVES):
     """The minimised objectives of the upright gaits with finite objectives.
 
     Args:
-      objectives_reported: (N, 3) (vibration g, velocity mm/s, wsm mm) as reported.
+      objectives_reported: (N, M) the objectives `names` as reported (default vibration g,
+        velocity mm/s, wsm mm).
       fallen: optional bool (N,), True where the gait fell.
+      names: the M objectives (their signs map reported -> minimised).
 
     Returns:
-      numpy float64 (K, 3) on m = (f_a, -f_v, -f_wsm), K <= N.
+      numpy float64 (K, M) on m (default (f_a, -f_v, -f_wsm)), K <= N.
     """
-    f = np.asarray(objectives_reported, dtype=np.float64).reshape(-1, 3)
-    m = f * scalarize.SIGNS.astype(np.float64)
+    f = np.asarray(objectives_reported, dtype=np.float64).reshape(-1, len(names))
+    m = f * objectives_lib.signs(names).astype(np.float64)
     ok = np.all(np.isfinite(m), axis=1)
     if fallen is not None:
         ok &= ~np.asarray(fallen, bool).reshape(-1)
     return m[ok]
 
 
-def gait_hypervolume(objectives_reported, fallen=None, reference=HV_REFERENCE):
+def gait_hypervolume(objectives_reported, fallen=None, reference=None,
+                     names=objectives_lib.OBJECTIVES):
     """Hypervolume of the upright gaits of a set of reported objectives.
 
     Args:
-      objectives_reported: (N, 3) (vibration g, velocity mm/s, wsm mm) as reported.
+      objectives_reported: (N, M) the objectives `names` as reported (default vibration g,
+        velocity mm/s, wsm mm).
       fallen: optional bool (N,); fallen gaits add nothing.
-      reference: (3,) on m (:data:`HV_REFERENCE`).
+      reference: (M,) on m (None: :func:`reference_for` `names`, :data:`HV_REFERENCE`).
+      names: the M objectives.
 
     Returns:
-      The hypervolume in g·mm/s·mm, a float.
+      The hypervolume in the product of the objectives' units (g·mm/s·mm), a float.
     """
-    return hypervolume(upright_minimised(objectives_reported, fallen), reference)
+    reference = reference_for(names) if reference is None else reference
+    return hypervolume(upright_minimised(objectives_reported, fallen, names), reference)
 
 
-def summary(bests, bests_fallen, evaluated=None, evaluated_fallen=None) -> dict:
-    """The hypervolumes a run reports (``hypervolume.json``), against :data:`HV_REFERENCE`.
+def summary(bests, bests_fallen, evaluated=None, evaluated_fallen=None,
+            names=objectives_lib.OBJECTIVES) -> dict:
+    """The hypervolumes a run reports (``hypervolume.json``), against :func:`reference_for`
+    `names` (:data:`HV_REFERENCE` for the paper's objectives).
 
     Args:
-      bests: (W, 3) reported objectives of each weight vector's best gait.
+      bests: (W, M) reported objectives of each weight vector's best gait.
       bests_fallen: (W,) bool, True where even the best gait fell.
-      evaluated: optional (G, S, M, 3): every gait evaluated (``evaluated.npz``).
-      evaluated_fallen: (G, S, M) bool, with `evaluated`.
+      evaluated: optional (G, S, C, M): every gait evaluated (``evaluated.npz``).
+      evaluated_fallen: (G, S, C) bool, with `evaluated`.
+      names: the M objectives (default the paper's).
 
     Returns:
       {"reference", "bests"} and, with `evaluated`, "evaluated_per_seed" (S,) and
-      "evaluated_all" (every seed's gaits together).
+      "evaluated_all" (every seed's gaits together); with other objectives than the paper's
+      also "objectives" (their names).
     """
-    out = {"reference": [float(v) for v in HV_REFERENCE],
-           "bests": gait_hypervolume(bests, bests_fallen)}
+    m = len(names)
+    ref = reference_for(names)
+    out = {"reference": [float(v) for v in ref],
+           "bests": gait_hypervolume(bests, bests_fallen, ref, names)}
+    if tuple(names) != objectives_lib.OBJECTIVES:
+        out["objectives"] = list(names)
     if evaluated is not None:
         allo, allf = np.asarray(evaluated), np.asarray(evaluated_fallen)
-        out["evaluated_per_seed"] = [gait_hypervolume(allo[:, s].reshape(-1, 3),
-                                                      allf[:, s].reshape(-1))
+        out["evaluated_per_seed"] = [gait_hypervolume(allo[:, s].reshape(-1, m),
+                                                      allf[:, s].reshape(-1), ref, names)
                                      for s in range(allo.shape[1])]
-        out["evaluated_all"] = gait_hypervolume(allo.reshape(-1, 3), allf.reshape(-1))
+        out["evaluated_all"] = gait_hypervolume(allo.reshape(-1, m), allf.reshape(-1), ref,
+                                                names)
     return out

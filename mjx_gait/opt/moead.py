@@ -43,7 +43,7 @@ import numpy as np
 
 from mjx_gait.opt import ga, operators
 from mjx_gait.sim import genome
-from mjx_gait.opt.algorithm import Algorithm, effective_fitness
+from mjx_gait.opt.algorithm import Algorithm, Problem, effective_fitness
 from mjx_gait.sim.genome import LOWER, UPPER
 
 @dataclasses.dataclass(frozen=True)
@@ -252,18 +252,20 @@ def init_batch(key, seeds, num_weights, population, lower=LOWER, upper=UPPER,
     return jax.vmap(lambda k: init(k, num_weights, population, lower, upper, repair_fn))(keys)
 
 
-def make(cfg) -> Algorithm:
+def make(problem: Problem, ga_options, options: MOEADOptions) -> Algorithm:
     """``algorithm: moead``: one MOEA/D per seed on the W weight vectors, sub-populations of
-    ``cfg.ga.population``, T = min(moead.neighbours, W), ``moead.delta``, ``moead.n_r``;
-    shared: a child bred for one subproblem may be the best gait of another."""
-    weights = cfg.weight_matrix()
-    num_s, num_w, num_p = cfg.seeds, len(weights), cfg.ga.population
-    nb = neighbourhoods(weights, min(cfg.moead.neighbours, num_w))
-    params, delta, n_r = cfg.ga.params(), cfg.moead.delta, cfg.moead.n_r
+    ``ga.population`` (`ga_options`, with its operators), T = min(moead.neighbours, W),
+    ``moead.delta``, ``moead.n_r`` (`options`); shared: a child bred for one subproblem may
+    be the best gait of another."""
+    weights = problem.weights
+    num_s, num_w, num_p = problem.seeds, problem.num_weights, ga_options.population
+    nb = neighbourhoods(weights, min(options.neighbours, num_w))
+    params, delta, n_r = ga_options.params(), options.delta, options.n_r
+    lower, upper = problem.lower, problem.upper
 
     def ask_seeds(key, state):
         k_ask, k_tell = jax.random.split(key)
-        children, local = jax.vmap(lambda k, s: ask(k, s, nb, params, delta))(
+        children, local = jax.vmap(lambda k, s: ask(k, s, nb, params, delta, lower, upper))(
             jax.random.split(k_ask, num_s), state)  # (S, W, P, 7), (S, W, P)
         return state, children.reshape(num_s, num_w * num_p, -1), (local, k_tell)
 
@@ -275,5 +277,5 @@ def make(cfg) -> Algorithm:
             jax.random.split(k_tell, num_s), state, candidates.reshape(state.population.shape),
             g, local)
 
-    return Algorithm(lambda key: init_batch(key, num_s, num_w, num_p), ask_seeds, tell_seeds,
-                     shared=True)
+    return Algorithm(lambda key: init_batch(key, num_s, num_w, num_p, lower, upper), ask_seeds,
+                     tell_seeds, shared=True)

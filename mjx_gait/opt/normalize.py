@@ -41,7 +41,8 @@ MIN_SPAN = np.array([1e-2, 1.0, 1.0], dtype=np.float32)
 """Smallest ``nadir - ideal`` that :func:`estimate_ideal_nadir` returns, (g, mm/s, mm)."""
 
 
-def normalized_tchebycheff(f, weights, ideal=DEFAULT_IDEAL, nadir=DEFAULT_NADIR):
+def normalized_tchebycheff(f, weights, ideal=DEFAULT_IDEAL, nadir=DEFAULT_NADIR,
+                           signs=scalarize.SIGNS):
     """Normalised weighted Tchebycheff value, minimised.
 
     Args:
@@ -49,6 +50,7 @@ def normalized_tchebycheff(f, weights, ideal=DEFAULT_IDEAL, nadir=DEFAULT_NADIR)
       weights: weights, shape (..., 3) (w_a, w_v, w_wsm), broadcast against ``f``.
       ideal: z* on m, shape (3,) or broadcastable (:data:`DEFAULT_IDEAL`).
       nadir: z_nad on m, shape (3,) or broadcastable, > ``ideal`` (:data:`DEFAULT_NADIR`).
+      signs: (M,) the objectives' signs: any M objectives (``ideal``/``nadir`` (M,)).
 
     Returns:
       ``max_i w_i (m_i - ideal_i) / (nadir_i - ideal_i)`` over the objectives with
@@ -61,7 +63,7 @@ def normalized_tchebycheff(f, weights, ideal=DEFAULT_IDEAL, nadir=DEFAULT_NADIR)
     ideal = jnp.asarray(ideal, jnp.float32)
     nadir = jnp.asarray(nadir, jnp.float32)
     weights = jnp.asarray(weights, jnp.float32)
-    scaled = (minimised(f) - ideal) / (nadir - ideal)
+    scaled = (minimised(f, signs) - ideal) / (nadir - ideal)
     return jnp.max(jnp.where(weights > 0, weights * scaled, -jnp.inf), axis=-1)
 
 

@@ -44,7 +44,7 @@ import jax.numpy as jnp
 
 from mjx_gait.opt import ga, operators
 from mjx_gait.sim import genome
-from mjx_gait.opt.algorithm import Algorithm
+from mjx_gait.opt.algorithm import Algorithm, Problem
 from mjx_gait.sim.genome import LOWER, UPPER
 from mjx_gait.opt.scalarize import minimised  # (f_a, -f_v, -f_wsm)
 
@@ -351,34 +351,40 @@ def tell(state, children, objectives_reported, fallen=None, minimise=True):
 
 
 def init_batch(key, seeds, population=DEFAULT_POPULATION, lower=LOWER, upper=UPPER,
-               repair_fn=genome.repair):
+               repair_fn=genome.repair, num_objectives=3):
     """S independent NSGA-II states, leading axis S.
 
     Args:
       key: a ``jax.random`` key.
       seeds: S (static Python int).
       population: P (static Python int).
+      num_objectives: M.
 
     Returns:
       :class:`NSGA2State` with fields of leading shape (S,).
     """
     keys = jax.random.split(key, seeds)
-    return jax.vmap(lambda k: init(k, population, lower, upper, repair_fn))(keys)
+    return jax.vmap(lambda k: init(k, population, lower, upper, repair_fn, num_objectives))(keys)
 
 
-def make(cfg) -> Algorithm:
-    """``algorithm: nsga2``: one NSGA-II per seed, population ``cfg.ga.population`` x W (the
-    evaluations of the per-weight GAs), operators from ``cfg.ga``; shared: every child
-    competes for every weight vector's best."""
-    num_s, num_p = cfg.seeds, cfg.ga.population * len(cfg.weight_matrix())
-    params = cfg.ga.params()
+def make(problem: Problem, options) -> Algorithm:
+    """``algorithm: nsga2``: one NSGA-II per seed, population ``ga.population`` x W (the
+    evaluations of the per-weight GAs), operators from ``ga`` (`options`, a
+    :class:`mjx_gait.opt.ga.GAOptions`); ranks the M minimised objectives (reported x
+    ``problem.signs``); shared: every child competes for every weight vector's best."""
+    num_s, num_p = problem.seeds, options.population * problem.num_weights
+    params, lower, upper = options.params(), problem.lower, problem.upper
+    signs = problem.signs
 
     def ask_seeds(key, state):
-        children = jax.vmap(lambda k, s: ask(k, s, params))(jax.random.split(key, num_s), state)
+        children = jax.vmap(lambda k, s: ask(k, s, params, lower, upper))(
+            jax.random.split(key, num_s), state)
         return state, children, ()
 
     def tell_seeds(state, candidates, pending, scores):
-        return jax.vmap(tell)(state, candidates, scores.objectives, scores.fallen)
+        return jax.vmap(lambda s, c, o, f: tell(s, c, minimised(o, signs), f, minimise=False))(
+            state, candidates, scores.objectives, scores.fallen)
 
-    return Algorithm(lambda key: init_batch(key, num_s, num_p), ask_seeds, tell_seeds,
-                     shared=True)
+    return Algorithm(lambda key: init_batch(key, num_s, num_p, lower, upper,
+                                            num_objectives=problem.num_objectives),
+                     ask_seeds, tell_seeds, shared=True)

@@ -11,8 +11,8 @@ once; :mod:`mjx_gait.run` loops over it, :mod:`mjx_gait.app.rundir` checkpoints 
     >>> step = jax.jit(optimizer.make_generation_step(cfg, evaluate_fn))
     >>> carry, metrics = step(eval_params, carry, optimizer.generation_key(cfg, 0))
 
-Shapes: S seeds, W weight vectors, C candidates per seed, 7 genes; objectives (vibration g,
-velocity mm/s, wsm mm) as reported. With G gaits (``cpg.gait`` a list) the seed axis is
+Shapes: S seeds, W weight vectors, C candidates per seed, 7 genes; M objectives as reported
+(the run's ``objectives:``, default vibration g, velocity mm/s, wsm mm). With G gaits (``cpg.gait`` a list) the seed axis is
 G x S, gait-major (:func:`per_gait`).
 """
 
@@ -27,64 +27,144 @@ import numpy as np
 
 from mjx_gait.opt import cmaes, ga, moead, normalize, nsga2, random_search, scalarize
 from mjx_gait.sim import genome, parallel, worlds
-from mjx_gait.opt.algorithm import Algorithm, Scores, effective_fitness
+from mjx_gait.sim import objectives as objectives_lib
+from mjx_gait.opt.algorithm import Algorithm, Problem, Scores, effective_fitness
 
 REGISTRY = {
-    "tchebycheff_ga": ga.make,  # the paper: one GA per (seed, weight vector)
-    "nsga2": nsga2.make,  # one NSGA-II per seed, population ga.population x W
-    "moead": moead.make,  # one MOEA/D per seed on the W weight vectors
-    "cmaes": cmaes.make,  # one CMA-ES (evosax) per (seed, weight vector)
-    "random": random_search.make,  # uniform feasible genomes: the baseline to beat
+    "tchebycheff_ga": (ga.make, ("ga",)),  # the paper: one GA per (seed, weight vector)
+    "nsga2": (nsga2.make, ("ga",)),  # one NSGA-II per seed, population ga.population x W
+    "moead": (moead.make, ("ga", "moead")),  # one MOEA/D per seed on the W weight vectors
+    "cmaes": (cmaes.make, ("ga", "cmaes")),  # one CMA-ES (evosax) per (seed, weight vector)
+    "random": (random_search.make, ("ga",)),  # uniform feasible genomes: the baseline to beat
 }
-"""`algorithm:` name -> ``make(cfg) -> Algorithm``; every one spends S x W x ga.population
-evaluations a generation."""
+"""`algorithm:` name -> (``make(problem, *options) -> Algorithm``, the config sections whose
+option objects it gets, in order). ``problem`` is the :class:`Problem` (S, the (W, M) weights,
+signs, gene bounds; :func:`problem`), never the run's Config. Every one spends S x W x
+ga.population evaluations a generation."""
+
+
+WEIGHT_CHOICES = ("auto", "paper", "lattice")
+"""``scalarize.weights`` as a name: "paper" (T1..T19, the paper's three objectives only),
+"lattice" (:func:`mjx_gait.opt.scalarize.simplex_lattice`), "auto" (paper for the paper's
+objectives, else lattice); or a list of rows."""
 
 
 @dataclasses.dataclass(frozen=True)
 class ScalarizeOptions:
     """The scalarised value f(x) every algorithm minimises (the config's ``scalarize:``).
 
+    Every per-objective entry is in the order of the run's ``objectives:`` (M of them); the
+    run's :class:`mjx_gait.config.Config` checks the lengths and resolves the defaults
+    (:meth:`matrix`, :meth:`reference_for`, ...).
+
     Attributes:
-      weights: "paper" (T1..T19) or a tuple of (w_a, w_v, w_wsm) rows, each >= 0 summing to 1.
-      reference: the paper's Tchebycheff reference F on m = (f_a, -f_v, -f_wsm) (g, mm/s, mm).
+      weights: "auto" (the default: "paper" for the paper's objectives, else "lattice"),
+        "paper" (T1..T19), "lattice" (the simplex lattice of `divisions`) or a tuple of M-entry
+        rows, each >= 0 summing to 1.
+      divisions: H of the lattice (0: the smallest H giving at least 15 vectors).
+      reference: the Tchebycheff reference F on m = sign * reported (None: each objective's
+        registry default, the paper's F = (0, -150, -65) for its three).
       normalized: max_i w_i (m_i - ideal_i) / (nadir_i - ideal_i) on m instead, with the fixed
-        `ideal` (the paper's F) and `nadir` (g, -mm/s, -mm); not estimated.
+        `ideal` and `nadir` (None: the registry's; the paper's F and (1.5, 0, 100) for its
+        three); not estimated.
     """
 
-    weights: Any = "paper"
-    reference: tuple = tuple(float(v) for v in scalarize.PAPER_REFERENCE)
+    weights: Any = "auto"
+    divisions: int = 0
+    reference: tuple | None = None
     normalized: bool = False
-    ideal: tuple = tuple(float(v) for v in normalize.DEFAULT_IDEAL)
-    nadir: tuple = tuple(float(v) for v in normalize.DEFAULT_NADIR)
+    ideal: tuple | None = None
+    nadir: tuple | None = None
 
     def __post_init__(self):
-        if not all(n > i for i, n in zip(self.ideal, self.nadir)):
-            raise ValueError(f"nadir: must exceed scalarize.ideal {list(self.ideal)} in every "
-                             f"objective (inverted bounds), got {list(self.nadir)!r}")
-        if self.weights != "paper":
+        if self.divisions < 0:
+            raise ValueError(f"divisions: must be >= 0, got {self.divisions!r}")
+        if isinstance(self.weights, str):
+            if self.weights not in WEIGHT_CHOICES:
+                raise ValueError(f"weights: must be one of {', '.join(WEIGHT_CHOICES)} or a "
+                                 f"list of rows, got {self.weights!r}")
+        else:
             for i, row in enumerate(self.weights):
                 if min(row) < 0:
                     raise ValueError(f"weights[{i}]: weights must be >= 0, got {list(row)!r}")
                 if abs(sum(row) - 1.0) > 1e-3:
                     raise ValueError(f"weights[{i}]: weights must sum to 1, got {list(row)!r}")
 
-    def matrix(self) -> np.ndarray:
-        """(W, 3) weights (w_a, w_v, w_wsm), float32."""
-        if self.weights == "paper":
+    def _kind(self, names) -> str:
+        if self.weights == "auto":
+            return "paper" if tuple(names) == objectives_lib.OBJECTIVES else "lattice"
+        return self.weights if isinstance(self.weights, str) else "rows"
+
+    def matrix(self, names=objectives_lib.OBJECTIVES) -> np.ndarray:
+        """(W, M) weights, columns the objectives `names`, float32."""
+        kind = self._kind(names)
+        if kind == "paper":
             return np.asarray(scalarize.PAPER_WEIGHTS, np.float32)
+        if kind == "lattice":
+            return scalarize.simplex_lattice(len(names), self.divisions or None)
         return np.asarray(self.weights, np.float32)
 
-    def names(self) -> list[str]:
+    def names(self, names=objectives_lib.OBJECTIVES) -> list[str]:
         """The W weight vectors' names: T1..T19 for the paper's, else W1..WW."""
-        if self.weights == "paper":
+        if self._kind(names) == "paper":
             return list(scalarize.PAPER_NAMES)
-        return [f"W{i + 1}" for i in range(len(self.weights))]
+        return [f"W{i + 1}" for i in range(len(self.matrix(names)))]
+
+    def reference_for(self, names=objectives_lib.OBJECTIVES) -> tuple:
+        """F (M,) on m: `reference`, or the registry's."""
+        if self.reference is not None:
+            return tuple(self.reference)
+        return tuple(float(o.reference) for o in objectives_lib.specs(names))
+
+    def ideal_for(self, names=objectives_lib.OBJECTIVES) -> tuple:
+        """z* (M,) on m: `ideal`, or the registry's reference."""
+        if self.ideal is not None:
+            return tuple(self.ideal)
+        return tuple(float(o.reference) for o in objectives_lib.specs(names))
+
+    def nadir_for(self, names=objectives_lib.OBJECTIVES) -> tuple:
+        """z_nad (M,) on m: `nadir`, or the registry's."""
+        if self.nadir is not None:
+            return tuple(self.nadir)
+        return tuple(float(o.nadir) for o in objectives_lib.specs(names))
+
+    def check(self, names) -> None:
+        """Raises ValueError ("key: what, got value") where an entry does not fit the M
+        objectives `names`."""
+        m = len(names)
+        if self._kind(names) == "paper" and tuple(names) != objectives_lib.OBJECTIVES:
+            raise ValueError(f"weights: 'paper' (T1..T19) are for the objectives "
+                             f"{list(objectives_lib.OBJECTIVES)}, not {list(names)}; use "
+                             "lattice, auto or a list of rows")
+        if self._kind(names) == "rows":
+            for i, row in enumerate(self.weights):
+                if len(row) != m:
+                    raise ValueError(f"weights[{i}]: must have {m} entries (one per objective "
+                                     f"{', '.join(names)}), got {list(row)!r}")
+        for key in ("reference", "ideal", "nadir"):
+            v = getattr(self, key)
+            if v is not None and len(v) != m:
+                raise ValueError(f"{key}: must have {m} entries (one per objective "
+                                 f"{', '.join(names)}), got {list(v)!r}")
+        ideal, nadir = self.ideal_for(names), self.nadir_for(names)
+        if not all(n > i for i, n in zip(ideal, nadir)):
+            raise ValueError(f"nadir: must exceed scalarize.ideal {list(ideal)} in every "
+                             f"objective (inverted bounds), got {list(nadir)!r}")
+
+
+def problem(cfg) -> Problem:
+    """The :class:`mjx_gait.opt.algorithm.Problem` of a run: its seeds, weight matrix (W, M),
+    the signs of its objectives and the genome's box."""
+    return Problem(seeds=cfg.seeds, weights=cfg.weight_matrix(),
+                   signs=objectives_lib.signs(cfg.objectives))
 
 
 def make_algorithm(cfg) -> Algorithm:
-    """The :class:`mjx_gait.opt.algorithm.Algorithm` named by ``cfg.algorithm``; with several
-    gaits (``cpg.gait`` a list) one copy per gait (:func:`per_gait`)."""
-    algo = REGISTRY[cfg.algorithm](cfg)
+    """The :class:`mjx_gait.opt.algorithm.Algorithm` named by ``cfg.algorithm``, from
+    :func:`problem` and its option sections (:data:`REGISTRY`); with several gaits
+    (``cpg.gait`` a list) one copy per gait (:func:`per_gait`)."""
+    make, sections = REGISTRY[cfg.algorithm]
+    algo = make(problem(cfg), *(getattr(cfg, s) for s in sections))
     num_g = len(cfg.cpg.gaits())
     return algo if num_g == 1 else per_gait(algo, num_g, cfg.seeds)
 
@@ -134,9 +214,9 @@ class Best(NamedTuple):
     fitness: jax.Array  # (S, W) effective fitness
     fx: jax.Array  # (S, W) the scalarised value f(x) (Tchebycheff, plain or normalised)
     genome: jax.Array  # (S, W, 7)
-    objectives: jax.Array  # (S, W, 3) vibration g, velocity mm/s, wsm mm
+    objectives: jax.Array  # (S, W, M) as reported (default vibration g, velocity mm/s, wsm mm)
     # randomised worlds only (eval.randomize), else None (no leaves: checkpoints unchanged):
-    # (S, W, 7) the best's spread over its worlds: std (3), worst (3), fall rate
+    # (S, W, 2M + 1) the best's spread over its worlds: std (M), worst (M), fall rate
     spread: jax.Array | None = None
 
 
@@ -147,13 +227,14 @@ class Carry(NamedTuple):
     best: Best
 
 
-def _empty_best(num_s: int, num_w: int, spread: bool = False) -> Best:
+def _empty_best(num_s: int, num_w: int, spread: bool = False, num_m: int = 3) -> Best:
     return Best(
         fitness=jnp.full((num_s, num_w), jnp.inf, jnp.float32),
         fx=jnp.full((num_s, num_w), jnp.nan, jnp.float32),
         genome=jnp.zeros((num_s, num_w, genome.NUM_GENES), jnp.float32),
-        objectives=jnp.full((num_s, num_w, 3), jnp.nan, jnp.float32),
-        spread=jnp.full((num_s, num_w, 7), jnp.nan, jnp.float32) if spread else None,
+        objectives=jnp.full((num_s, num_w, num_m), jnp.nan, jnp.float32),
+        spread=jnp.full((num_s, num_w, 2 * num_m + 1), jnp.nan, jnp.float32) if spread
+        else None,
     )
 
 
@@ -163,7 +244,7 @@ def init_carry(cfg) -> Carry:
     key = jax.random.fold_in(jax.random.key(cfg.seed), 0)
     return Carry(make_algorithm(cfg).init(key),
                  _empty_best(cfg.seeds * len(cfg.cpg.gaits()), len(cfg.weight_matrix()),
-                             cfg.world_spec().active))
+                             cfg.world_spec().active, len(cfg.objectives)))
 
 
 def generation_key(cfg, generation: int) -> jax.Array:
@@ -172,24 +253,27 @@ def generation_key(cfg, generation: int) -> jax.Array:
 
 
 def make_fitness(cfg):
-    """`fitness(objectives (..., 3), weights (..., 3)) -> (...)`, the scalar f(x) minimised.
+    """`fitness(objectives (..., M), weights (..., M)) -> (...)`, the scalar f(x) minimised.
 
-    The paper's Tchebycheff to `scalarize.reference`, or with `scalarize.normalized` the
-    normalised one on the fixed `scalarize.ideal` / `scalarize.nadir`.
+    The paper's Tchebycheff to the reference (`scalarize.reference`, default each objective's
+    registry value), or with `scalarize.normalized` the normalised one on the fixed ideal /
+    nadir (`scalarize.ideal` / `scalarize.nadir`, default the registry's).
     """
+    names = cfg.objectives
+    signs = objectives_lib.signs(names)
     if cfg.scalarize.normalized:
-        ideal = jnp.asarray(cfg.scalarize.ideal, jnp.float32)
-        nadir = jnp.asarray(cfg.scalarize.nadir, jnp.float32)
-        return lambda obj, w: normalize.normalized_tchebycheff(obj, w, ideal, nadir)
-    reference = jnp.asarray(cfg.scalarize.reference, jnp.float32)
-    return lambda obj, w: scalarize.tchebycheff(obj, w, reference)
+        ideal = jnp.asarray(cfg.scalarize.ideal_for(names), jnp.float32)
+        nadir = jnp.asarray(cfg.scalarize.nadir_for(names), jnp.float32)
+        return lambda obj, w: normalize.normalized_tchebycheff(obj, w, ideal, nadir, signs)
+    reference = jnp.asarray(cfg.scalarize.reference_for(names), jnp.float32)
+    return lambda obj, w: scalarize.tchebycheff(obj, w, reference, signs)
 
 
 def update_best(best: Best, fx, fallen, children, obj, spread=None):
     """Keeps, per (seed, weight vector), the best of `best` and this generation's gaits.
 
-    fx, fallen: (S, W, P); children: (S, W, P, 7); obj: (S, W, P, 3); spread: (S, W, P, 7) or
-    None (randomised worlds: std, worst, fall rate over the worlds).
+    fx, fallen: (S, W, P); children: (S, W, P, 7); obj: (S, W, P, M); spread: (S, W, P, 2M + 1)
+    or None (randomised worlds: std, worst, fall rate over the worlds).
     Returns the new Best and the generation's metrics.
     """
     eff = effective_fitness(fx, fallen)
@@ -209,7 +293,7 @@ def update_best(best: Best, fx, fallen, children, obj, spread=None):
     ok = ~fallen & jnp.isfinite(fx)
     metrics = {
         "best_fx": best.fx,  # (S, W)
-        "best_objectives": best.objectives,  # (S, W, 3)
+        "best_objectives": best.objectives,  # (S, W, M)
         "mean_fx": jnp.sum(jnp.where(ok, fx, 0.0), -1) / jnp.maximum(jnp.sum(ok, -1), 1),
         "fallen_share": jnp.mean(fallen, -1),
     }
@@ -229,7 +313,7 @@ def make_generation_step(cfg, evaluate_fn, shard: bool = True):
         it, so only the physics, which is >99 % of the work, is divided.
 
     Metrics: best_fx, best_objectives (S, W, ...), mean_fx, fallen_share (S, W), and every
-    gait evaluated this generation: evaluated_objectives (S, C, 3), evaluated_fallen (S, C).
+    gait evaluated this generation: evaluated_objectives (S, C, M), evaluated_fallen (S, C).
     """
     ask, finish = _step_parts(cfg)
 
@@ -248,7 +332,8 @@ def _step_parts(cfg):
     (S, C, 7), pending, world key or None)`` and ``finish(carry, state, candidates, pending,
     EvalResult of the S * C candidates) -> (carry, metrics)``."""
     algo = make_algorithm(cfg)
-    weights = jnp.asarray(cfg.weight_matrix())  # (W, 3)
+    weights = jnp.asarray(cfg.weight_matrix())  # (W, M)
+    num_m = weights.shape[1]
     num_w = weights.shape[0]
     fitness = make_fitness(cfg)
     spec = cfg.world_spec()
@@ -261,11 +346,11 @@ def _step_parts(cfg):
 
     def finish(carry: Carry, state, cand, pending, res):
         num_s, num_c, _ = cand.shape
-        obj = res.objectives.reshape(num_s, num_c, 3)
+        obj = res.objectives.reshape(num_s, num_c, num_m)
         fallen = res.details.fallen.reshape(num_s, num_c)
         spread = None if res.spread is None else jnp.concatenate(
             [res.spread.std, res.spread.worst, res.spread.fall_rate[:, None]], -1
-        ).reshape(num_s, num_c, 7)
+        ).reshape(num_s, num_c, 2 * num_m + 1)
         if algo.shared:  # every candidate on every weight vector: (S, W, C, ...)
             per_w = lambda a: jnp.broadcast_to(  # noqa: E731
                 a[:, None], (num_s, num_w) + a.shape[1:])

@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 
 from mjx_gait.sim import genome
-from mjx_gait.opt.algorithm import Algorithm
+from mjx_gait.opt.algorithm import Algorithm, Problem
 
 
 class RandomState(NamedTuple):
@@ -20,10 +20,10 @@ class RandomState(NamedTuple):
     generation: jax.Array
 
 
-def make(cfg) -> Algorithm:
-    """``algorithm: random``: S seeds x (W x ``cfg.ga.population``) uniform feasible genomes a
-    generation."""
-    num_s, num_c = cfg.seeds, len(cfg.weight_matrix()) * cfg.ga.population
+def make(problem: Problem, options) -> Algorithm:
+    """``algorithm: random``: S seeds x (W x ``ga.population``) uniform feasible genomes a
+    generation (`options`: a :class:`mjx_gait.opt.ga.GAOptions`; the genome's own box)."""
+    num_s, num_c = problem.seeds, problem.num_weights * options.population
 
     def init(key):
         return RandomState(jnp.zeros((num_s,), jnp.int32))

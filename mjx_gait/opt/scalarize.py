@@ -16,6 +16,7 @@ and the objectives and ``f(x)`` it reports for each are in ``data/paper_table1.c
 import csv
 import fractions
 import importlib.resources
+import math
 from typing import NamedTuple
 
 import jax.numpy as jnp
@@ -63,24 +64,56 @@ PAPER_WEIGHTS = np.array(
 """The paper's weight vectors (19, 3), rows T1..T19, columns (W_a, W_v, W_wsm)."""
 
 
-def minimised(f):
-    """Maps reported objectives (vibration, velocity, wsm) to the paper's m = (f_a, -f_v, -f_wsm)."""
-    return jnp.asarray(f) * SIGNS
+def minimised(f, signs=SIGNS):
+    """Maps reported objectives (vibration, velocity, wsm) to the paper's m = (f_a, -f_v, -f_wsm)
+    (any objectives with their `signs`, :func:`mjx_gait.sim.objectives.signs`)."""
+    return jnp.asarray(f) * signs
 
 
-def tchebycheff(f, weights, reference=PAPER_REFERENCE):
+def simplex_lattice(num_objectives: int, divisions: int | None = None) -> np.ndarray:
+    """The simplex-lattice weight vectors (Das & Dennis 1998): every (k_1, ..., k_M) / H with
+    non-negative integers k summing to H, in lexicographic order of k, descending (the first
+    row is (1, 0, ..., 0)). ``divisions`` None: the smallest H giving at least 15 vectors
+    (the paper has 19 for 3 objectives; H = 4 gives 15 for 3, H = 3 gives 20 for 4).
+
+    Returns:
+      (C(H + M - 1, M - 1), M) float32, rows summing to 1.
+    """
+    m = int(num_objectives)
+    if m < 1:
+        raise ValueError(f"num_objectives: must be >= 1, got {num_objectives!r}")
+    if divisions is None:
+        divisions = 1
+        while math.comb(divisions + m - 1, m - 1) < 15:
+            divisions += 1
+    h = int(divisions)
+
+    def rows(left, k):
+        if k == 1:
+            yield (left,)
+            return
+        for first in range(left, -1, -1):
+            for rest in rows(left - first, k - 1):
+                yield (first, *rest)
+
+    return (np.array(list(rows(h, m)), np.float64) / h).astype(np.float32)
+
+
+def tchebycheff(f, weights, reference=PAPER_REFERENCE, signs=SIGNS):
     """Weighted Tchebycheff distance to the reference point (paper eq. 2), minimised.
 
     Args:
       f: objectives, shape (..., 3), columns (vibration g, velocity mm/s, wsm mm) as reported.
       weights: weights, shape (..., 3), broadcast against ``f``.
       reference: reference point on (f_a, -f_v, -f_wsm), shape (3,) or broadcastable.
+      signs: (M,) the objectives' signs (reported -> minimised); any M with matching `f`,
+        `weights` and `reference`.
 
     Returns:
       ``max_i w_i |reference_i - m_i|`` with ``m = (f_a, -f_v, -f_wsm)``, shape the broadcast
       of the leading axes of ``f`` and ``weights``. Mixed units, as in the paper.
     """
-    dist = jnp.abs(jnp.asarray(reference) - minimised(f))
+    dist = jnp.abs(jnp.asarray(reference) - minimised(f, signs))
     return jnp.max(jnp.asarray(weights) * dist, axis=-1)
 
 

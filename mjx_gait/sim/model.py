@@ -54,6 +54,8 @@ SENSOR_FIELDS = {
     "paw_pos": tuple(f"{leg}_paw_pos" for leg in LEGS),  # (4, 3) m, paw sphere centres
     "touch": tuple(f"{leg}_touch" for leg in LEGS),  # (4,) N, normal force on each paw
     "imu_vel": ("imu_vel",),  # (3,) m/s, the accelerometer point's velocity, world frame
+    "joint_frc": tuple(f"{a}_frc" for a in ACTUATORS),  # (8,) N m, actuator force, gear 1
+    "joint_vel": tuple(f"{a}_vel" for a in ACTUATORS),  # (8,) rad/s, joint velocity
 }
 FIELD_SHAPES = {
     "accelerometer": (3,),
@@ -63,6 +65,8 @@ FIELD_SHAPES = {
     "paw_pos": (4, 3),
     "touch": (4,),
     "imu_vel": (3,),
+    "joint_frc": (8,),
+    "joint_vel": (8,),
 }
 
 
@@ -262,6 +266,12 @@ def _load_cached(options: PhysicsOptions) -> mujoco.MjModel:
         m.opt.ls_iterations = options.ls_iterations
     _check_layout(m)
     return m
+
+
+def total_mass_kg(options: PhysicsOptions = PhysicsOptions()) -> float:
+    """The robot's mass (kg, every body) of the model `options` load: the cost of
+    transport's weight."""
+    return float(load(options).body_subtreemass[0])
 
 
 def _check_layout(m: mujoco.MjModel) -> None:

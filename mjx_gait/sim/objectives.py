@@ -1,4 +1,5 @@
-"""The paper's three objectives (and fall detection) from rollout samples.
+"""The objectives (a registry: name, unit, direction, function) and fall detection from
+rollout samples.
 
 Oliveira, Santos, Costa, Rocha, Ferreira, "Multiobjective Optimization of a Quadruped Robot
 Locomotion using a Genetic Algorithm": vibration f_a (minimise), forward velocity f_v and wide
@@ -6,12 +7,19 @@ stability margin f_WSM (maximise), each measured over the evaluation sampled eve
 
 Units reported: vibration in g (accelerometer m/s^2 / 9.81), velocity in mm/s, WSM in mm.
 All functions are pure JAX and work on any leading batch shape.
+
+:data:`REGISTRY` names every objective a run can optimise (the config's ``objectives:``,
+default the paper's three, :data:`OBJECTIVES`): each an :class:`Objective` with its unit, its
+direction (min / max) and a pure function of the :class:`Measures` (themselves pure functions
+of the 30 ms samples): vibration, velocity, wsm (the paper's), cost_of_transport, yaw_rate,
+paw_slip. Objective arrays are ``(..., M)`` in the order of the run's names, as reported
+(:func:`stack`); :func:`signs` turns them into the minimised ``m`` (larger is worse).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -21,10 +29,14 @@ from mjx_gait.sim import cpg
 from mjx_gait.sim import gaits as gaits_lib
 
 OBJECTIVES = ("vibration", "velocity", "wsm")
+"""The paper's objectives, the default ``objectives:``."""
 SIGNS = np.array([1.0, -1.0, -1.0], dtype=np.float32)
 """Signs turning (vibration, velocity, wsm) as reported into the paper's minimised m (larger is
-worse in every column)."""
+worse in every column); :func:`signs` for any objectives."""
 G = 9.81  # m/s^2 per g
+#: Smallest forward distance (m) cost of transport divides by: a gait that stands still or
+#: walks backward gets the cost of walking 1 mm (large, finite).
+COT_MIN_DISTANCE_M = 1e-3
 
 #: A sample whose torso origin (hip-axis height, nominally ~0.146 m) is below this has fallen:
 #: the torso's collision spheres (r 0.062-0.064 m) are then about to touch the floor.
@@ -85,10 +97,140 @@ class Measures(NamedTuple):
     support_share: jax.Array  # (..., 4): share of samples with 4, 3, 2, <= 1 paws in contact
     roll_range_deg: jax.Array  # degrees: max - min torso roll over the samples
     pitch_range_deg: jax.Array  # degrees: max - min torso pitch over the samples
+    # NaN where the samples lack the joint sensors (actuatorfrc / jointvel) or the mass:
+    mech_power_w: jax.Array  # W: sum_i |tau_i qdot_i| over the 8 joints, mean over the samples
+    cost_of_transport: jax.Array  # 1: mech_power_w * duration / (m g * forward distance)
+    yaw_rate: jax.Array  # deg/s: heading change over the gait (unwrapped) / duration, left +
 
-    def stacked(self) -> jax.Array:
-        """(..., 3) array (vibration, velocity, wsm), the order of OBJECTIVES."""
-        return jnp.stack([self.vibration, self.velocity, self.wsm], axis=-1)
+    def stacked(self, names=OBJECTIVES) -> jax.Array:
+        """(..., M) array of the objectives `names` (default the paper's (vibration, velocity,
+        wsm)), as reported (:func:`stack`)."""
+        if tuple(names) == OBJECTIVES:  # the paper's, as before the registry (same ops)
+            return jnp.stack([self.vibration, self.velocity, self.wsm], axis=-1)
+        return stack(self, names)
+
+
+@dataclasses.dataclass(frozen=True)
+class Objective:
+    """One objective of :data:`REGISTRY`.
+
+    Attributes:
+      name: its key (the config's ``objectives:``, results.csv's column).
+      unit: the unit it is reported in ("1": dimensionless).
+      direction: "min" or "max" (the optimisers minimise ``sign * value``, :func:`signs`).
+      label: a short human name for tables and axes.
+      fn: ``fn(measures) -> (...)``: its value from the :class:`Measures`.
+      weight_key: results.csv's weight column for it (w_a, w_v, w_wsm for the paper's).
+      reference: the default Tchebycheff reference F_i on the minimised ``m_i = sign * value``
+        (the paper's F = (0, -150, -65) for its three; ``scalarize.reference``).
+      nadir: the default normalised-Tchebycheff nadir on ``m_i`` (``scalarize.nadir``; the
+        ideal defaults to the reference).
+      hv_reference: the hypervolume reference point on ``m_i`` (a bad, reachable value).
+      digits: decimals shown in results.md / report.html.
+    """
+
+    name: str
+    unit: str
+    direction: str
+    label: str
+    fn: Callable
+    weight_key: str
+    reference: float
+    nadir: float
+    hv_reference: float
+    digits: int = 2
+
+    @property
+    def sign(self) -> float:
+        return 1.0 if self.direction == "min" else -1.0
+
+    @property
+    def axis_label(self) -> str:
+        """``"velocity (mm/s)"``."""
+        return f"{self.label} ({self.unit})"
+
+
+REGISTRY: dict = {}
+"""objective name -> :class:`Objective`; :func:`register` adds one."""
+
+
+def register(obj: Objective) -> Objective:
+    if obj.direction not in ("min", "max"):
+        raise ValueError(f"{obj.name}: direction must be 'min' or 'max', got {obj.direction!r}")
+    REGISTRY[obj.name] = obj
+    return obj
+
+
+for _o in (
+    Objective("vibration", "g", "min", "vibration", lambda m: m.vibration, "w_a",
+              0.0, 1.5, 2.0, 4),
+    Objective("velocity", "mm/s", "max", "velocity", lambda m: m.velocity, "w_v",
+              -150.0, 0.0, 0.0, 1),
+    Objective("wsm", "mm", "max", "WSM", lambda m: m.wsm, "w_wsm", -65.0, 100.0, 100.0, 1),
+    # mechanical work over weight x forward distance; 0 ideal, a slow gait ~5-20
+    Objective("cost_of_transport", "1", "min", "cost of transport",
+              lambda m: m.cost_of_transport, "w_cot", 0.0, 20.0, 50.0, 3),
+    # |heading change| / duration: 0 walks straight
+    Objective("yaw_rate", "deg/s", "min", "|yaw rate|", lambda m: jnp.abs(m.yaw_rate),
+              "w_yaw", 0.0, 30.0, 60.0, 2),
+    Objective("paw_slip", "mm/s", "min", "paw slip", lambda m: m.stance_slip, "w_slip",
+              0.0, 100.0, 200.0, 1),
+):
+    register(_o)
+
+
+def check_names(names) -> tuple:
+    """`names` as a tuple of known, distinct objective names, at least 2.
+
+    Raises:
+      ValueError: one line, "objectives: ..." (an unknown name lists the known ones).
+    """
+    if isinstance(names, str) or not isinstance(names, (list, tuple)):
+        raise ValueError(f"objectives: must be a list of objective names (known: "
+                         f"{', '.join(REGISTRY)}), got {names!r}")
+    names = tuple(names)
+    for n in names:
+        if n not in REGISTRY:
+            raise ValueError(f"objectives: unknown objective {n!r} (known: "
+                             f"{', '.join(REGISTRY)})")
+    if len(names) < 2:
+        raise ValueError(f"objectives: need at least 2 objectives, got {list(names)!r}")
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ValueError(f"objectives: duplicate objective(s) {', '.join(dup)}")
+    return names
+
+
+def specs(names=OBJECTIVES) -> tuple:
+    """The :class:`Objective` s of `names`, in order."""
+    return tuple(REGISTRY[n] for n in names)
+
+
+def signs(names=OBJECTIVES) -> np.ndarray:
+    """(M,) float32: +1 for a minimised objective, -1 for a maximised one (reported -> m)."""
+    if tuple(names) == OBJECTIVES:
+        return SIGNS
+    return np.array([REGISTRY[n].sign for n in names], np.float32)
+
+
+def stack(measures: "Measures", names=OBJECTIVES) -> jax.Array:
+    """(..., M) objectives `names` of `measures`, as reported (each objective's ``fn``)."""
+    return jnp.stack([jnp.asarray(REGISTRY[n].fn(measures)) for n in names], axis=-1)
+
+
+def with_objectives(measures: "Measures", values, names=OBJECTIVES) -> "Measures":
+    """`measures` with the objectives `names` replaced by ``values`` (..., M) (the robust
+    aggregate over worlds). The diagnostics an objective is computed from are replaced
+    (vibration, velocity, wsm, cost_of_transport, stance_slip; yaw_rate keeps its sign)."""
+    field = {"vibration": "vibration", "velocity": "velocity", "wsm": "wsm",
+             "cost_of_transport": "cost_of_transport", "paw_slip": "stance_slip"}
+    kw = {}
+    for i, n in enumerate(names):
+        if n == "yaw_rate":
+            kw["yaw_rate"] = jnp.sign(measures.yaw_rate) * values[..., i]
+        else:
+            kw[field[n]] = values[..., i]
+    return measures._replace(**kw)
 
 
 def _cross(o, a, b):
@@ -247,8 +389,37 @@ def roll_pitch_deg(quat):
     return xp.degrees(roll), xp.degrees(pitch)
 
 
+def yaw_deg(quat):
+    """Heading (degrees, about world z, left positive) of unit quaternions (..., 4)."""
+    xp = _xp(quat)
+    w, x, y, z = (quat[..., i] for i in range(4))
+    return xp.degrees(xp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+def yaw_rate_deg_s(quat, sample_period_s: float):
+    """Heading change (deg/s) over samples (..., K + 1, 4): the yaw unwrapped over the samples
+    (so a turn through +-180 deg counts in full), last minus first, over the duration."""
+    yaw = jnp.unwrap(jnp.radians(yaw_deg(jnp.asarray(quat))), axis=-1)
+    return jnp.degrees(yaw[..., -1] - yaw[..., 0]) / ((quat.shape[-2] - 1) * sample_period_s)
+
+
+def mechanical_power_w(joint_frc, joint_vel):
+    """Mean mechanical power (W) of samples (..., K + 1, J) of joint torque (N m) and joint
+    velocity (rad/s): sum_i |tau_i qdot_i| at each sample after the first, averaged. Sampled
+    every 30 ms (the sensor period), not integrated over every physics step."""
+    p = jnp.sum(jnp.abs(joint_frc * joint_vel), -1)[..., 1:]
+    return jnp.mean(p, -1)
+
+
+def cost_of_transport(power_w, duration_s, forward_m, mass_kg):
+    """Dimensionless cost of transport: work (power x duration) / (weight x forward distance),
+    the distance clipped below at :data:`COT_MIN_DISTANCE_M`."""
+    return power_w * duration_s / (mass_kg * G * jnp.maximum(forward_m, COT_MIN_DISTANCE_M))
+
+
 def compute(samples: dict, sample_period_s: float,
-            options: MeasureOptions = MeasureOptions()) -> Measures:
+            options: MeasureOptions = MeasureOptions(), mass_kg: float | None = None
+            ) -> Measures:
     """The measures (objectives and diagnostics) of rollout samples.
 
     Args:
@@ -258,6 +429,9 @@ def compute(samples: dict, sample_period_s: float,
       sample_period_s: time between samples (s), nominally 0.030.
       options: which WSM and accelerometer definitions `wsm` and `vibration` carry (both are
         always computed: the other one is in `wsm_hull` / `wsm_contact`, `vibration_*`).
+      mass_kg: the robot's mass, for the cost of transport (None: NaN). The joint torques
+        and velocities are the optional fields ``joint_frc`` / ``joint_vel`` (..., K + 1, 8)
+        (N m, rad/s); without them mech_power_w and cost_of_transport are NaN.
 
     Returns:
       Measures with batch shape (...).
@@ -298,6 +472,13 @@ def compute(samples: dict, sample_period_s: float,
     both = contact[..., 1:, :] & contact[..., :-1, :]  # (..., K, 4): in contact across a period
     paw_speed = 1e3 * jnp.linalg.norm(jnp.diff(paws[..., :2], axis=-3), axis=-1) / sample_period_s
     slip = jnp.sum(paw_speed * both, (-2, -1)) / jnp.maximum(jnp.sum(both, (-2, -1)), 1)
+    nan = jnp.full(velocity.shape, jnp.nan, velocity.dtype)
+    if "joint_frc" in samples and "joint_vel" in samples:
+        power = mechanical_power_w(samples["joint_frc"], samples["joint_vel"])
+    else:
+        power = nan
+    cot = nan if mass_kg is None else cost_of_transport(
+        power, duration_s, 1e-3 * velocity * duration_s, mass_kg)
     down = jnp.sum(contact, -1)  # (..., K + 1) paws in contact
     support_share = jnp.stack([jnp.mean(down == 4, -1), jnp.mean(down == 3, -1),
                                jnp.mean(down == 2, -1), jnp.mean(down <= 1, -1)], -1)
@@ -320,6 +501,9 @@ def compute(samples: dict, sample_period_s: float,
         support_share=support_share,
         roll_range_deg=jnp.max(roll, -1) - jnp.min(roll, -1),
         pitch_range_deg=jnp.max(pitch, -1) - jnp.min(pitch, -1),
+        mech_power_w=power,
+        cost_of_transport=cot,
+        yaw_rate=yaw_rate_deg_s(quat, sample_period_s),
     )
 
 
@@ -329,6 +513,7 @@ class EvalOptions:
 
     Attributes:
       measure: the WSM and accelerometer definitions (:class:`MeasureOptions`).
+      objectives: the names (:data:`REGISTRY`) of `EvalResult.objectives`' M columns.
       knee_lift: knee flexion in swing, "amplitude" (A / 2) or "fixed" (`cpg.KNEE_LIFT`).
       knee_swing_deg: the flexion at mid-swing (degrees) when knee_lift is "fixed".
       gaits: the gait families (`mjx_gait.sim.gaits`): genomes (N, 7) are of gaits[0];
@@ -336,10 +521,12 @@ class EvalOptions:
     """
 
     measure: MeasureOptions = MeasureOptions()
+    objectives: tuple = OBJECTIVES
     knee_lift: str = cpg.KNEE_LIFT
     knee_swing_deg: float = cpg.KNEE_SWING_DEG
     gaits: tuple = (cpg.DEFAULT_GAIT,)
 
     def __post_init__(self):
         cpg.check_knee_lift(self.knee_lift)
+        object.__setattr__(self, "objectives", check_names(self.objectives))
         gaits_lib.check(self.gaits)
