@@ -302,6 +302,7 @@ def evaluate(genomes, seconds: float = 12.0, backend: str = "auto",
 
 #: Units of the measures `_main` prints (text and --json).
 UNITS = {"vibration": "g", "velocity": "mm/s", "wsm": "mm", "wsm_min": "mm", "fallen": "bool",
+         "cost_of_transport": "1", "yaw_rate": "deg/s", "paw_slip": "mm/s",
          "fx": "mixed (max_i W_i |F_i - m_i| on m = (f_a g, -f_v mm/s, -f_WSM mm))"}
 
 
@@ -344,6 +345,9 @@ def _main(argv=None) -> int:
         "wsm": float(d.wsm[0]),
         "wsm_min": float(d.wsm_min[0]),
         "fallen": bool(d.fallen[0]),
+        "cost_of_transport": float(d.cost_of_transport[0]),
+        "yaw_rate": float(d.yaw_rate[0]),  # signed, left positive (the objective: |yaw_rate|)
+        "paw_slip": float(d.stance_slip[0]),
     }
     if weights is not None:
         f = np.array([out["vibration"], out["velocity"], out["wsm"]])
@@ -359,6 +363,8 @@ def _main(argv=None) -> int:
         print(f"velocity  {out['velocity']:.2f} mm/s")
         print(f"wsm       {out['wsm']:.2f} mm (min {out['wsm_min']:.2f} mm)")
         print(f"fallen    {out['fallen']}")
+        print(f"cost of transport {out['cost_of_transport']:.3f}, yaw rate "
+              f"{out['yaw_rate']:.2f} deg/s, paw slip {out['paw_slip']:.1f} mm/s")
         if weights is not None:
             print(f"f(x)      {out['fx']:.4f} for W = "
                   + (f"{weights[0]} " if weights[0] else "")

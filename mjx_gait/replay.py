@@ -46,13 +46,14 @@ import numpy as np
 from mjx_gait import cli
 from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import model
+from mjx_gait.sim import objectives as objectives_lib
 from mjx_gait.app import reproduce
 from mjx_gait.app.render import FrameRenderer, ReplayError, tracking_camera
 from mjx_gait.app.results import load_result
 from mjx_gait.app.rundir import RunDirError
 from mjx_gait.app.trajectory import FULL_STATE, Trajectory, format_stats, gait_stats, simulate
 from mjx_gait.app.video import (check_output, clip_header, default_name, default_suffix,
-                            objectives_line, render_clip)
+                            objectives_line, objectives_text, render_clip)
 
 # ---------------------------------------------------------------------------------------------
 # Viewer
@@ -149,11 +150,12 @@ def _run_numbers(cfg, origin, backend: str, exact: bool) -> str:
         obj, fallen = reproduce.reevaluate(cfg, origin, backend)
     except RunDirError as e:
         return f"run's evaluation: not re-run ({e})"
+    names = cfg.objectives if cfg is not None else None
     same = "the run's numbers, bit for bit" if np.array_equal(obj, origin.objectives) else (
-        "DIFFERS from the run's " + objectives_line(*map(float, origin.objectives)))
+        "DIFFERS from the run's " + objectives_text(origin.objectives, names))
     return (f"run's evaluation re-run ({backend}, generation {origin.generation}, row "
             f"{origin.index} of {origin.batch} in chunks of {origin.chunk}): "
-            f"{objectives_line(*map(float, obj))}{'  (fallen)' if fallen else ''}: {same}")
+            f"{objectives_text(obj, names)}{'  (fallen)' if fallen else ''}: {same}")
 
 
 def _safe_name(name: str) -> str:
@@ -177,9 +179,11 @@ def _main(args) -> int:
         except ValueError as e:
             raise ReplayError(f"{args.run_dir}/results.csv row {name!r}: {e}") from None
         seconds = args.seconds or row.seconds
-        header = clip_header(name, row.weights, row.objectives, row.fx)
+        onames = row.objective_names
+        header = clip_header(name, row.weights, row.objectives, row.fx, onames)
         header[1] = "run: " + header[1]
-        velocity = float(row.objectives[1])
+        velocity = (float(row.objectives[onames.index("velocity")]) if "velocity" in onames
+                    else float("nan"))
     else:
         if args.name:
             raise ReplayError("--name needs RUN_DIR")
@@ -188,7 +192,7 @@ def _main(args) -> int:
         except ValueError as e:
             raise ReplayError(str(e)) from None
         name, timestep_ms, seconds = "gait", args.timestep_ms, args.seconds or 12.0
-        cfg = None
+        cfg, onames = None, None
         header, velocity = None, None
     if timestep_ms is not None and abs(timestep_ms - round(timestep_ms)) > 1e-9:
         raise ReplayError(f"timestep {timestep_ms} ms: must be a whole number of ms")
@@ -215,6 +219,8 @@ def _main(args) -> int:
                     gait=0 if origin is None else origin.gait)
     o = traj.objectives
     replayed = objectives_line(float(o.vibration), float(o.velocity), float(o.wsm))
+    if onames is not None and tuple(onames) != objectives_lib.OBJECTIVES:  # the run's too
+        replayed += "; " + objectives_text(np.asarray(objectives_lib.stack(o, onames)), onames)
     if header is None:
         header = [f"{name}  " + ",".join(f"{v:g}" for v in genome), replayed]
     print(f"replayed {seconds:g} s: {replayed}{'  (fallen)' if bool(o.fallen) else ''}")

@@ -148,11 +148,13 @@ def test_cli_json_has_exactly_the_keys():
              "--backend", "mujoco", "--json")
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout)
-    assert set(out) == {"vibration", "velocity", "wsm", "wsm_min", "fallen", "genome", "seconds",
-                        "units"}
+    assert set(out) == {"vibration", "velocity", "wsm", "wsm_min", "fallen", "cost_of_transport",
+                        "yaw_rate", "paw_slip", "genome", "seconds", "units"}
     assert out["fallen"] is False and out["velocity"] > 0 and out["wsm_min"] <= out["wsm"]
     assert out["units"] == {"vibration": "g", "velocity": "mm/s", "wsm": "mm", "wsm_min": "mm",
-                            "fallen": "bool"}
+                            "fallen": "bool", "cost_of_transport": "1", "yaw_rate": "deg/s",
+                            "paw_slip": "mm/s"}
+    assert out["cost_of_transport"] > 0
 
 
 def test_cli_weights_give_fx_in_text_and_json(capsys):

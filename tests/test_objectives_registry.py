@@ -76,10 +76,18 @@ def test_mechanical_power_and_cost_of_transport_of_a_known_power_trace():
 
 
 def test_cost_of_transport_of_a_gait_that_does_not_move_is_large_and_finite():
+    # backward, and standing still without any work: the no-progress penalty on top of the
+    # work over 1 cm, so a robot that stands and spends nothing is no cheap walker
     o = objectives.compute(_samples(speed_mm_s=-20.0), 0.03, mass_kg=1.5)
     cot = float(o.cost_of_transport)
-    assert np.isfinite(cot) and cot == pytest.approx(8.0 * 12.0 / (1.5 * 9.81 * 1e-3),
-                                                     rel=1e-4)
+    assert np.isfinite(cot) and cot == pytest.approx(
+        8.0 * 12.0 / (1.5 * 9.81 * 1e-2) + objectives.COT_NO_PROGRESS, rel=1e-4)
+    k = 401
+    still = objectives.compute(_samples(speed_mm_s=0.0, power=(np.zeros((k, 8)),
+                                                               np.zeros((k, 8)))), 0.03,
+                                   mass_kg=1.5)
+    assert float(still.cost_of_transport) == objectives.COT_NO_PROGRESS
+    assert float(o.cost_of_transport) > float(still.cost_of_transport)
 
 
 def test_without_joint_sensors_or_mass_cost_of_transport_is_nan():

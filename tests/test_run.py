@@ -30,8 +30,10 @@ TINY = [  # 3 weight vectors x population 6, 0.3 s gaits: seconds per generation
 def test_shipped_configs_are_valid():
     paper = config_lib.load(ROOT / "experiments" / "paper.yaml")
     assert paper.ga.population == 30 and paper.ga.generations == 50 and paper.ga.elite == 3
-    assert paper.eval.seconds == 12 and paper.scalarize.weights == "paper"
-    assert paper.scalarize.reference == (0.0, -150.0, -65.0)
+    assert paper.eval.seconds == 12 and paper.scalarize.weights == "auto"
+    assert paper.weight_names() == [f"T{i}" for i in range(1, 20)]
+    assert paper.scalarize.reference is None  # the registry's: the paper's F
+    assert paper.scalarize.reference_for(paper.objectives) == (0.0, -150.0, -65.0)
     assert abs(paper.ga.mutation_prob - 1 / 7) < 1e-5 and paper.ga.crossover_prob == 0.9
     quick = config_lib.load(ROOT / "experiments" / "quick.yaml")
     assert len(quick.weight_matrix()) == 19

@@ -33,8 +33,9 @@ def worst_world(res):
     last met (the final generation's draw, `eval.randomize`), by the run's f(x); with a caption.
     None for a nominal run. Returns (trajectory, the world in words, caption)."""
     from mjx_gait.app import trajectory
+    from mjx_gait.app import video as video_lib
     from mjx_gait.opt import algorithm, optimizer
-    from mjx_gait.sim import worlds
+    from mjx_gait.sim import objectives, worlds
 
     cfg = res.config
     if cfg is None or not cfg.world_spec().active:
@@ -46,8 +47,8 @@ def worst_world(res):
     fitness = optimizer.make_fitness(cfg)
     trajs = [trajectory.simulate(res.genome, res.seconds, res.timestep_ms, cfg, world=(draw, i))
              for i in range(spec.count)]
-    objs = np.array([[float(t.objectives.vibration), float(t.objectives.velocity),
-                      float(t.objectives.wsm)] for t in trajs])
+    objs = np.array([np.asarray(objectives.stack(t.objectives, cfg.objectives), np.float64)
+                     for t in trajs])
     fell = np.array([bool(t.objectives.fallen) for t in trajs])
     fx = np.asarray(algorithm.effective_fitness(fitness(objs, np.asarray(res.weights, np.float32)),
                                          fell))
@@ -60,8 +61,9 @@ def worst_world(res):
     world = ", ".join(parts)
     caption = (f"{res.name} in its worst of the {spec.count} worlds of the last generation "
                f"(world {i}: {world}): " + ("fallen; " if fell[i] else "")
-               + f"vibration {objs[i, 0]:.3f} g, velocity {objs[i, 1]:.1f} mm/s, "
-               f"WSM {objs[i, 2]:.1f} mm")
+               + (f"vibration {objs[i, 0]:.3f} g, velocity {objs[i, 1]:.1f} mm/s, "
+                  f"WSM {objs[i, 2]:.1f} mm" if cfg.is_paper_objectives()
+                  else video_lib.objectives_text(objs[i], cfg.objectives)))
     return trajs[i], world, caption
 
 
@@ -195,7 +197,8 @@ def render_clips(run_dir, seconds, fps, width, height, suffix, log):
                 path = videos / clip_filename(res.name, suffix)
                 video_lib.render_clip(
                     traj, path, renderer, fps, start_s=traj.gait_start_s, seconds=seconds,
-                    header=video_lib.clip_header(res.name, res.weights, res.objectives))
+                    header=video_lib.clip_header(res.name, res.weights, res.objectives,
+                                                 names=res.objective_names))
                 entry = {"file": f"videos/{path.name}",
                          "genome": [float(g) for g in res.genome]}
                 found = worst_world(res)

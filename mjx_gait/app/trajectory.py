@@ -155,7 +155,9 @@ def from_controls(m: mujoco.MjModel, sim: physics.MujocoSim, ctrl,
     # float32 samples, as the MuJoCo C backend hands them to the objectives.
     samples = model.split_sensordata(
         sensordata[sim.sample_index + 1].astype(np.float32), sim.slices)
-    obj = objectives.compute(samples, timing.sample_period_s, measure)
+    # the cost of transport's weight: the nominal robot's, as the run's evaluation
+    obj = objectives.compute(samples, timing.sample_period_s, measure,
+                             float(sim.m.body_subtreemass[0]))
     obj = objectives.Measures(*(np.asarray(v) for v in obj))
     return Trajectory(m=m, timing=timing, states=states, sensordata=sensordata,
                       objectives=obj)

@@ -151,6 +151,20 @@ def objectives_line(vibration: float, velocity: float, wsm: float,
     return text if fx is None else f"{text}  f(x) {fx:.4g}"
 
 
+def objectives_text(values, names=None, fx: float | None = None) -> str:
+    """:func:`objectives_line` of the objectives `names` (None or the paper's three: that
+    line), else ``"vibration 0.520 g  cost_of_transport 3.21 1 ..."`` (each objective's
+    registry unit and digits)."""
+    from mjx_gait.sim import objectives as objectives_lib
+
+    values = [float(v) for v in values]
+    if names is None or tuple(names) == objectives_lib.OBJECTIVES:
+        return objectives_line(*values, fx)
+    text = "  ".join(f"{o.name} {v:.{min(o.digits, 3)}f} {o.unit}"
+                     for o, v in zip(objectives_lib.specs(names), values))
+    return text if fx is None else f"{text}  f(x) {fx:.4g}"
+
+
 def render_clip(traj: Trajectory, path, renderer: FrameRenderer, fps: float = 30.0,
                 start_s: float = 0.0, seconds: float | None = None,
                 header: Sequence[str] = (), lines_at=None) -> pathlib.Path:
@@ -160,13 +174,14 @@ def render_clip(traj: Trajectory, path, renderer: FrameRenderer, fps: float = 30
     return write_video(frames, path, fps)
 
 
-def clip_header(name: str, weights=None, objs=None, fx=None) -> list[str]:
-    """Text lines for a clip: name and weights, then the objectives."""
+def clip_header(name: str, weights=None, objs=None, fx=None, names=None) -> list[str]:
+    """Text lines for a clip: name and weights, then the objectives (`names`: theirs, default
+    the paper's three)."""
     first = name if weights is None else (
         f"{name}  w = ({', '.join(f'{w:.3g}' for w in weights)})")
     lines = [first]
     if objs is not None:
-        lines.append(objectives_line(*objs, fx))
+        lines.append(objectives_text(objs, names, fx))
     return lines
 
 

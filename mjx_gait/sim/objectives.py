@@ -34,9 +34,14 @@ SIGNS = np.array([1.0, -1.0, -1.0], dtype=np.float32)
 """Signs turning (vibration, velocity, wsm) as reported into the paper's minimised m (larger is
 worse in every column); :func:`signs` for any objectives."""
 G = 9.81  # m/s^2 per g
-#: Smallest forward distance (m) cost of transport divides by: a gait that stands still or
-#: walks backward gets the cost of walking 1 mm (large, finite).
-COT_MIN_DISTANCE_M = 1e-3
+#: Smallest forward distance (m) cost of transport divides by; a gait that advances less
+#: (stands still, walks backward) also gets :data:`COT_NO_PROGRESS` added: it transports
+#: nothing, and its work over a clipped distance alone would rank a robot that stands and
+#: spends nothing as the cheapest walker.
+COT_MIN_DISTANCE_M = 1e-2
+#: Added to the cost of transport of a gait advancing less than COT_MIN_DISTANCE_M: far above
+#: any walking gait's (0.1-5 on this model), finite (it still ranks, by its work).
+COT_NO_PROGRESS = 100.0
 
 #: A sample whose torso origin (hip-axis height, nominally ~0.146 m) is below this has fallen:
 #: the torso's collision spheres (r 0.062-0.064 m) are then about to touch the floor.
@@ -99,7 +104,7 @@ class Measures(NamedTuple):
     pitch_range_deg: jax.Array  # degrees: max - min torso pitch over the samples
     # NaN where the samples lack the joint sensors (actuatorfrc / jointvel) or the mass:
     mech_power_w: jax.Array  # W: sum_i |tau_i qdot_i| over the 8 joints, mean over the samples
-    cost_of_transport: jax.Array  # 1: mech_power_w * duration / (m g * forward distance)
+    cost_of_transport: jax.Array  # 1: mech_power_w * duration / (m g * forward distance), >= 1 cm
     yaw_rate: jax.Array  # deg/s: heading change over the gait (unwrapped) / duration, left +
 
     def stacked(self, names=OBJECTIVES) -> jax.Array:
@@ -413,8 +418,10 @@ def mechanical_power_w(joint_frc, joint_vel):
 
 def cost_of_transport(power_w, duration_s, forward_m, mass_kg):
     """Dimensionless cost of transport: work (power x duration) / (weight x forward distance),
-    the distance clipped below at :data:`COT_MIN_DISTANCE_M`."""
-    return power_w * duration_s / (mass_kg * G * jnp.maximum(forward_m, COT_MIN_DISTANCE_M))
+    the distance clipped below at :data:`COT_MIN_DISTANCE_M`, plus :data:`COT_NO_PROGRESS`
+    where the gait advanced less than that."""
+    cot = power_w * duration_s / (mass_kg * G * jnp.maximum(forward_m, COT_MIN_DISTANCE_M))
+    return cot + jnp.where(forward_m < COT_MIN_DISTANCE_M, COT_NO_PROGRESS, 0.0)
 
 
 def compute(samples: dict, sample_period_s: float,
