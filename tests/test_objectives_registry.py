@@ -260,3 +260,44 @@ def test_results_csv_md_and_report_with_four_objectives(tmp_path):
     assert "Agreement with the paper" not in rep.headings()
     html = page.html(rep)
     assert "cost of transport (1)" in html and "w_cot" in html
+
+
+@pytest.mark.slow
+def test_a_four_objective_run_end_to_end(tmp_path):
+    """run.run with 4 objectives (NSGA-II, MuJoCo C, 0.3 s gaits): history.jsonl, results.csv,
+    results_seeds.csv, hypervolume.json, results.md and report.html with 4 columns; load_run;
+    every result re-evaluates to the run's numbers bit for bit (replay / reproduce)."""
+    from mjx_gait import run as run_lib
+    from mjx_gait.app import reproduce, rundir
+
+    cfg = config_lib.apply_overrides({}, [
+        "algorithm=nsga2", f"objectives=[{','.join(FOUR)}]", "ga.population=4",
+        "ga.generations=2", "eval.seconds=0.3", "physics.backend=mujoco",
+        "scalarize.divisions=1", "name=four"])
+    out = tmp_path / "run"
+    res = run_lib.run(cfg, out, video=False, log=open(tmp_path / "log.txt", "w"))
+    assert res.objective_names == FOUR and res.objectives.shape == (4, 4)
+    history = rundir.read_history(out)
+    assert len(history) == 2 * 4 and all(k in history[0] for k in FOUR)
+    header = (out / "results.csv").read_text().splitlines()[0]
+    assert header.startswith("name,w_a,w_v,w_wsm,w_cot,vibration,velocity,wsm,"
+                             "cost_of_transport,fx,")
+    hv = json.loads((out / "hypervolume.json").read_text())
+    assert hv["objectives"] == list(FOUR) and len(hv["reference"]) == 4
+    assert hv["evaluated_all"] >= hv["bests"] >= 0
+    loaded = results.load_run(out)
+    np.testing.assert_array_equal(loaded.weights, res.weights)
+    np.testing.assert_allclose(loaded.objectives, res.objectives, rtol=1e-5)
+    md = (out / "results.md").read_text()
+    assert "cost of transport (1)" in md and "4-D hypervolume" in md
+    assert "cost of transport (1)" in (out / "report.html").read_text()
+    assert (out / "pairs.png").is_file() and not (out / "fig2a.png").exists()
+    run_json = json.loads((out / "run.json").read_text())
+    assert [o["name"] for o in run_json["objectives"]] == list(FOUR)
+    for name in res.names:
+        origin = reproduce.locate(out, name, loaded.config)
+        obj, fallen = reproduce.reevaluate(loaded.config, origin, "mujoco")
+        np.testing.assert_array_equal(obj, origin.objectives)
+    # a resume of the finished run finds its checkpoint consistent with the 4-objective state
+    state = rundir.resume_state(out, cfg, optimizer.init_carry(cfg), "mujoco")
+    assert state.done == 2

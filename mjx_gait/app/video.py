@@ -153,14 +153,14 @@ def objectives_line(vibration: float, velocity: float, wsm: float,
 
 def objectives_text(values, names=None, fx: float | None = None) -> str:
     """:func:`objectives_line` of the objectives `names` (None or the paper's three: that
-    line), else ``"vibration 0.520 g  cost_of_transport 3.21 1 ..."`` (each objective's
-    registry unit and digits)."""
+    line), else ``"vibration 0.520 g  cost_of_transport 0.938 ..."`` (each objective's
+    registry unit, none for a dimensionless one, and digits)."""
     from mjx_gait.sim import objectives as objectives_lib
 
     values = [float(v) for v in values]
     if names is None or tuple(names) == objectives_lib.OBJECTIVES:
         return objectives_line(*values, fx)
-    text = "  ".join(f"{o.name} {v:.{min(o.digits, 3)}f} {o.unit}"
+    text = "  ".join(f"{o.name} {v:.{min(o.digits, 3)}f}" + ("" if o.unit == "1" else f" {o.unit}")
                      for o, v in zip(objectives_lib.specs(names), values))
     return text if fx is None else f"{text}  f(x) {fx:.4g}"
 
