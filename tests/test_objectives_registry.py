@@ -301,3 +301,23 @@ def test_a_four_objective_run_end_to_end(tmp_path):
     # a resume of the finished run finds its checkpoint consistent with the 4-objective state
     state = rundir.resume_state(out, cfg, optimizer.init_carry(cfg), "mujoco")
     assert state.done == 2
+
+
+def test_normalised_tchebycheff_for_four_objectives():
+    cfg = config_lib.apply_overrides({}, [f"objectives=[{','.join(FOUR)}]",
+                                          "scalarize.normalized=true"])
+    ideal, nadir = np.array(cfg.scalarize.ideal_for(FOUR)), np.array(cfg.scalarize.nadir_for(FOUR))
+    np.testing.assert_array_equal(ideal, [0, -150, -65, 0])
+    np.testing.assert_array_equal(nadir, [1.5, 0, 100, 20])
+    f = np.array([[0.5, 100.0, 10.0, 2.0]], np.float32)
+    w = cfg.weight_matrix()
+    got = np.asarray(optimizer.make_fitness(cfg)(f, w))
+    m = f * np.array([1, -1, -1, 1])
+    scaled = (m - ideal) / (nadir - ideal)
+    want = np.max(np.where(w > 0, w * scaled, -np.inf), -1)
+    np.testing.assert_allclose(got, want, rtol=1e-6)
+    plain = config_lib.apply_overrides({}, [f"objectives=[{','.join(FOUR)}]",
+                                            "scalarize.reference=[0,-120,-50,0.5]"])
+    got = np.asarray(optimizer.make_fitness(plain)(f, w))
+    want = np.max(w * np.abs(np.array([0, -120, -50, 0.5]) - m), -1)
+    np.testing.assert_allclose(got, want, rtol=1e-6)
