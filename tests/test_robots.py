@@ -38,7 +38,9 @@ def test_ers7_spec_is_todays_constants():
         "accelerometer": ("imu_acc",), "com": ("com",), "torso_pos": ("torso_pos",),
         "torso_quat": ("torso_quat",),
         "paw_pos": ("LF_paw_pos", "RF_paw_pos", "LH_paw_pos", "RH_paw_pos"),
-        "touch": ("LF_touch", "RF_touch", "LH_touch", "RH_touch"), "imu_vel": ("imu_vel",)}
+        "touch": ("LF_touch", "RF_touch", "LH_touch", "RH_touch"), "imu_vel": ("imu_vel",),
+        "joint_frc": tuple(f"{a}_frc" for a in r.actuator_names),  # the cost of transport's
+        "joint_vel": tuple(f"{a}_vel" for a in r.actuator_names)}
     assert r.imu_site == "imu" and r.trunk_body == "torso"
     np.testing.assert_array_equal(model.stand_pose_deg(r), np.tile([0.0, 30.0], (4, 1)))
     assert (r.ramp_s, r.hold_s) == (0.5, 0.25) == (physics.Timing.ramp_s, physics.Timing.hold_s)

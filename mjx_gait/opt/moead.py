@@ -43,7 +43,7 @@ import numpy as np
 
 from mjx_gait.opt import ga, operators
 from mjx_gait.sim import genome
-from mjx_gait.opt.algorithm import Algorithm, effective_fitness
+from mjx_gait.opt.algorithm import Algorithm, Problem, effective_fitness
 from mjx_gait.sim.genome import LOWER, UPPER
 
 @dataclasses.dataclass(frozen=True)
@@ -252,15 +252,16 @@ def init_batch(key, seeds, num_weights, population, lower=LOWER, upper=UPPER,
     return jax.vmap(lambda k: init(k, num_weights, population, lower, upper, repair_fn))(keys)
 
 
-def make(cfg) -> Algorithm:
+def make(problem: Problem, ga_options, options: MOEADOptions) -> Algorithm:
     """``algorithm: moead``: one MOEA/D per seed on the W weight vectors, sub-populations of
-    ``cfg.ga.population``, T = min(moead.neighbours, W), ``moead.delta``, ``moead.n_r``;
-    shared: a child bred for one subproblem may be the best gait of another."""
-    weights = cfg.weight_matrix()
-    num_s, num_w, num_p = cfg.seeds, len(weights), cfg.ga.population
-    nb = neighbourhoods(weights, min(cfg.moead.neighbours, num_w))
-    params, delta, n_r = cfg.ga.params(), cfg.moead.delta, cfg.moead.n_r
-    box = ga._box(cfg)
+    ``ga.population`` (`ga_options`, with its operators), T = min(moead.neighbours, W),
+    ``moead.delta``, ``moead.n_r`` (`options`); shared: a child bred for one subproblem may
+    be the best gait of another."""
+    weights = problem.weights
+    num_s, num_w, num_p = problem.seeds, problem.num_weights, ga_options.population
+    nb = neighbourhoods(weights, min(options.neighbours, num_w))
+    params, delta, n_r = ga_options.params(), options.delta, options.n_r
+    box = problem.box
 
     def ask_seeds(key, state):
         k_ask, k_tell = jax.random.split(key)
@@ -277,5 +278,4 @@ def make(cfg) -> Algorithm:
             g, local)
 
     return Algorithm(lambda key: init_batch(key, num_s, num_w, num_p, *box), ask_seeds,
-                     tell_seeds,
-                     shared=True)
+                     tell_seeds, shared=True)

@@ -10,7 +10,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from mjx_gait.opt.algorithm import Algorithm
+from mjx_gait.opt.algorithm import Algorithm, Problem
 
 
 class RandomState(NamedTuple):
@@ -19,17 +19,16 @@ class RandomState(NamedTuple):
     generation: jax.Array
 
 
-def make(cfg) -> Algorithm:
-    """``algorithm: random``: S seeds x (W x ``cfg.ga.population``) uniform feasible genomes a
-    generation."""
-    num_s, num_c = cfg.seeds, len(cfg.weight_matrix()) * cfg.ga.population
-    space = cfg.genome_space()
+def make(problem: Problem, options) -> Algorithm:
+    """``algorithm: random``: S seeds x (W x ``ga.population``) uniform feasible genomes a
+    generation (`options`: a :class:`mjx_gait.opt.ga.GAOptions`; the genome's own box)."""
+    num_s, num_c = problem.seeds, problem.num_weights * options.population
 
     def init(key):
         return RandomState(jnp.zeros((num_s,), jnp.int32))
 
     def ask(key, state):
-        draw = jax.vmap(lambda k: space.random_feasible(k, num_c))
+        draw = jax.vmap(lambda k: problem.space.random_feasible(k, num_c))
         return state, draw(jax.random.split(key, num_s)), ()
 
     def tell(state, candidates, pending, scores):

@@ -52,6 +52,8 @@ FIELD_SHAPES = {
     "paw_pos": (4, 3),
     "touch": (4,),
     "imu_vel": (3,),
+    "joint_frc": (8,),
+    "joint_vel": (8,),
 }
 
 
@@ -263,6 +265,12 @@ def _load_cached(options: PhysicsOptions) -> mujoco.MjModel:
         m.opt.ls_iterations = options.ls_iterations
     _check_layout(m, robot_of(options))
     return m
+
+
+def total_mass_kg(options: PhysicsOptions = PhysicsOptions()) -> float:
+    """The robot's mass (kg, every body) of the model `options` load: the cost of
+    transport's weight."""
+    return float(load(options).body_subtreemass[0])
 
 
 def _check_layout(m: mujoco.MjModel, robot: robot_lib.Robot = ERS7) -> None:

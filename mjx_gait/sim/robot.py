@@ -44,6 +44,9 @@ GENOME_RULES = ("eq4", "joint_limits")
 the knee's)."""
 SENSOR_KEYS = ("accelerometer", "com", "torso_pos", "torso_quat", "paw_pos", "touch", "imu_vel")
 """The sensor fields the objectives read (:data:`mjx_gait.sim.model.FIELD_SHAPES`)."""
+JOINT_SENSOR_KEYS = ("joint_frc", "joint_vel")
+"""Optional sensor fields: each a list of 8 sensor names in actuator order (actuatorfrc,
+jointvel), the joint power of the cost of transport; without them it is NaN."""
 
 #: The shipped robots' folders (package data).
 DIR = Path(__file__).resolve().parents[1] / "robots"
@@ -280,13 +283,21 @@ def from_yaml(path: Path) -> Robot:
         path.parent / mjcf).resolve()
     _need(xml.is_file(), key("mjcf"), "model file not found", str(xml))
     sens = raw["sensors"]
-    _need(isinstance(sens, dict) and set(sens) == set(SENSOR_KEYS), key("sensors"),
-          f"must map each of {', '.join(SENSOR_KEYS)}", sens)
+    _need(isinstance(sens, dict) and set(SENSOR_KEYS) <= set(sens) <= set(
+        SENSOR_KEYS + JOINT_SENSOR_KEYS), key("sensors"),
+          f"must map each of {', '.join(SENSOR_KEYS)} (and optionally "
+          f"{', '.join(JOINT_SENSOR_KEYS)})", sens)
     sensors = {}
-    for k in SENSOR_KEYS:
+    for k in SENSOR_KEYS + JOINT_SENSOR_KEYS:
+        if k not in sens:
+            continue
         v = sens[k]
         if k in ("paw_pos", "touch"):
             sensors[k] = _legs(key(f"sensors.{k}"), v, _str)
+        elif k in JOINT_SENSOR_KEYS:
+            _need(isinstance(v, list) and len(v) == 8, key(f"sensors.{k}"),
+                  "must list 8 sensor names, in actuator order", v)
+            sensors[k] = tuple(_str(key(f"sensors.{k}"), n) for n in v)
         else:
             sensors[k] = (_str(key(f"sensors.{k}"), v),)
     stand = raw["stand_deg"]
@@ -497,7 +508,9 @@ def check_model(robot: Robot, where: str = ""):
              "torso_quat": mujoco.mjtSensor.mjSENS_FRAMEQUAT,
              "paw_pos": mujoco.mjtSensor.mjSENS_FRAMEPOS,
              "touch": mujoco.mjtSensor.mjSENS_TOUCH,
-             "imu_vel": mujoco.mjtSensor.mjSENS_FRAMELINVEL}
+             "imu_vel": mujoco.mjtSensor.mjSENS_FRAMELINVEL,
+             "joint_frc": mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+             "joint_vel": mujoco.mjtSensor.mjSENS_JOINTVEL}
     for field, names_ in robot.sensors.items():
         for name in names_:
             sid = find(obj.mjOBJ_SENSOR, name, f"{field} sensor")

@@ -33,6 +33,9 @@ sensors:
   paw_pos: {LF: LF_paw_pos, RF: RF_paw_pos, LH: LH_paw_pos, RH: RH_paw_pos}
   touch: {LF: LF_touch, RF: RF_touch, LH: LH_touch, RH: RH_touch}
   imu_vel: imu_vel
+  # optional: the joint power of the cost of transport (actuator order)
+  joint_frc: [LF_J1_frc, LF_J3_frc, RF_J1_frc, RF_J3_frc, LH_J1_frc, LH_J3_frc, RH_J1_frc, RH_J3_frc]
+  joint_vel: [LF_J1_vel, LF_J3_vel, RF_J1_vel, RF_J3_vel, LH_J1_vel, LH_J3_vel, RH_J1_vel, RH_J3_vel]
 # Nominal stand: hips straight, knees bent 30 deg (~0.143 m hip height).
 stand_deg: {fore: [0.0, 30.0], hind: [0.0, 30.0]}
 settle: {ramp_s: 0.5, hold_s: 0.25}

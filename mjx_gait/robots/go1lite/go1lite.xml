@@ -149,5 +149,23 @@
     <touch name="LH_touch" site="LH_foot"/>
     <touch name="RH_touch" site="RH_foot"/>
     <framelinvel name="imu_vel" objtype="site" objname="imu"/>
+    <!-- after the sensors above: actuator force (N m) and joint velocity (rad/s), actuator
+         order, the joint power of the cost of transport -->
+    <actuatorfrc name="LF_thigh_frc" actuator="LF_thigh"/>
+    <actuatorfrc name="LF_calf_frc" actuator="LF_calf"/>
+    <actuatorfrc name="RF_thigh_frc" actuator="RF_thigh"/>
+    <actuatorfrc name="RF_calf_frc" actuator="RF_calf"/>
+    <actuatorfrc name="LH_thigh_frc" actuator="LH_thigh"/>
+    <actuatorfrc name="LH_calf_frc" actuator="LH_calf"/>
+    <actuatorfrc name="RH_thigh_frc" actuator="RH_thigh"/>
+    <actuatorfrc name="RH_calf_frc" actuator="RH_calf"/>
+    <jointvel name="LF_thigh_vel" joint="LF_thigh_joint"/>
+    <jointvel name="LF_calf_vel" joint="LF_calf_joint"/>
+    <jointvel name="RF_thigh_vel" joint="RF_thigh_joint"/>
+    <jointvel name="RF_calf_vel" joint="RF_calf_joint"/>
+    <jointvel name="LH_thigh_vel" joint="LH_thigh_joint"/>
+    <jointvel name="LH_calf_vel" joint="LH_calf_joint"/>
+    <jointvel name="RH_thigh_vel" joint="RH_thigh_joint"/>
+    <jointvel name="RH_calf_vel" joint="RH_calf_joint"/>
   </sensor>
 </mujoco>

@@ -34,6 +34,8 @@ sensors:
   paw_pos: {LF: LF_paw_pos, RF: RF_paw_pos, LH: LH_paw_pos, RH: RH_paw_pos}
   touch: {LF: LF_touch, RF: RF_touch, LH: LH_touch, RH: RH_touch}
   imu_vel: imu_vel
+  joint_frc: [LF_thigh_frc, LF_calf_frc, RF_thigh_frc, RF_calf_frc, LH_thigh_frc, LH_calf_frc, RH_thigh_frc, RH_calf_frc]
+  joint_vel: [LF_thigh_vel, LF_calf_vel, RF_thigh_vel, RF_calf_vel, LH_thigh_vel, LH_calf_vel, RH_thigh_vel, RH_calf_vel]
 # CPG signs: fore hip -45 (thigh 45 deg back), hind hip +45 (45 deg back), knees flexed 85 deg:
 # feet under the hips, trunk ~0.31 m up (Go1's stand: thigh 0.8, calf -1.5 rad).
 stand_deg: {fore: [-45.0, 85.0], hind: [45.0, 85.0]}
