@@ -29,9 +29,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from mjx_gait import experiments
+from mjx_gait.sim import backends
 
-#: Physics backends (`mjx_gait.sim.physics.BACKENDS`; tests/test_cli.py checks they agree).
-BACKENDS = ("auto", "mjx", "warp", "mujoco")
+#: Physics backends (:mod:`mjx_gait.sim.backends`, which imports nothing heavy).
+BACKENDS = backends.NAMES
 #: Registered optimisers (`mjx_gait.opt.optimizer.REGISTRY`; checked by the same test).
 ALGORITHMS = ("tchebycheff_ga", "nsga2", "moead", "cmaes", "random")
 

@@ -42,7 +42,7 @@ from mjx_gait.opt import cmaes as cmaes_lib
 from mjx_gait.opt import ga as ga_lib
 from mjx_gait.opt import moead as moead_lib
 from mjx_gait.opt import optimizer
-from mjx_gait.sim import checks, model, objectives, settings, worlds
+from mjx_gait.sim import backends, checks, model, objectives, settings, worlds
 from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import robot as robot_lib
 from mjx_gait.sim import objectives as objectives_lib
@@ -354,10 +354,11 @@ def check_dependencies(cfg: Config, video: bool = True) -> None:
     (:func:`mjx_gait.app.render.check_gl`). Cheap (no dependency is imported; the OpenGL
     check is a library lookup), so a run calls it before it creates its directory. Not part of :func:`load`: reading a finished
     run's config (report, replay) needs none of them."""
-    if cfg.algorithm == "cmaes":
-        checks.require("evosax", "algorithm: cmaes", error=ConfigError)
-    if cfg.physics.backend == "warp":
-        checks.require("warp", "physics.backend: warp", error=ConfigError)
+    needs = optimizer.REGISTRY[cfg.algorithm].needs
+    if needs is not None:
+        checks.require(needs, f"algorithm: {cfg.algorithm}", error=ConfigError)
+    if cfg.physics.backend != "auto":
+        backends.get(cfg.physics.backend).check(error=ConfigError)
     if video:
         from mjx_gait.app import render  # MuJoCo's renderer; the check itself is a file lookup
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from mjx_gait import cli
 from mjx_gait.opt import scalarize
-from mjx_gait.sim import model, objectives, parallel, physics
+from mjx_gait.sim import backends, model, objectives, parallel, physics
 from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import worlds as worlds_lib
 from mjx_gait.sim.objectives import EvalOptions
@@ -220,23 +220,8 @@ def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None
     options = options or model.PhysicsOptions()
     if worlds is not None:
         options = worlds.physics_options(options)
-    if backend in ("mjx", "warp"):
-        sim = physics.make_mjx(timing, options, impl="warp" if backend == "warp" else "jax")
-        slices, params = sim.slices, sim.params
-
-        def rollout(params, ctrl, w):
-            if w is None:
-                return physics.rollout_batch(params, ctrl, timing, unroll)
-            return physics.rollout_worlds(params, ctrl, w, sim.targets, timing, unroll)
-    else:
-        host = physics.MujocoSim(timing, options)
-        slices, params = host.slices, ()
-
-        def rollout(params, ctrl, w):
-            del params
-            if w is None:
-                return physics.rollout_callback(host, ctrl)
-            return physics.rollout_worlds_callback(host, ctrl, w)
+    made = backends.get(backend).make(timing, options, unroll)
+    rollout, slices, params = made.rollout, made.slices, made.params
 
     def prepare(genomes: jax.Array) -> jax.Array:
         return gait_controls(genomes, timing, options, eval_options)
@@ -253,7 +238,8 @@ def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None
         return finish(rollout(params, prepare(genomes), w))
 
     # the host backend's stages (the callback's own function between the two JAX ones)
-    measure.host_stages = None if backend in ("mjx", "warp") else (prepare, host.rollout, finish)
+    measure.host_stages = None if made.host_rollout is None else (prepare, made.host_rollout,
+                                                                  finish)
     return measure, params
 
 

@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from mjx_gait import cli
+from mjx_gait.sim import backends
 from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import model
 from mjx_gait.sim import objectives as objectives_lib
@@ -143,7 +144,8 @@ def _run_numbers(cfg, origin, backend: str, exact: bool) -> str:
     against the run's numbers, or why it is not re-run."""
     if origin is None:
         return f"run's evaluation: not re-run ({backend})"
-    if backend != "mujoco" and not exact:
+    record = backends.REGISTRY.get(backend)
+    if record is not None and record.on_device and not exact:  # an MJX / Warp compile
         return (f"run's evaluation: not re-run ({backend} compiles for minutes on a CPU: "
                 "--exact re-runs it)")
     try:

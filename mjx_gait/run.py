@@ -49,7 +49,7 @@ from mjx_gait import config as config_lib
 from mjx_gait.app import figures, gaitfamilies, page, report, results, rundir, safeio
 from mjx_gait.opt import algorithm, hypervolume, optimizer
 from mjx_gait.sim import objectives as objectives_lib
-from mjx_gait.sim import parallel, physics
+from mjx_gait.sim import backends, parallel, physics
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
 
@@ -95,11 +95,7 @@ def _chunk(cfg, backend: str) -> int | None:
 def _run_info(cfg, backend, timing, options) -> dict:
     return {
         "algorithm": cfg.algorithm,
-        **({"moead": {**cfg.to_dict()["moead"],
-                      "neighbours_used": min(cfg.moead.neighbours, len(cfg.weight_names()))}}
-           if cfg.algorithm == "moead" else {}),
-        **({"cmaes": {**cfg.to_dict()["cmaes"], "library": "evosax"}}
-           if cfg.algorithm == "cmaes" else {}),
+        **(info(cfg) if (info := optimizer.REGISTRY[cfg.algorithm].info) else {}),
         "backend": backend,
         "device": str(jax.devices()[0].device_kind),
         "platform": jax.default_backend(),
@@ -196,7 +192,7 @@ def _compiled_step(cfg: config_lib.Config, backend: str):
     # on the host's threads (all cores already), so its generation step runs on one device:
     # compiled for several, every device would call the host rollout, which serialises them
     # and times out XLA's cross-device rendezvous.
-    shard = backend in ("mjx", "warp")
+    shard = backends.get(backend).on_device
     chunk = _chunk(cfg, backend)
     if chunk is not None:  # three calls a generation, compiled at the first (ChunkedStep)
         # MuJoCo C: every chunk on the first device (one host rollout at a time)

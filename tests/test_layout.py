@@ -96,3 +96,31 @@ def test_importing_any_module_starts_no_jax_backend():
             "assert not xla_bridge._backends, 'a module started a JAX backend at import'\n")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert p.returncode == 0, p.stderr[-2000:]
+
+
+#: Comparisons with a backend or algorithm name that mean something else: MJX's own `impl`
+#: argument ("jax" / "warp") and the `physics.warp_graph` option's values.
+_OTHER_MEANINGS = {("mjx_gait/sim/physics.py", "warp"), ("mjx_gait/sim/model.py", "warp")}
+
+
+def test_nothing_branches_on_backend_or_algorithm_names_outside_their_registries():
+    """A backend or an optimiser is one registry record (sim/backends.py, opt/optimizer.py):
+    no other module compares a value with their names (`x == "mujoco"`, `x in ("mjx",
+    "warp")`), so adding one is one record, not a search for every if-chain."""
+    from mjx_gait.opt import optimizer
+    from mjx_gait.sim import backends
+
+    names = set(backends.REGISTRY) | set(optimizer.REGISTRY)
+    homes = {"mjx_gait/sim/backends.py", "mjx_gait/opt/optimizer.py"}
+    found = []
+    for path in sorted(_modules() - homes):
+        for node in ast.walk(ast.parse((ROOT / path).read_text())):
+            if not isinstance(node, ast.Compare):
+                continue
+            sides = [node.left, *node.comparators]
+            consts = {c.value for s in sides for c in ast.walk(s)
+                      if isinstance(c, ast.Constant) and isinstance(c.value, str)}
+            for name in consts & names:
+                if (path, name) not in _OTHER_MEANINGS:
+                    found.append(f"{path}:{node.lineno} compares with {name!r}")
+    assert not found, found

@@ -19,7 +19,7 @@ G x S, gait-major (:func:`per_gait`).
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, NamedTuple
+from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -30,17 +30,46 @@ from mjx_gait.sim import genome, parallel, worlds
 from mjx_gait.sim import objectives as objectives_lib
 from mjx_gait.opt.algorithm import Algorithm, Problem, Scores, effective_fitness
 
+class Entry(NamedTuple):
+    """One optimiser of :data:`REGISTRY`.
+
+    Attributes:
+      make: ``make(problem, *options) -> Algorithm``.
+      sections: the config sections whose option objects `make` gets, in order.
+      needs: the optional module it imports (checked before any work), or None.
+      level2: its ask / finish compiled at LLVM level 2 on a CPU (:data:`_GA_COMPILE`:
+        bitwise the default level's results; False where they differ).
+      info: ``info(cfg) -> dict``, what run.json records of it beyond its name, or None.
+    """
+
+    make: Callable
+    sections: tuple
+    needs: str | None = None
+    level2: bool = True
+    info: Callable | None = None
+
+
+def _moead_info(cfg) -> dict:
+    return {"moead": {**cfg.to_dict()["moead"],
+                      "neighbours_used": min(cfg.moead.neighbours, len(cfg.weight_names()))}}
+
+
+def _cmaes_info(cfg) -> dict:
+    return {"cmaes": {**cfg.to_dict()["cmaes"], "library": "evosax"}}
+
+
 REGISTRY = {
-    "tchebycheff_ga": (ga.make, ("ga",)),  # the paper: one GA per (seed, weight vector)
-    "nsga2": (nsga2.make, ("ga",)),  # one NSGA-II per seed, population ga.population x W
-    "moead": (moead.make, ("ga", "moead")),  # one MOEA/D per seed on the W weight vectors
-    "cmaes": (cmaes.make, ("ga", "cmaes")),  # one CMA-ES (evosax) per (seed, weight vector)
-    "random": (random_search.make, ("ga",)),  # uniform feasible genomes: the baseline to beat
+    "tchebycheff_ga": Entry(ga.make, ("ga",)),  # the paper: one GA per (seed, weight vector)
+    "nsga2": Entry(nsga2.make, ("ga",)),  # one NSGA-II per seed, population ga.population x W
+    "moead": Entry(moead.make, ("ga", "moead"), info=_moead_info),  # one per seed, W subproblems
+    "cmaes": Entry(cmaes.make, ("ga", "cmaes"), needs="evosax", level2=False,
+                   info=_cmaes_info),  # one CMA-ES (evosax) per (seed, weight vector)
+    "random": Entry(random_search.make, ("ga",)),  # uniform feasible genomes: the baseline
 }
-"""`algorithm:` name -> (``make(problem, *options) -> Algorithm``, the config sections whose
-option objects it gets, in order). ``problem`` is the :class:`Problem` (S, the (W, M) weights,
-signs, gene bounds; :func:`problem`), never the run's Config. Every one spends S x W x
-ga.population evaluations a generation."""
+"""`algorithm:` name -> its :class:`Entry`. ``problem`` is the :class:`Problem` (S, the (W, M)
+weights, signs, the robot's genome; :func:`problem`), never the run's Config. Every one spends
+S x W x ga.population evaluations a generation. Adding an optimiser is one file with a
+``make(problem, *options)`` and one line here."""
 
 
 WEIGHT_CHOICES = ("auto", "paper", "lattice")
@@ -163,8 +192,8 @@ def make_algorithm(cfg) -> Algorithm:
     """The :class:`mjx_gait.opt.algorithm.Algorithm` named by ``cfg.algorithm``, from
     :func:`problem` and its option sections (:data:`REGISTRY`); with several gaits
     (``cpg.gait`` a list) one copy per gait (:func:`per_gait`)."""
-    make, sections = REGISTRY[cfg.algorithm]
-    algo = make(problem(cfg), *(getattr(cfg, s) for s in sections))
+    entry = REGISTRY[cfg.algorithm]
+    algo = entry.make(problem(cfg), *(getattr(cfg, s) for s in entry.sections))
     num_g = len(cfg.cpg.gaits())
     return algo if num_g == 1 else per_gait(algo, num_g, cfg.seeds)
 
@@ -390,7 +419,7 @@ class ChunkedStep:
         ask, finish = _step_parts(cfg)
         self._evaluate = parallel.ChunkedEvaluator(evaluate_fn, eval_params, chunk, devices)
         cpu = self._evaluate.devices[0].platform == "cpu"
-        opts = _GA_COMPILE if cpu and cfg.algorithm != "cmaes" else None
+        opts = _GA_COMPILE if cpu and REGISTRY[cfg.algorithm].level2 else None
         self._ask = jax.jit(ask, compiler_options=opts)
         self._finish = jax.jit(finish, compiler_options=opts)
         self._num_g = len(cfg.cpg.gaits())

@@ -35,7 +35,7 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-from mjx_gait.sim import cpg, model, mjwarp, worlds as worlds_lib
+from mjx_gait.sim import backends, cpg, model, mjwarp, worlds as worlds_lib
 
 
 class _LazyMjx:
@@ -411,7 +411,7 @@ def rollout_worlds(params: tuple, ctrl: jax.Array, worlds: worlds_lib.Worlds,
     return mjwarp.checked(out, bad) if mjwarp.is_warp(d0) else out
 
 
-BACKENDS = ("auto", "mjx", "warp", "mujoco")
+BACKENDS = backends.NAMES
 
 
 warp_available = mjwarp.warp_available
@@ -422,15 +422,12 @@ contact_capacity = mjwarp.contact_capacity
 def resolve_backend(backend: str) -> str:
     """'auto' -> 'warp' on an NVIDIA GPU with warp-lang installed, 'mjx' on another GPU/TPU,
     'mujoco' (MuJoCo C, several times faster there) on a CPU."""
-    if backend not in BACKENDS:
-        raise ValueError(f"backend: must be one of {BACKENDS}, got {backend!r}")
-    if backend == "auto":
-        if jax.default_backend() == "cpu":
-            return "mujoco"
-        return "warp" if jax.default_backend() == "gpu" and warp_available() else "mjx"
-    if backend == "warp":
-        mjwarp.check_warp()
-    return backend
+    name = backends.resolve(backend, jax.default_backend(), warp_available)
+    record = backends.get(name)
+    record.check()
+    if record.verify is not None:
+        record.verify()
+    return name
 
 
 class MujocoSim:

@@ -16,12 +16,12 @@ import dataclasses
 
 from typing import Any
 
-from mjx_gait.sim import cpg, model, worlds
+from mjx_gait.sim import backends, cpg, model, worlds
 from mjx_gait.sim import gaits as gaits_lib
 from mjx_gait.sim.checks import need as _need
 
-BACKENDS = ("auto", "mjx", "warp", "mujoco")
-"""``physics.backend`` choices (auto: MJX on a GPU, MuJoCo C on a CPU)."""
+BACKENDS = backends.NAMES
+"""``physics.backend`` choices (:mod:`mjx_gait.sim.backends`; auto: MuJoCo C on a CPU)."""
 
 #: `physics.chunk: auto` on a CPU: gaits per chunk (smaller chunks than one batch are faster
 #: there; measured in docs/design.md#reproducibility).
@@ -86,7 +86,7 @@ class PhysicsSettings:
                   backend: str = "mjx") -> int | None:
         """Gaits per physics chunk for the resolved `backend` on `platform` ("cpu", "gpu")
         with `processes` processes: None (one program for the batch) or a size (one host)."""
-        if backend == "mujoco":
+        if not backends.get(backend).on_device:
             platform = "cpu"  # its physics is on the host
         if self.chunk == "auto":
             return CHUNK_CPU if platform == "cpu" and processes == 1 else None
