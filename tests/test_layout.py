@@ -63,16 +63,16 @@ def _imported(path: Path) -> set:
 
 
 def _layer(name: str) -> int:
-    """sim, cli (argparse only: it names the commands by string) and experiments (data) 0;
-    opt and evaluate (the simulation's one call, at the top as `python -m mjx_gait.evaluate`,
-    which prints f(x) of opt.scalarize) 1; app, config, run and replay 2."""
+    """sim (its evaluation, sim.evaluate, too), cli (argparse only: it names the commands by
+    string) and experiments (data) 0; opt 1; app, config and the command lines (run, replay,
+    evaluate: `python -m mjx_gait.evaluate` prints f(x) of opt.scalarize) 2."""
     head = name.split(".")[0]
-    return {"sim": 0, "cli": 0, "experiments": 0, "opt": 1, "evaluate": 1}.get(head, 2)
+    return {"sim": 0, "cli": 0, "experiments": 0, "opt": 1}.get(head, 2)
 
 
 def test_layers_import_downwards_only():
-    """The pure JAX core (sim/ and evaluate, opt/) imports no app module, config or CLI;
-    the simulation imports nothing of the optimisers."""
+    """The pure JAX core (sim/, opt/) imports no app module, config or command line; the
+    simulation (sim/, its evaluation included) imports nothing of the optimisers."""
     for path in _modules():
         rel = Path(path).relative_to("mjx_gait").with_suffix("")
         here = _layer(".".join(rel.parts))

@@ -45,9 +45,10 @@ GL_LIBRARIES = {"egl": "EGL", "osmesa": "OSMesa"}
 #: robot's right side and a little of its front (the robot walks to the right of the frame,
 #: slightly towards the camera); elevation -20 shows the floor grid around the paws.
 CAMERA_DISTANCE_M = 0.75
-#: About the ERS-7's model extent (m, MjModel.stat.extent: 0.3595): another robot's camera
-#: distance scales by its extent over this one (never closer than the ERS-7's).
-ERS7_EXTENT_M = 0.36
+#: The ERS-7's mass (kg): another robot's camera distance scales with the cube root of its
+#: mass over this one (its size; never closer than the ERS-7's). Not the model's extent, which
+#: a world's height field enlarges (a rough floor moved the camera 5x further out).
+ERS7_MASS_KG = 1.622
 CAMERA_AZIMUTH_DEG = 120.0
 CAMERA_ELEVATION_DEG = -20.0
 
@@ -177,7 +178,8 @@ def tracking_camera(m: mujoco.MjModel) -> mujoco.MjvCamera:
     cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
     cam.trackbodyid = _torso_body_id(m)
     # a larger robot than the ERS-7 is seen from further away
-    cam.distance = CAMERA_DISTANCE_M * max(1.0, float(m.stat.extent) / ERS7_EXTENT_M)
+    size = (float(m.body_subtreemass[0]) / ERS7_MASS_KG) ** (1.0 / 3.0)
+    cam.distance = CAMERA_DISTANCE_M * max(1.0, size)
     cam.azimuth = CAMERA_AZIMUTH_DEG
     cam.elevation = CAMERA_ELEVATION_DEG
     return cam

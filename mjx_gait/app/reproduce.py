@@ -30,7 +30,7 @@ import numpy as np
 
 from mjx_gait import config as config_lib
 from mjx_gait.app import rundir
-from mjx_gait.evaluate import make_evaluate_fn, make_timing
+from mjx_gait.sim.evaluate import make_evaluate_fn, make_timing
 from mjx_gait.opt import optimizer
 from mjx_gait.sim import parallel, worlds
 

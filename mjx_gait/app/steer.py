@@ -68,7 +68,7 @@ def cross_track_mm(xy, path):
 
 
 def _sim(seconds, roughness_mm=0.0):
-    from mjx_gait import evaluate as ev
+    from mjx_gait.sim import evaluate as ev
     from mjx_gait.sim import chunked, model
     options = model.PhysicsOptions(rough_floor_mm=roughness_mm)
     t = ev.make_timing(seconds, options)

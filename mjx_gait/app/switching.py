@@ -54,7 +54,7 @@ def check_gaits(gaits) -> np.ndarray:
 def setup(args):
     """The study's worlds and simulator: (ChunkedSim, timing, K MjModels, LoopOptions) from
     args.worlds (K), args.roughness_mm, args.seed, args.seconds and args.tau_s."""
-    from mjx_gait import evaluate as ev
+    from mjx_gait.sim import evaluate as ev
     from mjx_gait.sim import chunked, closedloop
     from mjx_gait.sim import worlds as worlds_lib
 

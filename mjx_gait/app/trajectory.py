@@ -25,7 +25,7 @@ from mjx_gait import config as config_lib
 from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import model, objectives, physics
 from mjx_gait.sim import worlds as worlds_lib
-from mjx_gait.evaluate import make_timing
+from mjx_gait.sim.evaluate import make_timing
 
 FULL_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 """The state a trajectory keeps per step (``mj_getState``/``mj_setState``)."""

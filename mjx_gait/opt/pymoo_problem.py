@@ -29,7 +29,7 @@ import numpy as np
 
 from mjx_gait.opt import nsga2
 from mjx_gait.sim import checks, genome, parallel
-from mjx_gait.evaluate import Evaluator
+from mjx_gait.sim.evaluate import Evaluator
 
 _NEEDS = "the pymoo comparison (mjx_gait.opt.pymoo_problem)"
 Problem = checks.load("pymoo.core.problem", _NEEDS).Problem  # one line naming the install
@@ -60,7 +60,7 @@ class GaitProblem(Problem):
         multiple of this many genomes, so a generation whose offspring count varies (pymoo
         drops duplicates) does not recompile the evaluation. None: no padding.
       record: keep every evaluated batch in :attr:`history`.
-      evaluator: optional :class:`mjx_gait.evaluate.Evaluator` to reuse (its compiled
+      evaluator: optional :class:`mjx_gait.sim.evaluate.Evaluator` to reuse (its compiled
         evaluation serves several problems, e.g. one per seed); then ``seconds``, ``backend``
         and ``options`` are ignored.
 
