@@ -29,7 +29,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from mjx_gait import experiments
-from mjx_gait.sim import backends
+from mjx_gait.sim import backends, checks
 
 #: Physics backends (:mod:`mjx_gait.sim.backends`, which imports nothing heavy).
 BACKENDS = backends.NAMES
@@ -65,7 +65,8 @@ def evaluate_parser(prog: str = "mjx-gait evaluate") -> argparse.ArgumentParser:
         description="Evaluate one CPG genome on the simulated ERS-7 and print its objectives.")
     p.add_argument("--genome", required=True,
                    help="A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw (degrees x6, rad/s)")
-    p.add_argument("--seconds", type=float, default=12.0, help="gait duration (s), default 12")
+    p.add_argument("--seconds", type=float, default=checks.DEFAULT_SECONDS,
+                   help=f"gait duration (s), default {checks.DEFAULT_SECONDS:g}")
     p.add_argument("--backend", default="auto", choices=BACKENDS,
                    help="physics: auto (Warp or MJX on a GPU, MuJoCo C on a CPU), mjx, warp or mujoco")
     p.add_argument("--weights", metavar="W_A,W_V,W_WSM",
@@ -114,8 +115,8 @@ def int_in(lo: int, hi: int, unit: str = ""):
 
 def _seconds(text: str) -> float:
     v = positive(text)
-    if not 0.03 <= v <= 600:  # eval.seconds' bounds: one 30 ms sample .. 600 s
-        raise argparse.ArgumentTypeError(f"must be in [0.03, 600] s, got {text!r}")
+    if not 0.03 <= v <= checks.MAX_SECONDS:  # eval.seconds' bounds: one 30 ms sample ..
+        raise argparse.ArgumentTypeError(f"must be in [0.03, {checks.MAX_SECONDS:g}] s, got {text!r}")
     return v
 
 
@@ -298,7 +299,7 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
                        help="randomised flat-then-rough worlds, 1..4096 (default 64)")
         s.add_argument("--roughness-mm", type=positive, default=35.0,
                        help="height of the rough part of the floor (mm), default 35")
-        seconds_arg(s, 12.0)
+        seconds_arg(s, checks.DEFAULT_SECONDS)
         s.add_argument("--up-deg", type=positive, default=12.0,
                        help="filtered tilt (deg) above which to switch up, default 12")
         s.add_argument("--down-deg", type=positive, default=3.0,

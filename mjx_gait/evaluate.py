@@ -22,7 +22,7 @@ import numpy as np
 from mjx_gait import cli
 from mjx_gait.opt import scalarize
 from mjx_gait.sim import genome as genome_lib
-from mjx_gait.sim import model, physics
+from mjx_gait.sim import checks, model, physics
 from mjx_gait.sim.evaluate import (EvalOptions, EvalResult, Evaluator, HostStages,  # noqa: F401
                                    WorldSpread, aggregate_worlds, evaluate, fall_rules,
                                    gait_controls, make_evaluate_fn, make_timing,
@@ -60,9 +60,10 @@ def _main(argv=None) -> int:
         x = genome_lib.parse_genome(args.genome)
         if not args.seconds > 0 or not np.isfinite(args.seconds):
             raise ValueError(f"--seconds: must be a positive number, got {args.seconds}")
-        # the bounds of eval.seconds (config): at least one sensor sample, at most 600 s
-        if not model.SAMPLE_S <= args.seconds <= 600:
-            raise ValueError(f"--seconds: must be in [{model.SAMPLE_S:g}, 600] s, got "
+        # the bounds of eval.seconds (config): at least one sensor sample, at most the cap
+        if not model.SAMPLE_S <= args.seconds <= checks.MAX_SECONDS:
+            raise ValueError(f"--seconds: must be in [{model.SAMPLE_S:g}, "
+                             f"{checks.MAX_SECONDS:g}] s, got "
                              f"{args.seconds:g}")
         weights = None if args.weights is None else _parse_weights(args.weights)
         physics.resolve_backend(args.backend)  # warp-lang missing: one line, before the compile

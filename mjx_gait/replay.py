@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from mjx_gait import cli
-from mjx_gait.sim import backends
+from mjx_gait.sim import backends, checks
 from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import model
 from mjx_gait.sim import objectives as objectives_lib
@@ -195,7 +195,7 @@ def _main(args) -> int:
             genome = genome_lib.parse_genome(args.genome)
         except ValueError as e:
             raise ReplayError(str(e)) from None
-        name, timestep_ms, seconds = "gait", args.timestep_ms, args.seconds or 12.0
+        name, timestep_ms, seconds = "gait", args.timestep_ms, args.seconds or checks.DEFAULT_SECONDS
         cfg, onames = None, None
         header, velocity = None, None
     if timestep_ms is not None and abs(timestep_ms - round(timestep_ms)) > 1e-9:

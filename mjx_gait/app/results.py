@@ -22,6 +22,7 @@ import numpy as np
 from mjx_gait import config as config_lib
 from mjx_gait.app import rundir, safeio
 from mjx_gait.sim.genome import GENES
+from mjx_gait.sim import checks
 from mjx_gait.sim import objectives as objectives_lib
 from mjx_gait.sim.objectives import OBJECTIVES
 
@@ -160,7 +161,7 @@ def load_results(run_dir) -> list[ResultRow]:
         raise rundir.RunDirError(f"{run_dir}: not a directory")
     if not csv_path.is_file():
         raise rundir.RunDirError(f"{run_dir}: not a finished run directory (no results.csv)")
-    seconds, timestep_ms, cfg = 12.0, None, None
+    seconds, timestep_ms, cfg = checks.DEFAULT_SECONDS, None, None
     if (run_dir / "config.yaml").is_file():
         try:
             cfg = config_lib.load(run_dir / "config.yaml")

@@ -23,7 +23,7 @@ import numpy as np
 
 from mjx_gait import config as config_lib
 from mjx_gait.sim import genome as genome_lib
-from mjx_gait.sim import model, objectives, physics
+from mjx_gait.sim import checks, model, objectives, physics
 from mjx_gait.sim import worlds as worlds_lib
 from mjx_gait.sim.evaluate import make_timing
 
@@ -85,7 +85,7 @@ def run_config(timestep_ms: float | None = None,
                                       else [f"physics.timestep_ms={timestep_ms:g}"])
 
 
-def simulate(genome, seconds: float = 12.0, timestep_ms: float | None = None,
+def simulate(genome, seconds: float = checks.DEFAULT_SECONDS, timestep_ms: float | None = None,
              cfg: config_lib.Config | None = None, world=None,
              layout: tuple[int, int] = (1, 0), gait: int = 0) -> Trajectory:
     """Re-simulates one genome's evaluation with MuJoCo C, keeping every state.

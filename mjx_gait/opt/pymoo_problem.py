@@ -71,7 +71,7 @@ class GaitProblem(Problem):
       call_seconds: wall time of each evaluation call (s); the first includes the compile.
     """
 
-    def __init__(self, seconds=12.0, backend="auto", options=None, batch_size=None,
+    def __init__(self, seconds=checks.DEFAULT_SECONDS, backend="auto", options=None, batch_size=None,
                  record=True, evaluator=None, **kwargs):
         super().__init__(n_var=genome.NUM_GENES, n_obj=3,
                          xl=np.asarray(genome.LOWER, np.float64),

@@ -20,6 +20,12 @@ import importlib
 import importlib.util
 import sys
 
+#: The evaluation's duration (s of gait after the settle): the paper's 12 s, every default's.
+DEFAULT_SECONDS = 12.0
+#: The longest evaluation ``eval.seconds`` and the command lines accept (s); the shortest is
+#: one 30 ms sensor sample (`mjx_gait.sim.model.SAMPLE_S`).
+MAX_SECONDS = 600.0
+
 #: Debian packages of each offscreen OpenGL platform (`mjx_gait.app.render.GL_BACKENDS`).
 GL_PACKAGES = {"egl": "libegl1 libegl-mesa0 libgl1-mesa-dri", "osmesa": "libosmesa6"}
 

@@ -17,7 +17,7 @@ from typing import Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from mjx_gait.sim import backends, model, objectives, parallel, physics
+from mjx_gait.sim import backends, checks, model, objectives, parallel, physics
 from mjx_gait.sim import genome as genome_lib
 from mjx_gait.sim import worlds as worlds_lib
 from mjx_gait.sim.objectives import EvalOptions
@@ -246,7 +246,7 @@ class Evaluator:
       **timing: other `physics.Timing` fields (sample_s, ramp_s, hold_s).
     """
 
-    def __init__(self, seconds: float = 12.0, backend: str = "auto",
+    def __init__(self, seconds: float = checks.DEFAULT_SECONDS, backend: str = "auto",
                  options: model.PhysicsOptions | None = None, unroll: int = 1,
                  eval_options: EvalOptions = EvalOptions(), **timing):
         self.backend = physics.resolve_backend(backend)
@@ -268,7 +268,7 @@ def _cached_evaluator(seconds: float, backend: str, options: model.PhysicsOption
     return Evaluator(seconds, backend, options, eval_options=eval_options)
 
 
-def evaluate(genomes, seconds: float = 12.0, backend: str = "auto",
+def evaluate(genomes, seconds: float = checks.DEFAULT_SECONDS, backend: str = "auto",
              options: model.PhysicsOptions | None = None,
              eval_options: EvalOptions = EvalOptions()) -> EvalResult:
     """Scores a batch of genomes: (N, 7) -> EvalResult(objectives (N, 3), details).

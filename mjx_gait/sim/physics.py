@@ -35,7 +35,7 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-from mjx_gait.sim import backends, cpg, model, mjwarp, worlds as worlds_lib
+from mjx_gait.sim import backends, checks, cpg, model, mjwarp, worlds as worlds_lib
 
 
 class _LazyMjx:
@@ -69,7 +69,7 @@ class Timing:
       timestep_s: physics step (s), a multiple of 1 ms.
     """
 
-    seconds: float = 12.0
+    seconds: float = checks.DEFAULT_SECONDS
     sample_s: float = model.SAMPLE_S
     ramp_s: float = 0.5
     hold_s: float = 0.25
@@ -126,7 +126,7 @@ class Timing:
         return self.num_pre + self.num_gait
 
 
-def make_timing(seconds: float = 12.0, options: model.PhysicsOptions | None = None,
+def make_timing(seconds: float = checks.DEFAULT_SECONDS, options: model.PhysicsOptions | None = None,
                 **timing) -> Timing:
     """Timing for `seconds` of gait at the options' (default: the model's) timestep, with the
     robot's settle (`Robot.ramp_s`, `hold_s`) unless `timing` names them."""

@@ -16,7 +16,7 @@ import dataclasses
 
 from typing import Any
 
-from mjx_gait.sim import backends, cpg, model, worlds
+from mjx_gait.sim import backends, checks, cpg, model, worlds
 from mjx_gait.sim import gaits as gaits_lib
 from mjx_gait.sim.checks import need as _need
 
@@ -30,7 +30,7 @@ CHUNK_CPU = 64
 #: Upper bounds of the randomised ranges (a typo guard, not physics).
 RANGE_MAX = {"friction": 3.0, "mass_scale": 3.0, "servo_scale": 3.0}
 ROUGHNESS_MAX_MM = 30.0
-MAX_SECONDS = 600.0
+MAX_SECONDS = checks.MAX_SECONDS
 
 _SPEC = worlds.WorldSpec()  # the defaults of eval.* (one nominal world)
 _ROBOT = model.PhysicsOptions()  # the defaults of physics.paw / servo / contact
@@ -138,7 +138,7 @@ class EvalSettings:
       aggregate, quantile, fall_rule, resample: :class:`mjx_gait.sim.worlds.WorldSpec`'s.
     """
 
-    seconds: float = 12.0
+    seconds: float = checks.DEFAULT_SECONDS
     worlds: int = _SPEC.count
     randomize: RandomizeSettings = RandomizeSettings()
     aggregate: str = _SPEC.aggregate
