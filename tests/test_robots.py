@@ -158,6 +158,14 @@ def test_go1lite_tiny_sweep_runs(tmp_path):
         g = np.array([float(v) for v in line.split(",")[-7:]], np.float32)
         space.check_feasible(g)
     assert "robot: go1lite" in (tmp_path / "run" / "config.yaml").read_text()
+    # a replay of its result reads go1lite's sensors, not the ERS-7's (their joint sensors'
+    # names differ): the gait statistics of `mjx-gait replay`
+    from mjx_gait.app import results, trajectory
+
+    row = results.load_results(tmp_path / "run")[1]
+    traj = trajectory.simulate(row.genome, 0.3, cfg=row.config)
+    assert traj.robot.name == "go1lite"
+    assert trajectory.gait_stats(traj)["paws_down_share"].sum() == pytest.approx(1.0)
 
 
 def _byo(tmp_path: Path, drop: str | None = None, interleave: bool = False) -> Path:

@@ -54,6 +54,7 @@ class Trajectory:
     states: np.ndarray
     sensordata: np.ndarray
     objectives: objectives.Measures
+    robot: object = model.ERS7  # its `mjx_gait.sim.robot.Robot` spec (the sensors' names)
 
     @property
     def dt(self) -> float:
@@ -72,7 +73,7 @@ class Trajectory:
 
     def fields(self) -> dict:
         """Sensor data split into the fields of :data:`mjx_gait.sim.model.FIELD_SHAPES`, per row."""
-        return model.split_sensordata(self.sensordata, model.sensor_slices(self.m))
+        return model.split_sensordata(self.sensordata, model.sensor_slices(self.m, self.robot))
 
 
 def run_config(timestep_ms: float | None = None,
@@ -161,7 +162,7 @@ def from_controls(m: mujoco.MjModel, sim: physics.MujocoSim, ctrl,
                              float(sim.m.body_subtreemass[0]))
     obj = objectives.Measures(*(np.asarray(v) for v in obj))
     return Trajectory(m=m, timing=timing, states=states, sensordata=sensordata,
-                      objectives=obj)
+                      objectives=obj, robot=sim.robot)
 
 
 def gait_stats(traj: Trajectory) -> dict:
