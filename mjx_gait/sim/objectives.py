@@ -30,9 +30,6 @@ from mjx_gait.sim import gaits as gaits_lib
 
 OBJECTIVES = ("vibration", "velocity", "wsm")
 """The paper's objectives, the default ``objectives:``."""
-SIGNS = np.array([1.0, -1.0, -1.0], dtype=np.float32)
-"""Signs turning (vibration, velocity, wsm) as reported into the paper's minimised m (larger is
-worse in every column); :func:`signs` for any objectives."""
 G = 9.81  # m/s^2 per g
 #: Smallest forward distance (m) cost of transport divides by; a gait that advances less
 #: (stands still, walks backward) also gets :data:`COT_NO_PROGRESS` added: it transports
@@ -112,8 +109,6 @@ class Measures(NamedTuple):
     def stacked(self, names=OBJECTIVES) -> jax.Array:
         """(..., M) array of the objectives `names` (default the paper's (vibration, velocity,
         wsm)), as reported (:func:`stack`)."""
-        if tuple(names) == OBJECTIVES:  # the paper's, as before the registry (same ops)
-            return jnp.stack([self.vibration, self.velocity, self.wsm], axis=-1)
         return stack(self, names)
 
 
@@ -216,8 +211,13 @@ def specs(names=OBJECTIVES) -> tuple:
 def signs(names=OBJECTIVES) -> np.ndarray:
     """(M,) float32: +1 for a minimised objective, -1 for a maximised one (reported -> m)."""
     if tuple(names) == OBJECTIVES:
-        return SIGNS
+        return SIGNS  # one array for the paper's objectives (read-only defaults elsewhere)
     return np.array([REGISTRY[n].sign for n in names], np.float32)
+
+
+SIGNS = np.array([REGISTRY[n].sign for n in OBJECTIVES], np.float32)
+"""(1, -1, -1): the signs turning (vibration, velocity, wsm) as reported into the paper's
+minimised m (larger is worse in every column); :func:`signs` for any objectives."""
 
 
 def stack(measures: "Measures", names=OBJECTIVES) -> jax.Array:
