@@ -182,7 +182,7 @@ def make(problem: Problem, options: GAOptions) -> Algorithm:
     def ask_runs(key, state):
         children = per_weight(lambda k, s: ask(k, s, params, *box))(
             split_runs(key, num_s, num_w), state)  # (S, W, P, 7)
-        return state, children.reshape(num_s, -1, genome.NUM_GENES), ()
+        return state, children.reshape(num_s, -1, problem.lower.size), ()
 
     def tell_runs(state, candidates, pending, scores):
         children = candidates.reshape(state.population.shape)
