@@ -29,13 +29,16 @@ def test_box_repair_and_draws_stay_inside():
         search.Box([0, 1], [1, 1])
 
 
+def _gap(o):
+    return np.mean(o[:, 1] - (1 - np.sqrt(o[:, 0])))
+
+
 def test_nsga2_approaches_the_front_and_avoids_fallen():
     p = _problem([[0.5, 0.5]])
     algo = nsga2.make(p, ga.GAOptions(population=24, generations=15))
     gens = search.minimize(algo, p, _zdt1ish, 15, jax.random.key(1), log=None)
     first, last = gens[0], gens[-1]
-    gap = lambda o: np.mean(o[:, 1] - (1 - np.sqrt(o[:, 0])))
-    assert gap(last.objectives[~last.fallen]) < 0.5 * gap(first.objectives[~first.fallen])
+    assert _gap(last.objectives[~last.fallen]) < 0.5 * _gap(first.objectives[~first.fallen])
     assert last.fallen.mean() < first.fallen.mean() + 0.05
     front = search.pareto_mask(last.objectives, last.fallen)
     assert front.any() and not np.any(front & last.fallen)
