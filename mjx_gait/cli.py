@@ -212,6 +212,8 @@ def genomes(text: str):
 
 
 _count = int_in(1, 4096)
+#: The optimisers `steer evolve` takes (opt/optimizer.py's REGISTRY; tests/test_evolve.py checks).
+EVOLVE_ALGORITHMS = ("nsga2", "moead", "tchebycheff_ga", "random")
 
 
 def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
@@ -227,7 +229,11 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
                            help="the demo (`DEMO --help` for its options)")
 
     def demo(name, text):
-        return sub.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".")
+        q = sub.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".")
+        q.add_argument("--config", metavar="FILE.yaml",
+                       help="this demo's options as a YAML mapping (keys: the long options "
+                            "without '--', '-' or '_'); options on the command line win")
+        return q
 
     def genome_arg(q, default, what):
         q.add_argument("--genome", type=genome, default=default, metavar="G",
@@ -317,6 +323,35 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     s.add_argument("--fps", type=positive, default=15.0, help="frames per second (default 15)")
     s.add_argument("--width", type=int, default=320, help="frame width px (default 320)")
     s.add_argument("--height", type=int, default=240, help="frame height px (default 240)")
+    e = demo("evolve", "evolve the switching supervisor over changing-floor worlds, then "
+             "compare it on held-out worlds")
+    e.add_argument("--gaits", type=genomes, default=None, metavar="G1;G2;...",
+                   help="the pool of gaits it may switch among, separated by ';' (default: the "
+                        f"fast amble {AMBLE_GENOME} and the slow crawl {STEER_GENOME})")
+    e.add_argument("--gaits-from", metavar="RUN",
+                   help="also pool a run's best gaits (RUN/results.csv) that walk faster than "
+                        "10 mm/s, fastest first")
+    e.add_argument("--algorithm", choices=EVOLVE_ALGORITHMS, default="nsga2",
+                   help="the optimiser (opt/optimizer.py's registry), default nsga2")
+    e.add_argument("--population", type=int_in(2, 4096), default=24,
+                   help="candidate supervisors per generation, 2..4096 (default 24)")
+    e.add_argument("--generations", type=_count, default=15,
+                   help="generations, 1..4096 (default 15)")
+    e.add_argument("--train-worlds", type=_count, default=12,
+                   help="training worlds per generation (new every generation), default 12")
+    e.add_argument("--validation-worlds", type=_count, default=32,
+                   help="worlds the final population is chosen on, default 32")
+    e.add_argument("--test-worlds", type=_count, default=64,
+                   help="held-out worlds of the comparison, default 64")
+    seconds_arg(e, checks.DEFAULT_SECONDS)
+    e.add_argument("--tau-s", type=positive, default=0.5,
+                   help="the tilt switcher's gene transition time constant (s), default 0.5")
+    e.add_argument("--no-probe", action="store_true",
+                   help="without the chest distance probe (its signal reads 0)")
+    e.add_argument("--seed", type=int, default=0, help="the optimiser's random key (default 0)")
+    e.add_argument("--out", default="runs/evolve", metavar="DIR",
+                   help="where supervisor.json, front.csv, heldout.json and front.png go "
+                        "(default runs/evolve)")
     c = demo("cost", "a chunk's cost against the open-loop rollout")
     c.add_argument("--n", type=_count, default=32, help="gaits in the batch, 1..4096 (default 32)")
     seconds_arg(c, 4.0)

@@ -13,6 +13,9 @@ mjx_gait.app.steer DEMO`` the same; the parser is `mjx_gait.cli.steer_parser`):
                             [--up-deg 12] [--down-deg 3]
     mjx-gait steer switch-clip --out runs/switch.webp [--world 0] [the switch options]
                             [--fps 15] [--width 320] [--height 240]
+    mjx-gait steer evolve   [--gaits G1;G2;...] [--gaits-from RUN] [--algorithm nsga2]
+                            [--population 24] [--generations 15] [--train-worlds 12]
+                            [--test-worlds 64] [--out runs/evolve]
     mjx-gait steer cost     [--n 32] [--seconds 4]
 
 Units: yaw rate deg/s (positive = counter-clockwise seen from above = a left turn), speeds
@@ -242,9 +245,68 @@ def cmd_switch(args):
     return switching.study(args)
 
 
+def cmd_evolve(args):
+    from mjx_gait.app import evolve
+    out = Path(args.out)
+    if (out / "supervisor.json").exists() and not args.force:
+        raise FileExistsError(f"{out}/supervisor.json: exists (use --force to overwrite)")
+    if not out.parent.is_dir():
+        raise FileNotFoundError(f"--out: {out.parent}: the directory does not exist")
+    args.pool = evolve.pool_of(args)
+    print(f"pool of {len(args.pool)} gaits (fastest first where from a run); "
+          f"{args.algorithm}, population {args.population}, {args.generations} generations x "
+          f"{args.train_worlds} worlds, {args.seconds:g} s")
+    return evolve.evolve(args)
+
+
 def cmd_switch_clip(args):
     from mjx_gait.app import switchclip
     return switchclip.clip(args)
+
+
+def config_argv(parser, argv: list, cmd: str, path) -> list:
+    """`argv` with the options of the YAML mapping at `path` inserted right after the demo
+    name `cmd` (so the command line's own options, later, win): a key is a long option of the
+    demo; true adds a flag, false leaves it out, a list is joined by ',' (by ';' for a list of
+    lists, as --gaits). Raises ValueError naming the file and the key."""
+    from pathlib import Path
+
+    from mjx_gait import config as config_lib
+    import argparse
+
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    demo = sub.choices[cmd]
+    opts = {o[2:]: a for a in demo._actions for o in a.option_strings if o.startswith("--")}
+    try:
+        raw = config_lib._yaml_load(Path(path).read_text())
+    except OSError as e:
+        raise ValueError(f"--config: {path}: {e.strerror or e}") from None
+    except Exception as e:  # noqa: BLE001 - a YAML error, said in one line
+        raise ValueError(f"--config: {path}: not valid YAML ({str(e).splitlines()[0]})") from None
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise ValueError(f"--config: {path}: must be a mapping of option: value")
+    tokens = []
+    for key, value in raw.items():
+        name = str(key).replace("_", "-")
+        if name not in opts or name in ("config", "help"):
+            known = ", ".join(sorted(set(opts) - {"config", "help"}))
+            raise ValueError(f"--config: {path}: unknown key {key!r} for `steer {cmd}` "
+                             f"(known: {known})")
+        action = opts[name]
+        if isinstance(action, argparse._StoreTrueAction):
+            if not isinstance(value, bool):
+                raise ValueError(f"--config: {path}: {key}: must be true or false")
+            tokens += [f"--{name}"] if value else []
+            continue
+        if isinstance(value, list):
+            value = ";".join(",".join(map(str, v)) if isinstance(v, list) else str(v)
+                             for v in value) if any(isinstance(v, list) for v in value) else (
+                ",".join(map(str, value)))
+        tokens.append(f"--{name}={value}")
+    at = argv.index(cmd) + 1
+    return argv[:at] + tokens + argv[at:]
 
 
 def _check_out(path, force):
@@ -256,7 +318,16 @@ def _check_out(path, force):
 
 def main(argv=None) -> int:
     """The command line; returns the exit status (2 for a user error)."""
-    args = cli.steer_parser(prog="python -m mjx_gait.app.steer").parse_args(argv)
+    parser = cli.steer_parser(prog="python -m mjx_gait.app.steer")
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(argv)
+    if args.config:
+        try:
+            argv = config_argv(parser, argv, args.cmd, args.config)
+        except ValueError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        args = parser.parse_args(argv)
     try:
         gain = getattr(args, "gain", None)
         if gain is not None and not 0 <= gain <= 1:
@@ -264,7 +335,8 @@ def main(argv=None) -> int:
         _check_out(args.json, args.force)
         _check_out(getattr(args, "png", None), args.force)
         res = {"yaw": cmd_yaw, "heading": cmd_heading, "path": cmd_path, "feedback": cmd_feedback,
-               "cost": cmd_cost, "switch": cmd_switch, "switch-clip": cmd_switch_clip}[args.cmd](args)
+               "cost": cmd_cost, "switch": cmd_switch, "switch-clip": cmd_switch_clip,
+               "evolve": cmd_evolve}[args.cmd](args)
     except (ValueError, FileExistsError, FileNotFoundError, checks.MissingDependency) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -51,9 +51,10 @@ def check_gaits(gaits) -> np.ndarray:
     return gaits
 
 
-def setup(args):
+def setup(args, probe: bool = False):
     """The study's worlds and simulator: (ChunkedSim, timing, K MjModels, LoopOptions) from
-    args.worlds (K), args.roughness_mm, args.seed, args.seconds and args.tau_s."""
+    args.worlds (K), args.roughness_mm, args.seed, args.seconds and args.tau_s; `probe`: with
+    the chest distance probe (`model.PhysicsOptions.probe`, sensors only)."""
     from mjx_gait.sim import evaluate as ev
     from mjx_gait.sim import chunked, closedloop
     from mjx_gait.sim import worlds as worlds_lib
@@ -62,7 +63,7 @@ def setup(args):
                                 roughness_mm=args.roughness_mm)
     w = worlds_lib.draw(jax.random.key(args.seed), spec)
     w = w._replace(terrain=flat_then_rough(np.asarray(w.terrain)))
-    options = spec.physics_options(model.PhysicsOptions())
+    options = spec.physics_options(model.PhysicsOptions(probe=probe))
     t = ev.make_timing(args.seconds, options)
     cs = chunked.ChunkedSim(t, options)
     return cs, t, worlds_lib.mj_models(cs.m, w), closedloop.LoopOptions(tau_s=args.tau_s)

@@ -108,7 +108,10 @@ class Sensed(NamedTuple):
     accelerometer (gravity included, torso frame). contact: (4,) bool, paws (LF, RF, LH, RH)
     pressing the floor harder than `objectives.CONTACT_FORCE_N`. pos: (2,) m, the COM on the
     floor (an ideal position sensor: odometry or an external tracker). vel: (3,) m/s, the IMU
-    point's world velocity. t: s since the gait started.
+    point's world velocity. t: s since the gait started. paw_pos: (4, 3) m, the paws' world
+    positions (legs' kinematics on top of the position sensor). probe: m, the chest distance
+    probe's reading (`model.PhysicsOptions.probe`; -1 when nothing is hit or there is no
+    probe). docs/closed-loop.md#senses derives the evolved supervisor's signals from these.
     """
 
     roll: jax.Array
@@ -119,14 +122,18 @@ class Sensed(NamedTuple):
     pos: jax.Array
     vel: jax.Array
     t: jax.Array
+    paw_pos: jax.Array | None = None
+    probe: jax.Array | None = None
 
 
 class Command(NamedTuple):
     """What a supervisor asks: genome (7,) (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw; degrees,
-    rad/s) and steer () in [-1, 1] (clipped)."""
+    rad/s), steer () in [-1, 1] (clipped) and, optionally, tau_s () the time constant (s) of
+    this command's transition (None: `LoopOptions.tau_s`)."""
 
     genome: jax.Array
     steer: jax.Array
+    tau_s: jax.Array | None = None
 
 
 class Supervisor(NamedTuple):
@@ -164,7 +171,9 @@ def sense(row, slices: dict, t) -> Sensed:
     roll, pitch = objectives.roll_pitch_deg(f["torso_quat"])
     return Sensed(roll=roll, pitch=pitch, yaw=yaw_deg(f["torso_quat"]),
                   acc=f["accelerometer"], contact=f["touch"] > objectives.CONTACT_FORCE_N,
-                  pos=f["com"][:2], vel=f["imu_vel"], t=jnp.asarray(t, row.dtype))
+                  pos=f["com"][:2], vel=f["imu_vel"], t=jnp.asarray(t, row.dtype),
+                  paw_pos=f["paw_pos"],
+                  probe=f["probe"][0] if "probe" in f else jnp.asarray(-1.0, row.dtype))
 
 
 def leg_targets(u, genome, steer, dknee, opts: LoopOptions):
@@ -266,7 +275,11 @@ def plan_block(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing
     cmd_steer = jnp.clip(jnp.asarray(cmd.steer, state.genome.dtype), -1.0, 1.0)
     dknee = knee_feedback(sensed, opts) if (opts.roll_gain or opts.pitch_gain) else jnp.zeros(
         4, state.genome.dtype)
-    a = float(1.0 - np.exp(-timing.timestep_s / opts.tau_s))
+    if cmd.tau_s is None:
+        a = float(1.0 - np.exp(-timing.timestep_s / opts.tau_s))
+    else:  # the supervisor's own transition time
+        a = 1.0 - jnp.exp(-timing.timestep_s / jnp.maximum(
+            jnp.asarray(cmd.tau_s, state.genome.dtype), 1e-3))
     dt = jnp.asarray(physics.CPG_DT_S, state.genome.dtype)
 
     def step(carry, _):

@@ -54,6 +54,7 @@ FIELD_SHAPES = {
     "imu_vel": (3,),
     "joint_frc": (8,),
     "joint_vel": (8,),
+    "probe": (1,),
 }
 
 
@@ -105,6 +106,12 @@ class PhysicsOptions:
       contact_buffer: MuJoCo Warp only: its contact and constraint buffers as a multiple of
         the most one world can need (`physics.contact_capacity`); below 1 an overflow is
         possible and stops the run. The model itself is unchanged.
+      probe: add a chest distance probe (`PROBE_NAME`): a MuJoCo rangefinder on a site at the
+        front of the trunk, half a body length ahead of its origin and PROBE_DROP_M below
+        it, looking PROBE_PITCH_DEG below the trunk's forward axis, as the ERS-7's chest
+        infrared distance sensor (PSD; Webots device "PRM:/p1-Sensor:p1"). Its reading (m,
+        -1 when nothing is hit) is the `probe` field of the sensor data; the physics is
+        unchanged (docs/closed-loop.md#senses).
       warp_graph: MuJoCo Warp only: CUDA graph capture of MJX's Warp calls, "jax", "warp" or
         "none" (None: MJX's default, "warp" on a GPU). The model itself is unchanged.
     """
@@ -119,6 +126,7 @@ class PhysicsOptions:
     contact_buffer: float = 1.0
     warp_graph: str | None = None
     robot: str = robot_lib.DEFAULT
+    probe: bool = False
 
     def __post_init__(self):
         for name, allowed in (("paw", PAWS), ("servo", SERVOS), ("contact", CONTACTS)):
@@ -172,7 +180,31 @@ def _variant_spec(options: PhysicsOptions) -> mujoco.MjSpec:
                 g.solref = list(robot.webots_contact_solref)
     if options.rough_floor_mm > 0:
         _rough_floor(spec, options.rough_floor_mm * 1e-3)
+    if options.probe:
+        _chest_probe(spec, robot)
     return spec
+
+
+#: The chest distance probe (`PhysicsOptions.probe`): its site and sensor name, where it sits
+#: below the trunk's front (m) and how far below the trunk's forward axis it looks (degrees).
+PROBE_NAME = "chest_probe"
+PROBE_DROP_M = 0.03
+PROBE_PITCH_DEG = 45.0
+
+
+def _chest_probe(spec: mujoco.MjSpec, robot: robot_lib.Robot) -> None:
+    """A rangefinder on a site at the trunk's front, its z axis (the ray) PROBE_PITCH_DEG
+    below the trunk's +x: the site frame is rotated about y by 90 + PROBE_PITCH_DEG degrees."""
+    trunk = spec.body(robot.trunk_body)
+    site = trunk.add_site()
+    site.name = PROBE_NAME
+    site.pos = [robot.body_length_m / 2, 0.0, -PROBE_DROP_M]
+    half = np.radians(90.0 + PROBE_PITCH_DEG) / 2
+    site.quat = [np.cos(half), 0.0, np.sin(half), 0.0]
+    site.size = [0.004, 0.004, 0.004]
+    spec.add_sensor(name=PROBE_NAME, type=mujoco.mjtSensor.mjSENS_RANGEFINDER,
+                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname=PROBE_NAME,
+                    intprm=[1, 0, 0])  # data="dist" (the distance only)
 
 
 #: The rough floor's height field (`PhysicsOptions.rough_floor_mm`): TERRAIN_NCOL x TERRAIN_NROW
@@ -297,6 +329,9 @@ def sensor_slices(m: mujoco.MjModel, robot: robot_lib.Robot = ERS7) -> dict:
                              f"not {int(np.prod(FIELD_SHAPES[field]))}")
         contiguous = stop - start == idx.size and np.array_equal(idx, np.arange(start, stop))
         out[field] = (start, stop) if contiguous else tuple(int(i) for i in idx)
+    probe = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, PROBE_NAME)
+    if probe >= 0:  # `PhysicsOptions.probe`
+        out["probe"] = (int(m.sensor_adr[probe]), int(m.sensor_adr[probe]) + 1)
     return out
 
 

@@ -1,0 +1,357 @@
+"""The evolved switching supervisor (`mjx-gait steer evolve`): `sim/policy.py`'s genome tuned by
+the project's own optimisers over changing-floor worlds, then scored on held-out worlds against
+today's tilt switcher and every single gait (docs/closed-loop.md#the-evolved-supervisor).
+
+Worlds (`changing_floors`, MuJoCo C, one model per world): the robot starts on a flat floor;
+at an edge x_e ~ U(EDGE_M) the floor becomes one of
+
+  flat      nothing changes (the fast gait is right all the way)
+  rough     node heights uniform in [-a, 0], a ~ U(ROUGH_MM)
+  slope     a valley: down at a grade of U(SLOPE_DEG) to a depth d ~ U(DEPTH_MM), flat for
+            0.3 m, back up at the same grade
+  slippery  the paw-floor friction is U(SLIPPERY) everywhere (one floor geom: friction cannot
+            change at the edge) and the floor beyond the edge is mildly rough, a ~ U(MILD_MM)
+
+in equal shares; elsewhere friction ~ U(FRICTION). One generation: P candidates x K training
+worlds (new worlds every generation) in one batch of closed-loop rollouts; the objectives are
+the mean distance (mm, maximised), the share of worlds fallen (minimised) and the mean
+vibration over the upright worlds (g, minimised). After the last generation the final
+population is scored on `validation` worlds (their own seed) and the supervisor chosen there:
+the fewest falls, then the longest distance. The test worlds (`--test-worlds`, another seed)
+are seen only by the final comparison, as are today's study's flat-then-35-mm-rough worlds
+(`app/switching.py`).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from mjx_gait.sim import model
+
+KINDS = ("flat", "rough", "slope", "slippery")
+FLOOR_MM = 60.0  # the height field's depth h: every kind's floor lies in [-h, 0]
+EDGE_M = (0.3, 0.9)
+ROUGH_MM = (20.0, 40.0)
+MILD_MM = (8.0, 20.0)
+SLOPE_DEG = (4.0, 10.0)
+DEPTH_MM = (25.0, 55.0)
+FRICTION = (0.6, 1.0)
+SLIPPERY = (0.25, 0.45)
+#: Seeds of the three world sets (training adds the generation).
+TRAIN_SEED, VALIDATION_SEED, TEST_SEED = 1, 500, 1000
+
+
+def changing_floors(seed: int, count: int, kinds=KINDS):
+    """`count` changing-floor worlds from `seed` (kinds in turn, so equal shares).
+
+    Returns:
+      (worlds.Worlds with friction (K,) and terrain (K, nrow * ncol) normalised heights,
+      info: dict of (K,) arrays: kind (names), edge_m, and the kind's parameter: amplitude
+      mm (rough, slippery), grade deg (slope), 0 (flat)).
+    """
+    from mjx_gait.sim import worlds as worlds_lib
+    rng = np.random.default_rng(seed)
+    x = model.TERRAIN_X[0] + model.TERRAIN_CELL_M * np.arange(model.TERRAIN_NCOL)
+    shape = (model.TERRAIN_NROW, model.TERRAIN_NCOL)
+    terrain = np.ones((count,) + shape)
+    friction = rng.uniform(*FRICTION, count)
+    kind = np.array([kinds[i % len(kinds)] for i in range(count)])
+    edge = rng.uniform(*EDGE_M, count)
+    param = np.zeros(count)
+    for i in range(count):
+        beyond = x >= edge[i]
+        if kind[i] in ("rough", "slippery"):
+            a = rng.uniform(*(ROUGH_MM if kind[i] == "rough" else MILD_MM))
+            noise = 1.0 - rng.uniform(0.0, a / FLOOR_MM, shape)
+            terrain[i][:, beyond] = noise[:, beyond]
+            param[i] = a
+            if kind[i] == "slippery":
+                friction[i] = rng.uniform(*SLIPPERY)
+        elif kind[i] == "slope":
+            grade = np.tan(np.radians(rng.uniform(*SLOPE_DEG)))
+            depth = rng.uniform(*DEPTH_MM) * 1e-3
+            run = depth / grade
+            s = x - edge[i]
+            z = np.where(s < 0, 0.0, np.where(s < run, grade * s, np.where(
+                s < run + 0.3, depth, np.maximum(depth - grade * (s - run - 0.3), 0.0))))
+            terrain[i][:, :] = 1.0 - z / (FLOOR_MM * 1e-3)
+            param[i] = np.degrees(np.arctan(grade))
+        elif kind[i] != "flat":
+            raise ValueError(f"world kind: must be one of {KINDS}, got {kind[i]!r}")
+    w = worlds_lib.Worlds(friction.astype(np.float32), None, None,
+                          terrain.reshape(count, -1).astype(np.float32))
+    return w, {"kind": kind, "edge_m": edge, "param": param}
+
+
+class Study:
+    """The simulator and the world sets of one study (MuJoCo C, `sim/chunked.py`)."""
+
+    def __init__(self, seconds: float, tau_s: float = 0.5, probe: bool = True):
+        from mjx_gait.sim import chunked, closedloop
+        from mjx_gait.sim import evaluate as ev
+        options = model.PhysicsOptions(rough_floor_mm=FLOOR_MM, probe=probe)
+        self.timing = ev.make_timing(seconds, options)
+        self.sim = chunked.ChunkedSim(self.timing, options)
+        self.opts = closedloop.LoopOptions(tau_s=tau_s)
+        self.seconds = seconds
+        self.probe = probe
+
+    def models(self, seed: int, count: int):
+        from mjx_gait.sim import worlds as worlds_lib
+        w, info = changing_floors(seed, count)
+        return worlds_lib.mj_models(self.sim.m, w), info
+
+    def measures(self, out):
+        from mjx_gait.sim import objectives
+        return objectives.compute(model.split_sensordata(out, self.sim.slices),
+                                  self.timing.sample_period_s)
+
+    def run(self, supervisor, starts, params, models):
+        """Rollouts of len(starts) robots; returns (measures, log)."""
+        out, log = self.sim.rollout(supervisor, self.opts, starts, params, models=models)
+        return self.measures(out), log
+
+    def policies(self, genes, pool, models):
+        """`policy.POLICY` genomes (P, 13) each in every world: (measures over P x K robots,
+        row p * K + k, log)."""
+        from mjx_gait.sim import policy
+        genes = np.asarray(genes, np.float32)
+        k = len(models)
+        rep = np.repeat(genes, k, axis=0)
+        p = policy.params(rep, pool, sample_s=self.timing.sample_period_s)
+        starts = np.asarray(pool, np.float32)[np.asarray(p["fast_index"])]
+        return self.run(policy.POLICY, starts, p, list(models) * len(genes))
+
+
+def per_candidate(m, count: int, seconds: float) -> np.ndarray:
+    """(P, 3) distance mm (mean), fallen share, vibration g (mean over the upright worlds; the
+    fallen worlds' mean when all fell) from measures over P x count robots."""
+    dist = np.asarray(m.velocity).reshape(-1, count) * seconds
+    fallen = np.asarray(m.fallen).reshape(-1, count)
+    vib = np.asarray(m.vibration).reshape(-1, count)
+    upright = np.where(fallen.all(1, keepdims=True), True, ~fallen)
+    v = np.sum(vib * upright, 1) / np.sum(upright, 1)
+    return np.stack([dist.mean(1), fallen.mean(1), v], 1).astype(np.float32)
+
+
+SIGNS = np.array([-1.0, 1.0, 1.0], np.float32)  # distance max, falls min, vibration min
+OBJECTIVES = ("distance_mm", "fallen_share", "vibration_g")
+
+
+def summary(name, m, seconds, extra=None) -> dict:
+    """One controller's row over K worlds: distance mm (mean), falls (count), vibration g and
+    WSM mm (means over the upright worlds)."""
+    from mjx_gait.app import switching
+    return switching._summary(name, m, seconds, extra)
+
+
+GENE_COLUMNS = ("A_FL", "A_HL", "K_FL", "K_HL", "O_FL", "O_HL", "w_sw")
+MOVING_MM_S = 10.0
+
+
+def run_gaits(run_dir) -> np.ndarray:
+    """A run's best gaits that walk faster than MOVING_MM_S (its results.csv), fastest first:
+    (G, 7) float32.
+
+    Raises:
+      FileNotFoundError / ValueError: one line naming the file and what is wrong.
+    """
+    import csv
+    path = Path(run_dir) / "results.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"--gaits-from: {path}: not found (a run directory has one)")
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    missing = [c for c in GENE_COLUMNS + ("velocity",) if rows and c not in rows[0]]
+    if not rows or missing:
+        raise ValueError(f"--gaits-from: {path}: no rows or no column(s) {missing}")
+    if any(r.get("gait", "crawl") != "crawl" for r in rows):
+        raise ValueError(f"--gaits-from: {path}: the pool takes crawl gaits only")
+    moving = [r for r in rows if float(r["velocity"]) > MOVING_MM_S]
+    moving.sort(key=lambda r: -float(r["velocity"]))
+    return np.array([[float(r[c]) for c in GENE_COLUMNS] for r in moving], np.float32)
+
+
+def pool_of(args) -> np.ndarray:
+    """The gait pool of `steer evolve`: --gaits (default the switching study's two), then the
+    gaits of --gaits-from, duplicates dropped."""
+    from mjx_gait.app import switching
+    pool = [np.asarray(switching.DEFAULT_GAITS if args.gaits is None else args.gaits, np.float32)]
+    if getattr(args, "gaits_from", None):
+        pool.append(run_gaits(args.gaits_from))
+    pool = np.concatenate(pool)
+    _, first = np.unique(pool, axis=0, return_index=True)
+    pool = pool[np.sort(first)]
+    if len(pool) < 2:
+        raise ValueError("--gaits: the pool needs at least two gaits")
+    return pool
+
+
+def plot_front(png, val, chosen_row, held, force=False):
+    """Distance against falls: the final population on the validation worlds (front marked)
+    and every controller of the first held-out set."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from mjx_gait.app import safeio
+    from mjx_gait.opt import search
+    fig = Figure(figsize=(9, 4))
+    FigureCanvasAgg(fig)
+    a, b = fig.subplots(1, 2)
+    front = search.pareto_mask(val * SIGNS)
+    a.scatter(val[~front, 1] * 100, val[~front, 0], s=12, c="0.6", label="population")
+    a.scatter(val[front, 1] * 100, val[front, 0], s=18, c="C0", label="front")
+    a.scatter([chosen_row[1] * 100], [chosen_row[0]], s=60, marker="*", c="C3", label="chosen")
+    a.set_xlabel("worlds fallen (%)")
+    a.set_ylabel("distance (mm)")
+    a.set_title("final population, validation worlds", fontsize=9)
+    a.legend(fontsize=7)
+    name, rows = next(iter(held.items()))
+    for i, r in enumerate(rows):
+        if r["controller"].startswith("front member"):
+            b.scatter([r["falls"]], [r["distance_mm"]], s=12, c="C0")
+            continue
+        b.scatter([r["falls"]], [r["distance_mm"]], s=40, c=f"C{(i % 9) + 1}",
+                  marker="*" if r["controller"] == "evolved supervisor" else "o",
+                  label=r["controller"])
+    b.set_xlabel("falls")
+    b.set_ylabel("distance (mm)")
+    b.set_title(name + " (blue: front members)", fontsize=9)
+    b.legend(fontsize=6)
+    fig.tight_layout()
+    with safeio.atomic_path(png) as tmp:
+        fig.savefig(tmp, dpi=110)
+
+
+def evolve(args, log=print) -> dict:
+    """Runs the optimisation and the held-out comparison; writes args.out/{supervisor.json,
+    front.csv, heldout.json}; returns the held-out results."""
+    from mjx_gait.opt import ga, search
+    from mjx_gait.opt import optimizer as optimizer_lib
+    from mjx_gait.opt.algorithm import Problem
+    from mjx_gait.sim import policy
+
+    out_dir = Path(args.out)
+    pool = np.asarray(args.pool, np.float32) if hasattr(args, "pool") else pool_of(args)
+    study = Study(args.seconds, args.tau_s, probe=not args.no_probe)
+    box = search.Box(policy.LOWER, policy.UPPER, policy.NAMES)
+    problem = Problem(1, np.full((1, 3), 1 / 3, np.float32), SIGNS, box)
+    entry = optimizer_lib.REGISTRY[args.algorithm]
+    algo = entry.make(problem, *[ga.GAOptions(population=args.population,
+                                              generations=args.generations)
+                                 if s == "ga" else _default_options(s) for s in entry.sections])
+    state = {"generation": 0}
+
+    def evaluate(cands):
+        models, _ = study.models(TRAIN_SEED * 100_003 + state["generation"], args.train_worlds)
+        state["generation"] += 1
+        m, _ = study.policies(cands, pool, models)
+        return per_candidate(m, args.train_worlds, args.seconds), np.zeros(len(cands), bool)
+
+    t0 = time.perf_counter()
+    gens = search.minimize(algo, problem, evaluate, args.generations, jax.random.key(args.seed),
+                           ideal=np.array([-3000.0, 0.0, 0.0], np.float32),
+                           scale=np.array([1000.0, 1.0, 1.0], np.float32), log=log)
+    train_s = time.perf_counter() - t0
+    final = gens[-1].candidates
+    models, _ = study.models(VALIDATION_SEED, args.validation_worlds)
+    m, _ = study.policies(final, pool, models)
+    val = per_candidate(m, args.validation_worlds, args.seconds)
+    front = search.pareto_mask(val * SIGNS)
+    order = np.lexsort((-val[:, 0], val[:, 1]))  # fewest falls, then farthest
+    chosen = final[order[0]]
+    log(f"chosen on {args.validation_worlds} validation worlds: "
+        + ", ".join(f"{k} {v:.4g}" for k, v in zip(OBJECTIVES, val[order[0]])))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with open(out_dir / "front.csv", "w") as f:
+        f.write(",".join(("front",) + OBJECTIVES + policy.NAMES) + "\n")
+        for i in np.argsort(-val[:, 0]):
+            f.write(",".join([str(int(front[i]))] + [f"{v:.6g}" for v in val[i]]
+                             + [f"{v:.6g}" for v in final[i]]) + "\n")
+    held = heldout(study, chosen, pool, args, final[front])
+    record = {"genes": chosen.tolist(), "decoded": policy.decode(chosen),
+              "pool": pool.tolist(), "fast_gait": int(policy.pool_index(chosen[11], len(pool))),
+              "calm_gait": int(policy.pool_index(chosen[12], len(pool))),
+              "algorithm": args.algorithm, "population": args.population,
+              "generations": args.generations, "train_worlds": args.train_worlds,
+              "validation_worlds": args.validation_worlds, "seconds": args.seconds,
+              "probe": not args.no_probe, "train_s": train_s,
+              "history": [{"seconds": g.seconds,
+                           "best_distance_mm": float(g.objectives[:, 0].max()),
+                           "least_fallen_share": float(g.objectives[:, 1].min())}
+                          for g in gens]}
+    (out_dir / "supervisor.json").write_text(json.dumps(record, indent=1) + "\n")
+    (out_dir / "heldout.json").write_text(json.dumps(held, indent=1) + "\n")
+    plot_front(out_dir / "front.png", val, val[order[0]], held)
+    log(f"wrote {out_dir}/supervisor.json, front.csv, heldout.json, front.png")
+    return held
+
+
+def _default_options(section):
+    from mjx_gait.opt import cmaes, moead
+    return {"moead": moead.MOEADOptions, "cmaes": cmaes.CMAESOptions}[section]()
+
+
+def heldout(study: Study, chosen, pool, args, front=None, log=print) -> dict:
+    """The comparison on the test worlds: the evolved supervisor, today's tilt switcher (its
+    defaults, between the issue's two gaits), each gait of the pool alone; and the same on
+    today's study's worlds (flat until 0.5 m, then 35 mm rough). Returns {set: rows}."""
+    from mjx_gait.app import switching
+    from mjx_gait.sim import supervisors as sv
+
+    pool = np.asarray(pool, np.float32)
+    sets = {}
+    models, info = study.models(TEST_SEED, args.test_worlds)
+    sets[f"{args.test_worlds} changing-floor test worlds"] = (study, models, info["kind"])
+    base_args = type("A", (), {"worlds": args.test_worlds, "roughness_mm": 35.0,
+                               "seed": TEST_SEED, "seconds": args.seconds, "tau_s": args.tau_s})
+    cs, t, m35, opts = switching.setup(base_args, probe=study.probe)
+    old = Study.__new__(Study)
+    old.sim, old.timing, old.opts, old.seconds = cs, t, opts, args.seconds
+    sets[f"{args.test_worlds} flat-then-35-mm-rough worlds"] = (old, m35, None)
+    out = {}
+    for name, (st, models, kinds) in sets.items():
+        k = len(models)
+        rows = []
+        g = np.repeat(pool, k, axis=0)
+        m, _ = st.run(sv.CONSTANT, g, sv.constant_params(g), list(models) * len(pool))
+        for i in range(len(pool)):
+            part = jax.tree.map(lambda a: np.asarray(a)[i * k:(i + 1) * k], m)
+            rows.append(_row(f"gait {i} alone", part, st.seconds, kinds))
+        two = np.asarray(switching.DEFAULT_GAITS, np.float32)
+        p = sv.switcher_params(k, two, up_deg=12.0, down_deg=3.0, tau_s=0.5, dwell_s=1.0,
+                               sample_s=st.timing.sample_period_s)
+        m, _ = st.run(sv.SWITCHER, np.repeat(two[:1], k, 0), p, models)
+        rows.append(_row("tilt switcher (12/3 deg)", m, st.seconds, kinds))
+        genes = np.asarray(chosen, np.float32)[None]
+        if front is not None and len(front):
+            genes = np.concatenate([genes, np.asarray(front, np.float32)])
+        m, lg = st.policies(genes, pool, models)
+        calm = np.asarray(lg["sup"].calm)
+        for j in range(len(genes)):
+            part = jax.tree.map(lambda a: np.asarray(a)[j * k:(j + 1) * k], m)
+            share = float(calm[j * k:(j + 1) * k].mean())
+            rows.append(_row("evolved supervisor" if j == 0 else f"front member {j}", part,
+                             st.seconds, kinds, {"calm_share": share}))
+        out[name] = rows
+        log(name)
+        for r in rows:
+            log("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                                 for k, v in r.items() if k != "by_kind"))
+    return out
+
+
+def _row(name, m, seconds, kinds, extra=None):
+    row = summary(name, m, seconds, extra)
+    if kinds is not None:
+        dist = np.asarray(m.velocity) * seconds
+        fallen = np.asarray(m.fallen)
+        row["by_kind"] = {k: {"distance_mm": float(dist[kinds == k].mean()),
+                              "falls": int(fallen[kinds == k].sum())}
+                          for k in KINDS if np.any(kinds == k)}
+    return row

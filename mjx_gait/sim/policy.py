@@ -1,0 +1,144 @@
+"""The evolvable switching supervisor: sensed signals, a weighted alarm, hysteresis and dwell.
+
+`supervisors.SWITCHER` switches on one hand-tuned signal (the filtered tilt). `POLICY` is its
+generalisation whose every constant is a gene (`GENES`), so an optimiser designs the controller
+(`app/evolve.py`, docs/closed-loop.md#the-evolved-supervisor). Per 30 ms sample it computes
+the signals of `SIGNALS` from what the robot senses (`closedloop.Sensed`), each divided by its
+nominal scale, and the alarm
+
+    alarm <- alarm + a (sum_i w_i f_i - alarm),     a = 1 - exp(-dt / filter_s)
+
+It moves from the pool's `fast` gait to its `calm` gait when the alarm exceeds `up`, back when
+it falls below `up (1 - hysteresis)`, at most once per `dwell_s`; the CPG's parameters then
+move to the new gait with the time constant `transition_s` (`Command.tau_s`). Which two gaits
+are genes too: indices into a pool of G gaits (`pool_index`).
+
+Signals (all from the robot's own sensors, `Sensed`; scales are the nominal magnitudes that
+make the weights comparable):
+
+  tilt      max(|roll|, |pitch|) of the torso, degrees / 10
+  rate      |d roll / dt| + |d pitch / dt| between samples, deg/s / 100 (the ERS-7 has no
+            gyroscope: the attitude's finite difference)
+  vibration | |acc| - g | of the torso accelerometer, m/s^2 / 5 (filtered: the windowed mean)
+  slip      mean horizontal speed of the paws in contact between samples, mm/s / 50
+  support   1 when at most one paw presses the floor, else 0 (filtered: the share of the
+            window with poor support; the crawl keeps three paws down)
+  probe     |chest probe reading - its first reading| (m) / 0.01: the floor ahead is not where
+            it was at the start (a hole, a bump, a slope); 0 without a probe
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+
+from mjx_gait.sim import closedloop, physics
+
+G = 9.80665
+SIGNALS = ("tilt", "rate", "vibration", "slip", "support", "probe")
+SCALES = np.array([10.0, 100.0, 5.0, 50.0, 1.0, 0.01], np.float32)
+#: The genome: name, lower, upper, unit. Weights are dimensionless, `up` in scaled units.
+GENES = (
+    ("w_tilt", 0.0, 1.0, ""), ("w_rate", 0.0, 1.0, ""), ("w_vibration", 0.0, 1.0, ""),
+    ("w_slip", 0.0, 1.0, ""), ("w_support", 0.0, 1.0, ""), ("w_probe", 0.0, 1.0, ""),
+    ("up", 0.05, 3.0, "scaled"), ("hysteresis", 0.05, 0.95, "share of up"),
+    ("filter_s", 0.05, 2.0, "s"), ("dwell_s", 0.1, 3.0, "s"), ("transition_s", 0.05, 1.5, "s"),
+    ("fast", 0.0, 1.0, "pool position"), ("calm", 0.0, 1.0, "pool position"),
+)
+NAMES = tuple(g[0] for g in GENES)
+LOWER = np.array([g[1] for g in GENES], np.float32)
+UPPER = np.array([g[2] for g in GENES], np.float32)
+
+
+def pool_index(u, pool_size: int):
+    """The pool gait at position u in [0, 1]: floor(u G), clipped to G - 1."""
+    return jnp.clip(jnp.floor(jnp.asarray(u) * pool_size).astype(jnp.int32), 0, pool_size - 1)
+
+
+class PolicyState(NamedTuple):
+    calm: jnp.ndarray  # () int32: 0 on the fast gait, 1 on the calm one
+    alarm: jnp.ndarray  # () filtered weighted signal
+    since: jnp.ndarray  # () s since the last switch
+    last: jnp.ndarray  # (2,) roll, pitch at the last sample (deg)
+    paws: jnp.ndarray  # (4, 2) paw x, y at the last sample (m)
+    probe0: jnp.ndarray  # () the probe's first reading (m; -1: not yet read)
+    k: jnp.ndarray  # () samples seen
+
+
+def _init(p):
+    z = jnp.zeros((), jnp.float32)
+    return PolicyState(jnp.zeros((), jnp.int32), z, z, jnp.zeros(2, jnp.float32),
+                       jnp.zeros((4, 2), jnp.float32), jnp.float32(-1.0), jnp.zeros((), jnp.int32))
+
+
+def signals(p, state: PolicyState, sensed: closedloop.Sensed):
+    """(SIGNALS,) the scaled signals of one sample (the first sample's rates and slip are 0)."""
+    dt = p["sample_s"]
+    first = state.k == 0
+    att = jnp.stack([sensed.roll, sensed.pitch]).astype(jnp.float32)
+    rate = jnp.where(first, 0.0, jnp.sum(jnp.abs(att - state.last)) / dt)
+    vib = jnp.abs(jnp.linalg.norm(sensed.acc) - G)
+    paws = sensed.paw_pos[:, :2].astype(jnp.float32)
+    speed = jnp.linalg.norm(paws - state.paws, axis=-1) / dt * 1e3  # mm/s
+    down = sensed.contact.astype(jnp.float32)
+    slip = jnp.where(first, 0.0, jnp.sum(speed * down) / jnp.maximum(jnp.sum(down), 1.0))
+    support = (jnp.sum(down) <= 1).astype(jnp.float32)
+    probe0 = jnp.where(state.probe0 < 0, sensed.probe, state.probe0)
+    probe = jnp.where((sensed.probe < 0) | (probe0 < 0), 0.0, jnp.abs(sensed.probe - probe0))
+    tilt = jnp.maximum(jnp.abs(sensed.roll), jnp.abs(sensed.pitch))
+    raw = jnp.stack([tilt, rate, vib, slip, support, probe]).astype(jnp.float32)
+    return raw / SCALES, att, paws, probe0
+
+
+def _step(p, state: PolicyState, sensed):
+    dt = p["sample_s"]
+    f, att, paws, probe0 = signals(p, state, sensed)
+    a = 1.0 - jnp.exp(-dt / p["filter_s"])
+    alarm = state.alarm + a * (jnp.dot(p["weights"], f) - state.alarm)
+    ready = state.since + dt >= p["dwell_s"]
+    up = ready & (state.calm == 0) & (alarm > p["up"])
+    down = ready & (state.calm == 1) & (alarm < p["up"] * (1.0 - p["hysteresis"]))
+    calm = jnp.where(up, 1, jnp.where(down, 0, state.calm)).astype(jnp.int32)
+    since = jnp.where(up | down, 0.0, state.since + dt)
+    index = jnp.where(calm == 1, p["calm_index"], p["fast_index"])
+    cmd = closedloop.Command(p["pool"][index], p["steer"], tau_s=p["transition_s"])
+    return PolicyState(calm, alarm, since, att, paws, probe0, state.k + 1), cmd
+
+
+POLICY = closedloop.Supervisor(_init, _step)
+
+
+def decode(genes) -> dict:
+    """A genome (13,) as named values (floats), for tables and JSON."""
+    g = np.asarray(genes, np.float64)
+    return {n: float(v) for n, v in zip(NAMES, g)}
+
+
+def params(genes, pool, steer=0.0, sample_s=physics.Timing().sample_period_s):
+    """POLICY's params for N robots from genomes (N, 13) (`GENES`) and a pool (G, 7) of gaits.
+
+    Raises:
+      ValueError: genomes of the wrong shape or outside the bounds, or a pool not (G >= 1, 7).
+    """
+    g = np.asarray(genes, np.float32)
+    if g.ndim != 2 or g.shape[1] != len(GENES):
+        raise ValueError(f"supervisor genome: must be (N, {len(GENES)}), got {g.shape}")
+    if np.any(g < LOWER - 1e-6) or np.any(g > UPPER + 1e-6):
+        bad = NAMES[int(np.argmax(np.any((g < LOWER - 1e-6) | (g > UPPER + 1e-6), 0)))]
+        raise ValueError(f"supervisor genome: {bad} outside [{LOWER[NAMES.index(bad)]:g}, "
+                         f"{UPPER[NAMES.index(bad)]:g}]")
+    pool = np.asarray(pool, np.float32)
+    if pool.ndim != 2 or pool.shape[1] != 7 or len(pool) < 1:
+        raise ValueError(f"gait pool: must be (G >= 1, 7), got shape {pool.shape}")
+    n, col = len(g), {name: g[:, i] for i, name in enumerate(NAMES)}
+    return {"weights": jnp.asarray(g[:, :len(SIGNALS)]),
+            "up": jnp.asarray(col["up"]), "hysteresis": jnp.asarray(col["hysteresis"]),
+            "filter_s": jnp.asarray(col["filter_s"]), "dwell_s": jnp.asarray(col["dwell_s"]),
+            "transition_s": jnp.asarray(col["transition_s"]),
+            "fast_index": pool_index(col["fast"], len(pool)),
+            "calm_index": pool_index(col["calm"], len(pool)),
+            "pool": jnp.broadcast_to(jnp.asarray(pool), (n,) + pool.shape),
+            "steer": jnp.zeros((n,), jnp.float32) + jnp.float32(steer),
+            "sample_s": jnp.full((n,), sample_s, jnp.float32)}

@@ -1,0 +1,237 @@
+"""The evolved switching supervisor: the chest probe (sim/model.py), the policy's signals and
+switching (sim/policy.py), the changing-floor worlds, the study end to end (app/evolve.py) and
+its command line. MuJoCo C, 1-2 s rollouts; every comparison is between runs of this session."""
+
+import json
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+from mjx_gait import cli
+from mjx_gait import evaluate as ev
+from mjx_gait.app import evolve, steer, switching
+from mjx_gait.opt import optimizer
+from mjx_gait.sim import closedloop, model, physics, policy
+
+STEER = np.array([30, 30, 40, 10, -5, 10, 8], np.float32)
+AMBLE = np.array([45, 40, 50, 5, -5, 15, 11], np.float32)
+
+
+def test_the_probe_adds_a_sensor_and_leaves_the_physics_alone():
+    t = ev.make_timing(1.0)
+    plain = physics.MujocoSim(t, model.PhysicsOptions(), nthread=1)
+    probed = physics.MujocoSim(t, model.PhysicsOptions(probe=True), nthread=1)
+    assert probed.m.nsensordata == plain.m.nsensordata + 1 and "probe" not in plain.slices
+    ctrl = np.asarray(jax.jit(lambda g: physics.controls(g, t, servo="webots"))(
+        jnp.asarray(AMBLE[None])))
+    a, b = plain.rollout(ctrl), probed.rollout(ctrl)
+    keep = [i for i in range(probed.m.nsensordata) if i != probed.slices["probe"][0]]
+    np.testing.assert_array_equal(a, b[..., keep])  # the same run, bit for bit
+    reading = b[0, :, probed.slices["probe"][0]]
+    # The site sits PROBE_DROP_M below the trunk's front, looking 45 deg down: on the flat
+    # floor it reads its height times sqrt(2), within the posture's sway.
+    d = model.initial_data(probed.m)
+    mujoco.mj_forward(probed.m, d)
+    sid = mujoco.mj_name2id(probed.m, mujoco.mjtObj.mjOBJ_SITE, model.PROBE_NAME)
+    expect = d.site_xpos[sid][2] * np.sqrt(2)
+    assert np.all(np.abs(reading - expect) < 0.35 * expect)
+    assert np.all(reading > 0)
+
+
+def test_the_probe_sees_a_hole_ahead():
+    options = model.PhysicsOptions(rough_floor_mm=evolve.FLOOR_MM, probe=True)
+    m = model.load(options)
+    from mjx_gait.sim import worlds as worlds_lib
+    n = model.TERRAIN_NROW * model.TERRAIN_NCOL
+    flat = worlds_lib.Worlds(None, None, None, np.ones((1, n), np.float32))
+    hole = worlds_lib.Worlds(None, None, None, np.zeros((1, n), np.float32))
+    read = []
+    for w in (flat, hole):
+        mm = worlds_lib.mj_models(m, w)[0]
+        d = model.initial_data(mm)
+        mujoco.mj_forward(mm, d)
+        read.append(d.sensordata[model.sensor_slices(mm)["probe"][0]])
+        sid = mujoco.mj_name2id(mm, mujoco.mjtObj.mjOBJ_SITE, model.PROBE_NAME)
+        down = -d.site_xmat[sid].reshape(3, 3)[2, 2]  # the ray's downward direction cosine
+    # The whole floor 60 mm lower: the ray (about 45 degrees down) travels 60 mm / cos further.
+    assert 0.6 < down < 0.8
+    assert read[1] - read[0] == pytest.approx(evolve.FLOOR_MM * 1e-3 / down, rel=1e-3)
+
+
+def _sensed(roll=0.0, pitch=0.0, acc=(0, 0, policy.G), contact=(1, 1, 1, 1), paws=None,
+            probe=-1.0, t=0.0):
+    paws = np.zeros((4, 3)) if paws is None else paws
+    return closedloop.Sensed(jnp.float32(roll), jnp.float32(pitch), jnp.float32(0),
+                             jnp.asarray(acc, jnp.float32), jnp.asarray(contact, bool),
+                             jnp.zeros(2), jnp.zeros(3), jnp.float32(t),
+                             jnp.asarray(paws, jnp.float32), jnp.float32(probe))
+
+
+def _params(**genes):
+    g = dict(zip(policy.NAMES, (policy.LOWER + policy.UPPER) / 2))
+    g.update(genes)
+    one = policy.params(np.array([[g[n] for n in policy.NAMES]], np.float32),
+                        np.stack([AMBLE, STEER]))
+    return jax.tree.map(lambda a: a[0], one)
+
+
+def test_signals_are_the_documented_scaled_measures():
+    p = _params()
+    s0 = policy._init(p)
+    f, att, paws, probe0 = policy.signals(p, s0, _sensed(roll=5, pitch=-20, probe=0.16))
+    # first sample: no rates, no slip; tilt = max(|roll|, |pitch|) / 10; a calm accelerometer
+    np.testing.assert_allclose(np.asarray(f), [2.0, 0, 0, 0, 0, 0], atol=1e-6)
+    s1 = s0._replace(k=jnp.int32(1), last=att, paws=paws, probe0=probe0)
+    dt = float(p["sample_s"])
+    moved = np.zeros((4, 3))
+    moved[0, 0] = 0.0015  # LF slides 1.5 mm in one sample, in contact; RH moves in swing
+    moved[3, 0] = 0.01
+    f, *_ = policy.signals(p, s1, _sensed(roll=8, pitch=-20, acc=(0, 0, policy.G + 2.5),
+                                          contact=(1, 1, 1, 0), paws=moved, probe=0.18))
+    slip = 1.5 / dt / 3  # mm/s, the mean over the three paws down
+    np.testing.assert_allclose(np.asarray(f), [2.0, 3 / dt / 100, 0.5, slip / 50, 0,
+                                               0.02 / 0.01], rtol=1e-4)
+    f, *_ = policy.signals(p, s1, _sensed(contact=(0, 1, 0, 0), paws=np.zeros((4, 3))))
+    assert float(f[4]) == 1.0  # support lost: at most one paw down
+
+
+def test_the_policy_switches_on_its_alarm_with_hysteresis_and_dwell():
+    w = np.zeros(6)
+    w[0] = 1.0  # tilt only
+    p = _params(**dict(zip(policy.NAMES[:6], w)), up=1.0, hysteresis=0.5, filter_s=0.05,
+                dwell_s=0.3, transition_s=0.2, fast=0.0, calm=0.99)
+    st = policy._init(p)
+    seen = []
+    for k, tilt in enumerate([0] * 5 + [20] * 20 + [7] * 20 + [2] * 30):
+        st, cmd = policy._step(p, st, _sensed(roll=tilt, t=k * 0.03))
+        seen.append(int(st.calm))
+        np.testing.assert_array_equal(np.asarray(cmd.genome), [AMBLE, STEER][int(st.calm)])
+        assert float(cmd.tau_s) == pytest.approx(0.2)
+    seen = np.array(seen)
+    assert seen[:5].sum() == 0 and seen[5:25].max() == 1  # up on the tilt
+    first = int(np.argmax(seen))
+    assert first * 0.03 >= 0.3 - 1e-6  # not before the dwell since the start
+    assert seen[25:45].min() == 1  # 7 deg (0.7) is inside the hysteresis band [0.5, 1]
+    assert seen[-1] == 0  # 2 deg (0.2) is below it: back to the fast gait
+
+
+def test_a_command_transition_time_sets_the_pace_of_the_genes():
+    t = ev.make_timing(0.5)
+    from mjx_gait.sim import supervisors as sv
+    g = STEER[None]
+    st = closedloop.start(sv.CONSTANT, closedloop.LoopOptions(), t, g, sv.constant_params(g))[1]
+    st = jax.tree.map(lambda a: a[0], st)
+    row = jnp.zeros(physics.MujocoSim(t, nthread=1).m.nsensordata)
+    slices = physics.MujocoSim(t, nthread=1).slices
+    moved = []
+    for tau in (0.05, 1.0):
+        sup = closedloop.Supervisor(lambda p: jnp.zeros(()), lambda p, s, x: (
+            s, closedloop.Command(jnp.asarray(AMBLE), jnp.float32(0), tau_s=jnp.float32(tau))))
+        new, _, _ = closedloop.plan_block(sup, closedloop.LoopOptions(), t, None, st, row, slices)
+        moved.append(float(jnp.abs(new.genome - st.genome).max()))
+    assert moved[0] > 5 * moved[1] > 0
+
+
+def test_changing_floors_have_their_kinds_edges_and_ranges():
+    w, info = evolve.changing_floors(7, 12)
+    again, _ = evolve.changing_floors(7, 12)
+    np.testing.assert_array_equal(w.terrain, again.terrain)
+    assert sorted(set(info["kind"])) == sorted(evolve.KINDS)
+    assert all((info["kind"] == k).sum() == 3 for k in evolve.KINDS)
+    x = model.TERRAIN_X[0] + model.TERRAIN_CELL_M * np.arange(model.TERRAIN_NCOL)
+    t = np.asarray(w.terrain).reshape(12, model.TERRAIN_NROW, model.TERRAIN_NCOL)
+    z = (t - 1.0) * evolve.FLOOR_MM  # mm
+    for i, kind in enumerate(info["kind"]):
+        before, after = x < info["edge_m"][i], x >= info["edge_m"][i] + 0.02
+        assert np.all(z[i][:, before] == 0)
+        if kind == "flat":
+            assert np.all(z[i] == 0)
+        elif kind in ("rough", "slippery"):
+            assert -z[i][:, after].min() <= info["param"][i] + 1e-3
+            assert z[i][:, after].std() > 1.0
+        else:
+            assert evolve.DEPTH_MM[0] - 1 <= -z[i].min() <= evolve.DEPTH_MM[1] + 1
+            assert np.all(z[i][:, -1] == 0)  # back up before the patch ends
+    slippery = info["kind"] == "slippery"
+    assert np.all(w.friction[slippery] <= evolve.SLIPPERY[1])
+    assert np.all(w.friction[~slippery] >= evolve.FRICTION[0])
+
+
+def test_run_gaits_pool_a_runs_moving_gaits_fastest_first(tmp_path):
+    cols = ",".join(evolve.GENE_COLUMNS)
+    (tmp_path / "results.csv").write_text(
+        f"name,velocity,{cols}\nT1,2.0,1,1,50,10,-20,0,2\n"
+        f"T2,80,40,35,45,8,-5,12,9\nT3,120,45,40,50,5,-5,15,11\n")
+    g = evolve.run_gaits(tmp_path)
+    np.testing.assert_array_equal(g[:, -1], [11, 9])
+    args = type("A", (), {"gaits": None, "gaits_from": str(tmp_path)})
+    pool = evolve.pool_of(args)  # the amble is in both: kept once
+    assert len(pool) == 3 and np.array_equal(pool[0], switching.DEFAULT_GAITS[0])
+    with pytest.raises(FileNotFoundError, match="--gaits-from"):
+        evolve.run_gaits(tmp_path / "nope")
+
+
+def test_cli_errors_are_one_line_before_any_work(tmp_path, capsys):
+    assert set(cli.EVOLVE_ALGORITHMS) <= set(optimizer.REGISTRY)
+    with pytest.raises(SystemExit) as e:
+        steer.main(["evolve", "--population", "1"])
+    assert e.value.code == 2 and "--population" in capsys.readouterr().err
+    assert steer.main(["evolve", "--gaits-from", str(tmp_path / "missing"),
+                       "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--gaits-from" in err
+    (tmp_path / "o").mkdir()
+    (tmp_path / "o" / "supervisor.json").write_text("{}")
+    assert steer.main(["evolve", "--out", str(tmp_path / "o")]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (tmp_path / "o" / "supervisor.json").read_text() == "{}"
+
+
+@pytest.mark.slow
+def test_a_small_evolution_runs_end_to_end_and_scores_every_controller(tmp_path, capsys):
+    out = tmp_path / "evo"
+    code = steer.main(["evolve", "--population", "4", "--generations", "2",
+                       "--train-worlds", "2", "--validation-worlds", "2", "--test-worlds", "4",
+                       "--seconds", "1", "--out", str(out)])
+    assert code == 0
+    rec = json.loads((out / "supervisor.json").read_text())
+    assert len(rec["genes"]) == len(policy.GENES) and len(rec["history"]) == 2
+    assert np.all(np.asarray(rec["genes"]) >= policy.LOWER - 1e-5)
+    held = json.loads((out / "heldout.json").read_text())
+    assert len(held) == 2
+    for rows in held.values():
+        names = [r["controller"] for r in rows]
+        assert names[:3] == ["gait 0 alone", "gait 1 alone", "tilt switcher (12/3 deg)"]
+        assert names[3] == "evolved supervisor"
+        assert all(r["worlds"] == 4 for r in rows)
+    first = next(iter(held.values()))
+    assert set(first[0]["by_kind"]) == set(evolve.KINDS)
+    assert (out / "front.png").stat().st_size > 1000
+    lines = (out / "front.csv").read_text().splitlines()
+    assert lines[0].split(",")[:4] == ["front", *evolve.OBJECTIVES] and len(lines) == 5
+
+
+def test_a_config_file_gives_a_demos_options_and_the_command_line_wins(tmp_path, capsys):
+    parser = cli.steer_parser()
+    cfg = tmp_path / "evolve.yaml"
+    cfg.write_text("population: 6\ngaits: [[45, 40, 50, 5, -5, 15, 11], [30, 30, 40, 10, -5, "
+                   "10, 8]]\nno_probe: true\nseconds: 2\n")
+    argv = steer.config_argv(parser, ["evolve", "--config", str(cfg), "--seconds", "3"],
+                           "evolve", cfg)
+    args = parser.parse_args(argv)
+    assert args.population == 6 and args.no_probe and args.seconds == 3.0
+    np.testing.assert_array_equal(args.gaits, np.stack([AMBLE, STEER]))
+    cfg.write_text("populations: 6\n")
+    assert steer.main(["evolve", "--config", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "'populations'" in err and str(cfg) in err
+    cfg.write_text("- 1\n")
+    assert steer.main(["evolve", "--config", str(cfg)]) == 2
+    assert "mapping" in capsys.readouterr().err
+    cfg.write_text("population: 1\n")
+    with pytest.raises(SystemExit) as e:  # the value goes through the option's own check
+        steer.main(["evolve", "--config", str(cfg)])
+    assert e.value.code == 2 and "--population" in capsys.readouterr().err
