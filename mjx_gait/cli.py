@@ -352,6 +352,20 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     e.add_argument("--out", default="runs/evolve", metavar="DIR",
                    help="where supervisor.json, front.csv, heldout.json and front.png go "
                         "(default runs/evolve)")
+    v = demo("evolve-clip", "a clip (GIF/WebP/MP4) and a side view of the evolved supervisor "
+             "in one held-out world")
+    v.add_argument("--supervisor", required=True, metavar="FILE",
+                   help="supervisor.json written by `steer evolve`")
+    v.add_argument("--world", type=int, default=0,
+                   help="which held-out changing-floor world, 0-based (default 0)")
+    v.add_argument("--test-worlds", type=_count, default=64,
+                   help="the held-out set's size, as in `steer evolve` (default 64)")
+    seconds_arg(v, checks.DEFAULT_SECONDS)
+    v.add_argument("--out", required=True, help="the clip: .webp, .gif or .mp4 (MP4 needs ffmpeg)")
+    v.add_argument("--png", metavar="FILE", help="also write the side view (PNG)")
+    v.add_argument("--fps", type=positive, default=15.0, help="frames per second (default 15)")
+    v.add_argument("--width", type=int, default=320, help="frame width px (default 320)")
+    v.add_argument("--height", type=int, default=240, help="frame height px (default 240)")
     c = demo("cost", "a chunk's cost against the open-loop rollout")
     c.add_argument("--n", type=_count, default=32, help="gaits in the batch, 1..4096 (default 32)")
     seconds_arg(c, 4.0)

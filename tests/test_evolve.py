@@ -212,6 +212,19 @@ def test_a_small_evolution_runs_end_to_end_and_scores_every_controller(tmp_path,
     assert (out / "front.png").stat().st_size > 1000
     lines = (out / "front.csv").read_text().splitlines()
     assert lines[0].split(",")[:4] == ["front", *evolve.OBJECTIVES] and len(lines) == 5
+    # Its clip: the chunked run replayed from its controls, bit for bit, and a side view.
+    capsys.readouterr()
+    assert steer.main(["--json", str(tmp_path / "clip.json"), "evolve-clip", "--supervisor",
+                       str(out / "supervisor.json"), "--world", "1", "--test-worlds", "4",
+                       "--seconds", "1", "--out", str(tmp_path / "evo.gif"), "--png",
+                       str(tmp_path / "side.png"), "--width", "64", "--height", "48"]) == 0
+    res = json.loads((tmp_path / "clip.json").read_text())
+    assert res["replay_equals_run"] and res["kind"] == "rough"
+    assert (tmp_path / "evo.gif").stat().st_size > 1000
+    assert (tmp_path / "side.png").stat().st_size > 1000
+    assert steer.main(["evolve-clip", "--supervisor", str(out / "front.csv"),
+                       "--out", str(tmp_path / "x.gif")]) == 2
+    assert "supervisor.json" in capsys.readouterr().err
 
 
 def test_a_config_file_gives_a_demos_options_and_the_command_line_wins(tmp_path, capsys):

@@ -16,6 +16,8 @@ mjx_gait.app.steer DEMO`` the same; the parser is `mjx_gait.cli.steer_parser`):
     mjx-gait steer evolve   [--gaits G1;G2;...] [--gaits-from RUN] [--algorithm nsga2]
                             [--population 24] [--generations 15] [--train-worlds 12]
                             [--test-worlds 64] [--out runs/evolve]
+    mjx-gait steer evolve-clip --supervisor runs/evolve/supervisor.json --out runs/evo.webp
+                            [--world 0] [--png runs/evo.png]
     mjx-gait steer cost     [--n 32] [--seconds 4]
 
 Units: yaw rate deg/s (positive = counter-clockwise seen from above = a left turn), speeds
@@ -259,6 +261,11 @@ def cmd_evolve(args):
     return evolve.evolve(args)
 
 
+def cmd_evolve_clip(args):
+    from mjx_gait.app import evolve
+    return evolve.clip(args)
+
+
 def cmd_switch_clip(args):
     from mjx_gait.app import switchclip
     return switchclip.clip(args)
@@ -336,7 +343,7 @@ def main(argv=None) -> int:
         _check_out(getattr(args, "png", None), args.force)
         res = {"yaw": cmd_yaw, "heading": cmd_heading, "path": cmd_path, "feedback": cmd_feedback,
                "cost": cmd_cost, "switch": cmd_switch, "switch-clip": cmd_switch_clip,
-               "evolve": cmd_evolve}[args.cmd](args)
+               "evolve": cmd_evolve, "evolve-clip": cmd_evolve_clip}[args.cmd](args)
     except (ValueError, FileExistsError, FileNotFoundError, checks.MissingDependency) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -34,6 +34,7 @@ class SwitchRun:
         the period's start, gait time k * sample_period_s).
       tilt: (K,) degrees, the filtered tilt it decided on.
       gaits: (G, 7) the gaits; names: (G,) their labels.
+      signal, unit: what `tilt` is, for the overlay (the evolved supervisor's is its alarm).
     """
 
     traj: trajectory.Trajectory
@@ -42,6 +43,8 @@ class SwitchRun:
     tilt: np.ndarray
     gaits: np.ndarray
     names: tuple
+    signal: str = "filtered tilt"
+    unit: str = "deg"
 
     def switches(self) -> list:
         """[(gait time s, from, to)] of every change of the asked-for gait."""
@@ -60,7 +63,7 @@ class SwitchRun:
             i, tilt = int(self.index[k]), float(self.tilt[k])
         first = f"gait {i}: {self.names[i]}"
         if tilt is not None:
-            first += f"   filtered tilt {tilt:4.1f} deg"
+            first += f"   {self.signal} {tilt:4.1f}" + (f" {self.unit}" if self.unit else "")
         done = [s for s in self.switches() if s[0] <= t_gait]
         second = ("switched " + ", ".join(f"{a}->{b} at {t:.2f} s" for t, a, b in done)
                   if done else "no switch yet")
@@ -98,7 +101,7 @@ def header(args, run: SwitchRun) -> list:
             f"switch up: tilt ({args.filter_s:g} s filter) > {args.up_deg:g} deg"]
 
 
-def render(args, run: SwitchRun, path, renderer=None):
+def render(args, run: SwitchRun, path, renderer=None, lines=None):
     """Writes the clip of `run` to `path` (GIF / WebP / MP4, `app/video.py`): the whole run
     (settle and gait) at args.fps, frames args.width x args.height. Returns the path."""
     from mjx_gait.app import render as render_lib, video
@@ -108,7 +111,8 @@ def render(args, run: SwitchRun, path, renderer=None):
         renderer = render_lib.FrameRenderer(args.width, args.height, fast=True, m=run.traj.m)
     try:
         return video.render_clip(run.traj, path, renderer, fps=args.fps,
-                                 header=header(args, run), lines_at=run.lines_at)
+                                 header=header(args, run) if lines is None else lines,
+                                 lines_at=run.lines_at)
     finally:
         if own:
             renderer.close()
