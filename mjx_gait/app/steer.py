@@ -67,6 +67,49 @@ def cross_track_mm(xy, path):
     return 1e3 * np.min(np.linalg.norm(p - (a + t[..., None] * ab), axis=-1), -1)
 
 
+def liftoff_lags(z, dt_s):
+    """Lift-off lags of the legs behind LF, per LF cycle, from the oscillators' z (T, 4) every
+    dt_s seconds (a lift-off is z crossing 0 downward, linearly interpolated).
+
+    Returns:
+      (t (C,) s: each cycle's LF lift-off, period (C,) s: to the next LF lift-off, lags (C, 4)
+      periods in [0, 1): each leg's nearest lift-off behind LF's, divided by the period).
+    """
+    z = np.asarray(z, np.float64)
+    lift = []
+    for i in range(z.shape[1]):
+        st = z[:, i] >= 0
+        idx = np.nonzero(st[:-1] & ~st[1:])[0] + 1
+        lift.append((idx - 1 + z[idx - 1, i] / (z[idx - 1, i] - z[idx, i])) * dt_s)
+    lf = lift[0]
+    if len(lf) < 2 or any(len(x) == 0 for x in lift):
+        return np.zeros(0), np.zeros(0), np.zeros((0, z.shape[1]))
+    t, period = lf[:-1], np.diff(lf)
+    lags = np.stack([np.mod((x[np.argmin(np.abs(x[None] - t[:, None]), 1)] - t) / period, 1.0)
+                     for x in lift], -1)
+    return t, period, lags
+
+
+def lag_error(lags, phases):
+    """Largest wrapped difference (periods, in [0, 0.5]) over the legs between measured lags
+    (..., 4) and a family's lift-off phases (4,)."""
+    d = np.abs(np.mod(np.asarray(lags) - np.asarray(phases), 1.0))
+    return np.minimum(d, 1.0 - d).max(-1)
+
+
+def relock_time(t, period, err, t_switch, t_end=np.inf, tol=0.05):
+    """Seconds from a switch at t_switch to the first LF cycle (start times t, periods
+    `period`, errors err, `liftoff_lags`) starting after it from which every cycle that ends
+    by t_end has err < tol; None if never locked."""
+    t, err = np.asarray(t), np.asarray(err)
+    seg = (t >= t_switch) & (t + np.asarray(period) <= t_end)
+    ts, es = t[seg], err[seg]
+    for k in range(len(ts)):
+        if np.all(es[k:] < tol):
+            return float(ts[k] - t_switch)
+    return None
+
+
 def _sim(seconds, roughness_mm=0.0):
     from mjx_gait.sim import evaluate as ev
     from mjx_gait.sim import chunked, model

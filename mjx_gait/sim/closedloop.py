@@ -70,6 +70,15 @@ class LoopOptions:
       servo: "webots" (rate-limited reference, `physics.webots_reference`) or "position".
       gait: the CPG's gait family (`sim/gaits.py`: its phases and duty; the network's locked
         start, coupling and stance speed): the closed loop's counterpart of `cpg.gait`.
+      families: the gait families a supervisor may command (`Command.family` indexes this
+        tuple of `sim/gaits.py` names). Empty (default): the one static family `gait`, the
+        program as before the option existed. Non-empty: the network's gait is traced data
+        (`cpg.TracedGait`), the loop starts on `gait` (one of `families`), and the phase lags
+        and duty move to a commanded family's by the transition of the genes
+        (docs/closed-loop.md#switching-across-gait-families).
+      relock_gain, relock_s: the optional re-locking aid (families only): for `relock_s`
+        seconds after the commanded family changes the coupling is `relock_gain` x
+        `cpg.COUPLING_C`; 1.0 (default) is off, the natural coupling throughout.
     """
 
     tau_s: float = 0.5
@@ -82,12 +91,16 @@ class LoopOptions:
     knee_swing_deg: float = cpg.KNEE_SWING_DEG
     servo: str = "webots"
     gait: str = gaits_lib.DEFAULT
+    families: tuple = ()
+    relock_gain: float = 1.0
+    relock_s: float = 1.5
 
     def __post_init__(self):
         cpg.check_knee_lift(self.knee_lift)
         if not isinstance(self.gait, str):
             raise ValueError(f"gait: one gait name per closed loop, got {self.gait!r}")
         gaits_lib.check(self.gait)
+        self._check_families()
         if not self.tau_s > 0:
             raise ValueError(f"tau_s: must be > 0 s, got {self.tau_s!r}")
         if not 0 <= self.steer_gain <= 1:
@@ -98,6 +111,27 @@ class LoopOptions:
             raise ValueError(f"feedback_max_deg: must be >= 0, got {self.feedback_max_deg!r}")
         if self.servo not in model.SERVOS:
             raise ValueError(f"servo: must be one of {model.SERVOS}, got {self.servo!r}")
+        if not self.relock_gain > 0:
+            raise ValueError(f"relock_gain: must be > 0 (1 = off), got {self.relock_gain!r}")
+        if not self.relock_s >= 0:
+            raise ValueError(f"relock_s: must be >= 0 s, got {self.relock_s!r}")
+
+    def _check_families(self):
+        fam = self.families
+        if isinstance(fam, list):
+            fam = tuple(fam)
+            object.__setattr__(self, "families", fam)  # hashable (ChunkedSim caches on opts)
+        if not isinstance(fam, tuple):
+            raise ValueError(f"families: must be a tuple of gait names, got {fam!r}")
+        for n in fam:
+            if n not in gaits_lib.TABLE:
+                raise ValueError(f"families: must name gaits of {', '.join(gaits_lib.NAMES)}, "
+                                 f"got {n!r}")
+        if len(set(fam)) != len(fam):
+            raise ValueError(f"families: lists a gait twice, got {fam!r}")
+        if fam and self.gait not in fam:
+            raise ValueError(f"families: must include gait {self.gait!r} (the loop starts on "
+                             f"it), got {fam!r}")
 
 
 class Sensed(NamedTuple):
@@ -123,10 +157,15 @@ class Sensed(NamedTuple):
 
 class Command(NamedTuple):
     """What a supervisor asks: genome (7,) (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw; degrees,
-    rad/s) and steer () in [-1, 1] (clipped)."""
+    rad/s) and steer () in [-1, 1] (clipped); optionally family () int32, an index into
+    `LoopOptions.families` (clipped to it; None: stay on the current one; needs families),
+    and tau_s () seconds, this robot's transition time constant for this command (genes,
+    steering and the family's lags and duty; None: `LoopOptions.tau_s`)."""
 
     genome: jax.Array
     steer: jax.Array
+    family: Any = None
+    tau_s: Any = None
 
 
 class Supervisor(NamedTuple):
@@ -142,7 +181,11 @@ class Supervisor(NamedTuple):
 class LoopState(NamedTuple):
     """The controller's state between samples (one robot): u (4, 2) the CPG network, genome (7,)
     and steer () the current (transitioning) parameters, q (8,) the servo reference (rad),
-    sup the supervisor's state, k () the index of the next sample period."""
+    sup the supervisor's state, k () the index of the next sample period. With
+    `LoopOptions.families` (else None): family () int32 the commanded family's index, phases
+    (4,) and duty () the network's current (transitioning) lift-off lags (periods, not
+    wrapped) and duty, since () seconds since the commanded family last changed (inf before
+    any change)."""
 
     u: jax.Array
     genome: jax.Array
@@ -150,6 +193,10 @@ class LoopState(NamedTuple):
     q: jax.Array
     sup: Any
     k: jax.Array
+    family: Any = None
+    phases: Any = None
+    duty: Any = None
+    since: Any = None
 
 
 def yaw_deg(quat):
@@ -258,16 +305,30 @@ def plan_block(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing
     Returns:
       (state after the period, ctrl (steps_per_sample, 8) radians, log): log holds the
       command's steer and genome, the current steer and genome at the period's start,
-      dknee (4,) and the supervisor's state after its step, for plots and tests.
+      dknee (4,), the supervisor's state after its step and family () int32, the commanded
+      family's index (0 without `opts.families`), for plots and tests. With families also
+      phases (4,) and duty () of the network at the period's start (phases mod 1), and z
+      (steps_per_sample, 4) the oscillators' z at each physics step's target (lift-off = z
+      crossing 0 downward: `app/steer.liftoff_lags`).
     """
     sensed = sense(row, slices, state.k * timing.sample_period_s)
     sup, cmd = supervisor.step(params, state.sup, sensed)
-    cmd_genome = jnp.asarray(cmd.genome, state.genome.dtype)
-    cmd_steer = jnp.clip(jnp.asarray(cmd.steer, state.genome.dtype), -1.0, 1.0)
+    dtype = state.genome.dtype
+    cmd_genome = jnp.asarray(cmd.genome, dtype)
+    cmd_steer = jnp.clip(jnp.asarray(cmd.steer, dtype), -1.0, 1.0)
     dknee = knee_feedback(sensed, opts) if (opts.roll_gain or opts.pitch_gain) else jnp.zeros(
-        4, state.genome.dtype)
-    a = float(1.0 - np.exp(-timing.timestep_s / opts.tau_s))
-    dt = jnp.asarray(physics.CPG_DT_S, state.genome.dtype)
+        4, dtype)
+    if getattr(cmd, "tau_s", None) is None:
+        a = float(1.0 - np.exp(-timing.timestep_s / opts.tau_s))
+    else:  # this robot's own transition time
+        tau = jnp.maximum(jnp.asarray(cmd.tau_s, dtype), 1e-6)
+        a = -jnp.expm1(-timing.timestep_s / tau)
+    dt = jnp.asarray(physics.CPG_DT_S, dtype)
+    if opts.families:
+        return _plan_families(opts, timing, state, sup, cmd, cmd_genome, cmd_steer, dknee, a, dt)
+    if getattr(cmd, "family", None) is not None:
+        raise ValueError("Command.family: needs LoopOptions.families (the gait families a "
+                         "supervisor may command)")
 
     def step(carry, _):
         u, genome, steer = carry
@@ -280,15 +341,76 @@ def plan_block(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing
         return (u, genome, steer), target
 
     log = {"cmd_steer": cmd_steer, "cmd_genome": cmd_genome, "steer": state.steer,
-           "genome": state.genome, "dknee": dknee, "sup": sup}
+           "genome": state.genome, "dknee": dknee, "sup": sup,
+           "family": jnp.zeros((), jnp.int32)}
     (u, genome, steer), target = lax.scan(step, (state.u, state.genome, state.steer), None,
                                           length=timing.steps_per_sample)
-    if opts.servo == "webots":  # the open loop's own reference code, continued from q
-        ctrl = physics.webots_reference(target[None], state.q, timing.timestep_s)[0]
-    else:
-        ctrl = target
+    ctrl = _servo(opts, timing, target, state.q)
     q = ctrl[-1]
     return LoopState(u, genome, steer, q, sup, state.k + 1), ctrl, log
+
+
+def _servo(opts, timing, target, q):
+    if opts.servo == "webots":  # the open loop's own reference code, continued from q
+        return physics.webots_reference(target[None], q, timing.timestep_s)[0]
+    return target
+
+
+def _family_tables(opts: LoopOptions):
+    """(F, 4) lift-off lags and (F,) duties of `opts.families`, float32."""
+    table = [gaits_lib.TABLE[f] for f in opts.families]
+    return (np.array([g.phases for g in table], np.float32),
+            np.array([g.duty for g in table], np.float32))
+
+
+def wrap_periods(d):
+    """Phase differences (periods) wrapped into [-0.5, 0.5): the shorter way round."""
+    return (d + 0.5) % 1.0 - 0.5
+
+
+def _plan_families(opts, timing, state, sup, cmd, cmd_genome, cmd_steer, dknee, a, dt):
+    """`plan_block` with the gait as traced data: the lags and duty follow the commanded
+    family by the genes' first-order transition (each lag the shorter way round); the Hopf
+    coupling, at relock_gain x COUPLING_C for relock_s after a change, pulls the
+    oscillators to the new phase relations."""
+    dtype = state.genome.dtype
+    phases_t, duty_t = _family_tables(opts)
+    nfam = len(opts.families)
+    if getattr(cmd, "family", None) is None:
+        family = state.family
+    else:
+        family = jnp.clip(jnp.asarray(cmd.family).astype(jnp.int32), 0, nfam - 1)
+    since = jnp.where(family != state.family, 0.0, state.since).astype(dtype)
+    tgt_phases = jnp.asarray(phases_t, dtype)[family]
+    tgt_duty = jnp.asarray(duty_t, dtype)[family]
+    gain = jnp.where(since < opts.relock_s, opts.relock_gain, 1.0).astype(dtype)
+    c = cpg.COUPLING_C * gain
+
+    def step(carry, _):
+        u, genome, steer, phases, duty = carry
+        genome = genome + a * (cmd_genome - genome)
+        steer = steer + a * (cmd_steer - steer)
+        phases = phases + a * wrap_periods(tgt_phases - phases)
+        duty = duty + a * (tgt_duty - duty)
+        target = jnp.radians(leg_targets(u, genome, steer, dknee, opts).reshape(8))
+        w_sw = genome[W_SW]
+        gait = cpg.TracedGait(phases, duty)
+        z = u[:, 1]
+        u = lax.fori_loop(0, timing.cpg_stride,
+                          lambda _, v: cpg._traced_euler_step(v, w_sw, dt, gait, c), u)
+        return (u, genome, steer, phases, duty), (target, z)
+
+    log = {"cmd_steer": cmd_steer, "cmd_genome": cmd_genome, "steer": state.steer,
+           "genome": state.genome, "dknee": dknee, "sup": sup, "family": family,
+           "phases": state.phases % 1.0, "duty": state.duty}
+    carry = (state.u, state.genome, state.steer, state.phases, state.duty)
+    (u, genome, steer, phases, duty), (target, z) = lax.scan(
+        step, carry, None, length=timing.steps_per_sample)
+    log["z"] = z
+    ctrl = _servo(opts, timing, target, state.q)
+    since = since + timing.sample_period_s
+    return (LoopState(u, genome, steer, ctrl[-1], sup, state.k + 1, family, phases, duty, since),
+            ctrl, log)
 
 
 def start(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing, genomes, params):
@@ -312,6 +434,14 @@ def start(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing, gen
     n = genomes.shape[0]
     zero = jnp.zeros((n,), genomes.dtype)
     state = LoopState(u0, genomes, zero, pre[:, -1], sup0, jnp.zeros((n,), jnp.int32))
+    if opts.families:  # the start family's lags and duty, no change yet
+        phases_t, duty_t = _family_tables(opts)
+        i = opts.families.index(opts.gait)
+        state = state._replace(
+            family=jnp.full((n,), i, jnp.int32),
+            phases=jnp.broadcast_to(jnp.asarray(phases_t[i], genomes.dtype), (n, 4)),
+            duty=jnp.full((n,), duty_t[i], genomes.dtype),
+            since=jnp.full((n,), jnp.inf, genomes.dtype))
     return pre, state
 
 

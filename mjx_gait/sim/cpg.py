@@ -202,6 +202,50 @@ def _euler_step(u, w_sw, dt, gait=DEFAULT_GAIT):
     return u + dt * _derivative(u, w_sw, gait)
 
 
+class TracedGait(NamedTuple):
+    """A gait family as traced data (the closed loop's transition between families,
+    docs/closed-loop.md#switching-across-gait-families): ``phases`` (..., 4) lift-off lags
+    behind LF in periods (LF, RF, LH, RH), ``duty`` (...) the stance share. The static path
+    (a gait name, :func:`_network`) is untouched; this one computes the coupling rotations
+    and the stance/swing ratio from the arrays inside every Euler step."""
+
+    phases: jax.Array
+    duty: jax.Array
+
+
+def traced_gait(gait, dtype=jnp.float32):
+    """The :class:`TracedGait` of a gait name of :data:`mjx_gait.sim.gaits.TABLE`."""
+    phases, duty = gaits_lib.TABLE[gait]
+    return TracedGait(jnp.asarray(phases, dtype), jnp.asarray(duty, dtype))
+
+
+def _traced_derivative(u, w_sw, gait: TracedGait, coupling_c=COUPLING_C):
+    """`_derivative` with the gait as data: theta_ij = 2 pi (phi_j - phi_i) and
+    w_st / w_sw = (1 - duty) / duty from ``gait`` (traced); ``coupling_c`` (may be traced) in
+    place of COUPLING_C. With a table gait's arrays and COUPLING_C this is `_derivative` up to
+    float32 rounding of the rotations (they are computed in float32 here, in float64 there)."""
+    phi = gait.phases.astype(u.dtype)
+    theta = (2.0 * np.pi) * (phi[None, :] - phi[:, None])
+    c, s = jnp.cos(theta), jnp.sin(theta)
+    x, z = u[:, 0], u[:, 1]
+    r2 = x * x + z * z
+    duty = gait.duty.astype(u.dtype)
+    w_st = w_sw * ((1.0 - duty) / duty)
+    w = w_st * jax.nn.sigmoid(B * z) + w_sw * jax.nn.sigmoid(-B * z)
+    # sum_j R(theta_ij) u_j - 4 u_i, R = [[c, -s], [s, c]]
+    cx = jnp.sum(c * x[None, :] - s * z[None, :], axis=1) - _NUM_LEGS * x
+    cz = jnp.sum(s * x[None, :] + c * z[None, :], axis=1) - _NUM_LEGS * z
+    k = coupling_c * w_sw
+    radial = ALPHA * (1.0 - r2)
+    dx = radial * x - w * z + k * cx
+    dz = radial * z + w * x + k * cz
+    return jnp.stack([dx, dz], axis=-1)
+
+
+def _traced_euler_step(u, w_sw, dt, gait: TracedGait, coupling_c=COUPLING_C):
+    return u + dt * _traced_derivative(u, w_sw, gait, coupling_c)
+
+
 def locked_state(w_sw, gait=DEFAULT_GAIT):
     """Phase-locked network state at which every trajectory starts.
 

@@ -174,3 +174,48 @@ def switcher_params(n, gaits, up_deg, down_deg, tau_s=0.5, dwell_s=1.0, steer=0.
         raise ValueError(f"up_deg ({up_deg}) must be above down_deg ({down_deg})")
     return _stack(n, gaits=gaits, up_deg=up_deg, down_deg=down_deg, tau_s=tau_s,
                   dwell_s=dwell_s, steer=steer, sample_s=sample_s)
+
+
+# --- a schedule of gait families (docs/closed-loop.md#switching-across-gait-families) ------
+def _schedule_init(p):
+    return jnp.zeros((), jnp.int32)
+
+
+def _schedule_step(p, state, sensed):
+    index = jnp.maximum(jnp.sum(sensed.t >= p["times"]) - 1, 0).astype(jnp.int32)
+    cmd = closedloop.Command(p["genomes"][index], p["steer"], family=p["families"][index],
+                             tau_s=p.get("tau_s"))
+    return index, cmd
+
+
+SCHEDULE = closedloop.Supervisor(_schedule_init, _schedule_step)
+"""Follows a schedule of (time, family, genome): from ``times[i]`` (s since the gait start)
+on it commands ``genomes[i]`` in family ``families[i]`` (an index into
+`LoopOptions.families`); its state is the current segment's index. The CPG's lags, duty and
+genes then move with the transition time (`LoopOptions.tau_s`, or the params' tau_s)."""
+
+
+def schedule_params(n, times, families, genomes, tau_s=None, steer=0.0):
+    """Params of SCHEDULE for n robots: times (S,) s ascending, the first 0; families (S,)
+    indices into `LoopOptions.families`; genomes (S, 7); tau_s None (`LoopOptions.tau_s`), a
+    scalar or (n,) seconds (each robot's transition time, sent as `Command.tau_s`)."""
+    times = np.asarray(times, np.float32)
+    families = np.asarray(families)
+    genomes = np.asarray(genomes, np.float32)
+    s = len(times)
+    if times.ndim != 1 or s < 1 or times[0] != 0 or np.any(np.diff(times) <= 0):
+        raise ValueError(f"times: must be ascending seconds starting at 0, got {times.tolist()}")
+    if families.shape != (s,) or not np.issubdtype(families.dtype, np.integer) or np.any(
+            families < 0):
+        raise ValueError(f"families: need {s} indices >= 0 (one per time), got "
+                         f"{families.tolist()}")
+    if genomes.shape != (s, 7):
+        raise ValueError(f"genomes: must be ({s}, 7), got shape {genomes.shape}")
+    p = _stack(n, times=times, genomes=genomes, steer=steer)
+    p["families"] = jnp.broadcast_to(jnp.asarray(families, jnp.int32), (n, s))
+    if tau_s is not None:
+        tau = np.broadcast_to(np.asarray(tau_s, np.float32), (n,))
+        if not np.all(tau > 0):
+            raise ValueError(f"tau_s: must be > 0 s, got {np.asarray(tau_s).tolist()}")
+        p["tau_s"] = jnp.asarray(tau)
+    return p
