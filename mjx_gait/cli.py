@@ -195,6 +195,30 @@ def _shares(text):
     return vals
 
 
+def _positives(text):
+    vals = floats(text)
+    if any(v <= 0 for v in vals):
+        raise argparse.ArgumentTypeError(f"each must be > 0, got {text!r}")
+    return vals
+
+
+def _swing_list(text):
+    vals = floats(text)
+    if any(not 1 <= v <= 12 for v in vals):
+        raise argparse.ArgumentTypeError(f"swing frequencies must be in [1, 12] rad/s, got "
+                                         f"{text!r}")
+    return vals
+
+
+def _family_list(text):
+    vals = [v.strip() for v in text.split(",")]
+    bad = [v for v in vals if v not in GAITS]
+    if bad:
+        raise argparse.ArgumentTypeError(f"gait families must be among {', '.join(GAITS)}, "
+                                         f"got {bad[0]!r}")
+    return vals
+
+
 def genome(text: str):
     """argparse type: a feasible genome, (7,) float32 (`mjx_gait.sim.genome.parse_genome`,
     imported when a genome is parsed: never for --help)."""
@@ -317,6 +341,28 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     s.add_argument("--fps", type=positive, default=15.0, help="frames per second (default 15)")
     s.add_argument("--width", type=int, default=320, help="frame width px (default 320)")
     s.add_argument("--height", type=int, default=240, help="frame height px (default 240)")
+    m = demo("families", "phase-continuous switches across gait families (crawl -> trot -> "
+             "crawl), the CPG re-locking its phases")
+    genome_arg(m, STEER_GENOME, "the slow crawl")
+    m.add_argument("--families", type=_family_list, default=["crawl", "trot", "crawl"],
+                   metavar="F,F,...", help=f"each segment's gait family, one of {', '.join(GAITS)}"
+                   ", comma-separated; the first is the start (default crawl,trot,crawl)")
+    m.add_argument("--segment-s", type=_positives, default=[4.0, 6.0, 6.0], metavar="S,S,...",
+                   help="each segment's duration (s), one per family (default 4,6,6)")
+    m.add_argument("--w-sw", type=_swing_list, default=None, metavar="W,W,...",
+                   help="swing frequencies (rad/s, 1..12) run side by side, one robot each "
+                        "(default: the genome's)")
+    m.add_argument("--tau-s", type=positive, default=0.5,
+                   help="transition time constant of the genes, lags and duty (s), default 0.5")
+    m.add_argument("--relock-gains", type=_positives, default=[1.0], metavar="G,G,...",
+                   help="re-locking aid: the coupling x G for --relock-s after each switch, one "
+                        "run per value, comma-separated (1 = off; default 1)")
+    m.add_argument("--relock-s", type=positive, default=1.5,
+                   help="how long the aid lasts after a switch (s), default 1.5")
+    m.add_argument("--tol", type=positive, default=0.05,
+                   help="locked: every leg's lift-off lag within this of the family's "
+                        "(periods), default 0.05")
+    m.add_argument("--png", metavar="FILE", help="also write a plot of the phase lags over time")
     c = demo("cost", "a chunk's cost against the open-loop rollout")
     c.add_argument("--n", type=_count, default=32, help="gaits in the batch, 1..4096 (default 32)")
     seconds_arg(c, 4.0)

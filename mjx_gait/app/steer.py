@@ -14,6 +14,9 @@ mjx_gait.app.steer DEMO`` the same; the parser is `mjx_gait.cli.steer_parser`):
     mjx-gait steer switch-clip --out runs/switch.webp [--world 0] [the switch options]
                             [--fps 15] [--width 320] [--height 240]
     mjx-gait steer cost     [--n 32] [--seconds 4]
+    mjx-gait steer families [--genome G] [--families crawl,trot,crawl] [--segment-s 4,6,6]
+                            [--w-sw 8,11] [--tau-s 0.5] [--relock-gains 1,4] [--relock-s 1.5]
+                            [--tol 0.05] [--png runs/families.png]
 
 Units: yaw rate deg/s (positive = counter-clockwise seen from above = a left turn), speeds
 mm/s, distances and cross-track error mm, times s, vibration g, WSM mm. Bad input: one line
@@ -280,6 +283,116 @@ def cmd_cost(args):
     return res
 
 
+def family_run(genome, families, segment_s, w_sw=None, tau_s=0.5, relock_gain=1.0,
+               relock_s=1.5, tol=0.05):
+    """A schedule of gait families (`supervisors.SCHEDULE`) on the flat floor, MuJoCo C, one
+    robot per swing frequency: each segment's velocity, vibration, fall and the re-lock time
+    after each switch.
+
+    Args:
+      genome: (7,) the genes of every segment (w_sw replaced by each of `w_sw`).
+      families: the segments' family names, the first the start; segment_s: their durations.
+      w_sw: swing frequencies (rad/s), one robot each (None: the genome's).
+      tau_s, relock_gain, relock_s: `LoopOptions`; tol: the lock (periods).
+
+    Returns:
+      (rows: one dict per robot and segment, trace: per robot the LF lift-off times (s), the
+      measured lags (C, 4), the network's lag parameters at every sample (K, 4) and the
+      switch times).
+    """
+    from mjx_gait.sim import closedloop, cpg, gaits, supervisors as sv
+    if len(segment_s) != len(families):
+        raise ValueError(f"--segment-s: need one duration per family ({len(families)}), got "
+                         f"{len(segment_s)}")
+    fams = tuple(dict.fromkeys(families))
+    genome = np.asarray(genome, np.float32)
+    w = [float(genome[6])] if w_sw is None else [float(v) for v in w_sw]
+    g = np.tile(genome, (len(w), 1))
+    g[:, 6] = w
+    starts = np.concatenate([[0.0], np.cumsum(segment_s)[:-1]])
+    idx = [fams.index(f) for f in families]
+    cs, t = _sim(float(np.sum(segment_s)))
+    opts = closedloop.LoopOptions(tau_s=tau_s, gait=families[0], families=fams,
+                                  relock_gain=relock_gain, relock_s=relock_s)
+    p = sv.schedule_params(len(w), starts, idx, np.repeat(g[:, None], len(families), 1))
+    out, log = cs.rollout(sv.SCHEDULE, opts, g, p)
+    k_of = lambda ts: int(round(ts / t.sample_period_s))  # noqa: E731
+    rows, trace = [], []
+    for r in range(len(w)):
+        tt, period, lags = liftoff_lags(log["z"][r].reshape(-1, 4), t.timestep_s)
+        for i, fam in enumerate(families):
+            a, b = starts[i], starts[i] + segment_s[i]
+            sl = slice(k_of(a), min(k_of(b), t.num_samples) + 1)
+            _, m = _measures(out[r:r + 1, sl], cs, t)
+            err = lag_error(lags, gaits.TABLE[fam].phases)
+            rel = relock_time(tt, period, err, a, b, tol) if i else None
+            nominal = float(cpg.nominal_period(w[r], fam))
+            rows.append({"w_sw": w[r], "relock_gain": relock_gain, "segment": i, "family": fam,
+                         "start_s": float(a), "end_s": float(b),
+                         "velocity_mm_s": float(m.velocity[0]),
+                         "vibration_g": float(m.vibration[0]), "fallen": bool(m.fallen[0]),
+                         "relock_s": rel,
+                         "relock_periods": None if rel is None else rel / nominal,
+                         "period_s": nominal})
+        trace.append({"t": tt, "lags": lags, "params": np.asarray(log["phases"][r]) % 1.0,
+                      "switches": starts[1:], "w_sw": w[r], "relock_gain": relock_gain})
+    return rows, trace
+
+
+def cmd_families(args):
+    rows, traces = [], []
+    for gain in args.relock_gains:
+        r, tr = family_run(args.genome, args.families, args.segment_s, args.w_sw, args.tau_s,
+                           gain, args.relock_s, args.tol)
+        rows += r
+        traces += tr
+    print(f"genome {','.join(f'{v:g}' for v in args.genome)}, families "
+          f"{','.join(args.families)}, segments {','.join(f'{v:g}' for v in args.segment_s)} s, "
+          f"tau {args.tau_s:g} s, lock within {args.tol:g} period")
+    print("w_sw  relock_gain  segment  family  t_s          velocity_mm_s  vibration_g  fallen  "
+          "relock_s  relock_periods")
+    for row in rows:
+        rel = ("-" if row["segment"] == 0 else "not locked" if row["relock_s"] is None
+               else f"{row['relock_s']:8.2f}  {row['relock_periods']:14.2f}")
+        print(f"{row['w_sw']:4g}  {row['relock_gain']:11g}  {row['segment']:7d}  "
+              f"{row['family']:6s}  {row['start_s']:5.1f}-{row['end_s']:<5.1f}  "
+              f"{row['velocity_mm_s']:13.1f}  {row['vibration_g']:11.3f}  {str(row['fallen']):6s}"
+              f"  {rel}")
+    if args.png:
+        _plot_families(args.png, traces, args)
+        print(f"wrote {args.png}")
+    return rows
+
+
+def _plot_families(png, traces, args):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from mjx_gait.app import safeio
+    from mjx_gait.sim import physics
+    fig = Figure(figsize=(7, 2.2 * len(traces) + 0.6))
+    FigureCanvasAgg(fig)
+    sample_s = physics.Timing().sample_period_s
+    for n, tr in enumerate(traces):
+        ax = fig.add_subplot(len(traces), 1, n + 1)
+        ts = np.arange(len(tr["params"])) * sample_s
+        for leg, name in ((1, "RF"), (2, "LH"), (3, "RH")):
+            ax.plot(ts, tr["params"][:, leg], f"C{leg}", lw=0.8, alpha=0.5)
+            ax.plot(tr["t"], tr["lags"][:, leg], f"C{leg}o-", ms=3, lw=1, label=name)
+        for s in tr["switches"]:
+            ax.axvline(s, color="k", ls="--", lw=0.8)
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_ylabel("lag (periods)")
+        ax.set_title(f"w_sw {tr['w_sw']:g} rad/s, relock gain {tr['relock_gain']:g}: lift-off lags "
+                     "behind LF (dots), the network's lags (lines)", fontsize=8)
+        if n == 0:
+            ax.legend(fontsize=7, loc="upper right", ncol=3)
+    ax.set_xlabel(f"gait time (s); families {','.join(args.families)}")
+    fig.tight_layout()
+    with safeio.atomic_path(png) as tmp:
+        fig.savefig(tmp, dpi=120)
+
+
 def cmd_switch(args):
     from mjx_gait.app import switching
     return switching.study(args)
@@ -307,7 +420,8 @@ def main(argv=None) -> int:
         _check_out(args.json, args.force)
         _check_out(getattr(args, "png", None), args.force)
         res = {"yaw": cmd_yaw, "heading": cmd_heading, "path": cmd_path, "feedback": cmd_feedback,
-               "cost": cmd_cost, "switch": cmd_switch, "switch-clip": cmd_switch_clip}[args.cmd](args)
+               "cost": cmd_cost, "switch": cmd_switch, "switch-clip": cmd_switch_clip,
+               "families": cmd_families}[args.cmd](args)
     except (ValueError, FileExistsError, FileNotFoundError, checks.MissingDependency) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

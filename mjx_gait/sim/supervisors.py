@@ -197,8 +197,9 @@ genes then move with the transition time (`LoopOptions.tau_s`, or the params' ta
 
 def schedule_params(n, times, families, genomes, tau_s=None, steer=0.0):
     """Params of SCHEDULE for n robots: times (S,) s ascending, the first 0; families (S,)
-    indices into `LoopOptions.families`; genomes (S, 7); tau_s None (`LoopOptions.tau_s`), a
-    scalar or (n,) seconds (each robot's transition time, sent as `Command.tau_s`)."""
+    indices into `LoopOptions.families`; genomes (S, 7), or (n, S, 7) one schedule of genes
+    per robot; tau_s None (`LoopOptions.tau_s`), a scalar or (n,) seconds (each robot's
+    transition time, sent as `Command.tau_s`)."""
     times = np.asarray(times, np.float32)
     families = np.asarray(families)
     genomes = np.asarray(genomes, np.float32)
@@ -209,9 +210,11 @@ def schedule_params(n, times, families, genomes, tau_s=None, steer=0.0):
             families < 0):
         raise ValueError(f"families: need {s} indices >= 0 (one per time), got "
                          f"{families.tolist()}")
-    if genomes.shape != (s, 7):
-        raise ValueError(f"genomes: must be ({s}, 7), got shape {genomes.shape}")
-    p = _stack(n, times=times, genomes=genomes, steer=steer)
+    if genomes.shape not in ((s, 7), (n, s, 7)):
+        raise ValueError(f"genomes: must be ({s}, 7) or ({n}, {s}, 7), got shape "
+                         f"{genomes.shape}")
+    p = _stack(n, times=times, steer=steer)
+    p["genomes"] = jnp.broadcast_to(jnp.asarray(genomes), (n, s, 7))
     p["families"] = jnp.broadcast_to(jnp.asarray(families, jnp.int32), (n, s))
     if tau_s is not None:
         tau = np.broadcast_to(np.asarray(tau_s, np.float32), (n,))
