@@ -2,6 +2,11 @@
 loop (`physics.rollout_batch` of `physics.controls`) under a constant supervisor.
 
     python benchmarks/closedloop_mjx_check.py [--seconds 0.3] [--genome 45,40,50,5,-5,15,11]
+    python benchmarks/closedloop_mjx_check.py --families [--genome 30,30,40,10,-5,10,11]
+
+--families: the switch across gait families instead (SCHEDULE, crawl then trot from 0.1 s,
+tau_s 0.2 s, relock_gain 4) on MJX against the same closed loop chunked on MuJoCo C
+(`ChunkedSim`): the differences of every sensor field and of the oscillators' z.
 
 Prints the compile+run time of each, the largest difference of every sensor field and the
 three objectives of both. On a 2-core CPU each compile takes minutes (the GPU path); the
@@ -25,11 +30,15 @@ from mjx_gait.sim import supervisors as sv
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--seconds", type=float, default=0.3)
-    p.add_argument("--genome", default="45,40,50,5,-5,15,11")
+    p.add_argument("--genome", default=None)
+    p.add_argument("--families", action="store_true")
     args = p.parse_args()
     t = ev.make_timing(args.seconds, ramp_s=0.1, hold_s=0.02)
-    g = genome_lib.parse_genome(args.genome)[None]
+    default = "30,30,40,10,-5,10,11" if args.families else "45,40,50,5,-5,15,11"
+    g = genome_lib.parse_genome(args.genome or default)[None]
     sim = physics.make_mjx(t)
+    if args.families:
+        return families(sim, t, g)
     t0 = time.perf_counter()
     f_open = jax.jit(lambda prm, g: physics.rollout_batch(
         prm, physics.controls(g, t, servo="webots"), t))
@@ -48,6 +57,23 @@ def main():
         m = objectives.compute(model.split_sensordata(jnp.asarray(s), sim.slices),
                                t.sample_period_s)
         print(f"  {name:6s} vibration, velocity, wsm: {np.asarray(m.stacked())[0]}")
+
+
+def families(sim, t, g):
+    from mjx_gait.sim import chunked
+    opts = closedloop.LoopOptions(families=("crawl", "trot"), relock_gain=4.0)
+    p = sv.schedule_params(1, [0.0, 0.1], [0, 1], np.concatenate([g, g]), tau_s=0.2)
+    t0 = time.perf_counter()
+    f = jax.jit(lambda g, prm: closedloop.mjx_rollout(sim, sv.SCHEDULE, opts, g, prm))
+    out, log = f(jnp.asarray(g), p)
+    out = np.asarray(out)
+    print(f"MJX closed loop across families: compile + run {time.perf_counter() - t0:.1f} s")
+    ref, ref_log = chunked.ChunkedSim(t, nthread=1).rollout(sv.SCHEDULE, opts, g, p)
+    for k, (a, b) in sim.slices.items():
+        print(f"  {k:14s} max |diff| {np.abs(out[..., a:b] - ref[..., a:b]).max():.3g}"
+              f"  (max |value| {np.abs(ref[..., a:b]).max():.3g})")
+    print(f"  family {np.asarray(log['family'])[0].tolist()}; oscillators' z max |diff| "
+          f"{np.abs(np.asarray(log['z']) - ref_log['z']).max():.3g}")
 
 
 if __name__ == "__main__":
