@@ -28,6 +28,12 @@ gets dknee = roll_gain * roll * (+1 left, -1 right) - pitch_gain * pitch * (+1 f
 (degrees per degree, clipped to +-`feedback_max_deg`), from the last sample: the low side's
 knees extend, the high side's flex (roll > 0 lifts the left side, pitch > 0 lowers the nose).
 
+Across gait families (`LoopOptions.families`, docs/closed-loop.md#switching-across-gait-
+families): the network's lags and duty are traced (`cpg.TracedGait`) and follow the commanded
+family (`Command.family`) by the same first-order transition, each lag the shorter way round;
+the Hopf coupling (optionally boosted for a while after a change: `relock_gain`) re-locks the
+oscillators to the new phase relations. Empty `families`: the static path above, unchanged.
+
 Backends: `mjx_rollout` (one `lax.scan` over the samples, physics substeps inside: one compiled
 program, the GPU path) and `ChunkedSim` (MuJoCo C: `mujoco.rollout` over one sample period per
 robot, the CPG and supervisor on the host in between, the solver warm start carried over, so
