@@ -363,6 +363,12 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
                    help="locked: every leg's lift-off lag within this of the family's "
                         "(periods), default 0.05")
     m.add_argument("--png", metavar="FILE", help="also write a plot of the phase lags over time")
+    m.add_argument("--clip", metavar="FILE",
+                   help="also write a clip (.webp, .gif or .mp4) of the first robot's run (the "
+                        "first --w-sw, the first --relock-gains), the family and lags on it")
+    m.add_argument("--fps", type=positive, default=15.0, help="clip frames per second (default 15)")
+    m.add_argument("--width", type=int, default=320, help="clip frame width px (default 320)")
+    m.add_argument("--height", type=int, default=240, help="clip frame height px (default 240)")
     c = demo("cost", "a chunk's cost against the open-loop rollout")
     c.add_argument("--n", type=_count, default=32, help="gaits in the batch, 1..4096 (default 32)")
     seconds_arg(c, 4.0)

@@ -154,3 +154,17 @@ def test_bad_family_options_and_cli_input_are_one_line_errors(capsys):
         with pytest.raises(SystemExit) as e:
             steer.main(["families", *bad])
         assert e.value.code == 2 and bad[0] in capsys.readouterr().err
+
+
+def test_the_clips_overlay_names_the_family_and_the_lock(tmp_path, capsys):
+    tr = {"family": np.array([0] * 10 + [1] * 10), "families": ("crawl", "trot"),
+          "t": np.array([0.1, 0.4]), "tol": 0.05,
+          "lags": np.array([[0, 0.5, 0.75, 0.25], [0, 0.5, 0.6, 0.1]])}
+    lines = steer.family_lines(tr, 0.03)
+    assert lines(-0.1) == ["family: crawl (settling)"]
+    assert lines(0.2) == ["family: crawl", "lags RF LH RH 0.50 0.75 0.25: locked"]
+    assert lines(0.5) == ["family: trot (asked at 0.30 s)",
+                          "lags RF LH RH 0.50 0.60 0.10: re-locking, 0.10 off"]
+    assert steer.main(["families", "--clip", str(tmp_path / "a.avi")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a.avi" in err[0], err

@@ -16,7 +16,8 @@ mjx_gait.app.steer DEMO`` the same; the parser is `mjx_gait.cli.steer_parser`):
     mjx-gait steer cost     [--n 32] [--seconds 4]
     mjx-gait steer families [--genome G] [--families crawl,trot,crawl] [--segment-s 4,6,6]
                             [--w-sw 8,11] [--tau-s 0.5] [--relock-gains 1,4] [--relock-s 1.5]
-                            [--tol 0.05] [--png runs/families.png]
+                            [--tol 0.05] [--png runs/families.png] [--clip runs/families.webp]
+                            [--fps 15] [--width 320] [--height 240]
 
 Units: yaw rate deg/s (positive = counter-clockwise seen from above = a left turn), speeds
 mm/s, distances and cross-track error mm, times s, vibration g, WSM mm. Bad input: one line
@@ -284,7 +285,7 @@ def cmd_cost(args):
 
 
 def family_run(genome, families, segment_s, w_sw=None, tau_s=0.5, relock_gain=1.0,
-               relock_s=1.5, tol=0.05):
+               relock_s=1.5, tol=0.05, keep_controls=False):
     """A schedule of gait families (`supervisors.SCHEDULE`) on the flat floor, MuJoCo C, one
     robot per swing frequency: each segment's velocity, vibration, fall and the re-lock time
     after each switch.
@@ -294,11 +295,13 @@ def family_run(genome, families, segment_s, w_sw=None, tau_s=0.5, relock_gain=1.
       families: the segments' family names, the first the start; segment_s: their durations.
       w_sw: swing frequencies (rad/s), one robot each (None: the genome's).
       tau_s, relock_gain, relock_s: `LoopOptions`; tol: the lock (periods).
+      keep_controls: also keep each robot's controls (its trace's "ctrl", (num_steps, 8)) and
+        the simulator ("sim"), for a clip.
 
     Returns:
       (rows: one dict per robot and segment, trace: per robot the LF lift-off times (s), the
-      measured lags (C, 4), the network's lag parameters at every sample (K, 4) and the
-      switch times).
+      measured lags (C, 4), the network's lag parameters and the commanded family's index at
+      every sample (K, 4), (K,), the families and the switch times).
     """
     from mjx_gait.sim import closedloop, cpg, gaits, supervisors as sv
     if len(segment_s) != len(families):
@@ -315,7 +318,8 @@ def family_run(genome, families, segment_s, w_sw=None, tau_s=0.5, relock_gain=1.
     opts = closedloop.LoopOptions(tau_s=tau_s, gait=families[0], families=fams,
                                   relock_gain=relock_gain, relock_s=relock_s)
     p = sv.schedule_params(len(w), starts, idx, np.repeat(g[:, None], len(families), 1))
-    out, log = cs.rollout(sv.SCHEDULE, opts, g, p)
+    res = cs.rollout(sv.SCHEDULE, opts, g, p, keep_controls=keep_controls)
+    out, log = res[:2]
     k_of = lambda ts: int(round(ts / t.sample_period_s))  # noqa: E731
     rows, trace = [], []
     for r in range(len(w)):
@@ -335,15 +339,25 @@ def family_run(genome, families, segment_s, w_sw=None, tau_s=0.5, relock_gain=1.
                          "relock_periods": None if rel is None else rel / nominal,
                          "period_s": nominal})
         trace.append({"t": tt, "lags": lags, "params": np.asarray(log["phases"][r]) % 1.0,
-                      "switches": starts[1:], "w_sw": w[r], "relock_gain": relock_gain})
+                      "family": np.asarray(log["family"][r]), "families": fams,
+                      "switches": starts[1:], "w_sw": w[r], "relock_gain": relock_gain,
+                      "tol": tol})
+        if keep_controls:
+            trace[-1].update(ctrl=res[2][r], sim=cs, samples=out[r])
     return rows, trace
 
 
 def cmd_families(args):
+    if args.clip:  # before the physics: the clip's format, encoder, overwrite, OpenGL
+        from mjx_gait.app import render as render_lib, video
+        video.check_output(args.clip, args.force)
+        if args.width < 16 or args.height < 16:
+            raise ValueError(f"--width/--height: at least 16 px, got {args.width}x{args.height}")
+        render_lib.select_gl()
     rows, traces = [], []
-    for gain in args.relock_gains:
+    for n, gain in enumerate(args.relock_gains):
         r, tr = family_run(args.genome, args.families, args.segment_s, args.w_sw, args.tau_s,
-                           gain, args.relock_s, args.tol)
+                           gain, args.relock_s, args.tol, keep_controls=bool(args.clip) and n == 0)
         rows += r
         traces += tr
     print(f"genome {','.join(f'{v:g}' for v in args.genome)}, families "
@@ -361,7 +375,55 @@ def cmd_families(args):
     if args.png:
         _plot_families(args.png, traces, args)
         print(f"wrote {args.png}")
+    if args.clip:
+        path, same = _families_clip(args, traces[0])
+        print(f"wrote {path} (the replay's samples equal the run's: {same})")
     return rows
+
+
+def family_lines(trace, sample_s):
+    """The clip's overlay at gait time t (s): the commanded family (and since when), the last
+    measured lags and whether they are locked to that family's."""
+    from mjx_gait.sim import gaits
+    fam, fams = trace["family"], trace["families"]
+    change = np.nonzero(np.diff(fam) != 0)[0] + 1
+
+    def lines_at(t_gait):
+        if t_gait < 0:
+            return [f"family: {fams[int(fam[0])]} (settling)"]
+        k = min(len(fam) - 1, int(t_gait / sample_s + 1e-9))
+        name = fams[int(fam[k])]
+        since = [c for c in change if c <= k]
+        first = f"family: {name}" + (f" (asked at {since[-1] * sample_s:.2f} s)" if since else "")
+        done = np.nonzero(trace["t"] <= t_gait)[0]
+        if not len(done):
+            return [first]
+        c = done[-1]
+        lags = trace["lags"][c]
+        err = float(lag_error(lags, gaits.TABLE[name].phases))
+        state = "locked" if err < trace["tol"] else f"re-locking, {err:.2f} off"
+        return [first, "lags RF LH RH " + " ".join(f"{v:.2f}" for v in lags[1:]) + f": {state}"]
+
+    return lines_at
+
+
+def _families_clip(args, trace):
+    from mjx_gait.app import render as render_lib, trajectory, video
+    cs = trace["sim"]
+    traj = trajectory.from_controls(cs.m, cs.host, trace["ctrl"])
+    t = traj.timing
+    same = bool(np.array_equal(traj.sensordata[t.num_pre::t.steps_per_sample].astype(np.float32),
+                               trace["samples"]))
+    header = [f"families {','.join(args.families)}, segments "
+              f"{','.join(f'{v:g}' for v in args.segment_s)} s",
+              f"w_sw {trace['w_sw']:g} rad/s, tau {args.tau_s:g} s, relock gain "
+              f"{trace['relock_gain']:g}"]
+    renderer = render_lib.FrameRenderer(args.width, args.height, fast=True, m=traj.m)
+    try:
+        return video.render_clip(traj, args.clip, renderer, fps=args.fps, header=header,
+                                 lines_at=family_lines(trace, cs.timing.sample_period_s)), same
+    finally:
+        renderer.close()
 
 
 def _plot_families(png, traces, args):
@@ -419,6 +481,8 @@ def main(argv=None) -> int:
             raise ValueError(f"--gain: must be in [0, 1], got {gain}")
         _check_out(args.json, args.force)
         _check_out(getattr(args, "png", None), args.force)
+        if getattr(args, "clip", None) and not Path(args.clip).parent.is_dir():
+            raise FileNotFoundError(f"{args.clip}: its directory does not exist")
         res = {"yaw": cmd_yaw, "heading": cmd_heading, "path": cmd_path, "feedback": cmd_feedback,
                "cost": cmd_cost, "switch": cmd_switch, "switch-clip": cmd_switch_clip,
                "families": cmd_families}[args.cmd](args)
