@@ -133,7 +133,9 @@ def test_bad_family_options_and_cli_input_are_one_line_errors(capsys):
                       ({"families": ("trot", "pace")}, "families: must include gait 'crawl'"),
                       ({"families": ("crawl", "crawl")}, "families: lists a gait twice"),
                       ({"families": "crawl"}, "families: must be a tuple"),
-                      ({"relock_gain": 0.0}, "relock_gain"), ({"relock_s": -1.0}, "relock_s")):
+                      ({"relock_gain": 0.0, "families": ("crawl",)}, "relock_gain"),
+                      ({"relock_gain": 4.0}, "relock_gain: the re-locking aid needs families"),
+                      ({"relock_s": -1.0}, "relock_s")):
         with pytest.raises(ValueError, match=words) as e:
             closedloop.LoopOptions(**kw)
         assert "\n" not in str(e.value)

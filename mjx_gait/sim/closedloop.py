@@ -121,6 +121,9 @@ class LoopOptions:
             raise ValueError(f"relock_gain: must be > 0 (1 = off), got {self.relock_gain!r}")
         if not self.relock_s >= 0:
             raise ValueError(f"relock_s: must be >= 0 s, got {self.relock_s!r}")
+        if self.relock_gain != 1.0 and not self.families:
+            raise ValueError(f"relock_gain: the re-locking aid needs families (a switch across "
+                             f"gait families), got relock_gain={self.relock_gain!r} and none")
 
     def _check_families(self):
         fam = self.families
@@ -424,7 +427,8 @@ def start(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing, gen
 
     The robot ramps from the stand to the first target of `genomes` (N, 7) and holds it,
     exactly as in `physics.controls` (the same code: its first `num_pre` rows, of the gait
-    `opts.gait`), and the CPG starts on that gait's locked state.
+    `opts.gait`), and the CPG starts on that gait's locked state (with `opts.families`, the
+    state also holds that family's index, lags and duty).
 
     Returns:
       (pre (N, num_pre, 8) radians, LoopState batched over N).
