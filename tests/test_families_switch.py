@@ -67,8 +67,9 @@ def _switch_run(opts, genome, t_switch, seconds):
 
 @pytest.mark.slow
 def test_crawl_to_trot_relocks_to_the_trots_lags_and_the_aid_is_faster():
-    """Crawl for 1 s, then trot, at w_sw 11 rad/s (trot period 0.57 s): measured 2.64 s
-    (4.6 periods) with the natural coupling, 1.49 s (2.6 periods) with relock_gain 4."""
+    """Crawl for 1 s, then trot, at w_sw 11 rad/s (trot period 0.57 s): measured 3.01 s
+    (5.3 periods) with the natural coupling, 1.28 s (2.2 periods) with relock_gain 4; the
+    first trot cycle 0.23 period off."""
     opts = closedloop.LoopOptions(families=("crawl", "trot"))
     out, log, natural, err = _switch_run(opts, FAST, 1.0, 5.5)
     assert natural is not None and natural < 4.0, natural
