@@ -19,6 +19,10 @@ mjx_gait.app.steer DEMO`` the same; the parser is `mjx_gait.cli.steer_parser`):
     mjx-gait steer evolve-clip --supervisor runs/evolve/supervisor.json --out runs/evo.webp
                             [--world 0] [--png runs/evo.png]
     mjx-gait steer cost     [--n 32] [--seconds 4]
+    mjx-gait steer families [--genome G] [--families crawl,trot,crawl] [--segment-s 4,6,6]
+                            [--w-sw 8,11] [--tau-s 0.5] [--relock-gains 1,4] [--relock-s 1.5]
+                            [--tol 0.05] [--png runs/families.png] [--clip runs/families.webp]
+                            [--fps 15] [--width 320] [--height 240]
 
 Units: yaw rate deg/s (positive = counter-clockwise seen from above = a left turn), speeds
 mm/s, distances and cross-track error mm, times s, vibration g, WSM mm. Bad input: one line
@@ -70,6 +74,49 @@ def cross_track_mm(xy, path):
     ab = b - a
     t = np.clip(np.sum((p - a) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-12), 0, 1)
     return 1e3 * np.min(np.linalg.norm(p - (a + t[..., None] * ab), axis=-1), -1)
+
+
+def liftoff_lags(z, dt_s):
+    """Lift-off lags of the legs behind LF, per LF cycle, from the oscillators' z (T, 4) every
+    dt_s seconds (a lift-off is z crossing 0 downward, linearly interpolated).
+
+    Returns:
+      (t (C,) s: each cycle's LF lift-off, period (C,) s: to the next LF lift-off, lags (C, 4)
+      periods in [0, 1): each leg's nearest lift-off behind LF's, divided by the period).
+    """
+    z = np.asarray(z, np.float64)
+    lift = []
+    for i in range(z.shape[1]):
+        st = z[:, i] >= 0
+        idx = np.nonzero(st[:-1] & ~st[1:])[0] + 1
+        lift.append((idx - 1 + z[idx - 1, i] / (z[idx - 1, i] - z[idx, i])) * dt_s)
+    lf = lift[0]
+    if len(lf) < 2 or any(len(x) == 0 for x in lift):
+        return np.zeros(0), np.zeros(0), np.zeros((0, z.shape[1]))
+    t, period = lf[:-1], np.diff(lf)
+    lags = np.stack([np.mod((x[np.argmin(np.abs(x[None] - t[:, None]), 1)] - t) / period, 1.0)
+                     for x in lift], -1)
+    return t, period, lags
+
+
+def lag_error(lags, phases):
+    """Largest wrapped difference (periods, in [0, 0.5]) over the legs between measured lags
+    (..., 4) and a family's lift-off phases (4,)."""
+    d = np.abs(np.mod(np.asarray(lags) - np.asarray(phases), 1.0))
+    return np.minimum(d, 1.0 - d).max(-1)
+
+
+def relock_time(t, period, err, t_switch, t_end=np.inf, tol=0.05):
+    """Seconds from a switch at t_switch to the first LF cycle (start times t, periods
+    `period`, errors err, `liftoff_lags`) starting after it from which every cycle that ends
+    by t_end has err < tol; None if never locked."""
+    t, err = np.asarray(t), np.asarray(err)
+    seg = (t >= t_switch) & (t + np.asarray(period) <= t_end)
+    ts, es = t[seg], err[seg]
+    for k in range(len(ts)):
+        if np.all(es[k:] < tol):
+            return float(ts[k] - t_switch)
+    return None
 
 
 def _sim(seconds, roughness_mm=0.0):
@@ -242,6 +289,177 @@ def cmd_cost(args):
     return res
 
 
+def family_run(genome, families, segment_s, w_sw=None, tau_s=0.5, relock_gain=1.0,
+               relock_s=1.5, tol=0.05, keep_controls=False):
+    """A schedule of gait families (`supervisors.SCHEDULE`) on the flat floor, MuJoCo C, one
+    robot per swing frequency: each segment's velocity, vibration, fall and the re-lock time
+    after each switch.
+
+    Args:
+      genome: (7,) the genes of every segment (w_sw replaced by each of `w_sw`).
+      families: the segments' family names, the first the start; segment_s: their durations.
+      w_sw: swing frequencies (rad/s), one robot each (None: the genome's).
+      tau_s, relock_gain, relock_s: `LoopOptions`; tol: the lock (periods).
+      keep_controls: also keep each robot's controls (its trace's "ctrl", (num_steps, 8)) and
+        the simulator ("sim"), for a clip.
+
+    Returns:
+      (rows: one dict per robot and segment, trace: per robot the LF lift-off times (s), the
+      measured lags (C, 4), the network's lag parameters and the commanded family's index at
+      every sample (K, 4), (K,), the families and the switch times).
+    """
+    from mjx_gait.sim import closedloop, cpg, gaits, supervisors as sv
+    if len(segment_s) != len(families):
+        raise ValueError(f"--segment-s: need one duration per family ({len(families)}), got "
+                         f"{len(segment_s)}")
+    fams = tuple(dict.fromkeys(families))
+    genome = np.asarray(genome, np.float32)
+    w = [float(genome[6])] if w_sw is None else [float(v) for v in w_sw]
+    g = np.tile(genome, (len(w), 1))
+    g[:, 6] = w
+    starts = np.concatenate([[0.0], np.cumsum(segment_s)[:-1]])
+    idx = [fams.index(f) for f in families]
+    cs, t = _sim(float(np.sum(segment_s)))
+    opts = closedloop.LoopOptions(tau_s=tau_s, gait=families[0], families=fams,
+                                  relock_gain=relock_gain, relock_s=relock_s)
+    p = sv.schedule_params(len(w), starts, idx, np.repeat(g[:, None], len(families), 1))
+    res = cs.rollout(sv.SCHEDULE, opts, g, p, keep_controls=keep_controls)
+    out, log = res[:2]
+    k_of = lambda ts: int(round(ts / t.sample_period_s))  # noqa: E731
+    rows, trace = [], []
+    for r in range(len(w)):
+        tt, period, lags = liftoff_lags(log["z"][r].reshape(-1, 4), t.timestep_s)
+        for i, fam in enumerate(families):
+            a, b = starts[i], starts[i] + segment_s[i]
+            sl = slice(k_of(a), min(k_of(b), t.num_samples) + 1)
+            _, m = _measures(out[r:r + 1, sl], cs, t)
+            err = lag_error(lags, gaits.TABLE[fam].phases)
+            rel = relock_time(tt, period, err, a, b, tol) if i else None
+            nominal = float(cpg.nominal_period(w[r], fam))
+            rows.append({"w_sw": w[r], "relock_gain": relock_gain, "segment": i, "family": fam,
+                         "start_s": float(a), "end_s": float(b),
+                         "velocity_mm_s": float(m.velocity[0]),
+                         "vibration_g": float(m.vibration[0]), "fallen": bool(m.fallen[0]),
+                         "relock_s": rel,
+                         "relock_periods": None if rel is None else rel / nominal,
+                         "period_s": nominal})
+        trace.append({"t": tt, "lags": lags, "params": np.asarray(log["phases"][r]) % 1.0,
+                      "family": np.asarray(log["family"][r]), "families": fams,
+                      "switches": starts[1:], "w_sw": w[r], "relock_gain": relock_gain,
+                      "tol": tol})
+        if keep_controls:
+            trace[-1].update(ctrl=res[2][r], sim=cs, samples=out[r])
+    return rows, trace
+
+
+def cmd_families(args):
+    if args.clip:  # before the physics: the clip's format, encoder, overwrite, OpenGL
+        from mjx_gait.app import render as render_lib, video
+        video.check_output(args.clip, args.force)
+        if args.width < 16 or args.height < 16:
+            raise ValueError(f"--width/--height: at least 16 px, got {args.width}x{args.height}")
+        render_lib.select_gl()
+    rows, traces = [], []
+    for n, gain in enumerate(args.relock_gains):
+        r, tr = family_run(args.genome, args.families, args.segment_s, args.w_sw, args.tau_s,
+                           gain, args.relock_s, args.tol, keep_controls=bool(args.clip) and n == 0)
+        rows += r
+        traces += tr
+    print(f"genome {','.join(f'{v:g}' for v in args.genome)}, families "
+          f"{','.join(args.families)}, segments {','.join(f'{v:g}' for v in args.segment_s)} s, "
+          f"tau {args.tau_s:g} s, lock within {args.tol:g} period")
+    print("w_sw  relock_gain  segment  family  t_s          velocity_mm_s  vibration_g  fallen  "
+          "relock_s  relock_periods")
+    for row in rows:
+        rel = ("-" if row["segment"] == 0 else "not locked" if row["relock_s"] is None
+               else f"{row['relock_s']:8.2f}  {row['relock_periods']:14.2f}")
+        print(f"{row['w_sw']:4g}  {row['relock_gain']:11g}  {row['segment']:7d}  "
+              f"{row['family']:6s}  {row['start_s']:5.1f}-{row['end_s']:<5.1f}  "
+              f"{row['velocity_mm_s']:13.1f}  {row['vibration_g']:11.3f}  {str(row['fallen']):6s}"
+              f"  {rel}")
+    if args.png:
+        _plot_families(args.png, traces, args)
+        print(f"wrote {args.png}")
+    if args.clip:
+        path, same = _families_clip(args, traces[0])
+        print(f"wrote {path} (the replay's samples equal the run's: {same})")
+    return rows
+
+
+def family_lines(trace, sample_s):
+    """The clip's overlay at gait time t (s): the commanded family (and since when), the last
+    measured lags and whether they are locked to that family's."""
+    from mjx_gait.sim import gaits
+    fam, fams = trace["family"], trace["families"]
+    change = np.nonzero(np.diff(fam) != 0)[0] + 1
+
+    def lines_at(t_gait):
+        if t_gait < 0:
+            return [f"family: {fams[int(fam[0])]} (settling)"]
+        k = min(len(fam) - 1, int(t_gait / sample_s + 1e-9))
+        name = fams[int(fam[k])]
+        since = [c for c in change if c <= k]
+        first = f"family: {name}" + (f" (asked at {since[-1] * sample_s:.2f} s)" if since else "")
+        done = np.nonzero(trace["t"] <= t_gait)[0]
+        if not len(done):
+            return [first]
+        c = done[-1]
+        lags = trace["lags"][c]
+        err = float(lag_error(lags, gaits.TABLE[name].phases))
+        state = "locked" if err < trace["tol"] else f"re-locking, {err:.2f} off"
+        return [first, "lags RF LH RH " + " ".join(f"{v:.2f}" for v in lags[1:]) + f": {state}"]
+
+    return lines_at
+
+
+def _families_clip(args, trace):
+    from mjx_gait.app import render as render_lib, trajectory, video
+    cs = trace["sim"]
+    traj = trajectory.from_controls(cs.m, cs.host, trace["ctrl"])
+    t = traj.timing
+    same = bool(np.array_equal(traj.sensordata[t.num_pre::t.steps_per_sample].astype(np.float32),
+                               trace["samples"]))
+    header = [f"families {','.join(args.families)}, segments "
+              f"{','.join(f'{v:g}' for v in args.segment_s)} s",
+              f"w_sw {trace['w_sw']:g} rad/s, tau {args.tau_s:g} s, relock gain "
+              f"{trace['relock_gain']:g}"]
+    renderer = render_lib.FrameRenderer(args.width, args.height, fast=True, m=traj.m)
+    try:
+        return video.render_clip(traj, args.clip, renderer, fps=args.fps, header=header,
+                                 lines_at=family_lines(trace, cs.timing.sample_period_s)), same
+    finally:
+        renderer.close()
+
+
+def _plot_families(png, traces, args):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from mjx_gait.app import safeio
+    from mjx_gait.sim import physics
+    fig = Figure(figsize=(7, 2.2 * len(traces) + 0.6))
+    FigureCanvasAgg(fig)
+    sample_s = physics.Timing().sample_period_s
+    for n, tr in enumerate(traces):
+        ax = fig.add_subplot(len(traces), 1, n + 1)
+        ts = np.arange(len(tr["params"])) * sample_s
+        for leg, name in ((1, "RF"), (2, "LH"), (3, "RH")):
+            ax.plot(ts, tr["params"][:, leg], f"C{leg}", lw=0.8, alpha=0.5)
+            ax.plot(tr["t"], tr["lags"][:, leg], f"C{leg}o-", ms=3, lw=1, label=name)
+        for s in tr["switches"]:
+            ax.axvline(s, color="k", ls="--", lw=0.8)
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_ylabel("lag (periods)")
+        ax.set_title(f"w_sw {tr['w_sw']:g} rad/s, relock gain {tr['relock_gain']:g}: lift-off lags "
+                     "behind LF (dots), the network's lags (lines)", fontsize=8)
+        if n == 0:
+            ax.legend(fontsize=7, loc="upper right", ncol=3)
+    ax.set_xlabel(f"gait time (s); families {','.join(args.families)}")
+    fig.tight_layout()
+    with safeio.atomic_path(png) as tmp:
+        fig.savefig(tmp, dpi=120)
+
+
 def cmd_switch(args):
     from mjx_gait.app import switching
     return switching.study(args)
@@ -341,9 +559,12 @@ def main(argv=None) -> int:
             raise ValueError(f"--gain: must be in [0, 1], got {gain}")
         _check_out(args.json, args.force)
         _check_out(getattr(args, "png", None), args.force)
+        if getattr(args, "clip", None) and not Path(args.clip).parent.is_dir():
+            raise FileNotFoundError(f"{args.clip}: its directory does not exist")
         res = {"yaw": cmd_yaw, "heading": cmd_heading, "path": cmd_path, "feedback": cmd_feedback,
                "cost": cmd_cost, "switch": cmd_switch, "switch-clip": cmd_switch_clip,
-               "evolve": cmd_evolve, "evolve-clip": cmd_evolve_clip}[args.cmd](args)
+               "evolve": cmd_evolve, "evolve-clip": cmd_evolve_clip,
+               "families": cmd_families}[args.cmd](args)
     except (ValueError, FileExistsError, FileNotFoundError, checks.MissingDependency) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
