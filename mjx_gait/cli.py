@@ -355,6 +355,10 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     e.add_argument("--gaits-from", metavar="RUN",
                    help="also pool a run's best gaits (RUN/results.csv) that walk faster than "
                         "10 mm/s, fastest first")
+    e.add_argument("--families", type=_family_list, default=["crawl"], metavar="F,F,...",
+                   help="every pool genome in each of these gait families (the supervisor "
+                        "then switches families too, phases re-locking; the loop starts on "
+                        "the first), comma-separated, no repeats (default crawl)")
     e.add_argument("--algorithm", choices=EVOLVE_ALGORITHMS, default="nsga2",
                    help="the optimiser (opt/optimizer.py's registry), default nsga2")
     e.add_argument("--population", type=int_in(2, 4096), default=24,

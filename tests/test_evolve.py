@@ -110,6 +110,13 @@ def test_the_policy_switches_on_its_alarm_with_hysteresis_and_dwell():
         seen.append(int(st.calm))
         np.testing.assert_array_equal(np.asarray(cmd.genome), [AMBLE, STEER][int(st.calm)])
         assert float(cmd.tau_s) == pytest.approx(0.2)
+    one = policy.params(np.array([[dict(zip(policy.NAMES, policy.LOWER))[n] if n != "calm"
+                                   else 0.99 for n in policy.NAMES]], np.float32),
+                        np.stack([AMBLE, STEER]), pool_family=[0, 1])
+    one = jax.tree.map(lambda a: a[0], one)
+    _, cmd = policy._step(one, policy._init(one), _sensed())
+    assert int(cmd.family) == 0  # the fast gait's family (the pool's first)
+    assert policy._step(p, st, _sensed())[1].family is None  # one family: no family command
     seen = np.array(seen)
     assert seen[:5].sum() == 0 and seen[5:25].max() == 1  # up on the tilt
     first = int(np.argmax(seen))
@@ -168,8 +175,13 @@ def test_run_gaits_pool_a_runs_moving_gaits_fastest_first(tmp_path):
     g = evolve.run_gaits(tmp_path)
     np.testing.assert_array_equal(g[:, -1], [11, 9])
     args = type("A", (), {"gaits": None, "gaits_from": str(tmp_path)})
-    pool = evolve.pool_of(args)  # the amble is in both: kept once
+    pool, fam = evolve.pool_of(args)  # the amble is in both: kept once
     assert len(pool) == 3 and np.array_equal(pool[0], switching.DEFAULT_GAITS[0])
+    np.testing.assert_array_equal(fam, [0, 0, 0])
+    args.families = ["crawl", "trot"]
+    pool2, fam2 = evolve.pool_of(args)  # each genome in each family, family-major
+    np.testing.assert_array_equal(pool2, np.concatenate([pool, pool]))
+    np.testing.assert_array_equal(fam2, [0, 0, 0, 1, 1, 1])
     with pytest.raises(FileNotFoundError, match="--gaits-from"):
         evolve.run_gaits(tmp_path / "nope")
 

@@ -24,6 +24,7 @@ are seen only by the final comparison, as are today's study's flat-then-35-mm-ro
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -91,13 +92,19 @@ def changing_floors(seed: int, count: int, kinds=KINDS):
 class Study:
     """The simulator and the world sets of one study (MuJoCo C, `sim/chunked.py`)."""
 
-    def __init__(self, seconds: float, tau_s: float = 0.5, probe: bool = True):
+    def __init__(self, seconds: float, tau_s: float = 0.5, probe: bool = True,
+                 families=("crawl",)):
         from mjx_gait.sim import chunked, closedloop
         from mjx_gait.sim import evaluate as ev
         options = model.PhysicsOptions(rough_floor_mm=FLOOR_MM, probe=probe)
         self.timing = ev.make_timing(seconds, options)
         self.sim = chunked.ChunkedSim(self.timing, options)
-        self.opts = closedloop.LoopOptions(tau_s=tau_s)
+        families = tuple(families)
+        # One family: the loop of today's switcher; several: the loop switches families too,
+        # starting on the first (`LoopOptions.families`).
+        self.families = families
+        self.opts = closedloop.LoopOptions(tau_s=tau_s, gait=families[0],
+                                           families=families if len(families) > 1 else ())
         self.seconds = seconds
         self.probe = probe
 
@@ -111,19 +118,25 @@ class Study:
         return objectives.compute(model.split_sensordata(out, self.sim.slices),
                                   self.timing.sample_period_s)
 
-    def run(self, supervisor, starts, params, models):
+    def run(self, supervisor, starts, params, models, opts=None):
         """Rollouts of len(starts) robots; returns (measures, log)."""
-        out, log = self.sim.rollout(supervisor, self.opts, starts, params, models=models)
+        out, log = self.sim.rollout(supervisor, self.opts if opts is None else opts, starts,
+                                    params, models=models)
         return self.measures(out), log
 
-    def policies(self, genes, pool, models):
+    def pool_family(self, pool_family):
+        """The policy's pool_family for this study's loop (None with one family)."""
+        return None if len(self.families) == 1 else np.asarray(pool_family, np.int32)
+
+    def policies(self, genes, pool, models, pool_family=None):
         """`policy.POLICY` genomes (P, 13) each in every world: (measures over P x K robots,
-        row p * K + k, log)."""
+        row p * K + k, log). pool_family: (G,) each pool gait's index into the families."""
         from mjx_gait.sim import policy
         genes = np.asarray(genes, np.float32)
         k = len(models)
         rep = np.repeat(genes, k, axis=0)
-        p = policy.params(rep, pool, sample_s=self.timing.sample_period_s)
+        fam = None if pool_family is None else self.pool_family(pool_family)
+        p = policy.params(rep, pool, sample_s=self.timing.sample_period_s, pool_family=fam)
         starts = np.asarray(pool, np.float32)[np.asarray(p["fast_index"])]
         return self.run(policy.POLICY, starts, p, list(models) * len(genes))
 
@@ -177,9 +190,10 @@ def run_gaits(run_dir) -> np.ndarray:
     return np.array([[float(r[c]) for c in GENE_COLUMNS] for r in moving], np.float32)
 
 
-def pool_of(args) -> np.ndarray:
+def pool_of(args):
     """The gait pool of `steer evolve`: --gaits (default the switching study's two), then the
-    gaits of --gaits-from, duplicates dropped."""
+    gaits of --gaits-from, duplicates dropped; each genome in each of --families (family-major).
+    Returns (pool (G, 7), pool_family (G,) indices into the families)."""
     from mjx_gait.app import switching
     pool = [np.asarray(switching.DEFAULT_GAITS if args.gaits is None else args.gaits, np.float32)]
     if getattr(args, "gaits_from", None):
@@ -187,9 +201,11 @@ def pool_of(args) -> np.ndarray:
     pool = np.concatenate(pool)
     _, first = np.unique(pool, axis=0, return_index=True)
     pool = pool[np.sort(first)]
-    if len(pool) < 2:
-        raise ValueError("--gaits: the pool needs at least two gaits")
-    return pool
+    families = list(getattr(args, "families", None) or ["crawl"])
+    if len(pool) * len(families) < 2:
+        raise ValueError("--gaits: the pool needs at least two gaits (or two --families)")
+    fam = np.repeat(np.arange(len(families), dtype=np.int32), len(pool))
+    return np.tile(pool, (len(families), 1)), fam
 
 
 def plot_front(png, val, chosen_row, held, force=False):
@@ -237,8 +253,12 @@ def evolve(args, log=print) -> dict:
     from mjx_gait.sim import policy
 
     out_dir = Path(args.out)
-    pool = np.asarray(args.pool, np.float32) if hasattr(args, "pool") else pool_of(args)
-    study = Study(args.seconds, args.tau_s, probe=not args.no_probe)
+    if not hasattr(args, "pool"):
+        args.pool, args.pool_family = pool_of(args)
+    pool = np.asarray(args.pool, np.float32)
+    fam = np.asarray(getattr(args, "pool_family", np.zeros(len(pool))), np.int32)
+    families = tuple(getattr(args, "families", None) or ("crawl",))
+    study = Study(args.seconds, args.tau_s, probe=not args.no_probe, families=families)
     box = search.Box(policy.LOWER, policy.UPPER, policy.NAMES)
     problem = Problem(1, np.full((1, 3), 1 / 3, np.float32), SIGNS, box)
     entry = optimizer_lib.REGISTRY[args.algorithm]
@@ -250,7 +270,7 @@ def evolve(args, log=print) -> dict:
     def evaluate(cands):
         models, _ = study.models(TRAIN_SEED * 100_003 + state["generation"], args.train_worlds)
         state["generation"] += 1
-        m, _ = study.policies(cands, pool, models)
+        m, _ = study.policies(cands, pool, models, fam)
         return per_candidate(m, args.train_worlds, args.seconds), np.zeros(len(cands), bool)
 
     t0 = time.perf_counter()
@@ -260,7 +280,7 @@ def evolve(args, log=print) -> dict:
     train_s = time.perf_counter() - t0
     final = gens[-1].candidates
     models, _ = study.models(VALIDATION_SEED, args.validation_worlds)
-    m, _ = study.policies(final, pool, models)
+    m, _ = study.policies(final, pool, models, fam)
     val = per_candidate(m, args.validation_worlds, args.seconds)
     front = search.pareto_mask(val * SIGNS)
     order = np.lexsort((-val[:, 0], val[:, 1]))  # fewest falls, then farthest
@@ -273,9 +293,10 @@ def evolve(args, log=print) -> dict:
         for i in np.argsort(-val[:, 0]):
             f.write(",".join([str(int(front[i]))] + [f"{v:.6g}" for v in val[i]]
                              + [f"{v:.6g}" for v in final[i]]) + "\n")
-    held = heldout(study, chosen, pool, args, final[front])
+    held = heldout(study, chosen, pool, args, final[front], pool_family=fam)
     record = {"genes": chosen.tolist(), "decoded": policy.decode(chosen),
-              "pool": pool.tolist(), "fast_gait": int(policy.pool_index(chosen[11], len(pool))),
+              "pool": pool.tolist(), "families": list(families),
+              "pool_family": fam.tolist(), "fast_gait": int(policy.pool_index(chosen[11], len(pool))),
               "calm_gait": int(policy.pool_index(chosen[12], len(pool))),
               "algorithm": args.algorithm, "population": args.population,
               "generations": args.generations, "train_worlds": args.train_worlds,
@@ -297,7 +318,7 @@ def _default_options(section):
     return {"moead": moead.MOEADOptions, "cmaes": cmaes.CMAESOptions}[section]()
 
 
-def heldout(study: Study, chosen, pool, args, front=None, log=print) -> dict:
+def heldout(study: Study, chosen, pool, args, front=None, log=print, pool_family=None) -> dict:
     """The comparison on the test worlds: the evolved supervisor, today's tilt switcher (its
     defaults, between the issue's two gaits), each gait of the pool alone; and the same on
     today's study's worlds (flat until 0.5 m, then 35 mm rough). Returns {set: rows}."""
@@ -312,26 +333,35 @@ def heldout(study: Study, chosen, pool, args, front=None, log=print) -> dict:
                                "seed": TEST_SEED, "seconds": args.seconds, "tau_s": args.tau_s})
     cs, t, m35, opts = switching.setup(base_args, probe=study.probe)
     old = Study.__new__(Study)
-    old.sim, old.timing, old.opts, old.seconds = cs, t, opts, args.seconds
+    old.sim, old.timing, old.seconds, old.families = cs, t, args.seconds, study.families
+    old.opts = dataclasses.replace(study.opts, tau_s=opts.tau_s)
+    fam = np.zeros(len(pool), np.int32) if pool_family is None else np.asarray(pool_family)
     sets[f"{args.test_worlds} flat-then-35-mm-rough worlds"] = (old, m35, None)
     out = {}
     for name, (st, models, kinds) in sets.items():
         k = len(models)
         rows = []
-        g = np.repeat(pool, k, axis=0)
-        m, _ = st.run(sv.CONSTANT, g, sv.constant_params(g), list(models) * len(pool))
-        for i in range(len(pool)):
-            part = jax.tree.map(lambda a: np.asarray(a)[i * k:(i + 1) * k], m)
-            rows.append(_row(f"gait {i} alone", part, st.seconds, kinds))
+        for f, family in enumerate(st.families):  # each pool gait alone, in its own family
+            idx = np.nonzero(fam == f)[0]
+            if not len(idx):
+                continue
+            g = np.repeat(pool[idx], k, axis=0)
+            alone = dataclasses.replace(st.opts, gait=family, families=())
+            m, _ = st.run(sv.CONSTANT, g, sv.constant_params(g), list(models) * len(idx), alone)
+            for j, i in enumerate(idx):
+                part = jax.tree.map(lambda a: np.asarray(a)[j * k:(j + 1) * k], m)
+                label = f"gait {i} alone" + (f" ({family})" if len(st.families) > 1 else "")
+                rows.append(_row(label, part, st.seconds, kinds))
         two = np.asarray(switching.DEFAULT_GAITS, np.float32)
         p = sv.switcher_params(k, two, up_deg=12.0, down_deg=3.0, tau_s=0.5, dwell_s=1.0,
                                sample_s=st.timing.sample_period_s)
-        m, _ = st.run(sv.SWITCHER, np.repeat(two[:1], k, 0), p, models)
+        crawl = dataclasses.replace(st.opts, gait="crawl", families=())  # today's switcher
+        m, _ = st.run(sv.SWITCHER, np.repeat(two[:1], k, 0), p, models, crawl)
         rows.append(_row("tilt switcher (12/3 deg)", m, st.seconds, kinds))
         genes = np.asarray(chosen, np.float32)[None]
         if front is not None and len(front):
             genes = np.concatenate([genes, np.asarray(front, np.float32)])
-        m, lg = st.policies(genes, pool, models)
+        m, lg = st.policies(genes, pool, models, fam)
         calm = np.asarray(lg["sup"].calm)
         for j in range(len(genes)):
             part = jax.tree.map(lambda a: np.asarray(a)[j * k:(j + 1) * k], m)
@@ -385,17 +415,21 @@ def simulate_one(rec: dict, world: int, count: int, seconds: float):
     if not 0 <= world < count:
         raise ValueError(f"--world: must be in 0..{count - 1} (--test-worlds {count}), "
                          f"got {world}")
-    study = Study(seconds, probe=bool(rec.get("probe", True)))
+    families = tuple(rec.get("families", ("crawl",)))
+    study = Study(seconds, probe=bool(rec.get("probe", True)), families=families)
     models, info = study.models(TEST_SEED, count)
     m = models[world]
-    p = policy.params(rec["genes"][None], rec["pool"], sample_s=study.timing.sample_period_s)
+    fam = study.pool_family(rec.get("pool_family", np.zeros(len(rec["pool"]), np.int32)))
+    p = policy.params(rec["genes"][None], rec["pool"], sample_s=study.timing.sample_period_s,
+                      pool_family=fam)
     start = rec["pool"][np.asarray(p["fast_index"])]
     out, log, ctrl = study.sim.rollout(policy.POLICY, study.opts, start, p, models=[m],
                                        keep_controls=True)
     calm = np.asarray(log["sup"].calm[0])
     index = np.where(calm == 1, int(p["calm_index"][0]), int(p["fast_index"][0]))
     traj = trajectory.from_controls(m, study.sim.host, ctrl[0])
-    names = tuple(f"pool gait {i}" for i in range(len(rec["pool"])))
+    names = tuple(f"pool gait {i} ({families[f]})" for i, f in
+                  enumerate(rec.get("pool_family", np.zeros(len(rec["pool"]), int))))
     run = switchclip.SwitchRun(traj=traj, samples=out[0], index=index,
                                tilt=np.asarray(log["sup"].alarm[0]), gaits=rec["pool"],
                                names=names, signal="alarm", unit="")

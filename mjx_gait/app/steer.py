@@ -472,8 +472,8 @@ def cmd_evolve(args):
         raise FileExistsError(f"{out}/supervisor.json: exists (use --force to overwrite)")
     if not out.parent.is_dir():
         raise FileNotFoundError(f"--out: {out.parent}: the directory does not exist")
-    args.pool = evolve.pool_of(args)
-    print(f"pool of {len(args.pool)} gaits (fastest first where from a run); "
+    args.pool, args.pool_family = evolve.pool_of(args)
+    print(f"pool of {len(args.pool)} gaits in {', '.join(args.families)}; "
           f"{args.algorithm}, population {args.population}, {args.generations} generations x "
           f"{args.train_worlds} worlds, {args.seconds:g} s")
     return evolve.evolve(args)

@@ -103,7 +103,9 @@ def _step(p, state: PolicyState, sensed):
     calm = jnp.where(up, 1, jnp.where(down, 0, state.calm)).astype(jnp.int32)
     since = jnp.where(up | down, 0.0, state.since + dt)
     index = jnp.where(calm == 1, p["calm_index"], p["fast_index"])
-    cmd = closedloop.Command(p["pool"][index], p["steer"], tau_s=p["transition_s"])
+    family = p["pool_family"][index] if "pool_family" in p else None  # static: the pool's kind
+    cmd = closedloop.Command(p["pool"][index], p["steer"], family=family,
+                             tau_s=p["transition_s"])
     return PolicyState(calm, alarm, since, att, paws, probe0, state.k + 1), cmd
 
 
@@ -116,8 +118,11 @@ def decode(genes) -> dict:
     return {n: float(v) for n, v in zip(NAMES, g)}
 
 
-def params(genes, pool, steer=0.0, sample_s=physics.Timing().sample_period_s):
-    """POLICY's params for N robots from genomes (N, 13) (`GENES`) and a pool (G, 7) of gaits.
+def params(genes, pool, steer=0.0, sample_s=physics.Timing().sample_period_s,
+           pool_family=None):
+    """POLICY's params for N robots from genomes (N, 13) (`GENES`) and a pool (G, 7) of gaits;
+    pool_family: None (the loop's one family) or (G,) each pool gait's index into
+    `LoopOptions.families` (the loop then switches families with the gait).
 
     Raises:
       ValueError: genomes of the wrong shape or outside the bounds, or a pool not (G >= 1, 7).
@@ -133,7 +138,14 @@ def params(genes, pool, steer=0.0, sample_s=physics.Timing().sample_period_s):
     if pool.ndim != 2 or pool.shape[1] != 7 or len(pool) < 1:
         raise ValueError(f"gait pool: must be (G >= 1, 7), got shape {pool.shape}")
     n, col = len(g), {name: g[:, i] for i, name in enumerate(NAMES)}
-    return {"weights": jnp.asarray(g[:, :len(SIGNALS)]),
+    extra = {}
+    if pool_family is not None:
+        fam = np.asarray(pool_family, np.int32)
+        if fam.shape != (len(pool),):
+            raise ValueError(f"pool_family: one family index per pool gait ({len(pool)}), got "
+                             f"shape {fam.shape}")
+        extra["pool_family"] = jnp.broadcast_to(jnp.asarray(fam), (n, len(pool)))
+    return {**extra,"weights": jnp.asarray(g[:, :len(SIGNALS)]),
             "up": jnp.asarray(col["up"]), "hysteresis": jnp.asarray(col["hysteresis"]),
             "filter_s": jnp.asarray(col["filter_s"]), "dwell_s": jnp.asarray(col["dwell_s"]),
             "transition_s": jnp.asarray(col["transition_s"]),
