@@ -163,6 +163,8 @@ def summary(name, m, seconds, extra=None) -> dict:
     return switching._summary(name, m, seconds, extra)
 
 
+#: Front members (of the validation front, spread over its distances) also scored held out.
+MAX_FRONT = 8
 GENE_COLUMNS = ("A_FL", "A_HL", "K_FL", "K_HL", "O_FL", "O_HL", "w_sw")
 MOVING_MM_S = 10.0
 
@@ -293,7 +295,10 @@ def evolve(args, log=print) -> dict:
         for i in np.argsort(-val[:, 0]):
             f.write(",".join([str(int(front[i]))] + [f"{v:.6g}" for v in val[i]]
                              + [f"{v:.6g}" for v in final[i]]) + "\n")
-    held = heldout(study, chosen, pool, args, final[front], pool_family=fam)
+    members = np.nonzero(front)[0]
+    members = members[np.argsort(-val[members, 0])]  # farthest first, at most MAX_FRONT kept
+    members = members[np.unique(np.linspace(0, len(members) - 1, MAX_FRONT).round().astype(int))]
+    held = heldout(study, chosen, pool, args, final[members], pool_family=fam)
     record = {"genes": chosen.tolist(), "decoded": policy.decode(chosen),
               "pool": pool.tolist(), "families": list(families),
               "pool_family": fam.tolist(), "fast_gait": int(policy.pool_index(chosen[11], len(pool))),
