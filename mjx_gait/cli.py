@@ -195,6 +195,30 @@ def _shares(text):
     return vals
 
 
+def families(text: str) -> list[str]:
+    """argparse type: comma-separated gait families of :data:`GAITS`, distinct."""
+    vals = [v.strip() for v in text.split(",")]
+    bad = [v for v in vals if v not in GAITS]
+    if bad:
+        raise argparse.ArgumentTypeError(
+            f"unknown gait famil{'y' if len(bad) == 1 else 'ies'} {', '.join(map(repr, bad))} "
+            f"(choose from {', '.join(GAITS)})")
+    if len(set(vals)) != len(vals):
+        raise argparse.ArgumentTypeError(f"a family named twice: {text!r}")
+    return vals
+
+
+def nonnegative(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
+    return v
+
+
 def genome(text: str):
     """argparse type: a feasible genome, (7,) float32 (`mjx_gait.sim.genome.parse_genome`,
     imported when a genome is parsed: never for --help)."""
@@ -317,6 +341,50 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     s.add_argument("--fps", type=positive, default=15.0, help="frames per second (default 15)")
     s.add_argument("--width", type=int, default=320, help="frame width px (default 320)")
     s.add_argument("--height", type=int, default=240, help="frame height px (default 240)")
+    tr = demo("turn", "optimise turning gaits per family (NSGA-II over turn rate and path "
+              "speed; the chosen gait: the best turner at or above --speed-mm-s)")
+    tr.add_argument("--family", type=families, default=["crawl", "walk", "trot"],
+                    metavar="F,F,...", help=f"gait families, comma-separated, of "
+                    f"{','.join(GAITS)} (default crawl,walk,trot)")
+    tr.add_argument("--speed-mm-s", type=nonnegative, default=50.0,
+                    help="least path speed of the chosen gait (mm/s, the COM's speed along its "
+                         "own track), default 50")
+    tr.add_argument("--population", type=int_in(2, 4096), default=16,
+                    help="NSGA-II population, 2..4096 (default 16)")
+    tr.add_argument("--generations", type=int_in(1, 10**4), default=10,
+                    help="generations, 1..10000 (default 10)")
+    seconds_arg(tr, 6.0)
+    tr.add_argument("--seed", type=int, default=0, help="the search's random key (default 0)")
+    tr.add_argument("--straight", type=genome, default=STEER_GENOME, metavar="G",
+                    help=f"the straight gait the turning gaits are measured against (and "
+                         f"blended with by `course`), {_GENES} (default: the slow crawl, "
+                         f"{STEER_GENOME})")
+    tr.add_argument("--out", default="runs/turning.json",
+                    help="the result file, JSON (default runs/turning.json; --force to "
+                         "overwrite)")
+    gain_arg(tr)
+    co = demo("course", "follow the square or the waypoint course, before (the straight gait, "
+              "PI steering) and after (blended straight / turning gaits)")
+    co.add_argument("--course", choices=("square", "waypoints"), default="square",
+                    help="the 2 m square (--side-mm) or the waypoint course (default square)")
+    co.add_argument("--turning", metavar="FILE",
+                    help="turning gaits, a `steer turn` result (needed unless --run before)")
+    co.add_argument("--family", type=families, default=None, metavar="F,F,...",
+                    help="gait families, comma-separated (default: every family of --turning "
+                         "with a chosen gait; crawl without --turning)")
+    co.add_argument("--run", choices=("both", "before", "after"), default="both",
+                    help="which controllers (default both, in one batch)")
+    co.add_argument("--side-mm", type=positive, default=2000.0,
+                    help="the square's side (mm), default 2000")
+    pi_args(co)
+    co.add_argument("--radius-mm", type=positive, default=500.0,
+                    help="turn onto the next segment this far before a corner; the end is "
+                         "reached within it (mm, default 500)")
+    co.add_argument("--lookahead-mm", type=positive, default=300.0,
+                    help="the aim point's distance ahead along the segment (mm), default 300")
+    gain_arg(co)
+    seconds_arg(co, 200.0)
+    co.add_argument("--png", metavar="FILE", help="also write a top-view plot (PNG)")
     c = demo("cost", "a chunk's cost against the open-loop rollout")
     c.add_argument("--n", type=_count, default=32, help="gaits in the batch, 1..4096 (default 32)")
     seconds_arg(c, 4.0)

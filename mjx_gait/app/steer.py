@@ -14,6 +14,11 @@ mjx_gait.app.steer DEMO`` the same; the parser is `mjx_gait.cli.steer_parser`):
     mjx-gait steer switch-clip --out runs/switch.webp [--world 0] [the switch options]
                             [--fps 15] [--width 320] [--height 240]
     mjx-gait steer cost     [--n 32] [--seconds 4]
+    mjx-gait steer turn     [--family crawl,walk,trot] [--speed-mm-s 50] [--population 16]
+                            [--generations 10] [--seconds 6] [--out runs/turning.json]
+    mjx-gait steer course   [--course square|waypoints] [--turning runs/turning.json]
+                            [--run both|before|after] [--png runs/course.png]
+                            (app/turning.py: turning gaits and the blend)
 
 Units: yaw rate deg/s (positive = counter-clockwise seen from above = a left turn), speeds
 mm/s, distances and cross-track error mm, times s, vibration g, WSM mm. Bad input: one line
@@ -133,6 +138,22 @@ def square(side_m):
     return np.array([[0, 0], [side_m, 0], [side_m, side_m], [0, side_m], [0, 0]], np.float32)
 
 
+def path_measures(xy, index, path, radius_mm, sample_s):
+    """How a run followed a polyline: ({"cross_track_mean_mm", "cross_track_max_mm",
+    "time_s"}, k). xy (K + 1, 2) m, the COM at every sample; index (K,) the waypoint
+    supervisor's segment after each sample's step; the end is reached at the first sample on
+    the last segment within radius_mm of the path's last point (time_s None: never); the
+    cross-track error (`cross_track_mm`) is taken over the k samples up to it."""
+    ct = cross_track_mm(xy, path)
+    end = np.linalg.norm(xy[1:] - path[-1], axis=-1) * 1e3  # samples 1..K
+    last = np.asarray(index) == len(path) - 2  # on the last side
+    reached = np.nonzero(last & (end < radius_mm))[0]
+    t_end = float((reached[0] + 1) * sample_s) if len(reached) else None
+    k = reached[0] + 2 if len(reached) else len(xy)
+    return {"cross_track_mean_mm": float(ct[:k].mean()),
+            "cross_track_max_mm": float(ct[:k].max()), "time_s": t_end}, int(k)
+
+
 def cmd_path(args):
     from mjx_gait.sim import closedloop, supervisors as sv
     path = square(args.side_mm / 1e3)
@@ -145,15 +166,9 @@ def cmd_path(args):
     wall = time.perf_counter() - t0
     f, m = _measures(out, cs, t)
     xy = np.asarray(f["com"][0, :, :2])
-    ct = cross_track_mm(xy, path)
-    end = np.linalg.norm(xy[1:] - path[-1], axis=-1) * 1e3  # samples 1..K
-    last = np.asarray(log["sup"].index[0]) == len(path) - 2  # on the last side
-    reached = np.nonzero(last & (end < args.radius_mm))[0]
-    t_end = float((reached[0] + 1) * t.sample_period_s) if len(reached) else None
-    k = reached[0] + 2 if len(reached) else len(xy)
-    res = {"side_mm": args.side_mm, "cross_track_mean_mm": float(ct[:k].mean()),
-           "cross_track_max_mm": float(ct[:k].max()), "time_s": t_end,
-           "fallen": bool(m.fallen[0]), "wall_s": wall}
+    followed, k = path_measures(xy, np.asarray(log["sup"].index[0]), path, args.radius_mm,
+                                t.sample_period_s)
+    res = {"side_mm": args.side_mm, **followed, "fallen": bool(m.fallen[0]), "wall_s": wall}
     print(json.dumps(res))
     if args.png:
         _plot_path(args.png, xy[:k], path, res, args.force)
@@ -247,6 +262,18 @@ def cmd_switch_clip(args):
     return switchclip.clip(args)
 
 
+def cmd_turn(args):
+    from mjx_gait.app import turning
+    return turning.cmd_turn(args)
+
+
+def cmd_course(args):
+    from mjx_gait.app import turning
+    if args.turning:
+        turning.load_gaits(args.turning)  # a bad file: one line, before any physics
+    return turning.cmd_course(args)
+
+
 def _check_out(path, force):
     if path and Path(path).exists() and not force:
         raise FileExistsError(f"{path}: exists (use --force to overwrite)")
@@ -263,8 +290,11 @@ def main(argv=None) -> int:
             raise ValueError(f"--gain: must be in [0, 1], got {gain}")
         _check_out(args.json, args.force)
         _check_out(getattr(args, "png", None), args.force)
+        if args.cmd == "turn":
+            _check_out(args.out, args.force)
         res = {"yaw": cmd_yaw, "heading": cmd_heading, "path": cmd_path, "feedback": cmd_feedback,
-               "cost": cmd_cost, "switch": cmd_switch, "switch-clip": cmd_switch_clip}[args.cmd](args)
+               "cost": cmd_cost, "switch": cmd_switch, "switch-clip": cmd_switch_clip,
+               "turn": cmd_turn, "course": cmd_course}[args.cmd](args)
     except (ValueError, FileExistsError, FileNotFoundError, checks.MissingDependency) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -12,7 +12,7 @@ All functions are pure JAX and work on any leading batch shape.
 default the paper's three, :data:`OBJECTIVES`): each an :class:`Objective` with its unit, its
 direction (min / max) and a pure function of the :class:`Measures` (themselves pure functions
 of the 30 ms samples): vibration, velocity, wsm (the paper's), cost_of_transport, yaw_rate,
-paw_slip. Objective arrays are ``(..., M)`` in the order of the run's names, as reported
+paw_slip, turn_rate (the signed yaw rate, maximised: the turning gaits of docs/closed-loop.md). Objective arrays are ``(..., M)`` in the order of the run's names, as reported
 (:func:`stack`); :func:`signs` turns them into the minimised ``m`` (larger is worse).
 """
 
@@ -177,6 +177,10 @@ for _o in (
               "w_yaw", 0.0, 30.0, 60.0, 2),
     Objective("paw_slip", "mm/s", "min", "paw slip", lambda m: m.stance_slip, "w_slip",
               0.0, 100.0, 200.0, 1),
+    # the signed heading change / duration, left (counter-clockwise) positive, maximised: a
+    # left-turning gait (its right turn is the steering's mirror, docs/closed-loop.md)
+    Objective("turn_rate", "deg/s", "max", "turn rate", lambda m: m.yaw_rate, "w_turn",
+              -30.0, 0.0, 0.0, 2),
 ):
     register(_o)
 
@@ -228,13 +232,16 @@ def stack(measures: "Measures", names=OBJECTIVES) -> jax.Array:
 def with_objectives(measures: "Measures", values, names=OBJECTIVES) -> "Measures":
     """`measures` with the objectives `names` replaced by ``values`` (..., M) (the robust
     aggregate over worlds). The diagnostics an objective is computed from are replaced
-    (vibration, velocity, wsm, cost_of_transport, stance_slip; yaw_rate keeps its sign)."""
+    (vibration, velocity, wsm, cost_of_transport, stance_slip; yaw_rate keeps its sign;
+    turn_rate is the signed yaw_rate itself)."""
     field = {"vibration": "vibration", "velocity": "velocity", "wsm": "wsm",
              "cost_of_transport": "cost_of_transport", "paw_slip": "stance_slip"}
     kw = {}
     for i, n in enumerate(names):
         if n == "yaw_rate":
             kw["yaw_rate"] = jnp.sign(measures.yaw_rate) * values[..., i]
+        elif n == "turn_rate":
+            kw["yaw_rate"] = values[..., i]
         else:
             kw[field[n]] = values[..., i]
     return measures._replace(**kw)

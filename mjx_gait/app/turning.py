@@ -1,0 +1,325 @@
+"""Turning gaits found by the project's optimisers, and path following that blends them with a
+straight gait (docs/closed-loop.md, "Turning gaits"): ``mjx-gait steer turn`` and ``mjx-gait
+steer course`` (the parsers are `mjx_gait.cli.steer_parser`'s).
+
+    mjx-gait steer turn   [--family crawl,walk,trot] [--speed-mm-s 50] [--population 16]
+                          [--generations 10] [--seconds 6] [--out runs/turning.json]
+    mjx-gait steer course [--course square|waypoints] [--turning runs/turning.json]
+                          [--family crawl,...] [--run both|before|after] [--png FILE]
+
+`turn`: per family, NSGA-II (`opt/search.py`, `nsga2.make`) over the 8 genes of a turning gait
+(the 7 CPG genes, repaired by the genome space, and s in [0, 1], clipped), maximising the
+registry's ``turn_rate`` and the path speed (`sim.turning.path_speed_mm_s`), the robot run by
+`ChunkedSim.rollout` with `supervisors.CONSTANT` on the flat floor; the chosen gait is the
+best turner of every evaluation at or above ``--speed-mm-s``; then the straight gait (s = 0,
++-1) and the chosen gait and its mirror (+-s) are measured together. `course`: the 2 m square
+or the waypoint course (:data:`COURSE`), before (the straight gait with the waypoint PI
+steering, `steer path`'s controller) and after (`sim.turning.BLEND_WAYPOINTS`: the same PI's u
+blends the straight and the turning gait), in one batch per family.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mjx_gait import cli
+from mjx_gait.app import steer
+from mjx_gait.opt import search
+
+#: The waypoint course (m): turns left 60, right 120, left 90, left 120 degrees on 6.1 m.
+COURSE = np.array([[0.0, 0.0], [1.2, 0.0], [1.8, 1.04], [2.55, -0.26], [3.59, 0.34],
+                   [2.72, 0.84]], np.float32)
+GENE_NAMES = ("A_FL", "A_HL", "K_FL", "K_HL", "O_FL", "O_HL", "w_sw", "s")
+OBJECTIVES = ("turn_rate", "path_speed")  # deg/s, mm/s: both maximised
+FORMAT = "mjx_gait turning gaits 1"
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class TurnSpace(search.Box):
+    """The turning gait's 8 genes: the robot's genome space (`genome.space()`: box, eq. 4
+    repair) for the first 7, s clipped to [0, 1]."""
+
+    def repair(self, x):
+        from mjx_gait.sim import genome
+        sp = genome.space()
+        g = sp.repair(sp.clip(x[..., :7]))
+        return jnp.concatenate([g, jnp.clip(x[..., 7:], 0.0, 1.0)], -1)
+
+
+def turn_space() -> TurnSpace:
+    from mjx_gait.sim import genome
+    sp = genome.space()
+    return TurnSpace(np.append(sp.lower, 0.0), np.append(sp.upper, 1.0), GENE_NAMES)
+
+
+def _sim(seconds):
+    return steer._sim(seconds)
+
+
+def measure(cs, t, family, genomes, steers, gain=0.5):
+    """Closed-loop constant runs of genomes (N, 7) at steering inputs (N,) in `family`:
+    {turn_rate_deg_s (the registry's), yaw_slope_deg_s (`steer.yaw_rate_deg_s`, the last two
+    thirds), path_speed_mm_s, velocity_mm_s (+x of the start heading), vibration_g, fallen}."""
+    from mjx_gait.sim import closedloop, objectives, supervisors as sv, turning
+    g = np.asarray(genomes, np.float32)
+    s = np.asarray(steers, np.float32)
+    out, _ = cs.rollout(sv.CONSTANT, closedloop.LoopOptions(gait=family, steer_gain=gain), g,
+                        sv.constant_params(g, s))
+    f, m = steer._measures(out, cs, t)
+    quat = np.asarray(f["torso_quat"])
+    win = turning.period_samples(g, family, t.sample_period_s)
+    speed = turning.path_speed_mm_s(np.asarray(f["com"])[..., :2],
+                                    np.asarray(objectives.yaw_deg(quat)), win, t.sample_period_s)
+    turn = np.asarray(objectives.stack(m, ("turn_rate", "vibration")))
+    return {"turn_rate_deg_s": turn[:, 0], "yaw_slope_deg_s": steer.yaw_rate_deg_s(
+                quat, t.sample_period_s), "path_speed_mm_s": speed,
+            "velocity_mm_s": np.asarray(m.velocity), "vibration_g": turn[:, 1],
+            "fallen": np.asarray(m.fallen)}
+
+
+def search_family(family, seconds, population, generations, seed=0, gain=0.5, log=print):
+    """NSGA-II over turning gaits of `family`: every evaluation, (x (E, 8), objectives (E, 2)
+    turn rate deg/s and path speed mm/s, fallen (E,), vibration (E,))."""
+    from mjx_gait.opt import ga, nsga2
+    from mjx_gait.opt.algorithm import Problem
+    cs, t = _sim(seconds)
+    problem = Problem(1, np.array([[0.5, 0.5]], np.float32), np.array([-1.0, -1.0], np.float32),
+                      turn_space())
+    algo = nsga2.make(problem, ga.GAOptions(population=population, generations=generations))
+    vib = []
+
+    def evaluate(x):
+        r = measure(cs, t, family, x[:, :7], x[:, 7], gain)
+        obj = np.stack([r["turn_rate_deg_s"], r["path_speed_mm_s"]], 1)
+        fallen = r["fallen"] | ~np.all(np.isfinite(obj), 1)
+        vib.append(r["vibration_g"])
+        return np.nan_to_num(obj, nan=-1e3), fallen
+
+    gens = search.minimize(algo, problem, evaluate, generations, jax.random.key(seed),
+                           log=(lambda s: log(f"{family}: {s}")) if log else None)
+    x = np.concatenate([g.candidates for g in gens])
+    return (x, np.concatenate([g.objectives for g in gens]),
+            np.concatenate([g.fallen for g in gens]), np.concatenate(vib))
+
+
+def choose(x, obj, fallen, speed_mm_s):
+    """Index of the best turner (largest turn rate) among the evaluations that did not fall
+    and whose path speed is at least speed_mm_s; None if there is none."""
+    ok = ~np.asarray(fallen) & (obj[:, 1] >= speed_mm_s)
+    if not ok.any():
+        return None
+    return int(np.flatnonzero(ok)[np.argmax(obj[ok, 0])])
+
+
+def front_rows(x, obj, fallen, vib):
+    """The non-dominated evaluations (turn rate and path speed maximised), by speed."""
+    mask = search.pareto_mask(-obj, fallen)
+    idx = np.flatnonzero(mask)
+    idx = idx[np.argsort(obj[idx, 1])]
+    return [{"turn_rate_deg_s": float(obj[i, 0]), "path_speed_mm_s": float(obj[i, 1]),
+             "vibration_g": float(vib[i]), "genome": [round(float(v), 4) for v in x[i, :7]],
+             "steer": round(float(x[i, 7]), 4)} for i in idx]
+
+
+def cmd_turn(args):
+    """``steer turn``: the search per family, the front, the chosen gait and its checks."""
+    t0 = time.perf_counter()
+    straight = np.asarray(args.straight, np.float32)
+    res = {"format": FORMAT, "settings": {
+        "families": list(args.family), "speed_mm_s": args.speed_mm_s,
+        "population": args.population, "generations": args.generations,
+        "seconds": args.seconds, "seed": args.seed, "gain": args.gain,
+        "straight": straight.tolist(), "algorithm": "nsga2",
+        "objectives": ["turn_rate (deg/s, max)", "path_speed (mm/s, max)"]}, "gaits": {}}
+    for fam in args.family:
+        x, obj, fallen, vib = search_family(fam, args.seconds, args.population,
+                                            args.generations, args.seed, args.gain)
+        front = front_rows(x, obj, fallen, vib)
+        print(f"{fam}: front of {len(x)} evaluations ({int(fallen.sum())} fell): "
+              "turn_rate_deg_s path_speed_mm_s vibration_g  genome; s")
+        for r in front:
+            print(f"  {r['turn_rate_deg_s']:+7.2f} {r['path_speed_mm_s']:7.1f} "
+                  f"{r['vibration_g']:.3f}  {','.join(f'{v:g}' for v in r['genome'])}; "
+                  f"{r['steer']:.3f}")
+        i = choose(x, obj, fallen, args.speed_mm_s)
+        entry = {"front": front, "evaluations": int(len(x)), "fallen": int(fallen.sum())}
+        if i is None:
+            print(f"{fam}: no gait at or above {args.speed_mm_s:g} mm/s that did not fall")
+            entry["chosen"] = None
+            res["gaits"][fam] = entry
+            continue
+        g, s = x[i, :7], float(x[i, 7])
+        cs, t = _sim(args.seconds)
+        gs = np.stack([straight, straight, straight, g, g])
+        ss = np.array([0.0, 1.0, -1.0, s, -s], np.float32)
+        m = measure(cs, t, fam, gs, ss, args.gain)
+        names = ["straight s=0", "straight s=+1", "straight s=-1", "turning +s", "turning -s"]
+        check = {n: {k: (bool(v[j]) if k == "fallen" else round(float(v[j]), 3))
+                     for k, v in m.items()} for j, n in enumerate(names)}
+        left, right = m["turn_rate_deg_s"][3], m["turn_rate_deg_s"][4]
+        entry.update({"chosen": {"genome": [float(v) for v in g], "steer": s,
+                                 "turn_rate_deg_s": float(obj[i, 0]),
+                                 "path_speed_mm_s": float(obj[i, 1])},
+                      "check": check, "mirror_sum_deg_s": float(left + right),
+                      "straight_drift_deg_s": float(m["turn_rate_deg_s"][0])})
+        res["gaits"][fam] = entry
+        print(f"{fam}: chosen {','.join(f'{v:.3g}' for v in g)}; s {s:.3f}: "
+              f"{obj[i, 0]:+.2f} deg/s at {obj[i, 1]:.1f} mm/s")
+        print("  run              turn_rate  yaw_slope  path_speed  velocity  vib_g  fallen")
+        for n, row in check.items():
+            print(f"  {n:15s} {row['turn_rate_deg_s']:+9.2f} {row['yaw_slope_deg_s']:+10.2f} "
+                  f"{row['path_speed_mm_s']:11.1f} {row['velocity_mm_s']:9.1f} "
+                  f"{row['vibration_g']:6.3f}  {row['fallen']}")
+        print(f"  mirror: turning +s {left:+.2f}, -s {right:+.2f} deg/s, sum {left + right:+.2f} "
+              f"(the straight gait's drift at s = 0: {m['turn_rate_deg_s'][0]:+.2f})")
+    res["wall_s"] = time.perf_counter() - t0
+    from mjx_gait.app import safeio
+    safeio.atomic_write(args.out, json.dumps(res, indent=1) + "\n")
+    print(f"wrote {args.out}")
+    return res
+
+
+def load_gaits(path) -> dict:
+    """{family: (turning genome (7,), s, straight genome (7,))} of a `steer turn` file.
+
+    Raises:
+      ValueError: one line naming the file and what is wrong.
+    """
+    from mjx_gait.sim import genome
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"--turning: {path}: no such file")
+    try:
+        data = json.loads(p.read_text())
+    except (OSError, ValueError) as e:
+        raise ValueError(f"--turning: {path}: not a JSON file ({e})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ValueError(f"--turning: {path}: not a `steer turn` result (format {FORMAT!r})")
+    out = {}
+    try:
+        straight = np.asarray(data["settings"]["straight"], np.float32)
+        genome.check_feasible(straight)
+        for fam, e in data["gaits"].items():
+            if fam not in cli.GAITS:
+                raise ValueError(f"unknown family {fam!r}")
+            c = e.get("chosen")
+            if c is None:
+                continue
+            g = np.asarray(c["genome"], np.float32)
+            genome.check_feasible(g)
+            s = float(c["steer"])
+            if not 0 <= s <= 1:
+                raise ValueError(f"{fam}: steer must be in [0, 1], got {s}")
+            out[fam] = (g, s, straight)
+    except (KeyError, TypeError, ValueError) as e:
+        raise ValueError(f"--turning: {path}: {e}") from None
+    if not out:
+        raise ValueError(f"--turning: {path}: no family has a chosen turning gait")
+    return out
+
+
+def course_points(name, side_mm=2000.0):
+    return steer.square(side_mm / 1e3) if name == "square" else COURSE
+
+
+def follow(family, path, straight, turning, s_turn, seconds, kp=0.05, ki=0.005,
+           radius_mm=500.0, lookahead_mm=300.0, gain=0.5):
+    """Before (the straight gait, the waypoint PI's steering) and after (the blend), one batch
+    of two robots; turning None: before only. Returns ([result dicts], [COM tracks (k, 2) m])."""
+    from mjx_gait.sim import closedloop, supervisors as sv, turning as tl
+    cs, t = _sim(seconds)
+    straight = np.asarray(straight, np.float32)
+    n = 1 if turning is None else 2
+    g = np.tile(straight[None], (n, 1))
+    p = sv.waypoint_params(g, path, kp=kp, ki=ki, radius_m=radius_mm / 1e3,
+                           lookahead_m=lookahead_mm / 1e3, sample_s=t.sample_period_s)
+    # before: turning = straight and s_turn = 1, i.e. the command is (straight, u) exactly
+    turn = straight[None] if turning is None else np.stack([straight, turning])
+    st = [1.0] if turning is None else [1.0, s_turn]
+    p = tl.blend_params(p, turn, np.asarray(st, np.float32))
+    t0 = time.perf_counter()
+    out, log = cs.rollout(tl.BLEND_WAYPOINTS, closedloop.LoopOptions(gait=family,
+                                                                     steer_gain=gain), g, p)
+    wall = time.perf_counter() - t0
+    f, m = steer._measures(out, cs, t)
+    res, tracks = [], []
+    for i in range(n):
+        xy = np.asarray(f["com"][i, :, :2])
+        r, k = steer.path_measures(xy, np.asarray(log["sup"].index[i]), path, radius_mm,
+                                   t.sample_period_s)
+        res.append({"family": family, "controller": ("before", "after")[i], **r,
+                    "fallen": bool(m.fallen[i]), "wall_s": wall,
+                    "turn_share": float(np.mean(np.abs(np.asarray(log["cmd_steer"][i]))
+                                                 > 1e-6)) if i else None})
+        tracks.append(xy[:k])
+    return res, tracks
+
+
+def cmd_course(args):
+    """``steer course``: before / after on the square or the waypoint course, per family."""
+    from mjx_gait.sim import genome
+    path = course_points(args.course, args.side_mm)
+    if args.turning:
+        gaits = load_gaits(args.turning)
+    elif args.run != "before":
+        raise ValueError("--turning: needed for --run after / both (a `steer turn` result)")
+    else:
+        gaits = {}
+    fams = list(args.family) if args.family else (list(gaits) or ["crawl"])
+    for fam in fams:
+        if args.run != "before" and fam not in gaits:
+            raise ValueError(f"--family: {fam} has no chosen turning gait in {args.turning} "
+                             f"(it has: {', '.join(gaits) or 'none'})")
+    rows, plots = [], []
+    for fam in fams:
+        turning = gaits.get(fam)
+        straight = turning[2] if turning else np.asarray(genome.parse_genome(cli.STEER_GENOME))
+        res, tracks = follow(fam, path, straight, None if args.run == "before" else turning[0],
+                             turning[1] if turning else 1.0, args.seconds, args.kp, args.ki,
+                             args.radius_mm, args.lookahead_mm, args.gain)
+        if args.run == "after":
+            res, tracks = res[1:], tracks[1:]
+        for r in res:
+            r["course"] = args.course
+            print(json.dumps(r))
+        rows += res
+        plots.append((fam, res, tracks))
+    if args.png:
+        _plot(args.png, path, plots, args.course)
+        print(f"wrote {args.png}")
+    return rows
+
+
+def _plot(png, path, plots, course):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from mjx_gait.app import safeio
+    fig = Figure(figsize=(4.6 * len(plots), 4.8))
+    FigureCanvasAgg(fig)
+    for j, (fam, res, tracks) in enumerate(plots):
+        ax = fig.add_subplot(1, len(plots), j + 1)
+        ax.plot(path[:, 0] * 1e3, path[:, 1] * 1e3, "k--", lw=1, label="path")
+        ax.plot(*(path[1:].T * 1e3), "ko", ms=4)
+        lines = [fam]
+        for r, xy, c in zip(res, tracks, ("C3", "C0")):
+            tt = "not reached" if r["time_s"] is None else f"{r['time_s']:.1f} s"
+            ax.plot(xy[:, 0] * 1e3, xy[:, 1] * 1e3, c, lw=1.3, label=r["controller"])
+            lines.append(f"{r['controller']}: {r['cross_track_mean_mm']:.0f} / "
+                         f"{r['cross_track_max_mm']:.0f} mm, {tt}")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        ax.set_title("\n".join(lines), fontsize=8)
+        ax.legend(loc="best", fontsize=7)
+    fig.suptitle(f"{course}: COM track (cross-track mean / max, time)", fontsize=9)
+    fig.tight_layout()
+    with safeio.atomic_path(png) as tmp:
+        fig.savefig(tmp, dpi=110)
