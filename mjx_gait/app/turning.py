@@ -8,11 +8,12 @@ steer course`` (the parsers are `mjx_gait.cli.steer_parser`'s).
                           [--family crawl,...] [--run both|before|after] [--png FILE]
 
 `turn`: per family, NSGA-II (`opt/search.py`, `nsga2.make`) over the 8 genes of a turning gait
-(the 7 CPG genes, repaired by the genome space, and s in [0, 1], clipped), maximising the
-registry's ``turn_rate`` and the path speed (`sim.turning.path_speed_mm_s`), the robot run by
-`ChunkedSim.rollout` with `supervisors.CONSTANT` on the flat floor; the chosen gait is the
-best turner of every evaluation at or above ``--speed-mm-s``; then the straight gait (s = 0,
-+-1) and the chosen gait and its mirror (+-s) are measured together. `course`: the 2 m square
+(the 7 CPG genes, repaired by the genome space, and s in [0, 1], clipped), each candidate run
+at +s and at its mirror -s by `ChunkedSim.rollout` with `supervisors.CONSTANT` on the flat
+floor, maximising the weaker turn (min of the registry's ``turn_rate`` at +s and minus it at
+-s) and the smaller path speed (`sim.turning.path_speed_mm_s`); the chosen gait is the best
+turner of every evaluation at or above ``--speed-mm-s``; then the straight gait (s = 0, +-1)
+and the chosen gait (+-s, 0) are measured again together. `course`: the 2 m square
 or the waypoint course (:data:`COURSE`), before (the straight gait with the waypoint PI
 steering, `steer path`'s controller) and after (`sim.turning.BLEND_WAYPOINTS`: the same PI's u
 blends the straight and the turning gait), in one batch per family.
@@ -21,6 +22,7 @@ blends the straight and the turning gait), in one batch per family.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import time
 from pathlib import Path
@@ -37,7 +39,9 @@ from mjx_gait.opt import search
 COURSE = np.array([[0.0, 0.0], [1.2, 0.0], [1.8, 1.04], [2.55, -0.26], [3.59, 0.34],
                    [2.72, 0.84]], np.float32)
 GENE_NAMES = ("A_FL", "A_HL", "K_FL", "K_HL", "O_FL", "O_HL", "w_sw", "s")
-OBJECTIVES = ("turn_rate", "path_speed")  # deg/s, mm/s: both maximised
+#: The search's objectives (deg/s, mm/s; both maximised): the weaker of the +s / -s turns
+#: (the registry's turn_rate) and the smaller path speed.
+OBJECTIVES = ("turn_rate", "path_speed")
 FORMAT = "mjx_gait turning gaits 1"
 
 
@@ -59,7 +63,9 @@ def turn_space() -> TurnSpace:
     return TurnSpace(np.append(sp.lower, 0.0), np.append(sp.upper, 1.0), GENE_NAMES)
 
 
+@functools.lru_cache(maxsize=4)
 def _sim(seconds):
+    """One `ChunkedSim` per duration (its compiled controllers are cached per supervisor)."""
     return steer._sim(seconds)
 
 
@@ -85,28 +91,38 @@ def measure(cs, t, family, genomes, steers, gain=0.5):
 
 
 def search_family(family, seconds, population, generations, seed=0, gain=0.5, log=print):
-    """NSGA-II over turning gaits of `family`: every evaluation, (x (E, 8), objectives (E, 2)
-    turn rate deg/s and path speed mm/s, fallen (E,), vibration (E,))."""
+    """NSGA-II over turning gaits of `family`, each candidate run at +s and at its mirror -s
+    (one batch): objectives min(turn rate at +s, -turn rate at -s) (deg/s: the weaker of its
+    two turns, so a gait that drifts one way does not pass for a turner) and the smaller path
+    speed (mm/s); fallen if either fell. Returns every evaluation: (x (E, 8), objectives
+    (E, 2), fallen (E,), extra {"left", "right" (E,) deg/s, "vibration" (E,) g})."""
     from mjx_gait.opt import ga, nsga2
     from mjx_gait.opt.algorithm import Problem
+    from mjx_gait.sim import turning
     cs, t = _sim(seconds)
     problem = Problem(1, np.array([[0.5, 0.5]], np.float32), np.array([-1.0, -1.0], np.float32),
                       turn_space())
     algo = nsga2.make(problem, ga.GAOptions(population=population, generations=generations))
-    vib = []
+    extra = []
 
     def evaluate(x):
-        r = measure(cs, t, family, x[:, :7], x[:, 7], gain)
-        obj = np.stack([r["turn_rate_deg_s"], r["path_speed_mm_s"]], 1)
-        fallen = r["fallen"] | ~np.all(np.isfinite(obj), 1)
-        vib.append(r["vibration_g"])
+        c = len(x)
+        r = measure(cs, t, family, np.concatenate([x[:, :7], x[:, :7]]),
+                    np.concatenate([x[:, 7], turning.mirror(x[:, 7])]), gain)
+        turn, speed = r["turn_rate_deg_s"], r["path_speed_mm_s"]
+        obj = np.stack([np.minimum(turn[:c], -turn[c:]), np.minimum(speed[:c], speed[c:])], 1)
+        fallen = r["fallen"][:c] | r["fallen"][c:] | ~np.all(np.isfinite(obj), 1)
+        extra.append((turn[:c], turn[c:], np.maximum(r["vibration_g"][:c],
+                                                     r["vibration_g"][c:])))
         return np.nan_to_num(obj, nan=-1e3), fallen
 
     gens = search.minimize(algo, problem, evaluate, generations, jax.random.key(seed),
                            log=(lambda s: log(f"{family}: {s}")) if log else None)
     x = np.concatenate([g.candidates for g in gens])
+    ex = {k: np.concatenate([e[i] for e in extra]) for i, k in
+          enumerate(("left", "right", "vibration"))}
     return (x, np.concatenate([g.objectives for g in gens]),
-            np.concatenate([g.fallen for g in gens]), np.concatenate(vib))
+            np.concatenate([g.fallen for g in gens]), ex)
 
 
 def choose(x, obj, fallen, speed_mm_s):
@@ -118,13 +134,16 @@ def choose(x, obj, fallen, speed_mm_s):
     return int(np.flatnonzero(ok)[np.argmax(obj[ok, 0])])
 
 
-def front_rows(x, obj, fallen, vib):
+def front_rows(x, obj, fallen, extra):
     """The non-dominated evaluations (turn rate and path speed maximised), by speed."""
     mask = search.pareto_mask(-obj, fallen)
+    _, first = np.unique(x, axis=0, return_index=True)  # an elite evaluated again: once
+    mask[np.setdiff1d(np.arange(len(x)), first)] = False
     idx = np.flatnonzero(mask)
     idx = idx[np.argsort(obj[idx, 1])]
     return [{"turn_rate_deg_s": float(obj[i, 0]), "path_speed_mm_s": float(obj[i, 1]),
-             "vibration_g": float(vib[i]), "genome": [round(float(v), 4) for v in x[i, :7]],
+             "left_deg_s": float(extra["left"][i]), "right_deg_s": float(extra["right"][i]),
+             "vibration_g": float(extra["vibration"][i]), "genome": [round(float(v), 4) for v in x[i, :7]],
              "steer": round(float(x[i, 7]), 4)} for i in idx]
 
 
@@ -137,17 +156,19 @@ def cmd_turn(args):
         "population": args.population, "generations": args.generations,
         "seconds": args.seconds, "seed": args.seed, "gain": args.gain,
         "straight": straight.tolist(), "algorithm": "nsga2",
-        "objectives": ["turn_rate (deg/s, max)", "path_speed (mm/s, max)"]}, "gaits": {}}
+        "objectives": ["min(turn_rate at +s, -turn_rate at -s) (deg/s, max)",
+                       "min(path_speed at +s, at -s) (mm/s, max)"]}, "gaits": {}}
     for fam in args.family:
-        x, obj, fallen, vib = search_family(fam, args.seconds, args.population,
-                                            args.generations, args.seed, args.gain)
-        front = front_rows(x, obj, fallen, vib)
+        x, obj, fallen, extra = search_family(fam, args.seconds, args.population,
+                                              args.generations, args.seed, args.gain)
+        front = front_rows(x, obj, fallen, extra)
         print(f"{fam}: front of {len(x)} evaluations ({int(fallen.sum())} fell): "
-              "turn_rate_deg_s path_speed_mm_s vibration_g  genome; s")
+              "turn_rate_deg_s (min of +s, -(-s)) path_speed_mm_s (min)  at +s / -s deg/s  "
+              "vibration_g  genome; s")
         for r in front:
-            print(f"  {r['turn_rate_deg_s']:+7.2f} {r['path_speed_mm_s']:7.1f} "
-                  f"{r['vibration_g']:.3f}  {','.join(f'{v:g}' for v in r['genome'])}; "
-                  f"{r['steer']:.3f}")
+            print(f"  {r['turn_rate_deg_s']:+7.2f} {r['path_speed_mm_s']:7.1f}  "
+                  f"{r['left_deg_s']:+6.2f} / {r['right_deg_s']:+6.2f}  {r['vibration_g']:.3f}  "
+                  f"{','.join(f'{v:g}' for v in r['genome'])}; {r['steer']:.3f}")
         i = choose(x, obj, fallen, args.speed_mm_s)
         entry = {"front": front, "evaluations": int(len(x)), "fallen": int(fallen.sum())}
         if i is None:
@@ -157,10 +178,11 @@ def cmd_turn(args):
             continue
         g, s = x[i, :7], float(x[i, 7])
         cs, t = _sim(args.seconds)
-        gs = np.stack([straight, straight, straight, g, g])
-        ss = np.array([0.0, 1.0, -1.0, s, -s], np.float32)
+        gs = np.stack([straight, straight, straight, g, g, g])
+        ss = np.array([0.0, 1.0, -1.0, s, -s, 0.0], np.float32)
         m = measure(cs, t, fam, gs, ss, args.gain)
-        names = ["straight s=0", "straight s=+1", "straight s=-1", "turning +s", "turning -s"]
+        names = ["straight s=0", "straight s=+1", "straight s=-1", "turning +s", "turning -s",
+                 "turning s=0"]
         check = {n: {k: (bool(v[j]) if k == "fallen" else round(float(v[j]), 3))
                      for k, v in m.items()} for j, n in enumerate(names)}
         left, right = m["turn_rate_deg_s"][3], m["turn_rate_deg_s"][4]
@@ -168,7 +190,8 @@ def cmd_turn(args):
                                  "turn_rate_deg_s": float(obj[i, 0]),
                                  "path_speed_mm_s": float(obj[i, 1])},
                       "check": check, "mirror_sum_deg_s": float(left + right),
-                      "straight_drift_deg_s": float(m["turn_rate_deg_s"][0])})
+                      "straight_drift_deg_s": float(m["turn_rate_deg_s"][0]),
+                      "turning_drift_deg_s": float(m["turn_rate_deg_s"][5])})
         res["gaits"][fam] = entry
         print(f"{fam}: chosen {','.join(f'{v:.3g}' for v in g)}; s {s:.3f}: "
               f"{obj[i, 0]:+.2f} deg/s at {obj[i, 1]:.1f} mm/s")
@@ -178,7 +201,8 @@ def cmd_turn(args):
                   f"{row['path_speed_mm_s']:11.1f} {row['velocity_mm_s']:9.1f} "
                   f"{row['vibration_g']:6.3f}  {row['fallen']}")
         print(f"  mirror: turning +s {left:+.2f}, -s {right:+.2f} deg/s, sum {left + right:+.2f} "
-              f"(the straight gait's drift at s = 0: {m['turn_rate_deg_s'][0]:+.2f})")
+              f"(drift at s = 0: the straight gait {m['turn_rate_deg_s'][0]:+.2f}, the turning "
+              f"genome {m['turn_rate_deg_s'][5]:+.2f})")
     res["wall_s"] = time.perf_counter() - t0
     from mjx_gait.app import safeio
     safeio.atomic_write(args.out, json.dumps(res, indent=1) + "\n")

@@ -21,8 +21,8 @@ objective registry's ``turn_rate`` (`objectives.REGISTRY`).
 
 from __future__ import annotations
 
-import numpy as np
 import jax.numpy as jnp
+import numpy as np
 
 from mjx_gait.sim import closedloop, cpg
 from mjx_gait.sim import supervisors as sv

@@ -1,0 +1,169 @@
+"""Turning gaits (docs/closed-loop.md, "Turning gaits"): the turn_rate objective's sign, the
+blend supervisor's command, a short `steer turn` end to end, the course's measures, bad input.
+Physical relations with margins, no float goldens (XLA's floats differ between CPUs)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from mjx_gait import cli
+from mjx_gait.app import steer, turning as app_turning
+from mjx_gait.sim import closedloop, genome, objectives, supervisors as sv, turning
+
+STRAIGHT = genome.parse_genome(cli.STEER_GENOME)
+TURN = np.array([40, 25, 70, 10, -15, 15, 9], np.float32)
+
+
+def test_turn_rate_is_the_signed_yaw_rate_maximised():
+    spec = objectives.REGISTRY["turn_rate"]
+    assert (spec.unit, spec.direction, spec.sign) == ("deg/s", "max", -1.0)
+    assert objectives.REGISTRY["yaw_rate"].direction == "min"  # unchanged: |yaw rate|
+    t = np.arange(201) * 0.03
+    for rate in (12.0, -7.0):
+        yaw = np.radians(rate) * t
+        quat = np.stack([np.cos(yaw / 2), 0 * t, 0 * t, np.sin(yaw / 2)], -1)
+        m = objectives.Measures(*[np.zeros(())] * len(objectives.Measures._fields))._replace(
+            yaw_rate=objectives.yaw_rate_deg_s(quat, 0.03))
+        turn, absolute = np.asarray(objectives.stack(m, ("turn_rate", "yaw_rate")))
+        assert turn == pytest.approx(rate, abs=1e-3) and absolute == pytest.approx(abs(rate),
+                                                                                   abs=1e-3)
+
+
+def test_a_left_steered_crawl_turns_left_and_its_mirror_right():
+    cs, t = app_turning._sim(3.0)
+    r = app_turning.measure(cs, t, "crawl", np.stack([STRAIGHT] * 3),
+                            np.array([1.0, turning.mirror(1.0), 0.0], np.float32))
+    left, right, straight = r["turn_rate_deg_s"]
+    assert not r["fallen"].any()
+    # 6 s in docs/closed-loop.md: about +-5 deg/s around a drift of -1 (3 s here: +3.7 / -2.6
+    # around -1.2 on one CPU)
+    assert left > 1.5 and right < -1.0, r["turn_rate_deg_s"]
+    assert left - straight > 1.0 and straight - right > 0.7 and left - right > 3.0
+    # the path speed of a walking gait: positive, near its +x velocity while it turns slowly
+    assert np.all(r["path_speed_mm_s"] > 20)
+    assert abs(r["path_speed_mm_s"][2] - r["velocity_mm_s"][2]) < 15
+
+
+def _sensed(yaw):
+    z = np.zeros((), np.float32)
+    return closedloop.Sensed(z, z, np.float32(yaw), np.zeros(3, np.float32),
+                             np.ones(4, bool), np.zeros(2, np.float32),
+                             np.zeros(3, np.float32), z)
+
+
+def test_the_blend_is_the_straight_gait_at_u_0_and_the_turning_gait_or_its_mirror_at_1():
+    p0 = sv.heading_params(STRAIGHT[None], 0.0, kp=0.05)
+    p = {k: v[0] for k, v in turning.blend_params(p0, TURN, 0.7).items()}
+    sup = turning.BLEND_HEADING
+    st = sup.init(p)
+    for yaw, u in ((0.0, 0.0), (-90.0, 1.0), (90.0, -1.0)):  # heading error 0, +90, -90 deg
+        _, cmd = sup.step(p, st, _sensed(yaw))
+        want = STRAIGHT if u == 0 else TURN
+        np.testing.assert_array_equal(np.asarray(cmd.genome), want)
+        assert float(cmd.steer) == pytest.approx(0.7 * u)
+    # between: the genes on the segment, feasible; the steer u s_turn, the mirror's opposite
+    for u in (0.25, -0.6):
+        cmd = turning.blend_command(p, u)
+        np.testing.assert_allclose(np.asarray(cmd.genome), STRAIGHT + abs(u) * (TURN - STRAIGHT),
+                                   rtol=1e-6)
+        assert bool(genome.is_feasible(np.asarray(cmd.genome)))
+        assert float(cmd.steer) == pytest.approx(0.7 * u)
+    # the waypoint blend uses the same PI through its line-of-sight guidance
+    pw = sv.waypoint_params(STRAIGHT[None], [[0, 0], [1, 0]])
+    pw = {k: v[0] for k, v in turning.blend_params(pw, TURN, 0.7).items()}
+    _, cmd = turning.BLEND_WAYPOINTS.step(pw, turning.BLEND_WAYPOINTS.init(pw), _sensed(0.0))
+    np.testing.assert_array_equal(np.asarray(cmd.genome), STRAIGHT)
+
+
+def test_a_short_search_runs_end_to_end_and_its_file_loads(tmp_path, capsys):
+    out = tmp_path / "turn.json"
+    argv = ["turn", "--family", "crawl", "--population", "6", "--generations", "2",
+            "--seconds", "1.5", "--speed-mm-s", "0", "--out", str(out)]
+    assert steer.main(argv) == 0
+    text = capsys.readouterr().out
+    assert "crawl: front of 12 evaluations" in text and f"wrote {out}" in text
+    data = json.loads(out.read_text())
+    e = data["gaits"]["crawl"]
+    assert e["evaluations"] == 12 and e["front"]
+    for r in e["front"]:
+        assert bool(genome.is_feasible(np.asarray(r["genome"], np.float32)))
+        assert 0 <= r["steer"] <= 1
+    if e["chosen"] is not None:  # the best turner at >= 0 mm/s
+        g, s, straight = app_turning.load_gaits(out)["crawl"]
+        assert e["chosen"]["path_speed_mm_s"] >= 0 and 0 <= s <= 1
+        assert e["chosen"]["turn_rate_deg_s"] >= max(
+            r["turn_rate_deg_s"] for r in e["front"] if r["path_speed_mm_s"] >= 0) - 1e-6
+        np.testing.assert_array_equal(straight, STRAIGHT)
+        assert set(e["check"]) >= {"straight s=0", "turning +s", "turning -s"}
+    # nothing overwritten without --force: one line, exit 2
+    assert steer.main(argv) == 2
+    assert "exists (use --force" in capsys.readouterr().err
+
+
+def test_turn_space_repairs_the_genes_and_clips_s():
+    sp = app_turning.turn_space()
+    x = np.array([[90, -5, 200, 80, 50, -50, 30, 1.7], [10, 10, 30, 0, 0, 0, 5, -0.2]],
+                 np.float32)
+    y = np.asarray(sp.repair(x))
+    assert np.all(genome.is_feasible(y[:, :7]))
+    np.testing.assert_array_equal(y[:, 7], [1.0, 0.0])
+
+
+def test_cross_track_and_time_on_a_known_polyline():
+    path = np.array([[0, 0], [1, 0], [1, 1]], np.float32)
+    k = 101
+    # 50 mm left of the first side, then 20 mm right of the second, reaching the end
+    first = np.stack([np.linspace(0, 0.9, k), np.full(k, 0.05)], 1)
+    second = np.stack([np.full(k, 1.02), np.linspace(0.1, 0.95, k)], 1)
+    xy = np.concatenate([first, second])
+    ct = steer.cross_track_mm(xy, path)
+    np.testing.assert_allclose(ct[:k], 50.0, atol=1e-3)
+    np.testing.assert_allclose(ct[k + 5:], 20.0, atol=1e-3)
+    index = np.r_[np.zeros(k), np.ones(k - 1)]  # after each sample's step
+    res, kk = steer.path_measures(xy, index, path, 100.0, 0.03)
+    end = np.flatnonzero(np.linalg.norm(xy[1:] - path[-1], axis=1) < 0.1)[0]
+    assert res["time_s"] == pytest.approx((end + 1) * 0.03) and kk == end + 2
+    assert 20 < res["cross_track_mean_mm"] < 50 and res["cross_track_max_mm"] == pytest.approx(
+        50.0, abs=1e-3)
+    res, _ = steer.path_measures(xy[:k], index[:k - 1], path, 100.0, 0.03)
+    assert res["time_s"] is None  # the end never reached
+
+
+def test_path_speed_on_a_circle_with_sway_and_backward():
+    dt, w, r = 0.03, np.radians(20.0), 0.5
+    t = np.arange(400) * dt
+    yaw = w * t
+    sway = 0.01 * np.sin(2 * np.pi * t / 1.2)  # one gait period 1.2 s = 40 samples
+    xy = np.stack([(r + sway) * np.sin(yaw), r - (r + sway) * np.cos(yaw)], 1)
+    v = turning.path_speed_mm_s(xy, np.degrees(yaw), 40, dt)
+    assert v == pytest.approx(1e3 * w * r, rel=0.02)
+    # the same track the other way round, the robot facing as before: walking backward
+    back = turning.path_speed_mm_s(xy[::-1], np.degrees(yaw[::-1]), 40, dt)
+    assert back == pytest.approx(-1e3 * w * r, rel=0.02)
+
+
+def test_bad_input_is_one_line(tmp_path, capsys):
+    with pytest.raises(ValueError, match="s_turn"):
+        turning.blend_params(sv.heading_params(STRAIGHT[None], 0.0), TURN, 1.5)
+    with pytest.raises(SystemExit):
+        steer.main(["turn", "--family", "crawl,hop"])
+    assert "argument --family: unknown gait family 'hop'" in capsys.readouterr().err
+    for argv in (["turn", "--population", "1"], ["turn", "--speed-mm-s", "-3"],
+                 ["course", "--course", "circle"], ["turn", "--family", "crawl,crawl"]):
+        with pytest.raises(SystemExit):
+            steer.main(argv)
+        assert "error: argument" in capsys.readouterr().err
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"format": app_turning.FORMAT, "settings": {"straight": [
+        30, 30, 40, 10, -5, 10, 8]}, "gaits": {"crawl": {"chosen": {"genome": [1] * 7,
+                                                                    "steer": 0.5}}}}))
+    cases = [(["course", "--turning", str(tmp_path / "none.json")], "no such file"),
+             (["course", "--run", "after"], "--turning: needed"),
+             (["course", "--turning", str(bad)], "--turning: " + str(bad))]
+    (tmp_path / "x.json").write_text("{")
+    cases.append((["course", "--turning", str(tmp_path / "x.json")], "not a JSON file"))
+    for argv, msg in cases:
+        assert steer.main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert msg in err and len(err.splitlines()) == 1, err
