@@ -373,7 +373,7 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
                     help="gait families, comma-separated (default: every family of --turning "
                          "with a chosen gait; crawl without --turning)")
     co.add_argument("--run", choices=("both", "before", "after"), default="both",
-                    help="which controllers (default both, in one batch)")
+                    help="which controllers (default both, one rollout each)")
     co.add_argument("--side-mm", type=positive, default=2000.0,
                     help="the square's side (mm), default 2000")
     pi_args(co)

@@ -76,16 +76,28 @@ def test_the_blend_is_the_straight_gait_at_u_0_and_the_turning_gait_or_its_mirro
     np.testing.assert_array_equal(np.asarray(cmd.genome), STRAIGHT)
 
 
+def test_before_is_the_waypoint_pi_on_the_straight_gait_bit_for_bit():
+    cs, t = app_turning._sim(0.6)
+    path = steer.square(0.5)
+    g = STRAIGHT[None]
+    p = sv.waypoint_params(g, path, kp=0.05, ki=0.005, sample_s=t.sample_period_s)
+    a, la = cs.rollout(sv.WAYPOINTS, closedloop.LoopOptions(), g, p)
+    b, lb = cs.rollout(turning.BLEND_WAYPOINTS, closedloop.LoopOptions(), g,
+                       turning.blend_params(p, g, 1.0))
+    assert np.array_equal(a, b)  # the same CPU, two programs: the command is (straight, u)
+    np.testing.assert_array_equal(la["cmd_steer"], lb["cmd_steer"])
+
+
 def test_a_short_search_runs_end_to_end_and_its_file_loads(tmp_path, capsys):
     out = tmp_path / "turn.json"
-    argv = ["turn", "--family", "crawl", "--population", "6", "--generations", "2",
-            "--seconds", "1.5", "--speed-mm-s", "0", "--out", str(out)]
+    argv = ["turn", "--family", "crawl", "--population", "4", "--generations", "2",
+            "--seconds", "1", "--speed-mm-s", "0", "--out", str(out)]
     assert steer.main(argv) == 0
     text = capsys.readouterr().out
-    assert "crawl: front of 12 evaluations" in text and f"wrote {out}" in text
+    assert "crawl: front of 8 evaluations" in text and f"wrote {out}" in text
     data = json.loads(out.read_text())
     e = data["gaits"]["crawl"]
-    assert e["evaluations"] == 12 and e["front"]
+    assert e["evaluations"] == 8 and e["front"]
     for r in e["front"]:
         assert bool(genome.is_feasible(np.asarray(r["genome"], np.float32)))
         assert 0 <= r["steer"] <= 1

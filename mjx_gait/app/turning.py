@@ -16,7 +16,7 @@ turner of every evaluation at or above ``--speed-mm-s``; then the straight gait 
 and the chosen gait (+-s, 0) are measured again together. `course`: the 2 m square
 or the waypoint course (:data:`COURSE`), before (the straight gait with the waypoint PI
 steering, `steer path`'s controller) and after (`sim.turning.BLEND_WAYPOINTS`: the same PI's u
-blends the straight and the turning gait), in one batch per family.
+blends the straight and the turning gait), each one robot's rollout.
 """
 
 from __future__ import annotations
@@ -254,34 +254,35 @@ def course_points(name, side_mm=2000.0):
 
 
 def follow(family, path, straight, turning, s_turn, seconds, kp=0.05, ki=0.005,
-           radius_mm=500.0, lookahead_mm=300.0, gain=0.5):
-    """Before (the straight gait, the waypoint PI's steering) and after (the blend), one batch
-    of two robots; turning None: before only. Returns ([result dicts], [COM tracks (k, 2) m])."""
+           radius_mm=500.0, lookahead_mm=300.0, gain=0.5, which=("before", "after")):
+    """Before (the straight gait steered by the waypoint PI: `steer path`'s controller) and
+    after (the blend of the straight and the turning gait by the same PI's u), each its own
+    rollout of one robot (a batch's float order depends on its size, docs/gaits.md). Before is
+    `BLEND_WAYPOINTS` with turning = straight and s_turn = 1, whose command is (straight, u)
+    exactly: its samples equal `supervisors.WAYPOINTS`' bit for bit (checked once, 8 s).
+    Returns ([result dicts], [COM tracks (k, 2) m]) in the order of `which`."""
     from mjx_gait.sim import closedloop, supervisors as sv, turning as tl
     cs, t = _sim(seconds)
-    straight = np.asarray(straight, np.float32)
-    n = 1 if turning is None else 2
-    g = np.tile(straight[None], (n, 1))
-    p = sv.waypoint_params(g, path, kp=kp, ki=ki, radius_m=radius_mm / 1e3,
-                           lookahead_m=lookahead_mm / 1e3, sample_s=t.sample_period_s)
-    # before: turning = straight and s_turn = 1, i.e. the command is (straight, u) exactly
-    turn = straight[None] if turning is None else np.stack([straight, turning])
-    st = [1.0] if turning is None else [1.0, s_turn]
-    p = tl.blend_params(p, turn, np.asarray(st, np.float32))
-    t0 = time.perf_counter()
-    out, log = cs.rollout(tl.BLEND_WAYPOINTS, closedloop.LoopOptions(gait=family,
-                                                                     steer_gain=gain), g, p)
-    wall = time.perf_counter() - t0
-    f, m = steer._measures(out, cs, t)
+    g = np.asarray(straight, np.float32)[None]
+    opts = closedloop.LoopOptions(gait=family, steer_gain=gain)
     res, tracks = [], []
-    for i in range(n):
-        xy = np.asarray(f["com"][i, :, :2])
-        r, k = steer.path_measures(xy, np.asarray(log["sup"].index[i]), path, radius_mm,
+    for name in which:
+        p = sv.waypoint_params(g, path, kp=kp, ki=ki, radius_m=radius_mm / 1e3,
+                               lookahead_m=lookahead_mm / 1e3, sample_s=t.sample_period_s)
+        p = tl.blend_params(p, g if name == "before" else np.asarray(turning, np.float32)[None],
+                            1.0 if name == "before" else s_turn)
+        t0 = time.perf_counter()
+        out, log = cs.rollout(tl.BLEND_WAYPOINTS, opts, g, p)
+        wall = time.perf_counter() - t0
+        f, m = steer._measures(out, cs, t)
+        xy = np.asarray(f["com"][0, :, :2])
+        r, k = steer.path_measures(xy, np.asarray(log["sup"].index[0]), path, radius_mm,
                                    t.sample_period_s)
-        res.append({"family": family, "controller": ("before", "after")[i], **r,
-                    "fallen": bool(m.fallen[i]), "wall_s": wall,
-                    "turn_share": float(np.mean(np.abs(np.asarray(log["cmd_steer"][i]))
-                                                 > 1e-6)) if i else None})
+        u = np.abs(np.asarray(log["cmd_steer"][0, :k - 1]))
+        res.append({"family": family, "controller": name, **r, "fallen": bool(m.fallen[0]),
+                    "steer_saturated_share": float(np.mean(u >= (1.0 if name == "before"
+                                                                 else s_turn) - 1e-6)),
+                    "wall_s": wall})
         tracks.append(xy[:k])
     return res, tracks
 
@@ -305,11 +306,10 @@ def cmd_course(args):
     for fam in fams:
         turning = gaits.get(fam)
         straight = turning[2] if turning else np.asarray(genome.parse_genome(cli.STEER_GENOME))
-        res, tracks = follow(fam, path, straight, None if args.run == "before" else turning[0],
+        which = ("before", "after") if args.run == "both" else (args.run,)
+        res, tracks = follow(fam, path, straight, turning[0] if turning else None,
                              turning[1] if turning else 1.0, args.seconds, args.kp, args.ki,
-                             args.radius_mm, args.lookahead_mm, args.gain)
-        if args.run == "after":
-            res, tracks = res[1:], tracks[1:]
+                             args.radius_mm, args.lookahead_mm, args.gain, which)
         for r in res:
             r["course"] = args.course
             print(json.dumps(r))
@@ -333,7 +333,8 @@ def _plot(png, path, plots, course):
         ax.plot(path[:, 0] * 1e3, path[:, 1] * 1e3, "k--", lw=1, label="path")
         ax.plot(*(path[1:].T * 1e3), "ko", ms=4)
         lines = [fam]
-        for r, xy, c in zip(res, tracks, ("C3", "C0")):
+        for r, xy in zip(res, tracks):
+            c = {"before": "C3", "after": "C0"}[r["controller"]]
             tt = "not reached" if r["time_s"] is None else f"{r['time_s']:.1f} s"
             ax.plot(xy[:, 0] * 1e3, xy[:, 1] * 1e3, c, lw=1.3, label=r["controller"])
             lines.append(f"{r['controller']}: {r['cross_track_mean_mm']:.0f} / "
