@@ -142,6 +142,13 @@ def test_cross_track_and_time_on_a_known_polyline():
     assert res["time_s"] is None  # the end never reached
 
 
+def test_corner_miss_is_the_closest_approach_to_each_corner():
+    path = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], np.float32)
+    xy = np.array([[0, 0], [0.9, 0.0], [0.95, 0.5], [0.5, 1.3]], np.float32)
+    miss = app_turning.corner_miss_mm(xy, path)
+    assert miss == pytest.approx([100.0, np.hypot(50, 500)], rel=1e-5)
+
+
 def test_path_speed_on_a_circle_with_sway_and_backward():
     dt, w, r = 0.03, np.radians(20.0), 0.5
     t = np.arange(400) * dt

@@ -253,6 +253,11 @@ def course_points(name, side_mm=2000.0):
     return steer.square(side_mm / 1e3) if name == "square" else COURSE
 
 
+def corner_miss_mm(xy, path) -> list:
+    """The COM track's (k, 2) m closest approach (mm) to each interior point of the path."""
+    return [float(1e3 * np.min(np.linalg.norm(xy - q, axis=-1))) for q in path[1:-1]]
+
+
 def follow(family, path, straight, turning, s_turn, seconds, kp=0.05, ki=0.005,
            radius_mm=500.0, lookahead_mm=300.0, gain=0.5, which=("before", "after")):
     """Before (the straight gait steered by the waypoint PI: `steer path`'s controller) and
@@ -279,6 +284,12 @@ def follow(family, path, straight, turning, s_turn, seconds, kp=0.05, ki=0.005,
         r, k = steer.path_measures(xy, np.asarray(log["sup"].index[0]), path, radius_mm,
                                    t.sample_period_s)
         u = np.abs(np.asarray(log["cmd_steer"][0, :k - 1]))
+        # the waypoint supervisor takes the next segment once the COM's projection on the
+        # current one passes (length - radius), wherever it is sideways: a robot that circles
+        # wide can "finish" without passing a corner. So: the closest approach to each corner
+        miss = corner_miss_mm(xy[:k], path)
+        r["corner_miss_mm"] = miss
+        r["completed"] = bool(r["time_s"] is not None and max(miss) <= radius_mm)
         res.append({"family": family, "controller": name, **r, "fallen": bool(m.fallen[0]),
                     "steer_saturated_share": float(np.mean(u >= (1.0 if name == "before"
                                                                  else s_turn) - 1e-6)),
@@ -336,6 +347,8 @@ def _plot(png, path, plots, course):
         for r, xy in zip(res, tracks):
             c = {"before": "C3", "after": "C0"}[r["controller"]]
             tt = "not reached" if r["time_s"] is None else f"{r['time_s']:.1f} s"
+            if r["time_s"] is not None and not r["completed"]:
+                tt += f" (a corner missed by {max(r['corner_miss_mm']):.0f} mm)"
             ax.plot(xy[:, 0] * 1e3, xy[:, 1] * 1e3, c, lw=1.3, label=r["controller"])
             lines.append(f"{r['controller']}: {r['cross_track_mean_mm']:.0f} / "
                          f"{r['cross_track_max_mm']:.0f} mm, {tt}")
