@@ -385,6 +385,15 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     gain_arg(co)
     seconds_arg(co, 200.0)
     co.add_argument("--png", metavar="FILE", help="also write a top-view plot (PNG)")
+    co.add_argument("--clip", metavar="FILE",
+                    help="also write a clip (.webp, .gif or .mp4; MP4 needs ffmpeg) of one "
+                         "family's run (after, or --run's one), to its end, replayed from its "
+                         "controls")
+    co.add_argument("--fps", type=positive, default=5.0,
+                    help="the clip's frames per second of simulated time (default 5)")
+    co.add_argument("--width", type=int, default=320, help="clip frame width px (default 320)")
+    co.add_argument("--height", type=int, default=240,
+                    help="clip frame height px (default 240)")
     c = demo("cost", "a chunk's cost against the open-loop rollout")
     c.add_argument("--n", type=_count, default=32, help="gaits in the batch, 1..4096 (default 32)")
     seconds_arg(c, 4.0)

@@ -180,6 +180,9 @@ def test_bad_input_is_one_line(tmp_path, capsys):
     cases = [(["course", "--turning", str(tmp_path / "none.json")], "no such file"),
              (["course", "--run", "after"], "--turning: needed"),
              (["course", "--turning", str(bad)], "--turning: " + str(bad))]
+    cases += [(["course", "--run", "before", "--family", "crawl,walk", "--clip",
+                str(tmp_path / "c.webp")], "--clip: one family at a time"),
+              (["course", "--run", "before", "--clip", str(tmp_path / "c.txt")], "c.txt")]
     (tmp_path / "x.json").write_text("{")
     cases.append((["course", "--turning", str(tmp_path / "x.json")], "not a JSON file"))
     for argv, msg in cases:

@@ -259,26 +259,32 @@ def corner_miss_mm(xy, path) -> list:
 
 
 def follow(family, path, straight, turning, s_turn, seconds, kp=0.05, ki=0.005,
-           radius_mm=500.0, lookahead_mm=300.0, gain=0.5, which=("before", "after")):
+           radius_mm=500.0, lookahead_mm=300.0, gain=0.5, which=("before", "after"),
+           keep_controls=False):
     """Before (the straight gait steered by the waypoint PI: `steer path`'s controller) and
     after (the blend of the straight and the turning gait by the same PI's u), each its own
     rollout of one robot (a batch's float order depends on its size, docs/gaits.md). Before is
     `BLEND_WAYPOINTS` with turning = straight and s_turn = 1, whose command is (straight, u)
     exactly: its samples equal `supervisors.WAYPOINTS`' bit for bit (checked once, 8 s).
-    Returns ([result dicts], [COM tracks (k, 2) m]) in the order of `which`."""
+    Returns ([result dicts], [COM tracks (k, 2) m]) in the order of `which`; with
+    keep_controls also [(samples (K + 1, nsensordata), log of one robot, controls (num_steps,
+    8))] for a replay (`clip`)."""
     from mjx_gait.sim import closedloop, supervisors as sv, turning as tl
     cs, t = _sim(seconds)
     g = np.asarray(straight, np.float32)[None]
     opts = closedloop.LoopOptions(gait=family, steer_gain=gain)
-    res, tracks = [], []
+    res, tracks, kept = [], [], []
     for name in which:
         p = sv.waypoint_params(g, path, kp=kp, ki=ki, radius_m=radius_mm / 1e3,
                                lookahead_m=lookahead_mm / 1e3, sample_s=t.sample_period_s)
         p = tl.blend_params(p, g if name == "before" else np.asarray(turning, np.float32)[None],
                             1.0 if name == "before" else s_turn)
         t0 = time.perf_counter()
-        out, log = cs.rollout(tl.BLEND_WAYPOINTS, opts, g, p)
+        out, log, *ctrl = cs.rollout(tl.BLEND_WAYPOINTS, opts, g, p,
+                                     keep_controls=keep_controls)
         wall = time.perf_counter() - t0
+        if keep_controls:
+            kept.append((out[0], jax.tree.map(lambda a: np.asarray(a[0]), log), ctrl[0][0]))
         f, m = steer._measures(out, cs, t)
         xy = np.asarray(f["com"][0, :, :2])
         r, k = steer.path_measures(xy, np.asarray(log["sup"].index[0]), path, radius_mm,
@@ -295,7 +301,40 @@ def follow(family, path, straight, turning, s_turn, seconds, kp=0.05, ki=0.005,
                                                                  else s_turn) - 1e-6)),
                     "wall_s": wall})
         tracks.append(xy[:k])
-    return res, tracks
+    return (res, tracks, kept) if keep_controls else (res, tracks)
+
+
+def clip(args, family, path, result, kept, seconds):
+    """A clip (GIF / WebP / MP4) of one course run, replayed from the controls it applied
+    (as `app/switchclip.py`): the run up to its end (or the whole run), with the segment, the
+    commanded steer and the cross-track error on the frames. Returns a summary."""
+    from mjx_gait.app import render as render_lib, trajectory, video
+    cs, t = _sim(seconds)
+    samples, log, ctrl = kept
+    traj = trajectory.from_controls(cs.m, cs.host, ctrl)
+    replayed = traj.sensordata[t.num_pre::t.steps_per_sample].astype(np.float32)
+    xy = traj.fields()["com"][t.num_pre::t.steps_per_sample, :2]
+    ct = steer.cross_track_mm(xy, path)
+    sp = t.sample_period_s
+
+    def lines_at(t_gait):
+        if t_gait < 0:
+            return [f"{family}, {result['controller']}: settle"]
+        k = min(len(log["cmd_steer"]) - 1, int(t_gait / sp + 1e-9))
+        return [f"segment {int(log['sup'].index[k]) + 1}/{len(path) - 1}   steer "
+                f"{float(log['cmd_steer'][k]):+.2f}   cross-track {ct[k]:4.0f} mm"]
+
+    end = None if result["time_s"] is None else traj.gait_start_s + result["time_s"]
+    renderer = render_lib.FrameRenderer(args.width, args.height, fast=True, m=traj.m)
+    try:
+        out = video.render_clip(traj, args.clip, renderer, fps=args.fps, seconds=end,
+                                header=[f"{args.course}: {family}, {result['controller']}"],
+                                lines_at=lines_at)
+    finally:
+        renderer.close()
+    dur = traj.duration_s if end is None else min(end, traj.duration_s)
+    return {"clip": str(out), "frames": int(np.floor(dur * args.fps + 1e-9)),
+            "replay_equals_run": bool(np.array_equal(replayed, samples))}
 
 
 def cmd_course(args):
@@ -313,14 +352,25 @@ def cmd_course(args):
         if args.run != "before" and fam not in gaits:
             raise ValueError(f"--family: {fam} has no chosen turning gait in {args.turning} "
                              f"(it has: {', '.join(gaits) or 'none'})")
+    if args.clip:
+        from mjx_gait.app import render as render_lib, video
+        if len(fams) != 1:
+            raise ValueError(f"--clip: one family at a time (--family F), got {', '.join(fams)}")
+        if args.width < 16 or args.height < 16:
+            raise ValueError(f"--width/--height: at least 16 px, got {args.width}x{args.height}")
+        video.check_output(args.clip, args.force)
+        render_lib.select_gl()  # no offscreen OpenGL: a one-line error before the physics
     rows, plots = [], []
     for fam in fams:
         turning = gaits.get(fam)
         straight = turning[2] if turning else np.asarray(genome.parse_genome(cli.STEER_GENOME))
         which = ("before", "after") if args.run == "both" else (args.run,)
-        res, tracks = follow(fam, path, straight, turning[0] if turning else None,
-                             turning[1] if turning else 1.0, args.seconds, args.kp, args.ki,
-                             args.radius_mm, args.lookahead_mm, args.gain, which)
+        res, tracks, *kept = follow(fam, path, straight, turning[0] if turning else None,
+                                    turning[1] if turning else 1.0, args.seconds, args.kp,
+                                    args.ki, args.radius_mm, args.lookahead_mm, args.gain,
+                                    which, keep_controls=bool(args.clip))
+        if args.clip:  # the last controller's run (after, with --run both)
+            res[-1].update(clip(args, fam, path, res[-1], kept[0][-1], args.seconds))
         for r in res:
             r["course"] = args.course
             print(json.dumps(r))
