@@ -113,6 +113,19 @@ def test_a_short_search_runs_end_to_end_and_its_file_loads(tmp_path, capsys):
     assert "exists (use --force" in capsys.readouterr().err
 
 
+def test_the_chosen_gait_is_the_best_turner_at_or_above_the_speed_and_did_not_fall():
+    obj = np.array([[12.0, 40.0], [9.0, 60.0], [11.0, 80.0], [7.0, 120.0], [15.0, 90.0]])
+    fallen = np.array([False, False, False, False, True])
+    x = np.zeros((5, 8))
+    assert app_turning.choose(x, obj, fallen, 50.0) == 2
+    assert app_turning.choose(x, obj, fallen, 0.0) == 0
+    assert app_turning.choose(x, obj, fallen, 100.0) == 3
+    assert app_turning.choose(x, obj, fallen, 130.0) is None
+    front = app_turning.front_rows(x + np.arange(5)[:, None], obj, fallen, {
+        "left": obj[:, 0], "right": -obj[:, 0], "vibration": np.zeros(5)})
+    assert [r["path_speed_mm_s"] for r in front] == [40.0, 80.0, 120.0]  # by speed
+
+
 def test_turn_space_repairs_the_genes_and_clips_s():
     sp = app_turning.turn_space()
     x = np.array([[90, -5, 200, 80, 50, -50, 30, 1.7], [10, 10, 30, 0, 0, 0, 5, -0.2]],
