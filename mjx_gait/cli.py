@@ -195,7 +195,31 @@ def _shares(text):
     return vals
 
 
-def families(text: str) -> list[str]:
+def _positives(text):
+    vals = floats(text)
+    if any(v <= 0 for v in vals):
+        raise argparse.ArgumentTypeError(f"each must be > 0, got {text!r}")
+    return vals
+
+
+def _swing_list(text):
+    vals = floats(text)
+    if any(not 1 <= v <= 12 for v in vals):
+        raise argparse.ArgumentTypeError(f"swing frequencies must be in [1, 12] rad/s, got "
+                                         f"{text!r}")
+    return vals
+
+
+def _family_list(text):
+    vals = [v.strip() for v in text.split(",")]
+    bad = [v for v in vals if v not in GAITS]
+    if bad:
+        raise argparse.ArgumentTypeError(f"gait families must be among {', '.join(GAITS)}, "
+                                         f"got {bad[0]!r}")
+    return vals
+
+
+def distinct_families(text: str) -> list[str]:
     """argparse type: comma-separated gait families of :data:`GAITS`, distinct."""
     vals = [v.strip() for v in text.split(",")]
     bad = [v for v in vals if v not in GAITS]
@@ -236,6 +260,8 @@ def genomes(text: str):
 
 
 _count = int_in(1, 4096)
+#: The optimisers `steer evolve` takes (opt/optimizer.py's REGISTRY; tests/test_evolve.py checks).
+EVOLVE_ALGORITHMS = ("nsga2", "moead", "tchebycheff_ga", "random")
 
 
 def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
@@ -251,7 +277,11 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
                            help="the demo (`DEMO --help` for its options)")
 
     def demo(name, text):
-        return sub.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".")
+        q = sub.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".")
+        q.add_argument("--config", metavar="FILE.yaml",
+                       help="this demo's options as a YAML mapping (keys: the long options "
+                            "without '--', '-' or '_'); options on the command line win")
+        return q
 
     def genome_arg(q, default, what):
         q.add_argument("--genome", type=genome, default=default, metavar="G",
@@ -341,9 +371,84 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     s.add_argument("--fps", type=positive, default=15.0, help="frames per second (default 15)")
     s.add_argument("--width", type=int, default=320, help="frame width px (default 320)")
     s.add_argument("--height", type=int, default=240, help="frame height px (default 240)")
+    e = demo("evolve", "evolve the switching supervisor over changing-floor worlds, then "
+             "compare it on held-out worlds")
+    e.add_argument("--gaits", type=genomes, default=None, metavar="G1;G2;...",
+                   help="the pool of gaits it may switch among, separated by ';' (default: the "
+                        f"fast amble {AMBLE_GENOME} and the slow crawl {STEER_GENOME})")
+    e.add_argument("--gaits-from", metavar="RUN",
+                   help="also pool a run's best gaits (RUN/results.csv) that walk faster than "
+                        "10 mm/s, fastest first")
+    e.add_argument("--families", type=_family_list, default=["crawl"], metavar="F,F,...",
+                   help="every pool genome in each of these gait families (the supervisor "
+                        "then switches families too, phases re-locking; the loop starts on "
+                        "the first), comma-separated, no repeats (default crawl)")
+    e.add_argument("--algorithm", choices=EVOLVE_ALGORITHMS, default="nsga2",
+                   help="the optimiser (opt/optimizer.py's registry), default nsga2")
+    e.add_argument("--population", type=int_in(2, 4096), default=24,
+                   help="candidate supervisors per generation, 2..4096 (default 24)")
+    e.add_argument("--generations", type=_count, default=15,
+                   help="generations, 1..4096 (default 15)")
+    e.add_argument("--train-worlds", type=_count, default=12,
+                   help="training worlds per generation (new every generation), default 12")
+    e.add_argument("--validation-worlds", type=_count, default=32,
+                   help="worlds the final population is chosen on, default 32")
+    e.add_argument("--test-worlds", type=_count, default=64,
+                   help="held-out worlds of the comparison, default 64")
+    seconds_arg(e, checks.DEFAULT_SECONDS)
+    e.add_argument("--tau-s", type=positive, default=0.5,
+                   help="the tilt switcher's gene transition time constant (s), default 0.5")
+    e.add_argument("--no-probe", action="store_true",
+                   help="without the chest distance probe (its signal reads 0)")
+    e.add_argument("--seed", type=int, default=0, help="the optimiser's random key (default 0)")
+    e.add_argument("--out", default="runs/evolve", metavar="DIR",
+                   help="where supervisor.json, front.csv, heldout.json and front.png go "
+                        "(default runs/evolve)")
+    v = demo("evolve-clip", "a clip (GIF/WebP/MP4) and a side view of the evolved supervisor "
+             "in one held-out world")
+    v.add_argument("--supervisor", required=True, metavar="FILE",
+                   help="supervisor.json written by `steer evolve`")
+    v.add_argument("--world", type=int, default=0,
+                   help="which held-out changing-floor world, 0-based (default 0)")
+    v.add_argument("--test-worlds", type=_count, default=64,
+                   help="the held-out set's size, as in `steer evolve` (default 64)")
+    seconds_arg(v, checks.DEFAULT_SECONDS)
+    v.add_argument("--out", required=True, help="the clip: .webp, .gif or .mp4 (MP4 needs ffmpeg)")
+    v.add_argument("--png", metavar="FILE", help="also write the side view (PNG)")
+    v.add_argument("--fps", type=positive, default=15.0, help="frames per second (default 15)")
+    v.add_argument("--width", type=int, default=320, help="frame width px (default 320)")
+    v.add_argument("--height", type=int, default=240, help="frame height px (default 240)")
+    m = demo("families", "phase-continuous switches across gait families (crawl -> trot -> "
+             "crawl), the CPG re-locking its phases")
+    genome_arg(m, STEER_GENOME, "the slow crawl")
+    m.add_argument("--families", type=_family_list, default=["crawl", "trot", "crawl"],
+                   metavar="F,F,...", help=f"each segment's gait family, one of {', '.join(GAITS)}"
+                   ", comma-separated; the first is the start (default crawl,trot,crawl)")
+    m.add_argument("--segment-s", type=_positives, default=[4.0, 6.0, 6.0], metavar="S,S,...",
+                   help="each segment's duration (s), one per family (default 4,6,6)")
+    m.add_argument("--w-sw", type=_swing_list, default=None, metavar="W,W,...",
+                   help="swing frequencies (rad/s, 1..12) run side by side, one robot each "
+                        "(default: the genome's)")
+    m.add_argument("--tau-s", type=positive, default=0.5,
+                   help="transition time constant of the genes, lags and duty (s), default 0.5")
+    m.add_argument("--relock-gains", type=_positives, default=[1.0], metavar="G,G,...",
+                   help="re-locking aid: the coupling x G for --relock-s after each switch, one "
+                        "run per value, comma-separated (1 = off; default 1)")
+    m.add_argument("--relock-s", type=positive, default=1.5,
+                   help="how long the aid lasts after a switch (s), default 1.5")
+    m.add_argument("--tol", type=positive, default=0.05,
+                   help="locked: every leg's lift-off lag within this of the family's "
+                        "(periods), default 0.05")
+    m.add_argument("--png", metavar="FILE", help="also write a plot of the phase lags over time")
+    m.add_argument("--clip", metavar="FILE",
+                   help="also write a clip (.webp, .gif or .mp4) of the first robot's run (the "
+                        "first --w-sw, the first --relock-gains), the family and lags on it")
+    m.add_argument("--fps", type=positive, default=15.0, help="clip frames per second (default 15)")
+    m.add_argument("--width", type=int, default=320, help="clip frame width px (default 320)")
+    m.add_argument("--height", type=int, default=240, help="clip frame height px (default 240)")
     tr = demo("turn", "optimise turning gaits per family (NSGA-II over turn rate and path "
               "speed; the chosen gait: the best turner at or above --speed-mm-s)")
-    tr.add_argument("--family", type=families, default=["crawl", "walk", "trot"],
+    tr.add_argument("--family", type=distinct_families, default=["crawl", "walk", "trot"],
                     metavar="F,F,...", help=f"gait families, comma-separated, of "
                     f"{','.join(GAITS)} (default crawl,walk,trot)")
     tr.add_argument("--speed-mm-s", type=nonnegative, default=50.0,
@@ -369,7 +474,7 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
                     help="the 2 m square (--side-mm) or the waypoint course (default square)")
     co.add_argument("--turning", metavar="FILE",
                     help="turning gaits, a `steer turn` result (needed unless --run before)")
-    co.add_argument("--family", type=families, default=None, metavar="F,F,...",
+    co.add_argument("--family", type=distinct_families, default=None, metavar="F,F,...",
                     help="gait families, comma-separated (default: every family of --turning "
                          "with a chosen gait; crawl without --turning)")
     co.add_argument("--run", choices=("both", "before", "after"), default="both",

@@ -52,7 +52,8 @@ def blended(guide: closedloop.Supervisor) -> closedloop.Supervisor:
 
     def step(p, state, sensed):
         state, cmd = guide.step(p, state, sensed)
-        return state, blend_command(p, cmd.steer)
+        b = blend_command(p, cmd.steer)  # the guide's other fields (if any) kept
+        return state, cmd._replace(genome=b.genome, steer=b.steer)
 
     return closedloop.Supervisor(guide.init, step)
 
