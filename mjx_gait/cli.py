@@ -464,6 +464,12 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
                     help=f"the straight gait the turning gaits are measured against (and "
                          f"blended with by `course`), {_GENES} (default: the slow crawl, "
                          f"{STEER_GENOME})")
+    tr.add_argument("--curvature", action="store_true",
+                    help="a third objective: the weaker turn over the larger path speed (1/m), "
+                         "so the search keeps tight turners (default: turn rate and speed only)")
+    tr.add_argument("--choose", choices=("rate", "radius"), default="rate",
+                    help="the chosen gait at or above --speed-mm-s: the largest turn rate "
+                         "(default) or the smallest turning radius")
     tr.add_argument("--out", default="runs/turning.json",
                     help="the result file, JSON (default runs/turning.json; --force to "
                          "overwrite)")

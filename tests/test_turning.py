@@ -121,6 +121,10 @@ def test_the_chosen_gait_is_the_best_turner_at_or_above_the_speed_and_did_not_fa
     assert app_turning.choose(x, obj, fallen, 0.0) == 0
     assert app_turning.choose(x, obj, fallen, 100.0) == 3
     assert app_turning.choose(x, obj, fallen, 130.0) is None
+    # by radius v / w: 191, 382, 417, 982 mm (the fallen one out): at >= 50 mm/s the second
+    assert app_turning.choose(x, obj, fallen, 50.0, by="radius") == 1
+    np.testing.assert_allclose(app_turning.radius_mm([12.0, -3.0], [40.0, 50.0]),
+                               [40.0 / np.radians(12.0), np.inf])
     front = app_turning.front_rows(x + np.arange(5)[:, None], obj, fallen, {
         "left": obj[:, 0], "right": -obj[:, 0], "vibration": np.zeros(5)})
     assert [r["path_speed_mm_s"] for r in front] == [40.0, 80.0, 120.0]  # by speed
@@ -186,6 +190,9 @@ def test_bad_input_is_one_line(tmp_path, capsys):
         with pytest.raises(SystemExit):
             steer.main(argv)
         assert "error: argument" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        steer.main(["turn", "--choose", "fastest"])
+    assert "argument --choose" in capsys.readouterr().err
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"format": app_turning.FORMAT, "settings": {"straight": [
         30, 30, 40, 10, -5, 10, 8]}, "gaits": {"crawl": {"chosen": {"genome": [1] * 7,

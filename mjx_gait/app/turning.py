@@ -90,18 +90,30 @@ def measure(cs, t, family, genomes, steers, gain=0.5):
             "fallen": np.asarray(m.fallen)}
 
 
-def search_family(family, seconds, population, generations, seed=0, gain=0.5, log=print):
+def radius_mm(turn_deg_s, speed_mm_s):
+    """Turning radius v / w (mm) of a turn rate (deg/s) at a path speed (mm/s); inf where
+    the gait does not turn that way (turn <= 0)."""
+    w = np.radians(np.asarray(turn_deg_s, np.float64))
+    return np.where(w > 0, np.asarray(speed_mm_s, np.float64) / np.where(w > 0, w, 1.0), np.inf)
+
+
+def search_family(family, seconds, population, generations, seed=0, gain=0.5, log=print,
+                  curvature=False):
     """NSGA-II over turning gaits of `family`, each candidate run at +s and at its mirror -s
     (one batch): objectives min(turn rate at +s, -turn rate at -s) (deg/s: the weaker of its
     two turns, so a gait that drifts one way does not pass for a turner) and the smaller path
-    speed (mm/s); fallen if either fell. Returns every evaluation: (x (E, 8), objectives
-    (E, 2), fallen (E,), extra {"left", "right" (E,) deg/s, "vibration" (E,) g})."""
+    speed (mm/s); with `curvature` a third, that weaker turn over the larger path speed (1/m,
+    the speed clipped below at 10 mm/s: the tight turners, which the two others let the
+    search drop for fast ones); fallen if either run fell. Returns every evaluation: (x (E,
+    8), objectives (E, 2 or 3), fallen (E,), extra {"left", "right" (E,) deg/s, "vibration"
+    (E,) g})."""
     from mjx_gait.opt import ga, nsga2
     from mjx_gait.opt.algorithm import Problem
     from mjx_gait.sim import turning
     cs, t = _sim(seconds)
-    problem = Problem(1, np.array([[0.5, 0.5]], np.float32), np.array([-1.0, -1.0], np.float32),
-                      turn_space())
+    num_m = 3 if curvature else 2
+    problem = Problem(1, np.full((1, num_m), 1.0 / num_m, np.float32),
+                      -np.ones(num_m, np.float32), turn_space())
     algo = nsga2.make(problem, ga.GAOptions(population=population, generations=generations))
     extra = []
 
@@ -110,7 +122,11 @@ def search_family(family, seconds, population, generations, seed=0, gain=0.5, lo
         r = measure(cs, t, family, np.concatenate([x[:, :7], x[:, :7]]),
                     np.concatenate([x[:, 7], turning.mirror(x[:, 7])]), gain)
         turn, speed = r["turn_rate_deg_s"], r["path_speed_mm_s"]
-        obj = np.stack([np.minimum(turn[:c], -turn[c:]), np.minimum(speed[:c], speed[c:])], 1)
+        cols = [np.minimum(turn[:c], -turn[c:]), np.minimum(speed[:c], speed[c:])]
+        if curvature:
+            cols.append(1e3 * np.radians(cols[0]) / np.maximum(np.maximum(speed[:c], speed[c:]),
+                                                              10.0))
+        obj = np.stack(cols, 1)
         fallen = r["fallen"][:c] | r["fallen"][c:] | ~np.all(np.isfinite(obj), 1)
         extra.append((turn[:c], turn[c:], np.maximum(r["vibration_g"][:c],
                                                      r["vibration_g"][c:])))
@@ -125,24 +141,27 @@ def search_family(family, seconds, population, generations, seed=0, gain=0.5, lo
             np.concatenate([g.fallen for g in gens]), ex)
 
 
-def choose(x, obj, fallen, speed_mm_s):
-    """Index of the best turner (largest turn rate) among the evaluations that did not fall
-    and whose path speed is at least speed_mm_s; None if there is none."""
+def choose(x, obj, fallen, speed_mm_s, by="rate"):
+    """Index of the best turner among the evaluations that did not fall and whose path speed
+    is at least speed_mm_s (None if there is none): by "rate", the largest turn rate; by
+    "radius", the smallest turning radius (`radius_mm` of the turn rate at the path speed)."""
     ok = ~np.asarray(fallen) & (obj[:, 1] >= speed_mm_s)
     if not ok.any():
         return None
-    return int(np.flatnonzero(ok)[np.argmax(obj[ok, 0])])
+    key = obj[ok, 0] if by == "rate" else -radius_mm(obj[ok, 0], obj[ok, 1])
+    return int(np.flatnonzero(ok)[np.argmax(key)])
 
 
 def front_rows(x, obj, fallen, extra):
-    """The non-dominated evaluations (turn rate and path speed maximised), by speed."""
-    mask = search.pareto_mask(-obj, fallen)
+    """The non-dominated evaluations in turn rate and path speed (both maximised), by speed."""
+    mask = search.pareto_mask(-obj[:, :2], fallen)
     _, first = np.unique(x, axis=0, return_index=True)  # an elite evaluated again: once
     mask[np.setdiff1d(np.arange(len(x)), first)] = False
     idx = np.flatnonzero(mask)
     idx = idx[np.argsort(obj[idx, 1])]
     return [{"turn_rate_deg_s": float(obj[i, 0]), "path_speed_mm_s": float(obj[i, 1]),
              "left_deg_s": float(extra["left"][i]), "right_deg_s": float(extra["right"][i]),
+             "radius_mm": _finite(radius_mm(obj[i, 0], obj[i, 1])),
              "vibration_g": float(extra["vibration"][i]), "genome": [round(float(v), 4) for v in x[i, :7]],
              "steer": round(float(x[i, 7]), 4)} for i in idx]
 
@@ -155,21 +174,26 @@ def cmd_turn(args):
         "families": list(args.family), "speed_mm_s": args.speed_mm_s,
         "population": args.population, "generations": args.generations,
         "seconds": args.seconds, "seed": args.seed, "gain": args.gain,
-        "straight": straight.tolist(), "algorithm": "nsga2",
+        "straight": straight.tolist(), "algorithm": "nsga2", "choose": args.choose,
         "objectives": ["min(turn_rate at +s, -turn_rate at -s) (deg/s, max)",
-                       "min(path_speed at +s, at -s) (mm/s, max)"]}, "gaits": {}}
+                       "min(path_speed at +s, at -s) (mm/s, max)"] + (
+            ["that turn rate / max(path speeds, 10 mm/s) (1/m, max)"] if args.curvature
+            else [])}, "gaits": {}}
     for fam in args.family:
         x, obj, fallen, extra = search_family(fam, args.seconds, args.population,
-                                              args.generations, args.seed, args.gain)
+                                              args.generations, args.seed, args.gain,
+                                              curvature=args.curvature)
         front = front_rows(x, obj, fallen, extra)
         print(f"{fam}: front of {len(x)} evaluations ({int(fallen.sum())} fell): "
               "turn_rate_deg_s (min of +s, -(-s)) path_speed_mm_s (min)  at +s / -s deg/s  "
-              "vibration_g  genome; s")
+              "radius_mm  vibration_g  genome; s")
         for r in front:
             print(f"  {r['turn_rate_deg_s']:+7.2f} {r['path_speed_mm_s']:7.1f}  "
-                  f"{r['left_deg_s']:+6.2f} / {r['right_deg_s']:+6.2f}  {r['vibration_g']:.3f}  "
+                  f"{r['left_deg_s']:+6.2f} / {r['right_deg_s']:+6.2f}  "
+                  f"{float('inf') if r['radius_mm'] is None else r['radius_mm']:6.0f}  "
+                  f"{r['vibration_g']:.3f}  "
                   f"{','.join(f'{v:g}' for v in r['genome'])}; {r['steer']:.3f}")
-        i = choose(x, obj, fallen, args.speed_mm_s)
+        i = choose(x, obj, fallen, args.speed_mm_s, args.choose)
         entry = {"front": front, "evaluations": int(len(x)), "fallen": int(fallen.sum())}
         if i is None:
             print(f"{fam}: no gait at or above {args.speed_mm_s:g} mm/s that did not fall")
@@ -188,13 +212,18 @@ def cmd_turn(args):
         left, right = m["turn_rate_deg_s"][3], m["turn_rate_deg_s"][4]
         entry.update({"chosen": {"genome": [float(v) for v in g], "steer": s,
                                  "turn_rate_deg_s": float(obj[i, 0]),
-                                 "path_speed_mm_s": float(obj[i, 1])},
+                                 "path_speed_mm_s": float(obj[i, 1]),
+                                 "radius_mm": _finite(radius_mm(obj[i, 0], obj[i, 1]))},
                       "check": check, "mirror_sum_deg_s": float(left + right),
+                      # v / w of the mean |turn| at the mean path speed, s = +-1 / +-s
+                      "straight_radius_mm": _pair_radius(m, 1, 2),
+                      "turning_radius_mm": _pair_radius(m, 3, 4),
                       "straight_drift_deg_s": float(m["turn_rate_deg_s"][0]),
                       "turning_drift_deg_s": float(m["turn_rate_deg_s"][5])})
         res["gaits"][fam] = entry
         print(f"{fam}: chosen {','.join(f'{v:.3g}' for v in g)}; s {s:.3f}: "
-              f"{obj[i, 0]:+.2f} deg/s at {obj[i, 1]:.1f} mm/s")
+              f"{obj[i, 0]:+.2f} deg/s at {obj[i, 1]:.1f} mm/s (radius "
+              f"{radius_mm(obj[i, 0], obj[i, 1]):.0f} mm)")
         print("  run              turn_rate  yaw_slope  path_speed  velocity  vib_g  fallen")
         for n, row in check.items():
             print(f"  {n:15s} {row['turn_rate_deg_s']:+9.2f} {row['yaw_slope_deg_s']:+10.2f} "
@@ -208,6 +237,31 @@ def cmd_turn(args):
     safeio.atomic_write(args.out, json.dumps(res, indent=1) + "\n")
     print(f"wrote {args.out}")
     return res
+
+
+def _pair_radius(m, i, j):
+    """Radius (mm) of runs i (left) and j (right, mirrored) of `measure`: the mean |turn| at
+    the mean path speed."""
+    w = 0.5 * (m["turn_rate_deg_s"][i] - m["turn_rate_deg_s"][j])
+    return _finite(radius_mm(w, 0.5 * (m["path_speed_mm_s"][i] + m["path_speed_mm_s"][j])))
+
+
+def _finite(v):
+    """float(v), None where it is not finite (JSON has no inf)."""
+    v = float(v)
+    return v if np.isfinite(v) else None
+
+
+def radius_notes(path) -> list:
+    """One line per family of a `steer turn` file whose turning gait does not turn tighter
+    than its straight gait at s = +-1 (the blend then cannot follow corners better)."""
+    notes = []
+    for fam, e in json.loads(Path(path).read_text())["gaits"].items():
+        a, b = e.get("turning_radius_mm"), e.get("straight_radius_mm")
+        if a is not None and b is not None and not a < b:
+            notes.append(f"note: {fam}: the turning gait's radius {a:.0f} mm is not below the "
+                         f"straight gait's {b:.0f} mm at s = +-1: expect no better corners")
+    return notes
 
 
 def load_gaits(path) -> dict:
@@ -360,6 +414,9 @@ def cmd_course(args):
             raise ValueError(f"--width/--height: at least 16 px, got {args.width}x{args.height}")
         video.check_output(args.clip, args.force)
         render_lib.select_gl()  # no offscreen OpenGL: a one-line error before the physics
+    if args.turning:
+        for line in radius_notes(args.turning):
+            print(line)
     rows, plots = [], []
     for fam in fams:
         turning = gaits.get(fam)
