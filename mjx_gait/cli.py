@@ -496,6 +496,9 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     gain_arg(co)
     seconds_arg(co, 200.0)
     co.add_argument("--png", metavar="FILE", help="also write a top-view plot (PNG)")
+    co.add_argument("--profile", action="store_true",
+                    help="also measure the blend held constant at u = -1..1 (6 s each, one "
+                         "batch per family): its turn rate and path speed")
     co.add_argument("--clip", metavar="FILE",
                     help="also write a clip (.webp, .gif or .mp4; MP4 needs ffmpeg) of one "
                          "family's run (after, or --run's one), to its end, replayed from its "

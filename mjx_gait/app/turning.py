@@ -239,6 +239,28 @@ def cmd_turn(args):
     return res
 
 
+BLEND_US = (-1.0, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0)
+
+
+def blend_profile(family, straight, turning, s_turn, seconds=6.0, us=BLEND_US, gain=0.5):
+    """The blend's command held constant at each u of `us` (`turning.blend_command`: genome
+    straight + |u| (turning - straight), steer u s_turn), one batch: {"u", "turn_rate_deg_s",
+    "path_speed_mm_s", "fallen"} lists. The search scores u = +-1 only; the guidance also
+    asks for everything between, which is only useful if the turn grows with u."""
+    from mjx_gait.sim import turning as tl
+    us = np.asarray(us, np.float32)
+    p = {"genome": np.asarray(straight, np.float32), "turning": np.asarray(turning, np.float32),
+         "s_turn": np.float32(s_turn)}
+    cmds = [tl.blend_command(p, u) for u in us]
+    cs, t = _sim(seconds)
+    m = measure(cs, t, family, np.stack([np.asarray(c.genome) for c in cmds]),
+                np.array([float(c.steer) for c in cmds], np.float32), gain)
+    return {"u": us.tolist(), "turn_rate_deg_s": [round(float(v), 3) for v in
+                                                   m["turn_rate_deg_s"]],
+            "path_speed_mm_s": [round(float(v), 2) for v in m["path_speed_mm_s"]],
+            "fallen": [bool(v) for v in m["fallen"]]}
+
+
 def _pair_radius(m, i, j):
     """Radius (mm) of runs i (left) and j (right, mirrored) of `measure`: the mean |turn| at
     the mean path speed."""
@@ -422,6 +444,13 @@ def cmd_course(args):
         turning = gaits.get(fam)
         straight = turning[2] if turning else np.asarray(genome.parse_genome(cli.STEER_GENOME))
         which = ("before", "after") if args.run == "both" else (args.run,)
+        prof = None
+        if args.profile and turning:
+            prof = blend_profile(fam, straight, turning[0], turning[1], gain=args.gain)
+            print(f"{fam}: blend held at u = {', '.join(f'{u:+g}' for u in prof['u'])}: turn "
+                  f"{', '.join(f'{v:+.2f}' for v in prof['turn_rate_deg_s'])} deg/s, path "
+                  f"speed {', '.join(f'{v:.0f}' for v in prof['path_speed_mm_s'])} mm/s "
+                  f"(6 s, constant)")
         res, tracks, *kept = follow(fam, path, straight, turning[0] if turning else None,
                                     turning[1] if turning else 1.0, args.seconds, args.kp,
                                     args.ki, args.radius_mm, args.lookahead_mm, args.gain,
@@ -430,6 +459,8 @@ def cmd_course(args):
             res[-1].update(clip(args, fam, path, res[-1], kept[0][-1], args.seconds))
         for r in res:
             r["course"] = args.course
+            if prof is not None and r["controller"] == "after":
+                r["blend_profile"] = prof
             print(json.dumps(r))
         rows += res
         plots.append((fam, res, tracks))
