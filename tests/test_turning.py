@@ -130,6 +130,16 @@ def test_the_chosen_gait_is_the_best_turner_at_or_above_the_speed_and_did_not_fa
     assert [r["path_speed_mm_s"] for r in front] == [40.0, 80.0, 120.0]  # by speed
 
 
+def test_the_blend_profile_of_the_identity_blend_is_the_steering_of_the_straight_gait():
+    prof = app_turning.blend_profile("crawl", STRAIGHT, STRAIGHT, 1.0, seconds=1.0,
+                                     us=(-1.0, 0.0, 1.0))
+    cs, t = app_turning._sim(1.0)
+    m = app_turning.measure(cs, t, "crawl", np.stack([STRAIGHT] * 3),
+                            np.array([-1.0, 0.0, 1.0], np.float32))
+    np.testing.assert_allclose(prof["turn_rate_deg_s"], m["turn_rate_deg_s"], atol=1e-3)
+    assert prof["u"] == [-1.0, 0.0, 1.0] and not any(prof["fallen"])
+
+
 def test_turn_space_repairs_the_genes_and_clips_s():
     sp = app_turning.turn_space()
     x = np.array([[90, -5, 200, 80, 50, -50, 30, 1.7], [10, 10, 30, 0, 0, 0, 5, -0.2]],
