@@ -24,9 +24,11 @@ mjx_gait.app.steer DEMO`` the same; the parser is `mjx_gait.cli.steer_parser`):
                             [--tol 0.05] [--png runs/families.png] [--clip runs/families.webp]
                             [--fps 15] [--width 320] [--height 240]
     mjx-gait steer turn     [--family crawl,walk,trot] [--speed-mm-s 50] [--population 16]
-                            [--generations 10] [--seconds 6] [--out runs/turning.json]
+                            [--generations 10] [--seconds 6] [--curvature]
+                            [--choose rate|radius] [--out runs/turning.json]
     mjx-gait steer course   [--course square|waypoints] [--turning runs/turning.json]
-                            [--run both|before|after] [--png runs/course.png]
+                            [--run both|before|after] [--png runs/course.png] [--profile]
+                            [--clip runs/course.webp --family F] [--fps 5]
                             (app/turning.py: turning gaits and the blend)
 
 Units: yaw rate deg/s (positive = counter-clockwise seen from above = a left turn), speeds

@@ -3,9 +3,11 @@ straight gait (docs/closed-loop.md, "Turning gaits"): ``mjx-gait steer turn`` an
 steer course`` (the parsers are `mjx_gait.cli.steer_parser`'s).
 
     mjx-gait steer turn   [--family crawl,walk,trot] [--speed-mm-s 50] [--population 16]
-                          [--generations 10] [--seconds 6] [--out runs/turning.json]
+                          [--generations 10] [--seconds 6] [--curvature] [--choose rate|radius]
+                          [--out runs/turning.json]
     mjx-gait steer course [--course square|waypoints] [--turning runs/turning.json]
                           [--family crawl,...] [--run both|before|after] [--png FILE]
+                          [--profile] [--clip FILE --family F]
 
 `turn`: per family, NSGA-II (`opt/search.py`, `nsga2.make`) over the 8 genes of a turning gait
 (the 7 CPG genes, repaired by the genome space, and s in [0, 1], clipped), each candidate run
