@@ -219,6 +219,30 @@ def _family_list(text):
     return vals
 
 
+def distinct_families(text: str) -> list[str]:
+    """argparse type: comma-separated gait families of :data:`GAITS`, distinct."""
+    vals = [v.strip() for v in text.split(",")]
+    bad = [v for v in vals if v not in GAITS]
+    if bad:
+        raise argparse.ArgumentTypeError(
+            f"unknown gait famil{'y' if len(bad) == 1 else 'ies'} {', '.join(map(repr, bad))} "
+            f"(choose from {', '.join(GAITS)})")
+    if len(set(vals)) != len(vals):
+        raise argparse.ArgumentTypeError(f"a family named twice: {text!r}")
+    return vals
+
+
+def nonnegative(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
+    return v
+
+
 def genome(text: str):
     """argparse type: a feasible genome, (7,) float32 (`mjx_gait.sim.genome.parse_genome`,
     imported when a genome is parsed: never for --help)."""
@@ -422,6 +446,68 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     m.add_argument("--fps", type=positive, default=15.0, help="clip frames per second (default 15)")
     m.add_argument("--width", type=int, default=320, help="clip frame width px (default 320)")
     m.add_argument("--height", type=int, default=240, help="clip frame height px (default 240)")
+    tr = demo("turn", "optimise turning gaits per family (NSGA-II over turn rate and path "
+              "speed; the chosen gait: the best turner at or above --speed-mm-s)")
+    tr.add_argument("--family", type=distinct_families, default=["crawl", "walk", "trot"],
+                    metavar="F,F,...", help=f"gait families, comma-separated, of "
+                    f"{','.join(GAITS)} (default crawl,walk,trot)")
+    tr.add_argument("--speed-mm-s", type=nonnegative, default=50.0,
+                    help="least path speed of the chosen gait (mm/s, the COM's speed along its "
+                         "own track), default 50")
+    tr.add_argument("--population", type=int_in(2, 4096), default=16,
+                    help="NSGA-II population, 2..4096 (default 16)")
+    tr.add_argument("--generations", type=int_in(1, 10**4), default=10,
+                    help="generations, 1..10000 (default 10)")
+    seconds_arg(tr, 6.0)
+    tr.add_argument("--seed", type=int, default=0, help="the search's random key (default 0)")
+    tr.add_argument("--straight", type=genome, default=STEER_GENOME, metavar="G",
+                    help=f"the straight gait the turning gaits are measured against (and "
+                         f"blended with by `course`), {_GENES} (default: the slow crawl, "
+                         f"{STEER_GENOME})")
+    tr.add_argument("--curvature", action="store_true",
+                    help="a third objective: the weaker turn over the larger path speed (1/m), "
+                         "so the search keeps tight turners (default: turn rate and speed only)")
+    tr.add_argument("--choose", choices=("rate", "radius"), default="rate",
+                    help="the chosen gait at or above --speed-mm-s: the largest turn rate "
+                         "(default) or the smallest turning radius")
+    tr.add_argument("--out", default="runs/turning.json",
+                    help="the result file, JSON (default runs/turning.json; --force to "
+                         "overwrite)")
+    gain_arg(tr)
+    co = demo("course", "follow the square or the waypoint course, before (the straight gait, "
+              "PI steering) and after (blended straight / turning gaits)")
+    co.add_argument("--course", choices=("square", "waypoints"), default="square",
+                    help="the 2 m square (--side-mm) or the waypoint course (default square)")
+    co.add_argument("--turning", metavar="FILE",
+                    help="turning gaits, a `steer turn` result (needed unless --run before)")
+    co.add_argument("--family", type=distinct_families, default=None, metavar="F,F,...",
+                    help="gait families, comma-separated (default: every family of --turning "
+                         "with a chosen gait; crawl without --turning)")
+    co.add_argument("--run", choices=("both", "before", "after"), default="both",
+                    help="which controllers (default both, one rollout each)")
+    co.add_argument("--side-mm", type=positive, default=2000.0,
+                    help="the square's side (mm), default 2000")
+    pi_args(co)
+    co.add_argument("--radius-mm", type=positive, default=500.0,
+                    help="turn onto the next segment this far before a corner; the end is "
+                         "reached within it (mm, default 500)")
+    co.add_argument("--lookahead-mm", type=positive, default=300.0,
+                    help="the aim point's distance ahead along the segment (mm), default 300")
+    gain_arg(co)
+    seconds_arg(co, 200.0)
+    co.add_argument("--png", metavar="FILE", help="also write a top-view plot (PNG)")
+    co.add_argument("--profile", action="store_true",
+                    help="also measure the blend held constant at u = -1..1 (6 s each, one "
+                         "batch per family): its turn rate and path speed")
+    co.add_argument("--clip", metavar="FILE",
+                    help="also write a clip (.webp, .gif or .mp4; MP4 needs ffmpeg) of one "
+                         "family's run (after, or --run's one), to its end, replayed from its "
+                         "controls")
+    co.add_argument("--fps", type=positive, default=5.0,
+                    help="the clip's frames per second of simulated time (default 5)")
+    co.add_argument("--width", type=int, default=320, help="clip frame width px (default 320)")
+    co.add_argument("--height", type=int, default=240,
+                    help="clip frame height px (default 240)")
     c = demo("cost", "a chunk's cost against the open-loop rollout")
     c.add_argument("--n", type=_count, default=32, help="gaits in the batch, 1..4096 (default 32)")
     seconds_arg(c, 4.0)

@@ -45,7 +45,8 @@ def _samples(k=401, period=0.03, speed_mm_s=50.0, yaw_rate_deg_s=0.0, power=None
             "com": jnp.asarray(com), "torso_pos": jnp.asarray(torso),
             "torso_quat": jnp.asarray(quat), "paw_pos": jnp.asarray(paws),
             "touch": jnp.ones((k, 4)), "imu_vel": jnp.asarray(np.gradient(com, period, axis=0)),
-            "joint_frc": jnp.asarray(frc), "joint_vel": jnp.asarray(vel)}
+            "joint_frc": jnp.asarray(frc), "joint_vel": jnp.asarray(vel),
+            "probe": jnp.full((k, 1), 0.158)}  # the chest probe (objectives do not read it)
 
 
 def test_the_samples_have_every_field_of_the_model():
