@@ -89,15 +89,20 @@ def report_parser(prog: str = "mjx-gait report") -> argparse.ArgumentParser:
     return p
 
 
-def positive(text: str) -> float:
-    """argparse type: a finite number > 0."""
+def _number(text: str, ok, what: str) -> float:
+    """A finite number for which ok(v) holds, else argparse's error "must be {what}"."""
     try:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    if not (math.isfinite(v) and ok(v)):
+        raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
     return v
+
+
+def positive(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    return _number(text, lambda v: v > 0, "a positive number")
 
 
 def int_in(lo: int, hi: int, unit: str = ""):
@@ -214,19 +219,15 @@ def _family_list(text):
     vals = [v.strip() for v in text.split(",")]
     bad = [v for v in vals if v not in GAITS]
     if bad:
-        raise argparse.ArgumentTypeError(f"gait families must be among {', '.join(GAITS)}, "
-                                         f"got {bad[0]!r}")
+        raise argparse.ArgumentTypeError(
+            f"unknown gait famil{'y' if len(bad) == 1 else 'ies'} {', '.join(map(repr, bad))} "
+            f"(choose from {', '.join(GAITS)})")
     return vals
 
 
 def distinct_families(text: str) -> list[str]:
     """argparse type: comma-separated gait families of :data:`GAITS`, distinct."""
-    vals = [v.strip() for v in text.split(",")]
-    bad = [v for v in vals if v not in GAITS]
-    if bad:
-        raise argparse.ArgumentTypeError(
-            f"unknown gait famil{'y' if len(bad) == 1 else 'ies'} {', '.join(map(repr, bad))} "
-            f"(choose from {', '.join(GAITS)})")
+    vals = _family_list(text)
     if len(set(vals)) != len(vals):
         raise argparse.ArgumentTypeError(f"a family named twice: {text!r}")
     return vals
@@ -234,13 +235,7 @@ def distinct_families(text: str) -> list[str]:
 
 def nonnegative(text: str) -> float:
     """argparse type: a finite number >= 0."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
-    return v
+    return _number(text, lambda v: v >= 0, "a number >= 0")
 
 
 def genome(text: str):
@@ -302,6 +297,25 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
         q.add_argument("--ki", type=float, default=0.005,
                        help="integral gain, 1/(deg s) (default 0.005)")
 
+    def guidance_args(q, segment):
+        q.add_argument("--side-mm", type=positive, default=2000.0,
+                       help="the square's side (mm), default 2000")
+        pi_args(q)
+        q.add_argument("--radius-mm", type=positive, default=500.0,
+                       help=f"turn onto the next {segment} this far before a corner; the end is "
+                            "reached within it (mm, default 500)")
+        q.add_argument("--lookahead-mm", type=positive, default=300.0,
+                       help=f"the aim point's distance ahead along the {segment} (mm), default 300")
+        gain_arg(q)
+        seconds_arg(q, 200.0)
+        q.add_argument("--png", metavar="FILE", help="also write a top-view plot (PNG)")
+
+    def frame_args(q, fps=15.0, what="frames per second"):
+        q.add_argument("--fps", type=positive, default=fps, help=f"{what} (default {fps:g})")
+        q.add_argument("--width", type=int, default=320, help="clip frame width px (default 320)")
+        q.add_argument("--height", type=int, default=240,
+                       help="clip frame height px (default 240)")
+
     y = demo("yaw", "yaw rate vs steering input")
     genome_arg(y, STEER_GENOME, "the slow crawl")
     y.add_argument("--steer", type=_steers, default=[-1, -0.5, 0, 0.5, 1], metavar="S,S,...",
@@ -322,17 +336,7 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     seconds_arg(h, 30.0)
     q = demo("path", "follow a square with the heading controller")
     genome_arg(q, STEER_GENOME, "the slow crawl")
-    q.add_argument("--side-mm", type=positive, default=2000.0,
-                   help="the square's side (mm), default 2000")
-    pi_args(q)
-    q.add_argument("--radius-mm", type=positive, default=500.0,
-                   help="turn onto the next side this far before a corner; the end is reached "
-                        "within it (mm, default 500)")
-    q.add_argument("--lookahead-mm", type=positive, default=300.0,
-                   help="the aim point's distance ahead along the side (mm), default 300")
-    gain_arg(q)
-    seconds_arg(q, 200.0)
-    q.add_argument("--png", metavar="FILE", help="also write a top-view plot (PNG)")
+    guidance_args(q, "side")
     f = demo("feedback", "posture feedback against the amble")
     genome_arg(f, AMBLE_GENOME, "the fast amble")
     f.add_argument("--roll-gains", type=floats, default=[0, 0.25, 0.5, 1.0],
@@ -368,9 +372,7 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, help="the clip: .webp, .gif or .mp4 (MP4 needs ffmpeg)")
     s.add_argument("--world", type=int, default=0,
                    help="which of the study's worlds, 0-based (default 0)")
-    s.add_argument("--fps", type=positive, default=15.0, help="frames per second (default 15)")
-    s.add_argument("--width", type=int, default=320, help="frame width px (default 320)")
-    s.add_argument("--height", type=int, default=240, help="frame height px (default 240)")
+    frame_args(s)
     e = demo("evolve", "evolve the switching supervisor over changing-floor worlds, then "
              "compare it on held-out worlds")
     e.add_argument("--gaits", type=genomes, default=None, metavar="G1;G2;...",
@@ -379,7 +381,7 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     e.add_argument("--gaits-from", metavar="RUN",
                    help="also pool a run's best gaits (RUN/results.csv) that walk faster than "
                         "10 mm/s, fastest first")
-    e.add_argument("--families", type=_family_list, default=["crawl"], metavar="F,F,...",
+    e.add_argument("--families", type=distinct_families, default=["crawl"], metavar="F,F,...",
                    help="every pool genome in each of these gait families (the supervisor "
                         "then switches families too, phases re-locking; the loop starts on "
                         "the first), comma-separated, no repeats (default crawl)")
@@ -415,9 +417,7 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     seconds_arg(v, checks.DEFAULT_SECONDS)
     v.add_argument("--out", required=True, help="the clip: .webp, .gif or .mp4 (MP4 needs ffmpeg)")
     v.add_argument("--png", metavar="FILE", help="also write the side view (PNG)")
-    v.add_argument("--fps", type=positive, default=15.0, help="frames per second (default 15)")
-    v.add_argument("--width", type=int, default=320, help="frame width px (default 320)")
-    v.add_argument("--height", type=int, default=240, help="frame height px (default 240)")
+    frame_args(v)
     m = demo("families", "phase-continuous switches across gait families (crawl -> trot -> "
              "crawl), the CPG re-locking its phases")
     genome_arg(m, STEER_GENOME, "the slow crawl")
@@ -443,9 +443,7 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
     m.add_argument("--clip", metavar="FILE",
                    help="also write a clip (.webp, .gif or .mp4) of the first robot's run (the "
                         "first --w-sw, the first --relock-gains), the family and lags on it")
-    m.add_argument("--fps", type=positive, default=15.0, help="clip frames per second (default 15)")
-    m.add_argument("--width", type=int, default=320, help="clip frame width px (default 320)")
-    m.add_argument("--height", type=int, default=240, help="clip frame height px (default 240)")
+    frame_args(m)
     tr = demo("turn", "optimise turning gaits per family (NSGA-II over turn rate and path "
               "speed; the chosen gait: the best turner at or above --speed-mm-s)")
     tr.add_argument("--family", type=distinct_families, default=["crawl", "walk", "trot"],
@@ -485,17 +483,7 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
                          "with a chosen gait; crawl without --turning)")
     co.add_argument("--run", choices=("both", "before", "after"), default="both",
                     help="which controllers (default both, one rollout each)")
-    co.add_argument("--side-mm", type=positive, default=2000.0,
-                    help="the square's side (mm), default 2000")
-    pi_args(co)
-    co.add_argument("--radius-mm", type=positive, default=500.0,
-                    help="turn onto the next segment this far before a corner; the end is "
-                         "reached within it (mm, default 500)")
-    co.add_argument("--lookahead-mm", type=positive, default=300.0,
-                    help="the aim point's distance ahead along the segment (mm), default 300")
-    gain_arg(co)
-    seconds_arg(co, 200.0)
-    co.add_argument("--png", metavar="FILE", help="also write a top-view plot (PNG)")
+    guidance_args(co, "segment")
     co.add_argument("--profile", action="store_true",
                     help="also measure the blend held constant at u = -1..1 (6 s each, one "
                          "batch per family): its turn rate and path speed")
@@ -503,11 +491,7 @@ def steer_parser(prog: str = "mjx-gait steer") -> argparse.ArgumentParser:
                     help="also write a clip (.webp, .gif or .mp4; MP4 needs ffmpeg) of one "
                          "family's run (after, or --run's one), to its end, replayed from its "
                          "controls")
-    co.add_argument("--fps", type=positive, default=5.0,
-                    help="the clip's frames per second of simulated time (default 5)")
-    co.add_argument("--width", type=int, default=320, help="clip frame width px (default 320)")
-    co.add_argument("--height", type=int, default=240,
-                    help="clip frame height px (default 240)")
+    frame_args(co, 5.0, "the clip's frames per second of simulated time")
     c = demo("cost", "a chunk's cost against the open-loop rollout")
     c.add_argument("--n", type=_count, default=32, help="gaits in the batch, 1..4096 (default 32)")
     seconds_arg(c, 4.0)
