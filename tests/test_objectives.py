@@ -63,6 +63,7 @@ def _samples(k=401, period=0.03, speed_mm_s=50.0, heading_deg=0.0, height=0.146)
         "paw_pos": jnp.asarray(paws), "touch": jnp.ones((k, 4)),
         "imu_vel": jnp.asarray(np.gradient(com, period, axis=0)),
         "joint_frc": jnp.zeros((k, 8)), "joint_vel": jnp.zeros((k, 8)),
+        "probe": jnp.full((k, 1), 0.158),  # the chest probe (no objective reads it)
     }
 
 
