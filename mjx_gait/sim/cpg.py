@@ -182,20 +182,28 @@ def _uncoupled_start(phi, beta):
     return np.stack([np.cos(angle), np.sin(angle)], axis=-1).astype(np.float32)
 
 
-def _derivative(u, w_sw, gait=DEFAULT_GAIT):
-    """Time derivative of the network state u (4, 2) = per-leg (x, z), at swing frequency w_sw."""
-    net = _network(gait)
+def _field(u, w_sw, ratio, couple, coupling_c=COUPLING_C):
+    """The Hopf network's time derivative of u (4, 2) = per-leg (x, z) at swing frequency w_sw,
+    stance/swing frequency ratio `ratio`, and the coupling term ``couple(u)`` (4, 2),
+    sum_{j != i} [R(theta_ij) u_j - u_i], scaled by coupling_c x w_sw."""
     x, z = u[:, 0], u[:, 1]
     r2 = x * x + z * z
-    w_st = w_sw * net.ratio
+    w_st = w_sw * ratio
     w = w_st * jax.nn.sigmoid(B * z) + w_sw * jax.nn.sigmoid(-B * z)
-    # sum_{j != i} [R(theta_ij) u_j - u_i]; the j = i term is zero, so sum over all j.
-    coupling = jnp.einsum("ijab,jb->ia", net.rot, u) - _NUM_LEGS * u
-    k = COUPLING_C * w_sw
+    coupling = couple(u)
+    k = coupling_c * w_sw
     radial = ALPHA * (1.0 - r2)
     dx = radial * x - w * z + k * coupling[:, 0]
     dz = radial * z + w * x + k * coupling[:, 1]
     return jnp.stack([dx, dz], axis=-1)
+
+
+def _derivative(u, w_sw, gait=DEFAULT_GAIT):
+    """Time derivative of the network state u (4, 2) = per-leg (x, z), at swing frequency w_sw."""
+    net = _network(gait)
+    # sum_{j != i} [R(theta_ij) u_j - u_i]; the j = i term is zero, so sum over all j.
+    return _field(u, w_sw, net.ratio,
+                  lambda v: jnp.einsum("ijab,jb->ia", net.rot, v) - _NUM_LEGS * v)
 
 
 def _euler_step(u, w_sw, dt, gait=DEFAULT_GAIT):
@@ -227,19 +235,15 @@ def _traced_derivative(u, w_sw, gait: TracedGait, coupling_c=COUPLING_C):
     phi = gait.phases.astype(u.dtype)
     theta = (2.0 * np.pi) * (phi[None, :] - phi[:, None])
     c, s = jnp.cos(theta), jnp.sin(theta)
-    x, z = u[:, 0], u[:, 1]
-    r2 = x * x + z * z
     duty = gait.duty.astype(u.dtype)
-    w_st = w_sw * ((1.0 - duty) / duty)
-    w = w_st * jax.nn.sigmoid(B * z) + w_sw * jax.nn.sigmoid(-B * z)
-    # sum_j R(theta_ij) u_j - 4 u_i, R = [[c, -s], [s, c]]
-    cx = jnp.sum(c * x[None, :] - s * z[None, :], axis=1) - _NUM_LEGS * x
-    cz = jnp.sum(s * x[None, :] + c * z[None, :], axis=1) - _NUM_LEGS * z
-    k = coupling_c * w_sw
-    radial = ALPHA * (1.0 - r2)
-    dx = radial * x - w * z + k * cx
-    dz = radial * z + w * x + k * cz
-    return jnp.stack([dx, dz], axis=-1)
+
+    def couple(v):  # sum_j R(theta_ij) u_j - 4 u_i, R = [[c, -s], [s, c]]
+        x, z = v[:, 0], v[:, 1]
+        cx = jnp.sum(c * x[None, :] - s * z[None, :], axis=1) - _NUM_LEGS * x
+        cz = jnp.sum(s * x[None, :] + c * z[None, :], axis=1) - _NUM_LEGS * z
+        return jnp.stack([cx, cz], axis=-1)
+
+    return _field(u, w_sw, (1.0 - duty) / duty, couple, coupling_c)
 
 
 def _traced_euler_step(u, w_sw, dt, gait: TracedGait, coupling_c=COUPLING_C):
