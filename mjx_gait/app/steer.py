@@ -433,9 +433,7 @@ def _families_clip(args, trace):
     from mjx_gait.app import render as render_lib, trajectory, video
     cs = trace["sim"]
     traj = trajectory.from_controls(cs.m, cs.host, trace["ctrl"])
-    t = traj.timing
-    same = bool(np.array_equal(traj.sensordata[t.num_pre::t.steps_per_sample].astype(np.float32),
-                               trace["samples"]))
+    same = bool(np.array_equal(traj.samples(), trace["samples"]))
     header = [f"families {','.join(args.families)}, segments "
               f"{','.join(f'{v:g}' for v in args.segment_s)} s",
               f"w_sw {trace['w_sw']:g} rad/s, tau {args.tau_s:g} s, relock gain "

@@ -120,8 +120,7 @@ def render(args, run: SwitchRun, path, renderer=None, lines=None):
 
 def replayed_samples(run: SwitchRun) -> np.ndarray:
     """The replay's rows at the chunked run's samples, (K + 1, nsensordata) float32."""
-    t = run.traj.timing
-    return run.traj.sensordata[t.num_pre::t.steps_per_sample].astype(np.float32)
+    return run.traj.samples()
 
 
 def clip(args) -> dict:

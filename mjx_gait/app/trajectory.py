@@ -75,6 +75,13 @@ class Trajectory:
         """Sensor data split into the fields of :data:`mjx_gait.sim.model.FIELD_SHAPES`, per row."""
         return model.split_sensordata(self.sensordata, model.sensor_slices(self.m, self.robot))
 
+    def samples(self) -> np.ndarray:
+        """The rows at the 30 ms samples (the gait start, then every sample period), float32:
+        what a chunked closed-loop run keeps, so a replay of its controls can be compared with
+        it bit for bit."""
+        t = self.timing
+        return self.sensordata[t.num_pre::t.steps_per_sample].astype(np.float32)
+
 
 def run_config(timestep_ms: float | None = None,
                cfg: config_lib.Config | None = None) -> config_lib.Config:

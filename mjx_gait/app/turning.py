@@ -390,7 +390,7 @@ def clip(args, family, path, result, kept, seconds):
     cs, t = _sim(seconds)
     samples, log, ctrl = kept
     traj = trajectory.from_controls(cs.m, cs.host, ctrl)
-    replayed = traj.sensordata[t.num_pre::t.steps_per_sample].astype(np.float32)
+    replayed = traj.samples()
     xy = traj.fields()["com"][t.num_pre::t.steps_per_sample, :2]
     ct = steer.cross_track_mm(xy, path)
     sp = t.sample_period_s
