@@ -110,11 +110,11 @@ def minimize(algorithm, problem: Problem, evaluate: Callable, generations: int, 
         obj = np.asarray(obj, np.float32).reshape(len(flat), num_m)
         fallen = np.asarray(fallen, bool).reshape(len(flat))
         seconds = time.perf_counter() - t0
-        fx = scalarised(obj, signs, weights, ideal, scale)  # (W, C)
-        if not algorithm.shared:  # candidate w * P + p belongs to weight vector w
-            num_p = len(flat) // len(weights)
-            fx = fx.reshape(len(weights), len(weights), num_p)[np.arange(len(weights)),
-                                                                np.arange(len(weights))]
+        if algorithm.shared:  # every candidate on every weight vector: (W, C)
+            fx = scalarised(obj, signs, weights, ideal, scale)
+        else:  # candidate w * P + p on weight vector w only: (W, P)
+            m = ((obj * signs - ideal) / scale).reshape(len(weights), -1, num_m)
+            fx = np.max(weights[:, None] * m, axis=-1)
         scores = Scores(jnp.asarray(fx[None]), jnp.asarray(fallen[None]), jnp.asarray(obj[None]))
         state = tell(state, cand, pending, scores)
         out.append(Generation(flat, obj, fallen, seconds))
