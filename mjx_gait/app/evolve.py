@@ -93,10 +93,10 @@ class Study:
     """The simulator and the world sets of one study (MuJoCo C, `sim/chunked.py`)."""
 
     def __init__(self, seconds: float, tau_s: float = 0.5, probe: bool = True,
-                 families=("crawl",)):
+                 families=("crawl",), floor_mm: float = FLOOR_MM):
         from mjx_gait.sim import chunked, closedloop
         from mjx_gait.sim import evaluate as ev
-        options = model.PhysicsOptions(rough_floor_mm=FLOOR_MM, probe=probe)
+        options = model.PhysicsOptions(rough_floor_mm=floor_mm, probe=probe)
         self.timing = ev.make_timing(seconds, options)
         self.sim = chunked.ChunkedSim(self.timing, options)
         families = tuple(families)
@@ -154,13 +154,6 @@ def per_candidate(m, count: int, seconds: float) -> np.ndarray:
 
 SIGNS = np.array([-1.0, 1.0, 1.0], np.float32)  # distance max, falls min, vibration min
 OBJECTIVES = ("distance_mm", "fallen_share", "vibration_g")
-
-
-def summary(name, m, seconds, extra=None) -> dict:
-    """One controller's row over K worlds: distance mm (mean), falls (count), vibration g and
-    WSM mm (means over the upright worlds)."""
-    from mjx_gait.app import switching
-    return switching._summary(name, m, seconds, extra)
 
 
 #: Front members (of the validation front, spread over its distances) also scored held out.
@@ -329,17 +322,15 @@ def heldout(study: Study, chosen, pool, args, front=None, log=print, pool_family
     today's study's worlds (flat until 0.5 m, then 35 mm rough). Returns {set: rows}."""
     from mjx_gait.app import switching
     from mjx_gait.sim import supervisors as sv
+    from mjx_gait.sim import worlds as worlds_lib
 
     pool = np.asarray(pool, np.float32)
     sets = {}
     models, info = study.models(TEST_SEED, args.test_worlds)
     sets[f"{args.test_worlds} changing-floor test worlds"] = (study, models, info["kind"])
-    base_args = type("A", (), {"worlds": args.test_worlds, "roughness_mm": 35.0,
-                               "seed": TEST_SEED, "seconds": args.seconds, "tau_s": args.tau_s})
-    cs, t, m35, opts = switching.setup(base_args, probe=study.probe)
-    old = Study.__new__(Study)
-    old.sim, old.timing, old.seconds, old.families = cs, t, args.seconds, study.families
-    old.opts = dataclasses.replace(study.opts, tau_s=opts.tau_s)
+    w35, options = switching.draw_worlds(args.test_worlds, 35.0, TEST_SEED)
+    old = Study(args.seconds, args.tau_s, study.probe, study.families, options.rough_floor_mm)
+    m35 = worlds_lib.mj_models(old.sim.m, w35)
     fam = np.zeros(len(pool), np.int32) if pool_family is None else np.asarray(pool_family)
     sets[f"{args.test_worlds} flat-then-35-mm-rough worlds"] = (old, m35, None)
     out = {}
@@ -382,7 +373,8 @@ def heldout(study: Study, chosen, pool, args, front=None, log=print, pool_family
 
 
 def _row(name, m, seconds, kinds, extra=None):
-    row = summary(name, m, seconds, extra)
+    from mjx_gait.app import switching
+    row = switching.summary(name, m, seconds, extra)
     if kinds is not None:
         dist = np.asarray(m.velocity) * seconds
         fallen = np.asarray(m.fallen)

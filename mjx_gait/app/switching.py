@@ -32,7 +32,7 @@ def flat_then_rough(terrain: np.ndarray) -> np.ndarray:
     return t.reshape(len(t), -1)
 
 
-def _summary(name, m, seconds, extra=None):
+def summary(name, m, seconds, extra=None):
     ok = ~np.asarray(m.fallen)
     dist = np.asarray(m.velocity) * seconds
     row = {"controller": name, "distance_mm": float(dist.mean()),
@@ -51,19 +51,28 @@ def check_gaits(gaits) -> np.ndarray:
     return gaits
 
 
+def draw_worlds(count: int, roughness_mm: float, seed: int):
+    """The study's K flat-then-rough worlds (`worlds.Worlds`, friction in FRICTION) and the
+    physics options their floor needs (its rough_floor_mm)."""
+    from mjx_gait.sim import worlds as worlds_lib
+    spec = worlds_lib.WorldSpec(count=count, friction=FRICTION, roughness_mm=roughness_mm)
+    w = worlds_lib.draw(jax.random.key(seed), spec)
+    return (w._replace(terrain=flat_then_rough(np.asarray(w.terrain))),
+            spec.physics_options(model.PhysicsOptions()))
+
+
 def setup(args, probe: bool = False):
     """The study's worlds and simulator: (ChunkedSim, timing, K MjModels, LoopOptions) from
     args.worlds (K), args.roughness_mm, args.seed, args.seconds and args.tau_s; `probe`: with
     the chest distance probe (`model.PhysicsOptions.probe`, sensors only)."""
+    import dataclasses
+
     from mjx_gait.sim import evaluate as ev
     from mjx_gait.sim import chunked, closedloop
     from mjx_gait.sim import worlds as worlds_lib
 
-    spec = worlds_lib.WorldSpec(count=args.worlds, friction=FRICTION,
-                                roughness_mm=args.roughness_mm)
-    w = worlds_lib.draw(jax.random.key(args.seed), spec)
-    w = w._replace(terrain=flat_then_rough(np.asarray(w.terrain)))
-    options = spec.physics_options(model.PhysicsOptions(probe=probe))
+    w, options = draw_worlds(args.worlds, args.roughness_mm, args.seed)
+    options = dataclasses.replace(options, probe=probe)
     t = ev.make_timing(args.seconds, options)
     cs = chunked.ChunkedSim(t, options)
     return cs, t, worlds_lib.mj_models(cs.m, w), closedloop.LoopOptions(tau_s=args.tau_s)
@@ -86,7 +95,7 @@ def study(args):
     rows = []
     for i in range(len(gaits)):
         part = jax.tree.map(lambda a: np.asarray(a)[i * k:(i + 1) * k], m_single)
-        rows.append(_summary(f"gait {i} alone", part, args.seconds))
+        rows.append(summary(f"gait {i} alone", part, args.seconds))
     p = sv.switcher_params(k, gaits, up_deg=args.up_deg, down_deg=args.down_deg,
                            tau_s=args.filter_s, dwell_s=args.dwell_s,
                            sample_s=t.sample_period_s)
@@ -100,7 +109,7 @@ def study(args):
     share["switched_runs"] = int(switched.any(1).sum())
     share["first_switch_on_flat"] = int(np.sum(switched.any(1)
                                                & (x[np.arange(k), first] < FLAT_UNTIL_M)))
-    rows.append(_summary("switcher", measures(out), args.seconds, share))
+    rows.append(summary("switcher", measures(out), args.seconds, share))
     print(f"{k} worlds, friction {FRICTION}, flat until x = {FLAT_UNTIL_M} m then "
           f"{args.roughness_mm:g} mm rough; {args.seconds:g} s; switch up {args.up_deg} deg, "
           f"down {args.down_deg} deg")
