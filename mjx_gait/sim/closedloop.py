@@ -334,7 +334,7 @@ def plan_block(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing
     cmd_steer = jnp.clip(jnp.asarray(cmd.steer, dtype), -1.0, 1.0)
     dknee = knee_feedback(sensed, opts) if (opts.roll_gain or opts.pitch_gain) else jnp.zeros(
         4, dtype)
-    if getattr(cmd, "tau_s", None) is None:
+    if cmd.tau_s is None:
         a = float(1.0 - np.exp(-timing.timestep_s / opts.tau_s))
     else:  # this robot's own transition time
         tau = jnp.maximum(jnp.asarray(cmd.tau_s, dtype), 1e-6)
@@ -342,7 +342,7 @@ def plan_block(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing
     dt = jnp.asarray(physics.CPG_DT_S, dtype)
     if opts.families:
         return _plan_families(opts, timing, state, sup, cmd, cmd_genome, cmd_steer, dknee, a, dt)
-    if getattr(cmd, "family", None) is not None:
+    if cmd.family is not None:
         raise ValueError("Command.family: needs LoopOptions.families (the gait families a "
                          "supervisor may command)")
 
@@ -392,7 +392,7 @@ def _plan_families(opts, timing, state, sup, cmd, cmd_genome, cmd_steer, dknee, 
     dtype = state.genome.dtype
     phases_t, duty_t = _family_tables(opts)
     nfam = len(opts.families)
-    if getattr(cmd, "family", None) is None:
+    if cmd.family is None:
         family = state.family
     else:
         family = jnp.clip(jnp.asarray(cmd.family).astype(jnp.int32), 0, nfam - 1)
