@@ -288,9 +288,11 @@ def evolve(args, log=print) -> dict:
         for i in np.argsort(-val[:, 0]):
             f.write(",".join([str(int(front[i]))] + [f"{v:.6g}" for v in val[i]]
                              + [f"{v:.6g}" for v in final[i]]) + "\n")
-    members = np.nonzero(front)[0]
+    members = np.nonzero(front & (np.arange(len(final)) != order[0]))[0]  # chosen: scored anyway
     members = members[np.argsort(-val[members, 0])]  # farthest first, at most MAX_FRONT kept
-    members = members[np.unique(np.linspace(0, len(members) - 1, MAX_FRONT).round().astype(int))]
+    if len(members):
+        members = members[np.unique(np.linspace(0, len(members) - 1, MAX_FRONT).round()
+                                    .astype(int))]
     held = heldout(study, chosen, pool, args, final[members], pool_family=fam)
     record = {"genes": chosen.tolist(), "decoded": policy.decode(chosen),
               "pool": pool.tolist(), "families": list(families),
