@@ -168,10 +168,12 @@ def test_changing_floors_have_their_kinds_edges_and_ranges():
 
 
 def test_run_gaits_pool_a_runs_moving_gaits_fastest_first(tmp_path):
-    cols = ",".join(evolve.GENE_COLUMNS)
-    (tmp_path / "results.csv").write_text(
-        f"name,velocity,{cols}\nT1,2.0,1,1,50,10,-20,0,2\n"
-        f"T2,80,40,35,45,8,-5,12,9\nT3,120,45,40,50,5,-5,15,11\n")
+    from mjx_gait.sim.genome import GENES
+    (tmp_path / "results.csv").write_text(  # a run's results.csv (`results.write_results_csv`)
+        f"name,w_a,w_v,w_wsm,vibration,velocity,wsm,fx,{','.join(GENES)}\n"
+        "T1,1,0,0,0.01,2.0,30,0.01,1,1,50,10,-20,0,2\n"
+        "T2,0,1,0,0.5,80,-10,40,40,35,45,8,-5,12,9\n"
+        "T3,0,0,1,0.6,120,-20,5,45,40,50,5,-5,15,11\n")
     g = evolve.run_gaits(tmp_path)
     np.testing.assert_array_equal(g[:, -1], [11, 9])
     args = type("A", (), {"gaits": None, "gaits_from": str(tmp_path)})

@@ -158,31 +158,33 @@ OBJECTIVES = ("distance_mm", "fallen_share", "vibration_g")
 
 #: Front members (of the validation front, spread over its distances) also scored held out.
 MAX_FRONT = 8
-GENE_COLUMNS = ("A_FL", "A_HL", "K_FL", "K_HL", "O_FL", "O_HL", "w_sw")
 MOVING_MM_S = 10.0
 
 
 def run_gaits(run_dir) -> np.ndarray:
-    """A run's best gaits that walk faster than MOVING_MM_S (its results.csv), fastest first:
-    (G, 7) float32.
+    """A run's best gaits that walk faster than MOVING_MM_S (its results.csv, read by
+    `results.load_results`), fastest first: (G, 7) float32.
 
     Raises:
       FileNotFoundError / ValueError: one line naming the file and what is wrong.
     """
-    import csv
+    from mjx_gait.app import results, rundir
     path = Path(run_dir) / "results.csv"
     if not path.is_file():
         raise FileNotFoundError(f"--gaits-from: {path}: not found (a run directory has one)")
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    missing = [c for c in GENE_COLUMNS + ("velocity",) if rows and c not in rows[0]]
-    if not rows or missing:
-        raise ValueError(f"--gaits-from: {path}: no rows or no column(s) {missing}")
-    if any(r.get("gait", "crawl") != "crawl" for r in rows):
+    try:
+        rows = results.load_results(run_dir)
+    except rundir.RunDirError as e:
+        raise ValueError(f"--gaits-from: {e}") from None
+    if not rows or "velocity" not in rows[0].objective_names:
+        raise ValueError(f"--gaits-from: {path}: no rows, or no velocity objective")
+    cfg = rows[0].config
+    if cfg is not None and tuple(cfg.cpg.gaits()) != ("crawl",):
         raise ValueError(f"--gaits-from: {path}: the pool takes crawl gaits only")
-    moving = [r for r in rows if float(r["velocity"]) > MOVING_MM_S]
-    moving.sort(key=lambda r: -float(r["velocity"]))
-    return np.array([[float(r[c]) for c in GENE_COLUMNS] for r in moving], np.float32)
+    v = rows[0].objective_names.index("velocity")
+    moving = sorted((r for r in rows if r.objectives[v] > MOVING_MM_S),
+                    key=lambda r: -r.objectives[v])
+    return np.array([r.genome for r in moving], np.float32).reshape(-1, 7)
 
 
 def pool_of(args):

@@ -36,11 +36,12 @@ import numpy as np
 from mjx_gait import cli
 from mjx_gait.app import steer
 from mjx_gait.opt import search
+from mjx_gait.sim import genome as genome_lib
 
 #: The waypoint course (m): turns left 60, right 120, left 90, left 120 degrees on 6.1 m.
 COURSE = np.array([[0.0, 0.0], [1.2, 0.0], [1.8, 1.04], [2.55, -0.26], [3.59, 0.34],
                    [2.72, 0.84]], np.float32)
-GENE_NAMES = ("A_FL", "A_HL", "K_FL", "K_HL", "O_FL", "O_HL", "w_sw", "s")
+GENE_NAMES = genome_lib.GENES + ("s",)  # the CPG genes, then the steering input
 #: The search's objectives (deg/s, mm/s; both maximised): the weaker of the +s / -s turns
 #: (the registry's turn_rate) and the smaller path speed.
 OBJECTIVES = ("turn_rate", "path_speed")
