@@ -34,9 +34,9 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_gait.sim import closedloop, physics
+from mjx_gait.sim import closedloop, objectives, physics
 
-G = 9.80665
+G = objectives.G  # m/s^2 per g, as the vibration objective's
 SIGNALS = ("tilt", "rate", "vibration", "slip", "support", "probe")
 SCALES = np.array([10.0, 100.0, 5.0, 50.0, 1.0, 0.01], np.float32)
 #: The genome: name, lower, upper, unit. Weights are dimensionless, `up` in scaled units.
