@@ -252,7 +252,7 @@ def main(argv=None) -> int:
     p.add_argument("--ls-iterations", type=int, help="line-search iterations (default: model's)")
     p.add_argument("--contact-buffer", type=float, default=1.0,
                    help="warp: contact/constraint buffers as a multiple of the model's need")
-    p.add_argument("--warp-graph", choices=["jax", "warp", "none"],
+    p.add_argument("--warp-graph", choices=["graph", "none"],
                    help="warp: CUDA graph mode (default: MJX's)")
     p.add_argument("--json", help="write {'rows': [...]} here")
     p.add_argument("--no-csv", action="store_true", help="do not append to benchmarks/results.csv")

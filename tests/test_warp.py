@@ -1,8 +1,12 @@
-"""MuJoCo Warp through MJX (`physics.backend: warp`) against MuJoCo C.
+"""MuJoCo Warp natively (`physics.backend: warp`, `mjx_gait.sim.warpsim`) against MuJoCo C.
 
 Runs wherever warp-lang is installed (`pip install -e '.[warp]'`): on an NVIDIA GPU, or on
 Warp's CPU device (this is the CPU cross-check; the first call builds Warp's kernels, ~1 min
 here, cached in ~/.cache/warp after that). Skipped with the reason elsewhere.
+
+The bug this path replaced: MJX's Warp batching glue returned motionless worlds for any batch
+> 1 on a GPU while it agreed with C on the CPU device. Every check here compares each world with
+MuJoCo C's, so a motionless (or shuffled) batch fails, on either device.
 """
 
 import jax
@@ -16,23 +20,62 @@ pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(not physics.warp_available(),
                                  reason="warp-lang not installed (pip install -e '.[warp]')")]
 
-# the MJX-vs-C check's genomes (3 s), its MuJoCo C evaluator and its tolerances
+# the MJX-vs-C check's 8 genomes (3 s), its MuJoCo C evaluator and its tolerances
 from test_evaluate import GENOMES, SECONDS, c_eval, check_agreement  # noqa: E402, F401
+
 
 @pytest.fixture(scope="module")
 def warp_eval():
     return Evaluator(SECONDS, backend="warp")
 
 
-#: the slow, medium, fast and fastest of those genomes: Warp's CPU device runs a batch's
-#: worlds one after the other (47 s for all 8 here, ~6 s a genome), and the fastest, whose
-#: shins touch the floor, is the hardest case
-WARP_GENOMES = GENOMES[1:5]
+@pytest.fixture(scope="module")
+def warp_batch(warp_eval):
+    return warp_eval(GENOMES)
 
 
-def test_warp_agrees_with_mujoco_c(warp_eval, c_eval):  # noqa: F811
-    """The tolerances of tests/test_evaluate.py's MJX-vs-C check (float32 against float64)."""
-    check_agreement(warp_eval(WARP_GENOMES).details, c_eval(WARP_GENOMES).details)
+def test_every_world_of_a_batch_of_8_agrees_with_mujoco_c(warp_batch, c_eval):  # noqa: F811
+    """All 8 genomes in one `nworld = 8` data, each world against its MuJoCo C rollout with
+    tests/test_evaluate.py's MJX-vs-C tolerances (float32 against float64)."""
+    c = c_eval(GENOMES).details
+    check_agreement(warp_batch.details, c)
+    # not motionless: every gait but the standing one moves as in C (9 to 60 mm/s here)
+    vel = np.asarray(warp_batch.details.velocity)
+    moving = np.abs(np.asarray(c.velocity)) > 5.0
+    assert moving.sum() >= 6 and np.all(np.abs(vel[moving]) > 5.0), vel
+
+
+def test_the_samples_agree_with_mujoco_c():
+    """The 30 ms samples themselves (trunk position, paw contact), not only the objectives:
+    the same steps are sampled, the same fields in the same places."""
+    timing = make_timing(1.0)
+    from mjx_gait.sim import backends, evaluate as sim_eval
+
+    ctrl = np.asarray(jax.jit(lambda g: sim_eval.gait_controls(g, timing))(GENOMES[1:4]))
+    c = backends.get("mujoco").make(timing, model.PhysicsOptions(), 1)
+    w = backends.get("warp").make(timing, model.PhysicsOptions(), 1)
+    a, b = np.asarray(w.host_rollout(ctrl)), np.asarray(c.host_rollout(ctrl))
+    assert a.shape == b.shape == (3, timing.num_samples + 1, model.load().nsensordata)
+    lo, hi = c.slices["torso_pos"]
+    # the trunk's path over 1 s within 6 mm in every world at every sample (measured
+    # 2026-12-22 on Warp's CPU device: 2.8 mm at most, on the fast gait, float32 contacts)
+    err = np.max(np.abs(a[..., lo:hi] - b[..., lo:hi]))
+    assert err < 6e-3, err
+    # and it is a path: every world moves (not a motionless batch)
+    assert np.all(np.ptp(b[..., lo], axis=1) > 2e-3) and np.all(np.ptp(a[..., lo], axis=1) > 2e-3)
+    lo, hi = c.slices["touch"]  # the paws in contact at the same samples, nearly always
+    assert np.mean((a[..., lo:hi] > 0.05) == (b[..., lo:hi] > 0.05)) > 0.95
+
+
+def test_world_0_is_the_same_alone_and_in_a_batch_of_8(warp_eval, warp_batch):
+    """A batch of 1 and a batch of 8 give genome 0 the same result (to float32 contact
+    rounding: the batch's contacts share one buffer, in another order)."""
+    alone = warp_eval(GENOMES[:1])
+    np.testing.assert_allclose(np.asarray(alone.objectives)[0],
+                               np.asarray(warp_batch.objectives)[0], rtol=1e-3, atol=1e-3)
+    medium = warp_eval(GENOMES[2:3])  # a walking gait as world 0 of its own batch
+    np.testing.assert_allclose(np.asarray(medium.details.velocity)[0],
+                               np.asarray(warp_batch.details.velocity)[2], rtol=0.02, atol=0.5)
 
 
 def test_buffers_are_sized_from_the_model():
@@ -49,29 +92,72 @@ def test_a_full_contact_buffer_is_an_error_not_a_dropped_contact():
     overflows on the first step, and the rollout raises instead of losing contacts."""
     ev = Evaluator(0.1, backend="warp", options=model.PhysicsOptions(contact_buffer=0.05),
                    ramp_s=0.01, hold_s=0.0)
-    with pytest.raises(Exception, match="buffer overflow"):
+    with pytest.raises(physics.ContactOverflowError, match="buffer overflow"):
         jax.block_until_ready(ev(GENOMES[:2]))
 
 
-def test_randomised_worlds_agree_with_mujoco_c():
-    """Flat randomised worlds (friction, trunk mass, servo gain) batched in Warp's model fields
-    against one MuJoCo C model per world; tests/test_worlds.py's flat tolerances."""
-    timing = make_timing(1.0)
-    spec = worlds.WorldSpec(count=2, friction=(0.5, 1.2), mass_scale=(0.9, 1.1),
-                            servo_scale=(0.8, 1.2))
+def _world_velocities(spec, genomes, seconds=1.0):
+    timing = make_timing(seconds)
     key = jax.random.key(7)
-    c_fn, c_params = make_world_evaluate_fn(timing, "mujoco", worlds=spec)
-    w_fn, w_params = make_world_evaluate_fn(timing, "warp", worlds=spec)
-    b = jax.jit(c_fn)(c_params, GENOMES[2:4], key)  # the medium and the fast gait
-    a = jax.jit(w_fn)(w_params, GENOMES[2:4], key)
-    assert a.velocity.shape == b.velocity.shape == (2, 2)
-    vel_a, vel_b = np.asarray(a.velocity), np.asarray(b.velocity)
+    out = []
+    for backend in ("warp", "mujoco"):
+        fn, params = make_world_evaluate_fn(timing, backend, worlds=spec)
+        out.append(np.asarray(jax.jit(fn)(params, genomes, key).velocity))
+    return out
+
+
+def _check_worlds(vel_a, vel_b, spread_mm_s):
+    assert vel_a.shape == vel_b.shape
     assert np.all(np.abs(vel_a - vel_b) <= np.maximum(5.0, 0.06 * np.abs(vel_b))), (vel_a, vel_b)
     # each gait in each world is nearest that world's MuJoCo C value: worlds given to the wrong
-    # gaits fail here (the medium gait's two worlds differ by 0.6 mm/s, Warp and C by < 0.01)
+    # gaits fail here
     for n in range(len(vel_b)):
-        assert [int(np.argmin(np.abs(vel_b[n] - v))) for v in vel_a[n]] == [0, 1], (vel_a, vel_b)
-    # the worlds differ from each other (the fields really are batched, not shared): the fast
-    # gait by ~20 mm/s in both backends
-    assert np.max(np.abs(vel_a[:, 0] - vel_a[:, 1])) > 5.0, vel_a
-    assert np.max(np.abs(vel_b[:, 0] - vel_b[:, 1])) > 5.0, vel_b
+        assert [int(np.argmin(np.abs(vel_b[n] - v))) for v in vel_a[n]] == \
+            list(range(vel_b.shape[1])), (vel_a, vel_b)
+    # the worlds differ from each other (the fields really are batched, not shared)
+    assert np.max(np.ptp(vel_a, axis=1)) > spread_mm_s, vel_a
+    assert np.max(np.ptp(vel_b, axis=1)) > spread_mm_s, vel_b
+
+
+def test_randomised_worlds_agree_with_mujoco_c():
+    """Flat randomised worlds (friction, trunk mass, servo gain) as batched model fields
+    (world n * 2 + k reads row k) against one MuJoCo C model per world."""
+    spec = worlds.WorldSpec(count=2, friction=(0.5, 1.2), mass_scale=(0.9, 1.1),
+                            servo_scale=(0.8, 1.2))
+    _check_worlds(*_world_velocities(spec, GENOMES[2:4]), spread_mm_s=5.0)
+
+
+def test_rough_floors_are_one_height_field_per_world():
+    """Rough floors: world k's floor geom on height field k (a batched `geom_dataid`): each
+    world of a batch of 3 is the world rolled out alone (K = 1, the model's own height field).
+
+    Not against MuJoCo C: MuJoCo Warp's height-field contacts differ from MuJoCo C's on this
+    model (measured 2026-12-22, one medium gait over 1 s, a floor flat at -10 mm: 18 mm of
+    travel in Warp, 64 mm in C; flat at 0 mm: 20 and 19 mm), docs/design.md#mujoco-warp."""
+    from mjx_gait.sim import backends, evaluate as sim_eval
+
+    spec = worlds.WorldSpec(count=3, roughness_mm=20.0)
+    options = spec.physics_options(model.PhysicsOptions())
+    timing = make_timing(1.0, options)
+    ctrl = np.asarray(jax.jit(lambda g: sim_eval.gait_controls(g, timing, options))(GENOMES[2:3]))
+    terrain = np.asarray(worlds.draw(jax.random.key(7), spec).terrain)
+    sim = backends.get("warp").make(timing, options, 1)
+    lo = sim.slices["torso_pos"][0]
+    travel = lambda s: np.asarray(s)[..., -1, lo] - np.asarray(s)[..., 0, lo]  # noqa: E731
+    batch = travel(sim.host_rollout(ctrl, worlds.Worlds(None, None, None, terrain)))[0]
+    alone = [float(travel(sim.host_rollout(ctrl, worlds.Worlds(None, None, None,
+                                                               terrain[k:k + 1])))[0, 0])
+             for k in range(3)]
+    np.testing.assert_allclose(batch, alone, atol=1e-4)
+    assert np.ptp(alone) > 2e-3, alone  # the three floors differ: so do the worlds
+
+
+def test_another_robot_agrees_with_mujoco_c():
+    """The Go1-class robot of the registry (12.7 kg, its own sensors and joint order)."""
+    options = model.PhysicsOptions(robot="go1lite")
+    genomes = GENOMES[1:4]
+    a = Evaluator(1.0, backend="warp", options=options)(genomes).details
+    b = Evaluator(1.0, backend="mujoco", options=options)(genomes).details
+    va, vb = np.asarray(a.velocity), np.asarray(b.velocity)
+    assert np.all(np.abs(va - vb) <= np.maximum(5.0, 0.1 * np.abs(vb))), (va, vb)
+    assert np.all(np.asarray(a.fallen) == np.asarray(b.fallen))

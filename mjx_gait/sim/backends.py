@@ -3,9 +3,10 @@ runs and how a rollout of a batch is made. Nothing else in the package branches 
 name; adding a backend is one function and one line of :data:`REGISTRY`.
 
     mjx     MJX's JAX implementation: a `lax.scan` of `mjx.step` vmapped over the batch, on
-            the JAX device (the GPU path), float32
-    warp    the same through MJX's Warp implementation (MuJoCo Warp's kernels; warp-lang),
-            on an NVIDIA GPU or Warp's CPU device
+            the JAX device, float32
+    warp    MuJoCo Warp natively (`warpsim`: one `nworld = N` data, a CUDA graph per
+            sample period; warp-lang), on an NVIDIA GPU (the GPU path) or Warp's CPU
+            device, float32, between two JAX stages like the host backend
     mujoco  MuJoCo C's threaded `mujoco.rollout` on the host, reached through a host
             callback, float64 (several times faster on a CPU)
 
@@ -31,8 +32,9 @@ class Rollout:
       params: the traced model data `rollout` takes (MJX's model and initial state; () for
         the host backend).
       slices: where each sensor field lies in `sensordata` (`model.sensor_slices`).
-      host_rollout: the host backend's own rollout of controls (numpy in, numpy out), between
-        two cacheable JAX programs (`evaluate.HostStages`); None on a device backend.
+      host_rollout: the backend's own rollout of controls outside JAX (MuJoCo C: numpy in,
+        numpy out; MuJoCo Warp: JAX or numpy in, a JAX array on the GPU out), between two
+        cacheable JAX programs (`evaluate.HostStages`); None for MJX.
     """
 
     rollout: Callable
@@ -47,12 +49,14 @@ class Backend:
 
     Attributes:
       name: its ``physics.backend`` name.
-      on_device: whether its physics runs on the JAX devices (the batch is split over them;
-        `physics.chunk: auto` follows the device's platform) or on the host's threads (one
-        device calls it; chunked as on a CPU).
+      on_device: whether its physics runs in JAX's programs on the JAX devices (the batch is
+        split over them; `physics.chunk: auto` follows the device's platform), or outside
+        them (one device calls it; `auto_chunk` gaits a call).
       module: the optional module it needs (checked before any work: :func:`check`), or None.
       make: ``make(timing, options, unroll) -> Rollout``.
-      verify: a deeper check once its module imports (e.g. that MJX can use it), or None.
+      verify: a deeper check once its module imports, or None.
+      auto_chunk: gaits per call for `physics.chunk: auto` where not `on_device` (MuJoCo C:
+        chunks of 64 are faster on a CPU; MuJoCo Warp: the whole batch, one call).
     """
 
     name: str
@@ -60,6 +64,7 @@ class Backend:
     module: str | None
     make: Callable[..., Rollout]
     verify: Callable[[], None] | None = None
+    auto_chunk: int | None = None
 
     def check(self, error=checks.MissingDependency) -> None:
         """One line naming what to install when its optional module is missing (cheap: the
@@ -68,48 +73,63 @@ class Backend:
             checks.require(self.module, f"physics.backend: {self.name}", error=error)
 
 
-def _mjx(impl: str):
-    def make(timing, options, unroll: int) -> Rollout:
-        from mjx_gait.sim import physics
+def _mjx(timing, options, unroll: int) -> Rollout:
+    from mjx_gait.sim import physics
 
-        sim = physics.make_mjx(timing, options, impl=impl)
+    sim = physics.make_mjx(timing, options)
 
-        def rollout(params, ctrl, w=None):
-            if w is None:
-                return physics.rollout_batch(params, ctrl, timing, unroll)
-            return physics.rollout_worlds(params, ctrl, w, sim.targets, timing, unroll)
+    def rollout(params, ctrl, w=None):
+        if w is None:
+            return physics.rollout_batch(params, ctrl, timing, unroll)
+        return physics.rollout_worlds(params, ctrl, w, sim.targets, timing, unroll)
 
-        return Rollout(rollout, sim.params, sim.slices)
+    return Rollout(rollout, sim.params, sim.slices)
 
-    return make
+
+def _outside_jax(sim) -> Rollout:
+    """A rollout outside JAX's programs: traceable through a host callback (`rollout`), and
+    the sim's own rollout between the JAX stages (`host_rollout`, the fast path)."""
+    from mjx_gait.sim import physics
+
+    def rollout(params, ctrl, w=None):
+        del params
+        if w is None:
+            return physics.rollout_callback(sim, ctrl)
+        return physics.rollout_worlds_callback(sim, ctrl, w)
+
+    return Rollout(rollout, (), sim.slices, sim.rollout)
 
 
 def _mujoco(timing, options, unroll: int) -> Rollout:
     del unroll  # MuJoCo C steps one at a time
     from mjx_gait.sim import physics
 
-    host = physics.MujocoSim(timing, options)
+    return _outside_jax(physics.MujocoSim(timing, options))
 
-    def rollout(params, ctrl, w=None):
-        del params
-        if w is None:
-            return physics.rollout_callback(host, ctrl)
-        return physics.rollout_worlds_callback(host, ctrl, w)
 
-    return Rollout(rollout, (), host.slices, host.rollout)
+def _warp(timing, options, unroll: int) -> Rollout:
+    del unroll  # a CUDA graph replays one sample period
+    from mjx_gait.sim import warpsim
+
+    return _outside_jax(warpsim.WarpSim(timing, options))
 
 
 def _verify_warp() -> None:
-    from mjx_gait.sim import mjwarp
+    from mjx_gait.sim import warpsim  # noqa: F401  (warp-lang and MuJoCo Warp import)
 
-    mjwarp.check_warp()
 
+#: `physics.chunk: auto` with MuJoCo C: gaits per chunk (smaller chunks than one batch are
+#: faster on a CPU; measured in docs/design.md#reproducibility).
+CHUNK_CPU = 64
+#: `physics.chunk: auto` with MuJoCo Warp: the whole batch in one call (one `nworld = N` data)
+WHOLE_BATCH = 1 << 30
 
 REGISTRY = {
-    "mjx": Backend("mjx", on_device=True, module=None, make=_mjx("jax")),
-    "warp": Backend("warp", on_device=True, module="warp", make=_mjx("warp"),
-                    verify=_verify_warp),
-    "mujoco": Backend("mujoco", on_device=False, module=None, make=_mujoco),
+    "mjx": Backend("mjx", on_device=True, module=None, make=_mjx),
+    "warp": Backend("warp", on_device=False, module="warp", make=_warp, verify=_verify_warp,
+                    auto_chunk=WHOLE_BATCH),
+    "mujoco": Backend("mujoco", on_device=False, module=None, make=_mujoco,
+                      auto_chunk=CHUNK_CPU),
 }
 #: ``physics.backend`` choices: "auto" (:func:`resolve`) and every registered backend.
 NAMES = ("auto", *REGISTRY)
@@ -124,7 +144,7 @@ def get(name: str) -> Backend:
 
 def resolve(name: str, platform: str, warp_usable: Callable[[], bool]) -> str:
     """A backend name, "auto" resolved for the JAX `platform` ("cpu", "gpu", "tpu"): MuJoCo C
-    on a CPU, Warp on an NVIDIA GPU where `warp_usable()`, else MJX."""
+    on a CPU, MuJoCo Warp on an NVIDIA GPU where `warp_usable()`, else MJX."""
     if name == "auto":
         if platform == "cpu":
             return "mujoco"

@@ -51,7 +51,7 @@ import mujoco
 import numpy as np
 from jax import lax
 
-from mjx_gait.sim import cpg, mjwarp, model, objectives, physics
+from mjx_gait.sim import cpg, model, objectives, physics
 from mjx_gait.sim import gaits as gaits_lib
 from mjx_gait.sim.genome import NUM_GENES, W_SW
 
@@ -478,14 +478,14 @@ def mjx_rollout(sim: physics.MjxSim, supervisor: Supervisor, opts: LoopOptions, 
     timing = sim.timing
     pre, state0 = start(supervisor, opts, timing, genomes, params)
     mx, mx_fast, d0 = sim.params
-    d, axes = mjwarp.batched(d0, pre.shape[:1])
-    fast_step, sensor_step = physics.vmap_step(mx_fast, axes), physics.vmap_step(mx, axes)
+    d = physics.batched(d0, pre.shape[:1])
+    fast_step, sensor_step = physics.vmap_step(mx_fast), physics.vmap_step(mx)
 
     def block(d, u_block):
         """(N, n, 8) targets: n - 1 steps of the sensor-less model, one with sensors."""
-        d, _ = lax.scan(lambda d, u: (fast_step(d, u)[0], None), d,
+        d, _ = lax.scan(lambda d, u: (fast_step(d, u), None), d,
                         jnp.moveaxis(u_block[:, :-1], 1, 0))
-        d = sensor_step(d, u_block[:, -1])[0]
+        d = sensor_step(d, u_block[:, -1])
         return d, d.sensordata
 
     plan = jax.vmap(lambda p, st, row: plan_block(supervisor, opts, timing, p, st, row,

@@ -112,8 +112,9 @@ class PhysicsOptions:
         infrared distance sensor (PSD; Webots device "PRM:/p1-Sensor:p1"). Its reading (m,
         -1 when nothing is hit) is the `probe` field of the sensor data; the physics is
         unchanged (docs/closed-loop.md#senses).
-      warp_graph: MuJoCo Warp only: CUDA graph capture of MJX's Warp calls, "jax", "warp" or
-        "none" (None: MJX's default, "warp" on a GPU). The model itself is unchanged.
+      warp_graph: MuJoCo Warp only: "graph" (a CUDA graph per sample period, replayed; the
+        default on a GPU, None) or "none" (every kernel launched from Python; measured in
+        docs/benchmarks.md). The model itself is unchanged.
     """
 
     timestep_s: float | None = None
@@ -136,9 +137,8 @@ class PhysicsOptions:
             raise ValueError(f"rough_floor_mm: must be >= 0, got {self.rough_floor_mm!r}")
         if not self.contact_buffer > 0:
             raise ValueError(f"contact_buffer: must be > 0, got {self.contact_buffer!r}")
-        if self.warp_graph not in (None, "jax", "warp", "none"):
-            raise ValueError(f"warp_graph: must be one of jax, warp, none, got "
-                             f"{self.warp_graph!r}")
+        if self.warp_graph not in (None, "graph", "none"):
+            raise ValueError(f"warp_graph: must be graph or none, got {self.warp_graph!r}")
 
 
 def robot_of(options: PhysicsOptions | None = None) -> robot_lib.Robot:

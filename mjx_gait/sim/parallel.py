@@ -114,7 +114,7 @@ def jit_evaluate(evaluate_fn: Callable) -> Callable:
     def staged(*args):
         inputs = prepare(*args)
         inputs = inputs if isinstance(inputs, tuple) else (inputs,)
-        sensors = stages.rollout(*jax.tree.map(np.asarray, inputs))
+        sensors = stages.rollout(*inputs)  # MuJoCo C reads numpy, MuJoCo Warp the device
         genomes = args[1]  # the measures on the genomes' device (a chunk's)
         device = next(iter(genomes.devices())) if isinstance(genomes, jax.Array) else None
         return finish(jax.device_put(sensors, device))

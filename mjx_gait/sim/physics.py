@@ -11,10 +11,8 @@ Shapes are static: a `Timing` fixes every step count before tracing.
 Backends, same inputs and outputs (sensor data at the same steps):
   - `mjx`: `rollout_batch`, a `lax.scan` of `mjx.step` vmapped over the batch; pure JAX (the
     GPU path).
-  - `warp`: the same code with MJX's Warp implementation (`make_mjx(impl="warp")`): every
-    `mjx.step` is one call of MuJoCo Warp's kernels over the whole batch (NVIDIA GPU, or
-    Warp's CPU device). Contact and constraint buffers are sized from the model
-    (`contact_capacity`); an overflow stops the run with `ContactOverflowError`.
+  - `warp`: MuJoCo Warp natively (`mjx_gait.sim.warpsim.WarpSim`: one `nworld = N` data, a
+    CUDA graph per sample period), between the JAX stages like the host backend.
   - `mujoco`: `MujocoSim.rollout`, MuJoCo C's threaded `mujoco.rollout` on all cores, in
     float64; reached from jitted code through `jax.pure_callback` (`rollout_callback`).
 """
@@ -236,15 +234,9 @@ class MjxSim:
         return (self.mx, self.mx_fast, self.d0)
 
 
-def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None = None,
-             impl: str = "jax") -> MjxSim:
-    """Builds the MJX models; `options.timestep_s` defaults to the XML's (and timing's) step.
-
-    `impl`: "jax" (MJX's JAX engine) or "warp" (MuJoCo Warp through MJX; needs warp-lang).
-    For Warp the initial state holds buffers for one world (`contact_capacity` times
-    `options.contact_buffer`); the rollouts widen them to their batch; `options.warp_graph`
-    picks the CUDA graph mode.
-    """
+def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None = None) -> MjxSim:
+    """Builds the MJX models (MJX's JAX engine); `options.timestep_s` defaults to the XML's
+    (and timing's) step."""
     options = options or model.PhysicsOptions()
     m = model.load(options)
     if timing is None:
@@ -256,20 +248,14 @@ def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None 
     fast = copy.deepcopy(m)
     fast.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
     dev = jax.local_devices()[0]  # this process's (jax.devices()[0] may be another host's)
-    if impl == "jax":
-        put = functools.partial(mjx.put_model, device=dev)
-        d0 = mjx.put_data(m, d, device=dev)
-    elif impl == "warp":
-        mjwarp.check_warp()
-        kw = {} if options.warp_graph is None else {"graph_mode": mjwarp.graph_mode(options.warp_graph)}
-        put = lambda mm: mjwarp.quiet(mjx.put_model(mm, device=dev, impl="warp", **kw))  # noqa: E731
-        nacon, njmax = (max(1, int(np.ceil(c * options.contact_buffer)))
-                        for c in mjwarp.contact_capacity(m))
-        d0 = mjx.put_data(m, d, device=dev, impl="warp", naconmax=nacon, njmax=njmax)
-    else:
-        raise ValueError(f"impl: must be 'jax' or 'warp', got {impl!r}")
-    return MjxSim(mx=put(m), mx_fast=put(fast), d0=d0, slices=model.sensor_slices(m, robot),
+    return MjxSim(mx=mjx.put_model(m, device=dev), mx_fast=mjx.put_model(fast, device=dev),
+                  d0=mjx.put_data(m, d, device=dev), slices=model.sensor_slices(m, robot),
                   timing=timing, targets=worlds_lib.Targets.of(m, robot.trunk_body))
+
+
+def batched(d0: mjx.Data, shape: tuple[int, ...]) -> mjx.Data:
+    """The initial state of a batch of `shape` worlds: every field broadcast."""
+    return jax.tree.map(lambda x: jnp.broadcast_to(x, shape + x.shape), d0)
 
 
 def _scan_rollout(step_fast, step_sensors, d, ctrl: jax.Array, timing: Timing, unroll: int):
@@ -285,62 +271,47 @@ def _scan_rollout(step_fast, step_sensors, d, ctrl: jax.Array, timing: Timing, u
       ctrl: (N, num_steps, 8) targets in radians.
 
     Returns:
-      (sensors, overflow): (N, ..., K_samples + 1, nsensordata) sensor data at the gait start and
-      after every sample period, and (N, ...) whether a Warp step overflowed a buffer (always
-      False for JAX), `...` the batch's further axes (the worlds).
+      (N, ..., K_samples + 1, nsensordata) sensor data at the gait start and after every
+      sample period, `...` the batch's further axes (the worlds).
     """
     blocks, live = _blocks(ctrl, timing)
 
-    def fast(carry, x):
-        (d, bad), (u, ok) = carry, x
-        new, over = step_fast(d, u)
+    def fast(d, x):
+        u, ok = x
+        new = step_fast(d, u)
         if live is not None:  # a padding step at the front leaves the state as it was
             new = new.replace(**{f: jnp.where(ok, getattr(new, f), getattr(d, f))
                                  for f in _STATE})
-        return (new, bad | over), None
+        return new, None
 
-    def block(carry, x):
+    def block(d, x):
         """Steps through one block of targets; sensors only on its last step."""
         u_block, ok = x
-        carry, _ = jax.lax.scan(fast, carry, (u_block[:-1], ok[:-1]), unroll=unroll)
-        d, bad = carry
-        d, over = step_sensors(d, u_block[-1])
-        return (d, bad | over), d.sensordata
+        d, _ = jax.lax.scan(fast, d, (u_block[:-1], ok[:-1]), unroll=unroll)
+        d = step_sensors(d, u_block[-1])
+        return d, d.sensordata
 
     ok = jnp.ones(blocks.shape[:2], bool) if live is None else live
-    bad = jnp.zeros(d.qpos.shape[:-1], bool)
-    (_, bad), data = jax.lax.scan(block, (d, bad), (blocks, ok))
-    return jnp.moveaxis(data, 0, -2)[..., -(timing.num_samples + 1):, :], bad
+    _, data = jax.lax.scan(block, d, (blocks, ok))
+    return jnp.moveaxis(data, 0, -2)[..., -(timing.num_samples + 1):, :]
 
 
 #: the fields of mjx.Data that a step reads from the step before (the rest it recomputes)
 _STATE = ("qpos", "qvel", "act", "time", "qacc_warmstart", "ctrl", "mocap_pos", "mocap_quat")
 
 
-def vmap_step(m, d_axes: list, m_axes=None):
+def vmap_step(m, m_axes=None):
     """`mjx.step(m, d with ctrl u)` over a batch of states: (N,) with targets (N, 8), or with
     `m_axes` (the worlds' batched model fields) (N, K) states, the N targets shared by the K
-    worlds. `d_axes`: the states' leaves' batch axes (`mjwarp.batched`); the vmaps run over
-    the flat leaves (MuJoCo Warp's state is not a pytree node a vmap axis tree can hold).
-    Returns `step(d, u) -> (d, overflow)`."""
-    out = (d_axes, 0)
+    worlds. Returns `step(d, u) -> d`."""
 
-    def step(m, leaves, u, tree):
-        d = mjx.step(m, tree.unflatten(leaves).replace(ctrl=u))
-        return jax.tree.leaves(d), mjwarp.overflowed(d)
+    def step(m, d, u):
+        return mjx.step(m, d.replace(ctrl=u))
 
-    def run(d, u):
-        leaves, tree = jax.tree.flatten(d)
-        one = functools.partial(step, tree=tree)
-        if m_axes is None:
-            f = jax.vmap(functools.partial(one, m), in_axes=(d_axes, 0), out_axes=out)
-        else:
-            worlds = jax.vmap(one, in_axes=(m_axes, d_axes, None), out_axes=out)
-            f = jax.vmap(lambda x, u: worlds(m, x, u), in_axes=(d_axes, 0), out_axes=out)
-        leaves, over = f(leaves, u)
-        return tree.unflatten(leaves), over
-
-    return run
+    if m_axes is None:
+        return jax.vmap(functools.partial(step, m))
+    worlds = jax.vmap(step, in_axes=(m_axes, 0, None))
+    return jax.vmap(lambda d, u: worlds(m, d, u))
 
 
 def _blocks(ctrl: jax.Array, timing: Timing):
@@ -364,8 +335,7 @@ def _blocks(ctrl: jax.Array, timing: Timing):
 def rollout_batch(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 1) -> jax.Array:
     """MJX rollouts: ctrl (N, num_steps, 8) -> sensor data (N, K + 1, nsensordata).
 
-    Pure and traceable; jit it (or the function that calls it) with `timing` static. With Warp
-    the batch is one set of N worlds (buffers widened to N).
+    Pure and traceable; jit it (or the function that calls it) with `timing` static.
 
     Args:
       params: `MjxSim.params`: (model, model without sensors, initial state).
@@ -374,10 +344,8 @@ def rollout_batch(params: tuple, ctrl: jax.Array, timing: Timing, unroll: int = 
       unroll: `lax.scan` unroll of the steps within a sample period (static).
     """
     mx, mx_fast, d0 = params
-    d, axes = mjwarp.batched(d0, ctrl.shape[:1])
-    out, bad = _scan_rollout(vmap_step(mx_fast, axes), vmap_step(mx, axes), d, ctrl, timing,
-                             unroll)
-    return mjwarp.checked(out, bad) if mjwarp.is_warp(d0) else out
+    return _scan_rollout(vmap_step(mx_fast), vmap_step(mx), batched(d0, ctrl.shape[:1]), ctrl,
+                         timing, unroll)
 
 
 def rollout_worlds(params: tuple, ctrl: jax.Array, worlds: worlds_lib.Worlds,
@@ -405,10 +373,8 @@ def rollout_worlds(params: tuple, ctrl: jax.Array, worlds: worlds_lib.Worlds,
     mxb, axes = worlds_lib.mjx_model_fields(mx, worlds, targets)
     mfb, faxes = worlds_lib.mjx_model_fields(mx_fast, worlds, targets)
     nw = next(a.shape[0] for a in worlds if a is not None)
-    d, d_axes = mjwarp.batched(d0, (ctrl.shape[0], nw))
-    out, bad = _scan_rollout(vmap_step(mfb, d_axes, faxes), vmap_step(mxb, d_axes, axes), d,
-                             ctrl, timing, unroll)
-    return mjwarp.checked(out, bad) if mjwarp.is_warp(d0) else out
+    return _scan_rollout(vmap_step(mfb, faxes), vmap_step(mxb, axes),
+                         batched(d0, (ctrl.shape[0], nw)), ctrl, timing, unroll)
 
 
 BACKENDS = backends.NAMES

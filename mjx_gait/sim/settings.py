@@ -23,9 +23,7 @@ from mjx_gait.sim.checks import need as _need
 BACKENDS = backends.NAMES
 """``physics.backend`` choices (:mod:`mjx_gait.sim.backends`; auto: MuJoCo C on a CPU)."""
 
-#: `physics.chunk: auto` on a CPU: gaits per chunk (smaller chunks than one batch are faster
-#: there; measured in docs/design.md#reproducibility).
-CHUNK_CPU = 64
+CHUNK_CPU = backends.CHUNK_CPU
 
 #: Upper bounds of the randomised ranges (a typo guard, not physics).
 RANGE_MAX = {"friction": 3.0, "mass_scale": 3.0, "servo_scale": 3.0}
@@ -86,10 +84,13 @@ class PhysicsSettings:
                   backend: str = "mjx") -> int | None:
         """Gaits per physics chunk for the resolved `backend` on `platform` ("cpu", "gpu")
         with `processes` processes: None (one program for the batch) or a size (one host)."""
-        if not backends.get(backend).on_device:
-            platform = "cpu"  # its physics is on the host
+        record = backends.get(backend)
         if self.chunk == "auto":
-            return CHUNK_CPU if platform == "cpu" and processes == 1 else None
+            if processes > 1:
+                return None
+            if not record.on_device:  # its physics is outside JAX: its own chunk
+                return record.auto_chunk
+            return CHUNK_CPU if platform == "cpu" else None
         if self.chunk is not None and processes > 1:
             raise ValueError(f"chunk: {self.chunk} needs one host, this run has {processes} "
                              "processes (set physics.chunk: null)")

@@ -192,7 +192,7 @@ class Targets:
                        hfield_adr=int(m.hfield_adr[hid]) if hid >= 0 else -1)
 
 
-def _fields(xp, base: dict, w: Worlds, t: Targets) -> dict:
+def world_fields(xp, base: dict, w: Worlds, t: Targets) -> dict:
     """The perturbed model fields of one world (`w` with scalar entries), numpy or jax.numpy.
 
     `base` holds the nominal arrays of the fields touched; returns only the changed ones."""
@@ -243,7 +243,7 @@ def mj_models(m: mujoco.MjModel, worlds, targets: Targets | None = None) -> list
     for i in range(k):
         mi = copy.deepcopy(m)
         one = Worlds(*(None if a is None else a[i] for a in worlds))
-        for name, value in _fields(np, base, one, targets).items():
+        for name, value in world_fields(np, base, one, targets).items():
             getattr(mi, name)[...] = np.asarray(value).reshape(getattr(mi, name).shape)
         out.append(mi)
     return out
@@ -257,7 +257,7 @@ def mjx_model_fields(mx, worlds: Worlds, targets: Targets):
     shared by every world), as mujoco_playground's domain randomisation does.
     """
     base = {f: getattr(mx, f) for f in FIELDS}
-    batched = jax.vmap(lambda w: _fields(jnp, base, w, targets))(worlds)
+    batched = jax.vmap(lambda w: world_fields(jnp, base, w, targets))(worlds)
     in_axes = jax.tree.map(lambda _: None, mx)
     in_axes = in_axes.tree_replace({f: 0 for f in batched})
     return mx.tree_replace(batched), in_axes
