@@ -214,6 +214,31 @@ def test_figures_draw_our_points_and_the_papers():
     assert "T16" in _texts(figs["fig3"]) and "T2" not in _texts(figs["fig3"])
 
 
+def test_round_ticks():
+    # the fewest round values (1, 2 or 5 x 10^k apart; decades, else 1-2-5 on a log axis) of
+    # at least 4 in the range
+    assert figures.round_ticks(-38.9, 72.3) == [-20, 0, 20, 40, 60]
+    assert figures.round_ticks(0.0, 1.0) == [0, 0.2, 0.4, 0.6, 0.8, 1.0]
+    assert figures.round_ticks(-11.7, 150.0) == [0, 50, 100, 150]
+    assert figures.round_ticks(0.000173, 1.67, log=True) == [0.001, 0.01, 0.1, 1]
+    assert figures.round_ticks(0.03, 0.5, log=True) == [0.05, 0.1, 0.2, 0.5]
+    assert figures.round_ticks(0.11, 0.4, log=True) == [0.2, 0.3, 0.4]  # 1..9: 3 is all
+
+
+def test_figures_log_axis_has_round_labels():
+    # our vibration 5x the paper's: fig2a's vibration axis spans > 10x, so log scale, its
+    # labels plain round numbers (not matplotlib's default, the decades only as 10^k)
+    _, objectives, _, _ = synthetic()
+    fig = figures.figures(NAMES, objectives * np.array([5.0, 0.8, 0.9]))["fig2a"]
+    ax = fig.axes[0]
+    fig.draw_without_rendering()
+    assert ax.get_xscale() == "log" and ax.get_xlabel() == "vibration (g) [log]"
+    labels = [t.get_text() for t in ax.get_xticklabels()]
+    assert len(labels) >= 4
+    assert [float(t) for t in labels] == figures.round_ticks(*ax.get_xlim(), log=True)
+    assert ax.get_ylabel() == "velocity (mm/s)" and ax.get_yscale() == "linear"
+
+
 def test_convergence_figure_has_a_line_per_t():
     fig = figures.convergence_figure(history())
     best_ax, mean_ax = fig.axes[:2]

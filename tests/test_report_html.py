@@ -1,6 +1,8 @@
 """Tests of mjx_gait.app.page.write_html on synthetic run directories."""
 
 import html.parser
+import math
+import xml.etree.ElementTree as ET
 import io
 import pathlib
 from urllib.parse import unquote, urlparse
@@ -8,7 +10,7 @@ from urllib.parse import unquote, urlparse
 import numpy as np
 import pytest
 
-from mjx_gait.app import figures, render, report, rundir
+from mjx_gait.app import figures, render, report, rundir, space
 from mjx_gait.app import page as page_lib
 from mjx_gait.opt.scalarize import PAPER_WEIGHTS, paper_table
 
@@ -170,3 +172,40 @@ def test_html_holds_every_section_of_results_md(tmp_path):
     assert "<td>" + "</td><td>".join(c.strip() for c in seeds_row.strip("|").split("|")) in text
     for name in NAMES:
         assert f"data-name='{name}'" in text
+
+
+def test_objective_space_axes_and_legend(tmp_path):
+    """The objective-space view's panels: at least 4 round ticks per axis, placed where their
+    values are (a point read back through the ticks is where its objectives put it), axis
+    titles with units, and a legend naming the shapes and every weight vector's colour."""
+    run = make_run(tmp_path / "run", plots=False)  # "ours" = the paper's Table 1
+    text = page_lib.write_html(run, video=False).read_text()
+    svg = ET.fromstring(text[text.index("<svg id='space'"):text.index("</svg>") + len("</svg>")])
+    panels = [g for g in svg if g.find("text[@class='ttl']") is not None]
+    assert len(panels) == len(space.SPACE_PANELS) == 3
+    units = {"vibration": "(g)", "velocity": "(mm/s)", "wsm": "(mm)"}
+    for g, (x_key, y_key, _) in zip(panels, space.SPACE_PANELS):
+        for axis, key, pos in (("x", x_key, "cx"), ("y", y_key, "cy")):
+            title = [t.text for t in g.iter("text") if t.get("class") == "lbl"
+                     and t.get("data-axis") == axis]
+            assert len(title) == 1 and units[key] in title[0], title
+            log = title[0].endswith("[log]")
+            ticks = [(float(t.get(axis)), float(t.text)) for t in g.iter("text")
+                     if t.get("class") == "tick" and t.get("data-axis") == axis]
+            assert len(ticks) >= 4, (key, ticks)
+            (p0, v0), (p1, v1) = ticks[0], ticks[-1]
+            f = math.log10 if log else float
+            for c in g.iter("circle"):  # ours, at its objective on this axis
+                row = TABLE[NAMES.index(c.get("data-name"))]
+                read = f(v0) + (float(c.get(pos)) - p0) / (p1 - p0) * (f(v1) - f(v0))
+                assert read == pytest.approx(f(getattr(row, key)), abs=0.01 * (f(v1) - f(v0)))
+    legend = svg.find(".//g[@class='legend']")
+    keys = {k.get("data-series"): k for k in legend.iter("g") if k.get("class") == "key"}
+    assert list(keys) == ["ours", "paper", *NAMES]
+    assert "ours" in keys["ours"].find("text").text
+    assert keys["ours"].find("circle") is not None and keys["paper"].find("rect") is not None
+    fills = {c.get("data-name"): c.get("fill") for c in panels[0].iter("circle")}
+    assert len(set(fills.values())) == len(NAMES)  # 19 colours, none shared
+    for name in NAMES:  # the legend's colour of each weight vector is its points'
+        assert keys[name].find("text").text == name
+        assert keys[name].find("circle").get("fill") == fills[name]

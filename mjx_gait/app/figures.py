@@ -13,6 +13,7 @@ import math
 import pathlib
 
 import matplotlib
+import matplotlib.ticker
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -37,9 +38,52 @@ FIGURES = {
 CONVERGENCE_CAPTION = "Convergence: best and mean f(x) per generation"
 
 
-def _colours(n):
+def colours(n, as_hex=False):
+    """n colours, distinct up to 20 (tab10, or tab20 for more than 10): RGBA, or "#rrggbb"."""
     cmap = matplotlib.colormaps["tab10" if n <= 10 else "tab20"]
-    return [cmap(i % cmap.N) for i in range(n)]
+    out = [cmap(i % cmap.N) for i in range(n)]
+    return [matplotlib.colors.to_hex(c) for c in out] if as_hex else out
+
+
+def round_ticks(lo: float, hi: float, log: bool = False) -> list[float]:
+    """Round values in [lo, hi] for an axis's ticks: the fewest of at least 4 (a log axis of
+    under half a decade may hold fewer: all of them). A linear axis
+    steps by 5, 2 or 1 x 10^k; a log one (lo, hi > 0) takes the decades, else 1, 2, 5 of each
+    decade, else 1..9 of each. The report's SVG view and the static figures' log axes."""
+    if log:
+        e0, e1 = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
+        for subs in ((1,), (1, 2, 5), range(1, 10)):
+            ticks = [s * 10.0 ** e for e in range(e0, e1 + 1) for s in subs]
+            ticks = [float(f"{t:.6g}") for t in ticks if lo <= t <= hi]
+            if len(ticks) >= 4:
+                break
+        return ticks
+    e = math.floor(math.log10(hi - lo))
+    for step in (s * 10.0 ** k for k in (e, e - 1) for s in (5, 2, 1)):
+        ticks = [float(f"{k * step:.12g}")
+                 for k in range(math.ceil(lo / step), math.floor(hi / step) + 1)]
+        if len(ticks) >= 4:
+            return ticks
+    return ticks
+
+
+class _RoundLogLocator(matplotlib.ticker.Locator):
+    """A log axis's major ticks at :func:`round_ticks` of its view."""
+
+    def __call__(self):
+        lo, hi = sorted(self.axis.get_view_interval())
+        return round_ticks(lo, hi, log=True) if lo > 0 else []
+
+
+def _round_log(ax, which):
+    """Puts `ax`'s x or y axis (`which`) in log scale, labelled with plain round numbers
+    (0.01, 0.02, 0.05, 0.1, ...; matplotlib's default labels only the decades, as powers of
+    ten)."""
+    getattr(ax, f"set_{which}scale")("log")
+    axis = getattr(ax, f"{which}axis")
+    axis.set_major_locator(_RoundLogLocator())
+    axis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
 
 
 def _save(fig, path):
@@ -146,10 +190,9 @@ def _plot_2d(ax, shown, yx, ours, paper, seeds):
             all_y.append(py)
             if have_ours:
                 ax.plot([x, px], [y, py], color=colour, lw=0.7, ls=":", alpha=0.7, zorder=1)
-    if yx[1] == "vibration" and _use_log(all_x):
-        ax.set_xscale("log")
-    if yx[0] == "vibration" and _use_log(all_y):
-        ax.set_yscale("log")
+    for which, key, values in (("x", yx[1], all_x), ("y", yx[0], all_y)):
+        if key == "vibration" and _use_log(values):
+            _round_log(ax, which)
     ax.set_xlabel(OBJECTIVE_LABELS[yx[1]] + (" [log]" if ax.get_xscale() == "log" else ""))
     ax.set_ylabel(OBJECTIVE_LABELS[yx[0]] + (" [log]" if ax.get_yscale() == "log" else ""))
     ax.grid(True, alpha=0.3, which="both")
@@ -302,7 +345,7 @@ def figures(names, objectives, objectives_s=None) -> dict:
         present = [n for n in fig_names if n in index]
         if not present:
             continue
-        shown = [(n, c, index[n]) for n, c in zip(present, _colours(len(present)))]
+        shown = [(n, c, index[n]) for n, c in zip(present, colours(len(present)))]
         if yx is None:
             fig = Figure(figsize=(6.4, 5.6))
             ax = fig.add_subplot(projection="3d")
@@ -360,14 +403,14 @@ def convergence_figure(history):
 
     fig = Figure(figsize=(8.0, 6.4), layout="constrained")
     ax_best, ax_mean = fig.subplots(2, 1, sharex=True)
-    colours = _colours(len(series))
+    palette = colours(len(series))
     styles = ("-", "--", "-.", ":")
     finite = {"best": [], "mean": []}
     for k, (name, by_gen) in enumerate(series.items()):
         gens = sorted(by_gen)
         best = np.array([min(by_gen[g][0]) if by_gen[g][0] else np.nan for g in gens])
         mean = np.array([np.mean(by_gen[g][1]) if by_gen[g][1] else np.nan for g in gens])
-        style = dict(color=colours[k], ls=styles[(k // 10) % len(styles)], lw=1.2)
+        style = dict(color=palette[k], ls=styles[(k // 10) % len(styles)], lw=1.2)
         ok = np.isfinite(best)
         ax_best.plot(np.array(gens)[ok], best[ok], label=name, **style)
         ok = np.isfinite(mean)

@@ -136,7 +136,7 @@ def plot(path, names, gaits, per):
     """``gaits.png``: velocity (mm/s) vs WSM (mm), each gait's best per weight vector."""
     fig = Figure(figsize=(6.4, 4.8))
     ax = fig.add_subplot()
-    for k, (g, colour) in enumerate(zip(gaits, figures._colours(len(gaits)))):
+    for k, (g, colour) in enumerate(zip(gaits, figures.colours(len(gaits)))):
         v, s = per.objectives[k, :, 1], per.objectives[k, :, 2]
         up = ~per.fell[k]
         ax.scatter(s[up], v[up], color=colour, label=g, s=22)

@@ -61,6 +61,7 @@ figcaption { font-size: 0.8em; color: #444; }
 #space { max-width: 100%; height: auto; } #space .frame { fill: #fafafa; stroke: #bbb; }
 #space .ttl { font-size: 12px; font-weight: 600; } #space .lbl { font-size: 11px; }
 #space .tick { font-size: 10px; fill: #555; } #space .pt { cursor: pointer; }
+#space .grid { stroke: #e6e6e6; }
 #space .pt.on { stroke: #000; stroke-width: 2.5; } #sel img { width: 480px; }
 """
 

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from mjx_gait.app.figures import colours as colours_of, round_ticks
 from mjx_gait.opt.scalarize import OBJECTIVE_LABELS, OBJECTIVES, paper_rows
 
 #: The interactive view's panels: (x objective, y objective, title), the paper's Fig. 2a-c axes.
@@ -56,7 +57,8 @@ _SPACE_SCRIPT = """
 
 
 def _axis(values):
-    """(lo, hi, log) of an axis through `values` (log when positive and spanning > 10x)."""
+    """(lo, hi, log) of an axis through `values` (log when positive and spanning > 10x; lo and
+    hi then in log10 units)."""
     v = np.asarray([x for x in values if math.isfinite(x)], np.float64)
     if len(v) == 0:
         return 0.0, 1.0, False
@@ -70,50 +72,82 @@ def _axis(values):
 
 def _panel_svg(rows, paper, x_key, y_key, title, colours):
     """One projection as an SVG <g>: our points (circles) and the paper's (hollow squares),
-    each with a <title> and data-name, the axes labelled with their ranges."""
+    each with a <title> and data-name; axes with round ticks (:func:`round_ticks`), a grid
+    line at each, and titles with units."""
     def values(key, i):
         ours = [r[key] for r in rows]
         theirs = [paper[r["name"]].objectives[i] for r in rows if r["name"] in paper]
         return ours + [float(t) for t in theirs]
     ix, iy = OBJECTIVES.index(x_key), OBJECTIVES.index(y_key)
     (x0, x1, xlog), (y0, y1, ylog) = _axis(values(x_key, ix)), _axis(values(y_key, iy))
-    m, w, h = _MARGIN, _PANEL_W - _MARGIN - 10, _PANEL_H - _MARGIN - 24
+    m, top, w, h = _MARGIN, 24, _PANEL_W - _MARGIN - 10, _PANEL_H - _MARGIN - 24
 
     def px(v, lo, hi, log, span):
         v = math.log10(v) if log else v
         return (v - lo) / (hi - lo) * span
 
-    def fmt(v, log):
-        return f"{10 ** v:.3g}" if log else f"{v:.3g}"
+    def ticks(lo, hi, log):
+        return round_ticks(10 ** lo, 10 ** hi, True) if log else round_ticks(lo, hi)
+
+    def title_of(key, axis, log):
+        return (f"class='lbl' data-axis='{axis}' text-anchor='middle'>"
+                f"{html.escape(OBJECTIVE_LABELS[key])}{' [log]' if log else ''}</text>")
 
     out = [f"<text x='{m}' y='14' class='ttl'>{html.escape(title)}</text>",
-           f"<rect x='{m}' y='24' width='{w}' height='{h}' class='frame'/>",
-           f"<text x='{m}' y='{24 + h + 14}' class='tick'>{fmt(x0, xlog)}</text>",
-           f"<text x='{m + w}' y='{24 + h + 14}' class='tick' text-anchor='end'>"
-           f"{fmt(x1, xlog)}</text>",
-           f"<text x='{m + w / 2}' y='{24 + h + 30}' class='lbl' text-anchor='middle'>"
-           f"{html.escape(OBJECTIVE_LABELS[x_key])}{' [log]' if xlog else ''}</text>",
-           f"<text x='{m - 4}' y='{24 + h}' class='tick' text-anchor='end'>{fmt(y0, ylog)}</text>",
-           f"<text x='{m - 4}' y='34' class='tick' text-anchor='end'>{fmt(y1, ylog)}</text>",
-           f"<text transform='translate(12 {24 + h / 2}) rotate(-90)' class='lbl' "
-           f"text-anchor='middle'>{html.escape(OBJECTIVE_LABELS[y_key])}"
-           f"{' [log]' if ylog else ''}</text>"]
+           f"<rect x='{m}' y='{top}' width='{w}' height='{h}' class='frame'/>"]
+    for t in ticks(x0, x1, xlog):
+        x = m + px(t, x0, x1, xlog, w)
+        out += [f"<line x1='{x:.1f}' y1='{top}' x2='{x:.1f}' y2='{top + h + 4}' class='grid'/>",
+                f"<text x='{x:.1f}' y='{top + h + 14}' class='tick' data-axis='x' "
+                f"text-anchor='middle'>{t:g}</text>"]
+    for t in ticks(y0, y1, ylog):
+        y = top + h - px(t, y0, y1, ylog, h)
+        out += [f"<line x1='{m - 4}' y1='{y:.1f}' x2='{m + w}' y2='{y:.1f}' class='grid'/>",
+                f"<text x='{m - 6}' y='{y:.1f}' dy='3' class='tick' data-axis='y' "
+                f"text-anchor='end'>{t:g}</text>"]
+    out += [f"<text x='{m + w / 2}' y='{top + h + 30}' " + title_of(x_key, "x", xlog),
+            f"<text transform='translate(10 {top + h / 2}) rotate(-90)' "
+            + title_of(y_key, "y", ylog)]
     for r in rows:
         name, colour = r["name"], colours[r["name"]]
         attr = f"class='pt' data-name='{html.escape(name, quote=True)}'"
         p = paper.get(name)
         if p is not None and all(math.isfinite(float(v)) for v in p.objectives):
             qx = m + px(float(p.objectives[ix]), x0, x1, xlog, w)
-            qy = 24 + h - px(float(p.objectives[iy]), y0, y1, ylog, h)
+            qy = top + h - px(float(p.objectives[iy]), y0, y1, ylog, h)
             out.append(f"<rect {attr} x='{qx - 4:.1f}' y='{qy - 4:.1f}' width='8' height='8' "
                        f"fill='none' stroke='{colour}'><title>{html.escape(name)} (paper)"
                        "</title></rect>")
         if math.isfinite(r[x_key]) and math.isfinite(r[y_key]):
             cx = m + px(r[x_key], x0, x1, xlog, w)
-            cy = 24 + h - px(r[y_key], y0, y1, ylog, h)
+            cy = top + h - px(r[y_key], y0, y1, ylog, h)
             out.append(f"<circle {attr} cx='{cx:.1f}' cy='{cy:.1f}' r='5' fill='{colour}'>"
                        f"<title>{html.escape(name)} (ours)</title></circle>")
     return "\n".join(out)
+
+
+def _legend_svg(names, colours, width):
+    """The legend under the panels: what the shapes mean, then each weight vector's colour,
+    as many to a row as fit; (SVG, its height)."""
+    keys = [("ours", "<circle cx='5' cy='-4' r='5' fill='#888'/>",
+             "ours: the best gait of a weight vector"),
+            ("paper", "<rect x='1' y='-8' width='8' height='8' fill='none' stroke='#888'/>",
+             "the paper's Table 1 (same colour: same weight vector)"), None]
+    keys += [(n, f"<circle cx='5' cy='-4' r='5' fill='{colours[n]}'/>", n) for n in names]
+    out, x, y = [], _MARGIN, 18
+    for key in keys:
+        if key is None:  # the colours on a row of their own
+            x, y = _MARGIN, y + 18
+            continue
+        series, shape, text = key
+        step = 24 + 6 * len(text)
+        if x + step > width and x > _MARGIN:
+            x, y = _MARGIN, y + 18
+        out.append(f"<g class='key' data-series='{html.escape(series, quote=True)}' "
+                   f"transform='translate({x:.0f} {y})'>{shape}<text x='14' class='lbl'>"
+                   f"{html.escape(text)}</text></g>")
+        x += step
+    return "<g class='legend'>" + "".join(out) + "</g>", y + 8
 
 
 def objective_space(rows, clips, captions):
@@ -123,21 +157,21 @@ def objective_space(rows, clips, captions):
     if not rows:
         return ""
     paper = paper_rows()
-    palette = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
-               "#7f7f7f", "#bcbd22", "#17becf"]
-    colours = {r["name"]: palette[i % len(palette)] for i, r in enumerate(rows)}
+    colours = dict(zip((r["name"] for r in rows), colours_of(len(rows), as_hex=True)))
     panels = [f"<g transform='translate({k * _PANEL_W} 0)'>"
               + _panel_svg(rows, paper, *spec, colours) + "</g>"
               for k, spec in enumerate(SPACE_PANELS)]
+    width = len(SPACE_PANELS) * _PANEL_W
+    legend, legend_h = _legend_svg(list(colours), colours, width)
     data = {r["name"]: {"clip": clips.get(r["name"]), "caption": captions[r["name"]]}
             for r in rows}
     return "\n".join([
         "<p class='note'>Our best gait of each weight vector (dots) and the paper's Table 1 "
         "(squares), on the axes of Fig. 2a-c. Hover or click a point: it is named below"
         + (" and its clip plays." if clips else ".") + "</p>",
-        f"<div id='space-view'><svg id='space' width='{len(SPACE_PANELS) * _PANEL_W}' "
-        f"height='{_PANEL_H}' role='img' aria-label='objective space'>",
-        *panels, "</svg>",
+        f"<div id='space-view'><svg id='space' width='{width}' "
+        f"height='{_PANEL_H + legend_h}' role='img' aria-label='objective space'>",
+        *panels, f"<g transform='translate(0 {_PANEL_H})'>{legend}</g>", "</svg>",
         "<div id='sel'><p id='sel-name' class='note'>No gait selected.</p>"
         + ("<img id='sel-clip' alt='clip of the selected gait' hidden>" if clips else "")
         + "</div></div>",
