@@ -71,6 +71,7 @@ def pytest_configure(config):
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
     config.stash[_DIR] = path
     if not hasattr(config, "workerinput"):  # xdist's workers inherit it from the controller
+        config.pluginmanager.register(SlowShare(), "slow_share")
         _TEMP.append(tempfile.mkdtemp(prefix="mjx_gait_jobs-"))
         os.environ["MJX_GAIT_TEST_JOBS"] = _TEMP[-1]
 
@@ -131,6 +132,31 @@ def pytest_collectreport(report):
     # (xdist's controller gets its workers' skipped collections, once each)
     if _skip_is_a_failure(report):
         _SKIPPED_MODULES.append(f"{report.nodeid}: {_skip_reason(report)}")
+
+
+# --- the slow tests' share, at the end of the run ---------------------------------------------
+
+class SlowShare:
+    """A plugin that ends the run with one line: the test time of the tests marked slow and
+    of the rest (setup, call and teardown, summed over pytest-xdist's workers; a module
+    fixture's cost falls on its first test), so that one sees what `pytest -m "not slow"`
+    leaves out."""
+
+    def __init__(self):
+        self.seconds, self.tests = {True: 0.0, False: 0.0}, {True: set(), False: set()}
+
+    def pytest_runtest_logreport(self, report):
+        slow = "slow" in report.keywords
+        self.seconds[slow] += report.duration
+        self.tests[slow].add(report.nodeid)
+
+    def pytest_terminal_summary(self, terminalreporter):
+        total = sum(self.seconds.values()) or 1.0
+        slow, rest = ((len(self.tests[s]), self.seconds[s], 100 * self.seconds[s] / total)
+                      for s in (True, False))
+        terminalreporter.write_line(
+            "test time, summed over workers: slow tests: %d, %.1f s (%.0f %%); " % slow
+            + 'the rest (pytest -m "not slow"): %d, %.1f s (%.0f %%)' % rest)
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config):
