@@ -139,8 +139,8 @@ def replay_parser(prog: str = "mjx-gait replay") -> argparse.ArgumentParser:
     p.add_argument("--genome", help="or any genome: A_FL,A_HL,K_FL,K_HL,O_FL,O_HL,w_sw "
                                     "(degrees x6, rad/s)")
     p.add_argument("--out", help="video file, .mp4, .gif or .webp (default: "
-                                 "<name>_v<v>mm-s.mp4 in the current directory; .gif when no "
-                                 "ffmpeg is found)")
+                                 "<name>_v<v>mm-s.mp4 in RUN_DIR/replays/, with --genome in "
+                                 "runs/replays/; .gif when no ffmpeg is found)")
     p.add_argument("--seconds", type=_seconds,
                    help="gait seconds after the 0.75 s settle (default: the run's eval.seconds;"
                         " 12 with --genome)")

@@ -18,8 +18,8 @@ Command line::
 The output format follows the extension: ``.gif`` or ``.webp`` (animated, lossy, a third of
 the GIF's size; both through Pillow, which comes with matplotlib) or ``.mp4`` (H.264 through an
 ``ffmpeg`` executable: on the PATH or from the optional ``imageio-ffmpeg`` package). Without
-``--out`` the file is ``<name>_v<velocity>mm-s.mp4`` in the current directory, ``.gif`` when
-no ffmpeg is found. An existing file is never overwritten without
+``--out`` the file is ``<name>_v<velocity>mm-s.mp4`` (``.gif`` when no ffmpeg is found) in
+the run's ``RUN_DIR/replays/``, or ``runs/replays/`` for a ``--genome`` (:data:`REPLAYS`). An existing file is never overwritten without
 ``--force``. Errors a user can fix (bad run directory, unknown name, bad genome, no offscreen
 OpenGL) are one line on stderr and exit status 2.
 
@@ -160,8 +160,18 @@ def _run_numbers(cfg, origin, backend: str, exact: bool) -> str:
             f"{objectives_text(obj, names)}{'  (fallen)' if fallen else ''}: {same}")
 
 
+#: Where a replay without --out goes: ``RUN_DIR/replays/``, or this for a ``--genome``.
+REPLAYS = Path("runs") / "replays"
+
+
+def _default_out(folder: Path, name: str, velocity: float, force: bool) -> Path:
+    """``folder/<name>_v<velocity>mm-s.mp4`` (or .gif), checked; makes `folder`."""
+    folder.mkdir(parents=True, exist_ok=True)
+    return check_output(folder / default_name(_safe_name(name), velocity, default_suffix()), force)
+
+
 def _safe_name(name: str) -> str:
-    """A results.csv row name as a file name in the current directory: characters other than
+    """A results.csv row name as a file name inside its folder: characters other than
     letters, digits, '.', '_', '-' become '_', no leading dot ('../../x' -> '_.._x')."""
     return re.sub(r"[^A-Za-z0-9._-]", "_", name).lstrip(".") or "gait"
 
@@ -208,8 +218,7 @@ def _main(args) -> int:
         if args.out:
             out = check_output(args.out, args.force)
         elif velocity is not None:
-            out = check_output(default_name(_safe_name(name), velocity, default_suffix()),
-                               args.force)
+            out = _default_out(Path(args.run_dir) / "replays", name, velocity, args.force)
         # GL before physics; drawn with the run's robot variant (its geoms)
         renderer = FrameRenderer(args.width, args.height, args.fast,
                                  m=None if cfg is None else model.load(cfg.physics_options()))
@@ -235,8 +244,7 @@ def _main(args) -> int:
         view(traj)
         return 0
     if out is None:
-        out = check_output(default_name(_safe_name(name), float(o.velocity), default_suffix()),
-                           args.force)
+        out = _default_out(REPLAYS, name, float(o.velocity), args.force)
     t0 = time.perf_counter()
     start = traj.gait_start_s if args.no_settle else 0.0
     render_clip(traj, out, renderer, args.fps, start_s=start, header=header)

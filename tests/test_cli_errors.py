@@ -125,7 +125,7 @@ def _run_dir_with_row(tmp_path, name, genome):
     return d
 
 
-def test_replay_names_its_file_inside_the_current_directory(tmp_path, capsys, monkeypatch):
+def test_replay_names_its_file_inside_the_runs_replays_folder(tmp_path, capsys, monkeypatch):
     assert replay._safe_name("../../sec/TRAV") == "_.._sec_TRAV"
     assert replay._safe_name(".hidden") == "hidden" and replay._safe_name("T2") == "T2"
     d = _run_dir_with_row(tmp_path, "../../sec/TRAV", [45, 40, 50, 5, -5, 15, 11])
@@ -137,7 +137,8 @@ def test_replay_names_its_file_inside_the_current_directory(tmp_path, capsys, mo
 
     monkeypatch.setattr(replay, "check_output", check_output)
     assert replay.main([str(d), "--name", "../../sec/TRAV"]) == 2
-    assert len(asked) == 1 and "/" not in asked[0] and asked[0].startswith("_.._sec_TRAV_v50")
+    assert len(asked) == 1 and Path(asked[0]).parent == d / "replays"
+    assert Path(asked[0]).name.startswith("_.._sec_TRAV_v50")
     _err(capsys)
 
 

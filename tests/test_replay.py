@@ -181,18 +181,25 @@ def test_cli_replays_a_run_and_never_overwrites(tmp_path, monkeypatch, capsys):
             "--height", "72", "--no-settle"]
     assert replay.main(args) == 0
     out = capsys.readouterr().out
-    written = sorted(tmp_path.glob("T2_v100mm-s.*"))  # the run's velocity in the name
+    # into the run's replays/ folder, not the current directory; the run's velocity in the name
+    written = sorted((run / "replays").glob("T2_v100mm-s.*"))
     assert len(written) == 1 and written[0].suffix in (".gif", ".mp4")
-    assert "paws down" in out and "wrote" in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+    assert "paws down" in out and f"wrote {written[0]} " in out
     assert replay.main(args) == 2
     assert "--force" in capsys.readouterr().err
     assert replay.main([*args, "--force"]) == 0
+    small = ["--genome", ",".join(f"{v:g}" for v in GENOME), "--seconds", "0.2", "--fps", "5",
+             "--width", "96", "--height", "72"]
     gif = tmp_path / "g.gif"
-    assert replay.main(["--genome", ",".join(f"{v:g}" for v in GENOME), "--seconds", "0.2",
-                        "--fps", "5", "--width", "96", "--height", "72", "--out",
-                        str(gif)]) == 0
+    assert replay.main([*small, "--out", str(gif)]) == 0  # --out wins
     with Image.open(gif) as im:
         assert im.n_frames == 4  # settle 0.75 s + 0.2 s at 5 frames/s
+    capsys.readouterr()
+    assert replay.main(small) == 0  # a genome without a run: runs/replays/ of this directory
+    written = sorted((tmp_path / "runs" / "replays").glob("gait_v*mm-s.*"))
+    assert len(written) == 1
+    assert f"wrote {written[0].relative_to(tmp_path)} " in capsys.readouterr().out
 
 
 def test_results_rows_round_trip(tmp_path):
