@@ -632,6 +632,10 @@ def main(argv=None):
     out = Path(args.out) if args.out else (
         ROOT / "runs" / f"compare-{datetime.datetime.now():%Y%m%d-%H%M%S}")
     out.mkdir(parents=True, exist_ok=True)
+    again = [*(sys.argv[1:] if argv is None else argv), *([] if args.out else ["--out", str(out)])]
+    cli.on_interrupt(lambda: f"interrupted; the algorithms finished are kept in {out} (read "
+                             f"back, not re-run): continue with "
+                             f"{cli.shell_line('mjx-gait compare', again)}")
 
     if args.merge:
         results, merged = merge_results(args.merge, s["algorithms"])

@@ -32,7 +32,6 @@ import dataclasses
 import datetime
 import json
 import os
-import platform
 import resource
 import subprocess
 import sys
@@ -43,13 +42,8 @@ HERE = Path(__file__).resolve().parent
 
 
 def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
+    from mjx_gait.sim import checks  # light: no JAX
+    return checks.machine()["cpu"]
 
 
 CSV_HEADER = ["date", "cpu", "cores", "device", "backend", "n", "seconds", "timestep_s",

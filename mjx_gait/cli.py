@@ -53,8 +53,9 @@ def run_parser(prog: str = "mjx-gait run") -> argparse.ArgumentParser:
     p.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
     p.add_argument("--rerender", action="store_true",
                    help="with --resume of a finished run: rewrite its outputs and clips")
-    p.add_argument("--no-video", action="store_true",
-                   help="skip rendering the gait clips of report.html")
+    p.add_argument("--video", action=argparse.BooleanOptionalAction,
+                   help="render the gait clips of report.html, or not (--no-video); default: "
+                        "render, and with --resume what the run was started with (run.json)")
     return p
 
 
@@ -584,6 +585,57 @@ COMMANDS = {
 }
 
 
+# --- Ctrl-C and SIGTERM: one line, exit 130 (issue 43) -------------------------------------
+
+#: The running command's note on an interrupt: [a callable returning the line] (:func:`on_interrupt`).
+_NOTE: list = []
+
+
+def on_interrupt(note) -> None:
+    """Sets what the running command says if it is interrupted: ``note()`` returns one line,
+    what was kept and the command that goes on (e.g. ``mjx-gait run --resume DIR``)."""
+    _NOTE[:] = [note]
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def interruptible(call, command_line: str, process: bool = False) -> int:
+    """``call()``'s exit status. Ctrl-C (SIGINT) or SIGTERM while it runs ends it with one line on
+    stderr, no traceback: the command's :func:`on_interrupt` note, else that every file already
+    written is whole and `command_line` runs it again; exit 130. Files are written atomically
+    (:mod:`mjx_gait.app.safeio`) and ``finally`` blocks run (a run's lock is released).
+    `process`: the call is the process's command; an interrupted one ends it at once
+    (``os._exit``), as the interpreter's shutdown can crash under an XLA compile or a MuJoCo
+    rollout still running in their own threads."""
+    import os
+    import signal
+
+    _NOTE.clear()
+    old = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        return call() or 0
+    except KeyboardInterrupt:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C: the line still comes
+        try:
+            line = _NOTE[0]() if _NOTE else None
+        except Exception:  # noqa: BLE001 - a note that fails must not bring the traceback back
+            line = None
+        print(("\n" if sys.stderr.isatty() else "")  # after a progress bar's line
+              + (line or f"interrupted; every file already written is whole; to go on, run it "
+                         f"again: {command_line}"), file=sys.stderr)
+        if process:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(130)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, old)
+        _NOTE.clear()
+
+
 def _top_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="mjx-gait",
@@ -599,6 +651,7 @@ def _top_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs ``mjx-gait``; returns the exit status (2 for bad usage)."""
+    from_sys_argv = argv is None  # the process's own command (the console script, -m mjx_gait)
     argv = list(sys.argv[1:] if argv is None else argv)
     top = _top_parser()
     if not argv or argv[0] in ("-h", "--help"):
@@ -611,7 +664,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if parser is not None:
         parser().parse_args(rest)  # --help and usage errors before the heavy imports
     module, func = target.split(":")
-    return getattr(importlib.import_module(module), func)(rest) or 0
+    return interruptible(lambda: getattr(importlib.import_module(module), func)(rest),
+                         shell_line("mjx-gait", argv), process=from_sys_argv)
 
 
 def module_main(command: str) -> None:
@@ -623,4 +677,11 @@ def module_main(command: str) -> None:
     module, func = target.split(":")
     argv = sys.argv[1:]
     parser(prog=f"python -m {module}").parse_args(argv)
-    sys.exit(getattr(importlib.import_module(module), func)(argv) or 0)
+    sys.exit(interruptible(lambda: getattr(importlib.import_module(module), func)(argv),
+                           shell_line(f"python -m {module}", argv), process=True))
+
+
+def shell_line(prog: str, argv) -> str:
+    """The command line `prog` `argv` as a shell would take it back."""
+    import shlex
+    return " ".join([prog, *map(shlex.quote, argv)])

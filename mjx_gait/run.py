@@ -35,6 +35,7 @@ import dataclasses
 import math
 import datetime
 import os
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -49,7 +50,7 @@ from mjx_gait import config as config_lib
 from mjx_gait.app import figures, gaitfamilies, page, report, results, rundir, safeio
 from mjx_gait.opt import algorithm, hypervolume, optimizer
 from mjx_gait.sim import objectives as objectives_lib
-from mjx_gait.sim import backends, parallel, physics
+from mjx_gait.sim import backends, checks, parallel, physics
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 
 
@@ -92,7 +93,7 @@ def _chunk(cfg, backend: str) -> int | None:
     return cfg.physics_chunk(jax.default_backend(), jax.process_count(), backend)
 
 
-def _run_info(cfg, backend, timing, options) -> dict:
+def _run_info(cfg, backend, timing, options, video: bool) -> dict:
     return {
         "algorithm": cfg.algorithm,
         **(info(cfg) if (info := optimizer.REGISTRY[cfg.algorithm].info) else {}),
@@ -113,9 +114,11 @@ def _run_info(cfg, backend, timing, options) -> dict:
             for o in cfg.objective_specs()]}),
         "cpg": {"knee_lift": cfg.cpg.knee_lift, "knee_swing_deg": cfg.cpg.knee_swing_deg,
                 "gait": list(cfg.cpg.gaits())},
+        "machine": checks.machine(),
         "mujoco": mujoco.__version__,
         "jax": jax.__version__,
         "started": datetime.datetime.now().isoformat(timespec="seconds"),
+        "cli": {"video": video},  # the run's choices, which --resume keeps
     }
 
 
@@ -214,7 +217,7 @@ def _compiled_step(cfg: config_lib.Config, backend: str):
     return (*_COMPILED[k], time.perf_counter() - t)
 
 
-def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
+def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=None,
         video: bool = True, progress_fn: Callable[[int, dict], None] | None = None) -> RunResult:
     """Runs (or resumes) the optimiser in `run_dir` and writes its outputs.
 
@@ -222,7 +225,8 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
       cfg: the run's configuration (:func:`mjx_gait.config.load`).
       run_dir: the run directory (created; with `resume`, the run to continue).
       resume: continue from ``checkpoint.npz`` (the results are those of an unbroken run).
-      log: stream for the run's messages (and the default progress bar).
+      log: stream for the run's messages (and the default progress bar); default
+        ``sys.stderr``.
       video: render a short clip of every weight vector's best gait into report.html.
       progress_fn: called after every generation as ``progress_fn(generations_done, metrics)``
         with metrics ``generations`` (total), ``names``, ``best_fx`` (W,) best f(x) over seeds,
@@ -231,7 +235,7 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
     Returns:
       The :class:`RunResult` (its ``clip_failures``: the clips that could not be written).
     """
-    run_dir = Path(run_dir)
+    run_dir, log = Path(run_dir), sys.stderr if log is None else log
     config_lib.check_dependencies(cfg, video=video)  # a missing extra: one line, before anything
     check_memory(cfg, make_timing(cfg.eval.seconds, cfg.physics_options()))  # before creating
     made = safeio.make_dirs(run_dir)
@@ -247,6 +251,7 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=sys.stderr,
 
 def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResult:
     """:func:`run` once `run_dir`'s lock is held: validate, (re)start, loop, outputs."""
+    t_start = time.perf_counter()
     if lock.took_over is not None:
         print(f"{run_dir}: took over the stale lock of pid {lock.took_over.get('pid', '?')} "
               f"(not running)", file=log)
@@ -270,9 +275,11 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
         carry = parallel.replicate(carry)
     if done:
         rundir.truncate_history(run_dir, done)
+        if done < cfg.ga.generations:
+            rundir.record_resume(run_dir, done, checks.machine())
     else:
         rundir.write_config(run_dir, cfg)
-        rundir.write_run_info(run_dir, _run_info(cfg, backend, timing, options))
+        rundir.write_run_info(run_dir, _run_info(cfg, backend, timing, options, video))
         rundir.start_history(run_dir)
 
     total = cfg.ga.generations
@@ -300,7 +307,7 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
     if jax.process_count() > 1:  # hosts compile at their own pace; run the first step together
         parallel.barrier("mjx_gait-compiled")
     progress_fn = progress_fn or Progress(total, done, names, stream=log)
-    t_gen = time.perf_counter()
+    t_gen = t_loop = time.perf_counter()
     for g in range(done, total):
         carry, metrics = step(eval_params, carry, key(g))
         m = jax.tree.map(np.asarray, metrics)
@@ -318,8 +325,11 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
         rundir.save_checkpoint(run_dir, carry, g + 1, cfg, backend)
         progress_fn(g + 1, {"generations": total, "names": names, "seconds": seconds,
                             "best_fx": m["best_fx"][s_best, np.arange(len(names))]})
+    loop_s = time.perf_counter() - t_loop
     hv, clip_failures = write_outputs(run_dir, cfg, carry, video=video, log=log)
     print(f"{run_dir}: results.csv, results.md, plots, report.html written", file=log)
+    print(f"{run_dir}: {time_line(total - done, time.perf_counter() - t_start, loop_s, done)}",
+          file=log)
     obj, fx, gen = optimizer.best_over_seeds(carry)
     best = jax.tree.map(np.asarray, carry.best)
     return RunResult(run_dir=run_dir, names=names, weights=cfg.weight_matrix(), genomes=gen,
@@ -327,6 +337,31 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
                      objectives_per_seed=best.objectives, fx_per_seed=best.fx,
                      history=rundir.read_history(run_dir), hypervolume=hv, carry=carry,
                      config=cfg, clip_failures=clip_failures, objective_names=cfg.objectives)
+
+
+def time_line(generations: int, wall_s: float, loop_s: float, resumed_at: int = 0) -> str:
+    """This session's time: its wall time (compile and outputs included) and generations."""
+    per = f" ({loop_s / generations:.2f} s per generation)" if generations else ""
+    what = (f"resumed at generation {resumed_at}, this session ran " if resumed_at else "ran ")
+    return (f"{what}{generations} generation{'s' if generations != 1 else ''}{per}, "
+            f"{_fmt_time(wall_s)} wall time in all")
+
+
+def interrupted_line(run_dir: Path, total: int) -> str:
+    """What an interrupted run kept and the command that continues it (mjx_gait.cli's
+    interrupt note)."""
+    if not (run_dir / "config.yaml").is_file():
+        return f"interrupted before {run_dir} held anything of a run; nothing was written"
+    done = rundir.generations_done(run_dir)
+    again = f"mjx-gait run --resume {shlex.quote(str(run_dir))}"
+    if done >= total:
+        rerender = " --rerender" if (run_dir / "report.html").is_file() else ""
+        return (f"interrupted while writing the outputs; all {total} generations are kept in "
+                f"{run_dir}: finish with {again}{rerender}")
+    kept = (f"generations 1-{done} are kept" if done > 1 else
+            "generation 1 is kept" if done else "no generation had finished")
+    return (f"interrupted at generation {done + 1} of {total}; {kept} in {run_dir}; continue "
+            f"with {again}")
 
 
 class NoMotion(RuntimeError):
@@ -376,6 +411,8 @@ def main(argv=None) -> int:
             cfg = config_lib.load(run_dir / "config.yaml", args.overrides)
             if args.overrides:
                 raise config_lib.ConfigError("--set: a resumed run keeps its config")
+            if args.video is None:  # the run's own choice, unless --video / --no-video
+                args.video = rundir.recorded_video(run_dir)
             # i23: a finished run says so and exits (--rerender rewrites its outputs)
             if (not args.rerender and rundir.generations_done(run_dir) >= cfg.ga.generations
                     and (run_dir / "report.html").is_file()):
@@ -400,8 +437,9 @@ def main(argv=None) -> int:
     if jax.process_index() != 0:  # one writer: other hosts compute, process 0 writes files
         run_dir = Path(os.environ.get("TMPDIR", "/tmp")) / f"mjx_gait-{os.getpid()}"
     _enable_compilation_cache()
+    cli.on_interrupt(lambda: interrupted_line(run_dir, cfg.ga.generations))
     try:
-        result = run(cfg, run_dir, resume=bool(args.resume), video=not args.no_video)
+        result = run(cfg, run_dir, resume=bool(args.resume), video=args.video is not False)
     except config_lib.ConfigError as e:  # e.g. a checkpoint that does not match the config
         print(f"error: {e}", file=sys.stderr)
         return 2

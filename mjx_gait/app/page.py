@@ -131,11 +131,41 @@ def _run_section(run_dir, cfg, info, num_w) -> Section:
                         "physics steps per evaluation")
         versions = [f"{k} {info[k.lower()]}" for k in ("MuJoCo", "JAX") if k.lower() in info]
         items.append(physics + (f"; {', '.join(versions)}" if versions else ""))
+    took = run_time(rundir.read_history(run_dir), info)
+    if took:
+        items.append(took)
     files = ["Files: "]
     for n in REPORT_LINKS:  # results.md: written with the page
         if n == "results.md" or (run_dir / n).is_file():
             files += [" · ", Link(n, n)] if len(files) > 1 else [Link(n, n)]
     return Section("Run", ((Items(tuple(items)),) if items else ()) + (Text(tuple(files)),))
+
+
+def _machine(m) -> str:
+    return f"{m.get('cpu', '?')}, {m.get('cores', '?')} cores" if isinstance(m, dict) else "?"
+
+
+def run_time(history: list[dict], info: dict) -> str | None:
+    """The "run time" line: the generations' seconds (history.jsonl, one value a generation;
+    the first of a session with a chunked step includes its compile), per generation, where
+    they ran (run.json's backend, device and machine) and the resumes; None without history."""
+    seconds = {int(r["generation"]): float(r.get("seconds", math.nan)) for r in history}
+    if not seconds:
+        return None
+    total, n = sum(seconds.values()), len(seconds)
+    where = (f", backend {info['backend']} on {info.get('device', '?')}" if "backend" in info
+             else "") + (f" ({_machine(info['machine'])})" if "machine" in info else "")
+    resumes = [r for r in info.get("resumes", ()) if isinstance(r, dict)]
+    resumed = "; ".join(
+        f"resumed at generation {r.get('generation', '?')}"
+        + ("" if r.get("machine") == info.get("machine") else f" on {_machine(r.get('machine'))}")
+        for r in resumes)
+    return (f"run time: {n} generation{'s' if n != 1 else ''} in {_duration(total)} "
+            f"({total / n:.2f} s per generation){where}" + (f"; {resumed}" if resumed else ""))
+
+
+def _duration(s: float) -> str:
+    return f"{s:.1f} s" if s < 120 else f"{s / 60:.1f} min"
 
 
 def _gaits_section(rows, clips, index, notes, objectives=OBJECTIVES) -> Section | None:
@@ -179,11 +209,7 @@ def build(run_dir, notes=()) -> report.Report:
     res = results.load_run(run_dir)
     rows, cfg = res.to_records(), res.config
     onames = res.objective_names
-    try:
-        info = json.loads((run_dir / "run.json").read_text())
-    except (OSError, ValueError):
-        info = {}
-    info = info if isinstance(info, dict) else {}
+    info = rundir.read_run_info(run_dir)
     clips = clips_lib.existing(run_dir, rows)
     files = {name: c.file for name, c in clips.items()}
     families = gaitfamilies.section(run_dir)

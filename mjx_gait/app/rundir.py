@@ -99,8 +99,43 @@ def write_config(run_dir: Path, cfg: config_lib.Config) -> None:
 
 
 def write_run_info(run_dir: Path, info: dict) -> None:
-    """``run.json``: what ran where (backend, device, versions, model variant)."""
+    """``run.json``: what ran where (backend, device, machine, versions, model variant), the
+    run's command-line choices (``cli``: ``{"video": false}``, which ``--resume`` keeps) and
+    every resume (``resumes``: generation, start, machine)."""
     safeio.atomic_write(Path(run_dir) / "run.json", json.dumps(info, indent=2) + "\n")
+
+
+def read_run_info(run_dir: Path) -> dict:
+    """``run.json``'s record ({} if it is missing, unreadable or not a mapping)."""
+    try:
+        info = json.loads((Path(run_dir) / "run.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return info if isinstance(info, dict) else {}
+
+
+def recorded_video(run_dir: Path) -> bool:
+    """The run's own ``--video`` / ``--no-video`` (run.json's ``cli.video``; True if not
+    recorded: a run from before the record).
+
+    Raises:
+      RunDirError: a recorded value that is not true or false.
+    """
+    cli = read_run_info(run_dir).get("cli", {})
+    video = cli.get("video", True) if isinstance(cli, dict) else cli
+    if not isinstance(video, bool):
+        raise RunDirError(f"{Path(run_dir) / 'run.json'}: cli.video is {video!r}, not true or "
+                          "false (pass --video or --no-video)")
+    return video
+
+
+def record_resume(run_dir: Path, generation: int, machine: dict) -> None:
+    """Adds a resume at `generation` (started now, on `machine`) to ``run.json``'s ``resumes``."""
+    info = read_run_info(run_dir)
+    info.setdefault("resumes", []).append({
+        "generation": int(generation), "machine": machine,
+        "started": datetime.datetime.now().isoformat(timespec="seconds")})
+    write_run_info(run_dir, info)
 
 
 def start_history(run_dir: Path) -> None:

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import os
+import platform
 import sys
 
 #: The evaluation's duration (s of gait after the settle): the paper's 12 s, every default's.
@@ -93,3 +95,16 @@ def load(module: str, needs: str):
         itself = e.name is None or module == e.name or module.startswith(f"{e.name}.")
         why = "" if itself else f" ({e})"  # a module it imports is missing
         raise MissingDependency(missing(needs, top) + why) from None
+
+
+def machine() -> dict:
+    """This host: ``{"cpu": the CPU model (/proc/cpuinfo's model name, else platform's),
+    "cores": the core count}``."""
+    cpu = ""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            cpu = next((line.split(":", 1)[1].strip() for line in fh
+                        if line.startswith("model name")), "")
+    except OSError:
+        pass
+    return {"cpu": cpu or platform.processor() or platform.machine(), "cores": os.cpu_count()}
