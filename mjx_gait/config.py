@@ -38,14 +38,10 @@ import numpy as np
 import yaml
 
 from mjx_gait import experiments
-from mjx_gait.opt import cmaes as cmaes_lib
-from mjx_gait.opt import ga as ga_lib
-from mjx_gait.opt import moead as moead_lib
-from mjx_gait.opt import optimizer
-from mjx_gait.sim import backends, checks, model, objectives, settings, worlds
-from mjx_gait.sim import genome as genome_lib
+from mjx_gait.opt import options as opt_options  # the optimisers' option types, registry
+from mjx_gait.sim import backends, checks, settings
+from mjx_gait.sim import options as sim_options  # physics, worlds, measures, objectives
 from mjx_gait.sim import robot as robot_lib
-from mjx_gait.sim import objectives as objectives_lib
 
 
 class ConfigError(ValueError):
@@ -54,7 +50,7 @@ class ConfigError(ValueError):
 
 #: The sensor sample period (s), `model.SAMPLE_S`: a gait is at least one sample long and a
 #: physics step at most one.
-SAMPLE_S = model.SAMPLE_S
+SAMPLE_S = sim_options.SAMPLE_S
 
 
 class _DuplicateKey(yaml.YAMLError):
@@ -81,7 +77,7 @@ def _yaml_load(text: str):
     return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: no arbitrary objects
 
 
-ALGORITHMS = tuple(optimizer.REGISTRY)
+ALGORITHMS = tuple(opt_options.REGISTRY)
 """The `algorithm` choices (:data:`mjx_gait.opt.optimizer.REGISTRY`)."""
 
 
@@ -94,16 +90,16 @@ class Config:
     seeds: int = 1
     # a shipped robot's name or a robot.yaml's path (stored absolute once checked)
     robot: str = robot_lib.DEFAULT
-    # what is optimised: M >= 2 names of objectives_lib.REGISTRY (default the paper's three)
-    objectives: tuple = objectives_lib.OBJECTIVES
-    ga: ga_lib.GAOptions = ga_lib.GAOptions()
+    # what is optimised: M >= 2 names of objectives.REGISTRY (default the paper's three)
+    objectives: tuple = sim_options.OBJECTIVES
+    ga: opt_options.GAOptions = opt_options.GAOptions()
     eval: settings.EvalSettings = settings.EvalSettings()
     physics: settings.PhysicsSettings = settings.PhysicsSettings()
-    measure: objectives_lib.MeasureOptions = objectives_lib.MeasureOptions()
+    measure: sim_options.MeasureOptions = sim_options.MeasureOptions()
     cpg: settings.CpgSettings = settings.CpgSettings()
-    scalarize: optimizer.ScalarizeOptions = optimizer.ScalarizeOptions()
-    moead: moead_lib.MOEADOptions = moead_lib.MOEADOptions()
-    cmaes: cmaes_lib.CMAESOptions = cmaes_lib.CMAESOptions()
+    scalarize: opt_options.ScalarizeOptions = opt_options.ScalarizeOptions()
+    moead: opt_options.MOEADOptions = opt_options.MOEADOptions()
+    cmaes: opt_options.CMAESOptions = opt_options.CMAESOptions()
 
     # Derived views -------------------------------------------------------------------------
     def weight_matrix(self) -> np.ndarray:
@@ -115,14 +111,14 @@ class Config:
 
     def objective_specs(self) -> tuple:
         """The run's :class:`mjx_gait.sim.objectives.Objective` s, in order."""
-        return objectives.specs(self.objectives)
+        return sim_options.specs(self.objectives)
 
     def weight_keys(self) -> tuple:
         """results.csv's weight columns (w_a, w_v, w_wsm for the paper's objectives)."""
         return tuple(o.weight_key for o in self.objective_specs())
 
     def is_paper_objectives(self) -> bool:
-        return tuple(self.objectives) == objectives.OBJECTIVES
+        return tuple(self.objectives) == sim_options.OBJECTIVES
 
     def physics_chunk(self, platform: str, processes: int = 1,
                       backend: str = "mjx") -> int | None:
@@ -143,9 +139,11 @@ class Config:
         """The :class:`mjx_gait.sim.robot.Robot` of ``robot:``."""
         return robot_lib.get(self.robot)
 
-    def genome_space(self) -> genome_lib.Space:
+    def genome_space(self):
         """The robot's genome bounds and repair (:func:`mjx_gait.sim.genome.space`)."""
-        return genome_lib.space(self.robot_spec().genome)
+        from mjx_gait.sim import genome  # JAX: only once the run needs it
+
+        return genome.space(self.robot_spec().genome)
 
     def world_spec(self):
         """The `worlds.WorldSpec` of this config (K, ranges, aggregate rule)."""
@@ -153,7 +151,9 @@ class Config:
 
     def eval_options(self):
         """The `objectives.EvalOptions` of this config (knee rule, gaits, objective definitions)."""
-        return objectives.EvalOptions(measure=self.measure, objectives=self.objectives,
+        from mjx_gait.sim.objectives import EvalOptions  # JAX: only once the run needs it
+
+        return EvalOptions(measure=self.measure, objectives=self.objectives,
                                       knee_lift=self.cpg.knee_lift,
                                       knee_swing_deg=self.cpg.knee_swing_deg,
                                       gaits=self.cpg.gaits())
@@ -170,16 +170,16 @@ class Config:
         if not isinstance(self.cpg.gait, str):
             d["cpg"]["gait"] = list(self.cpg.gait)
         rnd = d["eval"]["randomize"]
-        for k in worlds.RANGES:
+        for k in sim_options.RANGES:
             if rnd[k] is not None:
                 rnd[k] = list(rnd[k])
         return d
 
 
-_SECTIONS = {"ga": ga_lib.GAOptions, "eval": settings.EvalSettings,
-             "physics": settings.PhysicsSettings, "measure": objectives.MeasureOptions,
-             "cpg": settings.CpgSettings, "scalarize": optimizer.ScalarizeOptions,
-             "moead": moead_lib.MOEADOptions, "cmaes": cmaes_lib.CMAESOptions}
+_SECTIONS = {"ga": opt_options.GAOptions, "eval": settings.EvalSettings,
+             "physics": settings.PhysicsSettings, "measure": sim_options.MeasureOptions,
+             "cpg": settings.CpgSettings, "scalarize": opt_options.ScalarizeOptions,
+             "moead": opt_options.MOEADOptions, "cmaes": opt_options.CMAESOptions}
 """The sections: the library's option types, each validating itself."""
 
 
@@ -267,7 +267,7 @@ def from_dict(raw: Any) -> Config:
         vals["robot"] = _robot(vals["robot"])
     if "objectives" in raw:
         try:
-            vals["objectives"] = objectives.check_names(raw["objectives"])
+            vals["objectives"] = sim_options.check_names(raw["objectives"])
         except ValueError as e:
             raise ConfigError(str(e)) from None
     for sec, cls in _SECTIONS.items():
@@ -281,13 +281,13 @@ def from_dict(raw: Any) -> Config:
             if k not in fields:
                 raise ConfigError(f"{key}: unknown key (known: {', '.join(fields)})")
             if sec == "scalarize" and k == "weights":
-                if v in optimizer.WEIGHT_CHOICES:
+                if v in opt_options.WEIGHT_CHOICES:
                     kw[k] = v
                 elif isinstance(v, (list, tuple)) and v:
                     kw[k] = tuple(_vector(f"{key}[{i}]", r) for i, r in enumerate(v))
                 else:
                     raise ConfigError(
-                        f"{key}: must be one of {', '.join(optimizer.WEIGHT_CHOICES)} or a "
+                        f"{key}: must be one of {', '.join(opt_options.WEIGHT_CHOICES)} or a "
                         "non-empty list of rows (one weight per objective)")
             elif sec == "scalarize" and k in ("reference", "ideal", "nadir"):
                 kw[k] = None if v is None else _vector(key, v)
@@ -343,7 +343,7 @@ def _check_ranges(c: Config) -> None:
         raise ConfigError(f"scalarize.{e}") from None
     if len(c.cpg.gaits()) > 1 and not c.is_paper_objectives():
         raise ConfigError(f"cpg.gait: several gait families (gaits.csv, its report section) "
-                          f"need the paper's objectives {list(objectives.OBJECTIVES)} for now, "
+                          f"need the paper's objectives {list(sim_options.OBJECTIVES)} for now, "
                           f"got objectives {list(c.objectives)}")
 
 
@@ -354,7 +354,7 @@ def check_dependencies(cfg: Config, video: bool = True) -> None:
     (:func:`mjx_gait.app.render.check_gl`). Cheap (no dependency is imported; the OpenGL
     check is a library lookup), so a run calls it before it creates its directory. Not part of :func:`load`: reading a finished
     run's config (report, replay) needs none of them."""
-    needs = optimizer.REGISTRY[cfg.algorithm].needs
+    needs = opt_options.REGISTRY[cfg.algorithm].needs
     if needs is not None:
         checks.require(needs, f"algorithm: {cfg.algorithm}", error=ConfigError)
     if cfg.physics.backend != "auto":

@@ -100,7 +100,7 @@ def test_importing_any_module_starts_no_jax_backend():
 
 #: Comparisons with a backend or algorithm name that mean something else: MJX's own `impl`
 #: argument ("jax" / "warp") and the `physics.warp_graph` option's values.
-_OTHER_MEANINGS = {("mjx_gait/sim/physics.py", "warp"), ("mjx_gait/sim/model.py", "warp")}
+_OTHER_MEANINGS = {("mjx_gait/sim/physics.py", "warp"), ("mjx_gait/sim/options.py", "warp")}
 
 
 def test_nothing_branches_on_backend_or_algorithm_names_outside_their_registries():

@@ -19,30 +19,15 @@ weight vectors (the ``strategy`` object is static: the closure of the step).
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from mjx_gait.sim import checks, genome
+from mjx_gait.opt.options import CMAESOptions
 from mjx_gait.opt.algorithm import Algorithm, Problem, effective_fitness, per_weight, split_runs
 from mjx_gait.sim.genome import LOWER, UPPER
-
-@dataclasses.dataclass(frozen=True)
-class CMAESOptions:
-    """CMA-ES's settings (the config's ``cmaes:`` section).
-
-    Attributes:
-      sigma: initial step size in units of each gene's box width, in (0, 1].
-    """
-
-    sigma: float = 0.3
-
-    def __post_init__(self):
-        if not 0.0 < self.sigma <= 1.0:
-            raise ValueError(f"sigma: must be in (0, 1] (box widths), got {self.sigma!r}")
-
 
 class CMAESState(NamedTuple):
     """CMA-ES state of one run (add leading batch axes for vmapped runs).

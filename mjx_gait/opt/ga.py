@@ -14,57 +14,17 @@ generation from the last told one::
 :func:`make` puts it behind the :class:`mjx_gait.opt.algorithm.Algorithm` interface.
 """
 
-import dataclasses
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from mjx_gait.opt import operators
+from mjx_gait.opt.options import GAOptions  # noqa: F401 (the config's ga: section)
 from mjx_gait.sim import genome
-from mjx_gait.sim.checks import need
 from mjx_gait.opt.algorithm import (Algorithm, Problem, effective_fitness, per_weight,
                                     split_runs, to_runs)
 from mjx_gait.sim.genome import LOWER, UPPER
-
-
-_OPERATOR_DEFAULTS = operators.GAParams._field_defaults
-
-
-@dataclasses.dataclass(frozen=True)
-class GAOptions:
-    """The GA's settings (the config's ``ga:`` section; its sizes are every algorithm's).
-
-    Attributes:
-      population: P, gaits per (seed, weight vector) a generation, >= 2.
-      generations: ask/tell rounds, >= 1.
-      elite: individuals kept by :func:`tell`, 0 <= elite < population.
-      crossover_prob, mutation_prob, eta_c, eta_m: :class:`mjx_gait.opt.operators.GAParams`
-        (its defaults).
-    """
-
-    population: int = 30
-    generations: int = 50
-    elite: int = 3
-    crossover_prob: float = _OPERATOR_DEFAULTS["crossover_prob"]
-    mutation_prob: float = _OPERATOR_DEFAULTS["mutation_prob"]
-    eta_c: float = _OPERATOR_DEFAULTS["eta_c"]
-    eta_m: float = _OPERATOR_DEFAULTS["eta_m"]
-
-    def __post_init__(self):
-        need(self.population >= 2, "population", "must be >= 2", self.population)
-        need(self.generations >= 1, "generations", "must be >= 1", self.generations)
-        need(0 <= self.elite < self.population, "elite",
-             f"must be >= 0 and < ga.population ({self.population})", self.elite)
-        for k in ("crossover_prob", "mutation_prob"):
-            need(0.0 <= getattr(self, k) <= 1.0, k, "must be in [0, 1]", getattr(self, k))
-        for k in ("eta_c", "eta_m"):
-            need(getattr(self, k) > 0, k, "must be > 0", getattr(self, k))
-
-    def params(self) -> operators.GAParams:
-        """The operator settings as :class:`mjx_gait.opt.operators.GAParams`."""
-        return operators.GAParams(self.crossover_prob, self.mutation_prob, self.eta_c,
-                                  self.eta_m)
 
 
 class GAState(NamedTuple):

@@ -34,7 +34,6 @@ Life cycle, as :mod:`mjx_gait.opt.ga` (generation 0 evaluates the random sub-pop
 
 from __future__ import annotations
 
-import dataclasses
 from typing import NamedTuple
 
 import jax
@@ -42,33 +41,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjx_gait.opt import ga, operators
+from mjx_gait.opt.options import MOEADOptions
 from mjx_gait.sim import genome
 from mjx_gait.opt.algorithm import Algorithm, Problem, effective_fitness
 from mjx_gait.sim.genome import LOWER, UPPER
-
-@dataclasses.dataclass(frozen=True)
-class MOEADOptions:
-    """MOEA/D's settings (the config's ``moead:`` section; defaults: module docstring).
-
-    Attributes:
-      neighbours: T, subproblems in a neighbourhood (the weight vector itself included); the
-        run uses min(T, W).
-      delta: probability that a pair's parents come from the neighbourhood, in [0, 1].
-      n_r: the most subproblems one child may compete in, >= 1.
-    """
-
-    neighbours: int = 5
-    delta: float = 0.9
-    n_r: int = 2
-
-    def __post_init__(self):
-        if self.neighbours < 1:
-            raise ValueError(f"neighbours: must be >= 1, got {self.neighbours!r}")
-        if not 0.0 <= self.delta <= 1.0:
-            raise ValueError(f"delta: must be in [0, 1], got {self.delta!r}")
-        if self.n_r < 1:
-            raise ValueError(f"n_r: must be >= 1, got {self.n_r!r}")
-
 
 class MOEADState(NamedTuple):
     """MOEA/D state of one run (add leading batch axes for vmapped runs).

@@ -14,6 +14,7 @@ import jax.numpy as jnp
 
 from mjx_gait.sim import genome
 from mjx_gait.opt.algorithm import effective_fitness
+from mjx_gait.opt.options import GAOptions
 
 # Parents closer than this (in gene units) are equal for SBX, as in the NSGA-II code.
 _SBX_EPS = 1e-14
@@ -29,10 +30,10 @@ class GAParams(NamedTuple):
       eta_m: polynomial-mutation distribution index.
     """
 
-    crossover_prob: float = 0.9
-    mutation_prob: float = 1.0 / 7.0
-    eta_c: float = 20.0
-    eta_m: float = 20.0
+    crossover_prob: float = GAOptions.crossover_prob  # the config's defaults (ga:)
+    mutation_prob: float = GAOptions.mutation_prob
+    eta_c: float = GAOptions.eta_c
+    eta_m: float = GAOptions.eta_m
 
 
 def tournament_select(key, fitness, n, size=2):

@@ -18,167 +18,17 @@ G x S, gait-major (:func:`per_gait`).
 
 from __future__ import annotations
 
-import dataclasses
-from typing import Any, Callable, NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_gait.opt import cmaes, ga, moead, normalize, nsga2, random_search, scalarize
+from mjx_gait.opt import normalize, scalarize
 from mjx_gait.sim import genome, parallel, worlds
 from mjx_gait.sim import objectives as objectives_lib
 from mjx_gait.opt.algorithm import Algorithm, Problem, Scores, effective_fitness
-
-class Entry(NamedTuple):
-    """One optimiser of :data:`REGISTRY`.
-
-    Attributes:
-      make: ``make(problem, *options) -> Algorithm``.
-      sections: the config sections whose option objects `make` gets, in order.
-      needs: the optional module it imports (checked before any work), or None.
-      level2: its ask / finish compiled at LLVM level 2 on a CPU (:data:`_GA_COMPILE`:
-        bitwise the default level's results; False where they differ).
-      info: ``info(cfg) -> dict``, what run.json records of it beyond its name, or None.
-    """
-
-    make: Callable
-    sections: tuple
-    needs: str | None = None
-    level2: bool = True
-    info: Callable | None = None
-
-
-def _moead_info(cfg) -> dict:
-    return {"moead": {**cfg.to_dict()["moead"],
-                      "neighbours_used": min(cfg.moead.neighbours, len(cfg.weight_names()))}}
-
-
-def _cmaes_info(cfg) -> dict:
-    return {"cmaes": {**cfg.to_dict()["cmaes"], "library": "evosax"}}
-
-
-REGISTRY = {
-    "tchebycheff_ga": Entry(ga.make, ("ga",)),  # the paper: one GA per (seed, weight vector)
-    "nsga2": Entry(nsga2.make, ("ga",)),  # one NSGA-II per seed, population ga.population x W
-    "moead": Entry(moead.make, ("ga", "moead"), info=_moead_info),  # one per seed, W subproblems
-    "cmaes": Entry(cmaes.make, ("ga", "cmaes"), needs="evosax", level2=False,
-                   info=_cmaes_info),  # one CMA-ES (evosax) per (seed, weight vector)
-    "random": Entry(random_search.make, ("ga",)),  # uniform feasible genomes: the baseline
-}
-"""`algorithm:` name -> its :class:`Entry`. ``problem`` is the :class:`Problem` (S, the (W, M)
-weights, signs, the robot's genome; :func:`problem`), never the run's Config. Every one spends
-S x W x ga.population evaluations a generation. Adding an optimiser is one file with a
-``make(problem, *options)`` and one line here."""
-
-
-WEIGHT_CHOICES = ("auto", "paper", "lattice")
-"""``scalarize.weights`` as a name: "paper" (T1..T19, the paper's three objectives only),
-"lattice" (:func:`mjx_gait.opt.scalarize.simplex_lattice`), "auto" (paper for the paper's
-objectives, else lattice); or a list of rows."""
-
-
-@dataclasses.dataclass(frozen=True)
-class ScalarizeOptions:
-    """The scalarised value f(x) every algorithm minimises (the config's ``scalarize:``).
-
-    Every per-objective entry is in the order of the run's ``objectives:`` (M of them); the
-    run's :class:`mjx_gait.config.Config` checks the lengths and resolves the defaults
-    (:meth:`matrix`, :meth:`reference_for`, ...).
-
-    Attributes:
-      weights: "auto" (the default: "paper" for the paper's objectives, else "lattice"),
-        "paper" (T1..T19), "lattice" (the simplex lattice of `divisions`) or a tuple of M-entry
-        rows, each >= 0 summing to 1.
-      divisions: H of the lattice (0: the smallest H giving at least 15 vectors).
-      reference: the Tchebycheff reference F on m = sign * reported (None: each objective's
-        registry default, the paper's F = (0, -150, -65) for its three).
-      normalized: max_i w_i (m_i - ideal_i) / (nadir_i - ideal_i) on m instead, with the fixed
-        `ideal` and `nadir` (None: the registry's; the paper's F and (1.5, 0, 100) for its
-        three); not estimated.
-    """
-
-    weights: Any = "auto"
-    divisions: int = 0
-    reference: tuple | None = None
-    normalized: bool = False
-    ideal: tuple | None = None
-    nadir: tuple | None = None
-
-    def __post_init__(self):
-        if self.divisions < 0:
-            raise ValueError(f"divisions: must be >= 0, got {self.divisions!r}")
-        if isinstance(self.weights, str):
-            if self.weights not in WEIGHT_CHOICES:
-                raise ValueError(f"weights: must be one of {', '.join(WEIGHT_CHOICES)} or a "
-                                 f"list of rows, got {self.weights!r}")
-        else:
-            for i, row in enumerate(self.weights):
-                if min(row) < 0:
-                    raise ValueError(f"weights[{i}]: weights must be >= 0, got {list(row)!r}")
-                if abs(sum(row) - 1.0) > 1e-3:
-                    raise ValueError(f"weights[{i}]: weights must sum to 1, got {list(row)!r}")
-
-    def _kind(self, names) -> str:
-        if self.weights == "auto":
-            return "paper" if tuple(names) == objectives_lib.OBJECTIVES else "lattice"
-        return self.weights if isinstance(self.weights, str) else "rows"
-
-    def matrix(self, names=objectives_lib.OBJECTIVES) -> np.ndarray:
-        """(W, M) weights, columns the objectives `names`, float32."""
-        kind = self._kind(names)
-        if kind == "paper":
-            return np.asarray(scalarize.PAPER_WEIGHTS, np.float32)
-        if kind == "lattice":
-            return scalarize.simplex_lattice(len(names), self.divisions or None)
-        return np.asarray(self.weights, np.float32)
-
-    def names(self, names=objectives_lib.OBJECTIVES) -> list[str]:
-        """The W weight vectors' names: T1..T19 for the paper's, else W1..WW."""
-        if self._kind(names) == "paper":
-            return list(scalarize.PAPER_NAMES)
-        return [f"W{i + 1}" for i in range(len(self.matrix(names)))]
-
-    def reference_for(self, names=objectives_lib.OBJECTIVES) -> tuple:
-        """F (M,) on m: `reference`, or the registry's."""
-        if self.reference is not None:
-            return tuple(self.reference)
-        return tuple(float(o.reference) for o in objectives_lib.specs(names))
-
-    def ideal_for(self, names=objectives_lib.OBJECTIVES) -> tuple:
-        """z* (M,) on m: `ideal`, or the registry's reference."""
-        if self.ideal is not None:
-            return tuple(self.ideal)
-        return tuple(float(o.reference) for o in objectives_lib.specs(names))
-
-    def nadir_for(self, names=objectives_lib.OBJECTIVES) -> tuple:
-        """z_nad (M,) on m: `nadir`, or the registry's."""
-        if self.nadir is not None:
-            return tuple(self.nadir)
-        return tuple(float(o.nadir) for o in objectives_lib.specs(names))
-
-    def check(self, names) -> None:
-        """Raises ValueError ("key: what, got value") where an entry does not fit the M
-        objectives `names`."""
-        m = len(names)
-        if self._kind(names) == "paper" and tuple(names) != objectives_lib.OBJECTIVES:
-            raise ValueError(f"weights: 'paper' (T1..T19) are for the objectives "
-                             f"{list(objectives_lib.OBJECTIVES)}, not {list(names)}; use "
-                             "lattice, auto or a list of rows")
-        if self._kind(names) == "rows":
-            for i, row in enumerate(self.weights):
-                if len(row) != m:
-                    raise ValueError(f"weights[{i}]: must have {m} entries (one per objective "
-                                     f"{', '.join(names)}), got {list(row)!r}")
-        for key in ("reference", "ideal", "nadir"):
-            v = getattr(self, key)
-            if v is not None and len(v) != m:
-                raise ValueError(f"{key}: must have {m} entries (one per objective "
-                                 f"{', '.join(names)}), got {list(v)!r}")
-        ideal, nadir = self.ideal_for(names), self.nadir_for(names)
-        if not all(n > i for i, n in zip(ideal, nadir)):
-            raise ValueError(f"nadir: must exceed scalarize.ideal {list(ideal)} in every "
-                             f"objective (inverted bounds), got {list(nadir)!r}")
+from mjx_gait.opt.options import REGISTRY, WEIGHT_CHOICES, Entry, ScalarizeOptions  # noqa: F401
 
 
 def problem(cfg) -> Problem:

@@ -19,10 +19,9 @@ import importlib.resources
 import math
 from typing import NamedTuple
 
-import jax.numpy as jnp
 import numpy as np
 
-from mjx_gait.sim.objectives import OBJECTIVES, SIGNS  # column order; units (g, mm/s, mm)
+from mjx_gait.sim.options import OBJECTIVES, SIGNS  # column order; units (g, mm/s, mm)
 
 OBJECTIVE_UNITS = ("g", "mm/s", "mm")
 
@@ -67,6 +66,8 @@ PAPER_WEIGHTS = np.array(
 def minimised(f, signs=SIGNS):
     """Maps reported objectives (vibration, velocity, wsm) to the paper's m = (f_a, -f_v, -f_wsm)
     (any objectives with their `signs`, :func:`mjx_gait.sim.objectives.signs`)."""
+    import jax.numpy as jnp  # here: the module is read before JAX loads (the config's weights)
+
     return jnp.asarray(f) * signs
 
 
@@ -113,6 +114,8 @@ def tchebycheff(f, weights, reference=PAPER_REFERENCE, signs=SIGNS):
       ``max_i w_i |reference_i - m_i|`` with ``m = (f_a, -f_v, -f_wsm)``, shape the broadcast
       of the leading axes of ``f`` and ``weights``. Mixed units, as in the paper.
     """
+    import jax.numpy as jnp
+
     dist = jnp.abs(jnp.asarray(reference) - minimised(f, signs))
     return jnp.max(jnp.asarray(weights) * dist, axis=-1)
 

@@ -67,6 +67,7 @@ from jax import lax
 from mjx_gait.sim import gaits as gaits_lib
 from mjx_gait.sim.genome import A_FL, A_HL, K_FL, K_HL, NUM_GENES, O_FL, O_HL, W_SW
 from mjx_gait.sim import robot as robot_legs
+from mjx_gait.sim.options import KNEE_LIFT, KNEE_LIFTS, KNEE_SWING_DEG, check_knee_lift  # noqa: F401
 
 # Oscillator constants (docs/design.md#the-cpg).
 ALPHA = 10.0
@@ -85,18 +86,6 @@ mean slightly off their nominal values); 0.02 is the design value, chosen agains
 PHASES = gaits_lib.TABLE["crawl"].phases
 """Lift-off phase of each leg (LF, RF, LH, RH), fraction of a period behind LF (crawl:
 (0, 0.5, 0.75, 0.25))."""
-KNEE_SWING_DEG = 30.0
-"""Knee flexion added at mid-swing (z = -1), degrees; not a gene.
-
-The design asks 20-35 deg for 2-3 cm of clearance. Back-of-envelope (shin ~0.066 m turning about a
-still knee, thigh vertical): 30 deg lifts the paw ~1.5 cm at K = 10 deg to ~3 cm at K = 45 deg.
-"""
-KNEE_LIFTS = ("amplitude", "fixed")
-KNEE_LIFT = "amplitude"
-"""How far the knee flexes in swing: "fixed" (KNEE_SWING_DEG at mid-swing, whatever the gait)
-or "amplitude" (the pair's hip amplitude A / 2: the group's raw, un-normalised Hopf oscillator
-has amplitude sqrt(mu) = A / 2 on both of its outputs, so a knee driven by -z moves as much as
-the hip; a genome with A ~ 0 then keeps its paws down). docs/fidelity.md measures both."""
 TRANSIENT_PERIODS = 3
 """Nominal periods pre-integrated before the first output row (phase-locked start)."""
 TRANSIENT_STEPS_PER_PERIOD = 500
@@ -275,12 +264,6 @@ def locked_state(w_sw, gait=DEFAULT_GAIT):
         lambda _, u: _euler_step(u, w_sw, dt, gait),
         u0,
     )
-
-
-def check_knee_lift(knee_lift):
-    """Raises ValueError unless `knee_lift` is one of KNEE_LIFTS."""
-    if knee_lift not in KNEE_LIFTS:
-        raise ValueError(f"knee_lift: must be one of {KNEE_LIFTS}, got {knee_lift!r}")
 
 
 def states_to_targets(states, genome, knee_swing_deg=KNEE_SWING_DEG, knee_lift=KNEE_LIFT):

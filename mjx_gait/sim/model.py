@@ -11,13 +11,13 @@ ends in `_rad`.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 
 import mujoco
 import numpy as np
 
 from mjx_gait.sim import robot as robot_lib
+from mjx_gait.sim.options import CONTACTS, PAWS, SAMPLE_S, SERVOS, PhysicsOptions  # noqa: F401
 
 
 #: The default robot's spec (mjx_gait/robots/ers7/robot.yaml): the module constants below are
@@ -25,9 +25,6 @@ from mjx_gait.sim import robot as robot_lib
 #: another robot reads `robot_of(options)` instead.
 ERS7 = robot_lib.get(robot_lib.DEFAULT)
 XML_PATH = ERS7.xml_path
-
-#: The sensor sample period (s): the paper's 30 ms "sensorial cycle" (`physics.Timing.sample_s`).
-SAMPLE_S = 0.03
 
 LEGS = robot_lib.LEGS
 JOINTS = ("J1", "J3")  # the ERS-7's hip pitch, knee
@@ -58,10 +55,6 @@ FIELD_SHAPES = {
 }
 
 
-PAWS = ("sphere", "webots")
-SERVOS = ("position", "webots")
-CONTACTS = ("mujoco", "webots")
-
 #: Webots' position control of the ERS-7 leg motors (AiboErs7.proto, WbMotor; the spec's
 #: `servo`): each step the motor is driven at v = P (target - q), clipped to maxVelocity, by a
 #: joint motor with force limit maxTorque. P is Webots' default controlPID (the proto sets none).
@@ -76,69 +69,6 @@ WEBOTS_TRACK_KV = ERS7.servo.track_kv  # N m s / rad
 #: basicTimeStep of 32 ms, as the spring-damper ODE makes of it: k = ERP / (CFM dt),
 #: c = (1 - ERP) / CFM; MuJoCo takes it directly as solref = (-k, -c).
 WEBOTS_CONTACT_SOLREF = ERS7.webots_contact_solref  # (-6250 N/m, -800 N s/m)
-
-
-@dataclasses.dataclass(frozen=True)
-class PhysicsOptions:
-    """Model options that the timestep study, the backends and the fidelity study override.
-
-    The defaults are the paper-faithful robot (docs/fidelity.md): the Webots proto's paw and
-    shin collision shapes and its rate-limited servos on the XML's model.
-
-    Attributes:
-      robot: a shipped robot's name (``mjx_gait/robots/<name>/``) or the absolute path of a
-        robot.yaml (:func:`mjx_gait.sim.robot.get`); default the ERS-7.
-      timestep_s: physics step (s); None keeps the XML's value.
-      iterations: constraint-solver iterations; None keeps the XML's value.
-      ls_iterations: line-search iterations; None keeps the XML's value.
-      paw: "sphere" (the XML's r 0.015 sphere, which is the Webots proto's paw TouchSensor) or
-        "webots" (plus the proto's other shin bounding objects: an r 0.017 sphere, the fore
-        claws and the lower-shin boxes, which touch the floor only when the shin tilts).
-      servo: "position" (the XML's kp 8 N m/rad, kv 0.15, +-3 N m servos) or "webots" (Webots'
-        rate-limited P control: `physics.controls` turns each target into the reference
-        q' = clip(P (target - q), +-maxVelocity), tracked by a stiff servo capped at maxTorque).
-      contact: "mujoco" (the XML's default solref/solimp) or "webots" (Webots' default soft
-        contact as a spring-damper, WEBOTS_CONTACT_SOLREF).
-      rough_floor_mm: 0 (the XML's flat plane) or the height h (mm) of a rough floor: a height
-        field `TERRAIN_NAME` over the walking area whose surface lies between z = -h and 0, the
-        plane lowered to z = -h under it. Its heights are flat (z = 0) until a world sets
-        them (`mjx_gait.sim.worlds`); the rolled-out worlds always set them.
-      contact_buffer: MuJoCo Warp only: its contact and constraint buffers as a multiple of
-        the most one world can need (`physics.contact_capacity`); below 1 an overflow is
-        possible and stops the run. The model itself is unchanged.
-      probe: add a chest distance probe (`PROBE_NAME`): a MuJoCo rangefinder on a site at the
-        front of the trunk, half a body length ahead of its origin and PROBE_DROP_M below
-        it, looking PROBE_PITCH_DEG below the trunk's forward axis, as the ERS-7's chest
-        infrared distance sensor (PSD; Webots device "PRM:/p1-Sensor:p1"). Its reading (m,
-        -1 when nothing is hit) is the `probe` field of the sensor data; the physics is
-        unchanged (docs/closed-loop.md#senses).
-      warp_graph: MuJoCo Warp only: CUDA graph capture of MJX's Warp calls, "jax", "warp" or
-        "none" (None: MJX's default, "warp" on a GPU). The model itself is unchanged.
-    """
-
-    timestep_s: float | None = None
-    iterations: int | None = None
-    ls_iterations: int | None = None
-    paw: str = "webots"
-    servo: str = "webots"
-    contact: str = "mujoco"
-    rough_floor_mm: float = 0.0
-    contact_buffer: float = 1.0
-    warp_graph: str | None = None
-    robot: str = robot_lib.DEFAULT
-    probe: bool = False
-
-    def __post_init__(self):
-        for name, allowed in (("paw", PAWS), ("servo", SERVOS), ("contact", CONTACTS)):
-            if getattr(self, name) not in allowed:
-                raise ValueError(f"{name}: must be one of {allowed}, got {getattr(self, name)!r}")
-        if not self.rough_floor_mm >= 0:
-            raise ValueError(f"rough_floor_mm: must be >= 0, got {self.rough_floor_mm!r}")
-        if not self.contact_buffer > 0:
-            raise ValueError(f"contact_buffer: must be > 0, got {self.contact_buffer!r}")
-        if self.warp_graph not in (None, "jax", "warp", "none"):
-            raise ValueError(f"warp_graph: must be one of jax, warp, none, got "
-                             f"{self.warp_graph!r}")
 
 
 def robot_of(options: PhysicsOptions | None = None) -> robot_lib.Robot:

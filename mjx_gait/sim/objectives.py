@@ -19,7 +19,7 @@ paw_slip, turn_rate (the signed yaw rate, maximised: the turning gaits of docs/c
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, NamedTuple
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -27,9 +27,10 @@ import numpy as np
 
 from mjx_gait.sim import cpg
 from mjx_gait.sim import gaits as gaits_lib
+from mjx_gait.sim.options import (  # noqa: F401 (the registry, re-exported)
+    ACCELEROMETERS, OBJECTIVES, REGISTRY, SIGNS, WSM_DEFINITIONS, MeasureOptions, Objective,
+    check_names, register, signs, specs)
 
-OBJECTIVES = ("vibration", "velocity", "wsm")
-"""The paper's objectives, the default ``objectives:``."""
 G = 9.81  # m/s^2 per g
 #: Smallest forward distance (m) cost of transport divides by; a gait that advances less
 #: (stands still, walks backward) also gets :data:`COT_NO_PROGRESS` added: it transports
@@ -49,35 +50,6 @@ FALL_HEIGHT_M = 0.07
 FALL_TILT_DEG = 45.0
 #: A paw with at least this normal force (N) counts as in contact.
 CONTACT_FORCE_N = 0.05
-
-WSM_DEFINITIONS = ("contact", "hull")
-ACCELEROMETERS = ("webots", "instant")
-
-
-@dataclasses.dataclass(frozen=True)
-class MeasureOptions:
-    """How two objectives are measured (docs/fidelity.md gives the sources and the effect).
-
-    Attributes:
-      wsm: "contact" (the paper's words: the polygon of the paws in contact at each sample;
-        with fewer than 3 paws down, minus the distance to their segment / point) or "hull"
-        (the hull of all 4 paws, touching or not).
-      accelerometer: "webots" (what the paper's simulator returns: -g + (v_now - v_prev) /
-        sample period at the sensor point, world frame, rotated into the sensor frame: the mean
-        acceleration over each 30 ms) or "instant" (MuJoCo's instantaneous accelerometer).
-    """
-
-    wsm: str = "contact"
-    accelerometer: str = "webots"
-
-    def __post_init__(self):
-        if self.wsm not in WSM_DEFINITIONS:
-            raise ValueError(
-                f"wsm: must be one of {', '.join(WSM_DEFINITIONS)}, got {self.wsm!r}")
-        if self.accelerometer not in ACCELEROMETERS:
-            raise ValueError(f"accelerometer: must be one of {', '.join(ACCELEROMETERS)}, "
-                             f"got {self.accelerometer!r}")
-
 
 class Measures(NamedTuple):
     """What one evaluation measures: the three objectives (`stacked()`: vibration, velocity,
@@ -110,118 +82,6 @@ class Measures(NamedTuple):
         """(..., M) array of the objectives `names` (default the paper's (vibration, velocity,
         wsm)), as reported (:func:`stack`)."""
         return stack(self, names)
-
-
-@dataclasses.dataclass(frozen=True)
-class Objective:
-    """One objective of :data:`REGISTRY`.
-
-    Attributes:
-      name: its key (the config's ``objectives:``, results.csv's column).
-      unit: the unit it is reported in ("1": dimensionless).
-      direction: "min" or "max" (the optimisers minimise ``sign * value``, :func:`signs`).
-      label: a short human name for tables and axes.
-      fn: ``fn(measures) -> (...)``: its value from the :class:`Measures`.
-      weight_key: results.csv's weight column for it (w_a, w_v, w_wsm for the paper's).
-      reference: the default Tchebycheff reference F_i on the minimised ``m_i = sign * value``
-        (the paper's F = (0, -150, -65) for its three; ``scalarize.reference``).
-      nadir: the default normalised-Tchebycheff nadir on ``m_i`` (``scalarize.nadir``; the
-        ideal defaults to the reference).
-      hv_reference: the hypervolume reference point on ``m_i`` (a bad, reachable value).
-      digits: decimals shown in results.md / report.html.
-    """
-
-    name: str
-    unit: str
-    direction: str
-    label: str
-    fn: Callable
-    weight_key: str
-    reference: float
-    nadir: float
-    hv_reference: float
-    digits: int = 2
-
-    @property
-    def sign(self) -> float:
-        return 1.0 if self.direction == "min" else -1.0
-
-    @property
-    def axis_label(self) -> str:
-        """``"velocity (mm/s)"``."""
-        return f"{self.label} ({self.unit})"
-
-
-REGISTRY: dict = {}
-"""objective name -> :class:`Objective`; :func:`register` adds one."""
-
-
-def register(obj: Objective) -> Objective:
-    if obj.direction not in ("min", "max"):
-        raise ValueError(f"{obj.name}: direction must be 'min' or 'max', got {obj.direction!r}")
-    REGISTRY[obj.name] = obj
-    return obj
-
-
-for _o in (
-    Objective("vibration", "g", "min", "vibration", lambda m: m.vibration, "w_a",
-              0.0, 1.5, 2.0, 4),
-    Objective("velocity", "mm/s", "max", "velocity", lambda m: m.velocity, "w_v",
-              -150.0, 0.0, 0.0, 1),
-    Objective("wsm", "mm", "max", "WSM", lambda m: m.wsm, "w_wsm", -65.0, 100.0, 100.0, 1),
-    # mechanical work over weight x forward distance; 0 ideal, a slow gait ~5-20
-    Objective("cost_of_transport", "1", "min", "cost of transport",
-              lambda m: m.cost_of_transport, "w_cot", 0.0, 20.0, 50.0, 3),
-    # |heading change| / duration: 0 walks straight
-    Objective("yaw_rate", "deg/s", "min", "|yaw rate|", lambda m: jnp.abs(m.yaw_rate),
-              "w_yaw", 0.0, 30.0, 60.0, 2),
-    Objective("paw_slip", "mm/s", "min", "paw slip", lambda m: m.stance_slip, "w_slip",
-              0.0, 100.0, 200.0, 1),
-    # the signed heading change / duration, left (counter-clockwise) positive, maximised: a
-    # left-turning gait (its right turn is the steering's mirror, docs/closed-loop.md)
-    Objective("turn_rate", "deg/s", "max", "turn rate", lambda m: m.yaw_rate, "w_turn",
-              -30.0, 0.0, 0.0, 2),
-):
-    register(_o)
-
-
-def check_names(names) -> tuple:
-    """`names` as a tuple of known, distinct objective names, at least 2.
-
-    Raises:
-      ValueError: one line, "objectives: ..." (an unknown name lists the known ones).
-    """
-    if isinstance(names, str) or not isinstance(names, (list, tuple)):
-        raise ValueError(f"objectives: must be a list of objective names (known: "
-                         f"{', '.join(REGISTRY)}), got {names!r}")
-    names = tuple(names)
-    for n in names:
-        if n not in REGISTRY:
-            raise ValueError(f"objectives: unknown objective {n!r} (known: "
-                             f"{', '.join(REGISTRY)})")
-    if len(names) < 2:
-        raise ValueError(f"objectives: need at least 2 objectives, got {list(names)!r}")
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ValueError(f"objectives: duplicate objective(s) {', '.join(dup)}")
-    return names
-
-
-def specs(names=OBJECTIVES) -> tuple:
-    """The :class:`Objective` s of `names`, in order."""
-    return tuple(REGISTRY[n] for n in names)
-
-
-def signs(names=OBJECTIVES) -> np.ndarray:
-    """(M,) float32: +1 for a minimised objective, -1 for a maximised one (reported -> m)."""
-    if tuple(names) == OBJECTIVES:
-        return SIGNS  # one array for the paper's objectives (read-only defaults elsewhere)
-    return np.array([REGISTRY[n].sign for n in names], np.float32)
-
-
-SIGNS = np.array([REGISTRY[n].sign for n in OBJECTIVES], np.float32)
-"""(1, -1, -1): the signs turning (vibration, velocity, wsm) as reported into the paper's
-minimised m (larger is worse in every column); :func:`signs` for any objectives."""
 
 
 def stack(measures: "Measures", names=OBJECTIVES) -> jax.Array:

@@ -16,7 +16,8 @@ import dataclasses
 
 from typing import Any
 
-from mjx_gait.sim import backends, checks, cpg, model, worlds
+from mjx_gait.sim import backends, checks
+from mjx_gait.sim import options as opts  # model's, worlds' and cpg's records: no JAX
 from mjx_gait.sim import gaits as gaits_lib
 from mjx_gait.sim.checks import need as _need
 
@@ -32,8 +33,8 @@ RANGE_MAX = {"friction": 3.0, "mass_scale": 3.0, "servo_scale": 3.0}
 ROUGHNESS_MAX_MM = 30.0
 MAX_SECONDS = checks.MAX_SECONDS
 
-_SPEC = worlds.WorldSpec()  # the defaults of eval.* (one nominal world)
-_ROBOT = model.PhysicsOptions()  # the defaults of physics.paw / servo / contact
+_SPEC = opts.WorldSpec()  # the defaults of eval.* (one nominal world)
+_ROBOT = opts.PhysicsOptions()  # the defaults of physics.paw / servo / contact
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,8 +63,8 @@ class PhysicsSettings:
     contact: str = _ROBOT.contact
 
     def __post_init__(self):
-        for key, allowed in (("backend", BACKENDS), ("paw", model.PAWS),
-                             ("servo", model.SERVOS), ("contact", model.CONTACTS)):
+        for key, allowed in (("backend", BACKENDS), ("paw", opts.PAWS),
+                             ("servo", opts.SERVOS), ("contact", opts.CONTACTS)):
             v = getattr(self, key)
             _need(v in allowed, key, f"must be one of {', '.join(allowed)}", v)
         _need(1 <= self.unroll <= 64, "unroll", "must be in 1..64", self.unroll)
@@ -73,13 +74,13 @@ class PhysicsSettings:
         if dt is not None:
             _need(dt > 0 and abs(dt - round(dt)) < 1e-9, "timestep_ms",
                   "must be a positive whole number of milliseconds", dt)
-            _need(dt <= model.SAMPLE_S * 1e3, "timestep_ms",
-                  f"must be at most one {model.SAMPLE_S * 1e3:g} ms sensor sample", dt)
+            _need(dt <= opts.SAMPLE_S * 1e3, "timestep_ms",
+                  f"must be at most one {opts.SAMPLE_S * 1e3:g} ms sensor sample", dt)
 
-    def options(self) -> model.PhysicsOptions:
+    def options(self) -> opts.PhysicsOptions:
         """The :class:`mjx_gait.sim.model.PhysicsOptions` of these settings."""
         dt = self.timestep_ms
-        return model.PhysicsOptions(timestep_s=None if dt is None else dt / 1e3, paw=self.paw,
+        return opts.PhysicsOptions(timestep_s=None if dt is None else dt / 1e3, paw=self.paw,
                                     servo=self.servo, contact=self.contact)
 
     def chunk_for(self, platform: str, processes: int = 1,
@@ -113,7 +114,7 @@ class RandomizeSettings:
     roughness_mm: float = _SPEC.roughness_mm
 
     def __post_init__(self):
-        for k in worlds.RANGES:
+        for k in opts.RANGES:
             r = getattr(self, k)
             if r is not None:
                 if not (len(r) == 2 and 0.0 < r[0] <= r[1] <= RANGE_MAX[k]):
@@ -124,7 +125,7 @@ class RandomizeSettings:
 
     @property
     def randomized(self) -> bool:
-        return any(getattr(self, k) is not None for k in worlds.RANGES) or self.roughness_mm > 0
+        return any(getattr(self, k) is not None for k in opts.RANGES) or self.roughness_mm > 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -149,23 +150,23 @@ class EvalSettings:
     def __post_init__(self):
         s = self.seconds
         _need(s > 0, "seconds", "must be > 0 (seconds)", s)
-        _need(s >= model.SAMPLE_S, "seconds",
-              f"must be at least one {model.SAMPLE_S * 1e3:g} ms sensor sample", s)
+        _need(s >= opts.SAMPLE_S, "seconds",
+              f"must be at least one {opts.SAMPLE_S * 1e3:g} ms sensor sample", s)
         _need(s <= MAX_SECONDS, "seconds", f"must be <= {MAX_SECONDS:g} s", s)
         _need(1 <= self.worlds <= 1024, "worlds", "must be in 1..1024", self.worlds)
         _need(0.0 <= self.quantile <= 1.0, "quantile", "must be in [0, 1]", self.quantile)
         _need(self.worlds == 1 or self.randomize.randomized, "worlds",
               "worlds > 1 need eval.randomize (with nothing randomised the worlds are "
               "identical)", self.worlds)
-        for key, allowed in (("aggregate", worlds.AGGREGATES),
-                             ("fall_rule", worlds.FALL_RULES), ("resample", worlds.RESAMPLES)):
+        for key, allowed in (("aggregate", opts.AGGREGATES),
+                             ("fall_rule", opts.FALL_RULES), ("resample", opts.RESAMPLES)):
             v = getattr(self, key)
             _need(v in allowed, key, f"must be one of {', '.join(allowed)}", v)
 
-    def world_spec(self) -> worlds.WorldSpec:
+    def world_spec(self) -> opts.WorldSpec:
         """The :class:`mjx_gait.sim.worlds.WorldSpec` of these settings."""
         r = self.randomize
-        return worlds.WorldSpec(count=self.worlds, friction=r.friction,
+        return opts.WorldSpec(count=self.worlds, friction=r.friction,
                                 mass_scale=r.mass_scale, servo_scale=r.servo_scale,
                                 roughness_mm=r.roughness_mm, aggregate=self.aggregate,
                                 quantile=self.quantile, fall_rule=self.fall_rule,
@@ -184,13 +185,13 @@ class CpgSettings:
         every gait's optimiser in one batch.
     """
 
-    knee_lift: str = cpg.KNEE_LIFT
-    knee_swing_deg: float = cpg.KNEE_SWING_DEG
+    knee_lift: str = opts.KNEE_LIFT
+    knee_swing_deg: float = opts.KNEE_SWING_DEG
     gait: Any = gaits_lib.DEFAULT
 
     def __post_init__(self):
-        _need(self.knee_lift in cpg.KNEE_LIFTS, "knee_lift",
-              f"must be one of {', '.join(cpg.KNEE_LIFTS)}", self.knee_lift)
+        _need(self.knee_lift in opts.KNEE_LIFTS, "knee_lift",
+              f"must be one of {', '.join(opts.KNEE_LIFTS)}", self.knee_lift)
         _need(0.0 <= self.knee_swing_deg <= 90.0, "knee_swing_deg", "must be in 0..90 degrees",
               self.knee_swing_deg)
         names = gaits_lib.check(self.gait)

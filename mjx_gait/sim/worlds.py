@@ -41,11 +41,8 @@ import mujoco
 import numpy as np
 
 from mjx_gait.sim import model
+from mjx_gait.sim.options import AGGREGATES, FALL_RULES, RANGES, RESAMPLES, WorldSpec  # noqa: F401
 
-AGGREGATES = ("mean", "worst", "quantile")
-FALL_RULES = ("any", "aggregate")
-RESAMPLES = ("generation", "fixed")
-RANGES = ("friction", "mass_scale", "servo_scale")
 #: Units of the randomised quantities (docs/robust.md).
 UNITS = {"friction": "sliding friction coefficient (dimensionless)",
          "mass_scale": "x trunk mass and inertia", "servo_scale": "x servo kp and torque limit",
@@ -53,70 +50,6 @@ UNITS = {"friction": "sliding friction coefficient (dimensionless)",
 #: fold_in constant of the world stream (ASCII "wrld"), apart from the GA's keys.
 WORLD_STREAM = 0x77726C64 & 0x7FFFFFFF
 TRUNK_BODY = "torso"
-
-
-@dataclasses.dataclass(frozen=True)
-class WorldSpec:
-    """How many worlds, what they perturb and how a genome's K results become one.
-
-    Attributes:
-      count: K, worlds per genome (>= 1).
-      friction, mass_scale, servo_scale: (lo, hi) uniform ranges, or None (nominal).
-      roughness_mm: height h (mm) of the rough floor, 0 for the flat plane.
-      aggregate: "mean", "worst" (max vibration, min velocity, min WSM) or "quantile" (the
-        `quantile` on the bad side: the q-quantile of velocity and WSM, the (1 - q)-quantile of
-        vibration; linear interpolation between worlds).
-      quantile: q in [0, 1] for "quantile".
-      fall_rule: "any" (fallen in any world: fallen) or "aggregate" (fallen when the share of
-        worlds fallen exceeds what the aggregate lets go: 1/2 for mean, q for quantile, 0 for
-        worst).
-      resample: "generation" (new worlds every generation) or "fixed" (the same K worlds all run).
-    """
-
-    count: int = 1
-    friction: tuple | None = None
-    mass_scale: tuple | None = None
-    servo_scale: tuple | None = None
-    roughness_mm: float = 0.0
-    aggregate: str = "mean"
-    quantile: float = 0.1
-    fall_rule: str = "any"
-    resample: str = "generation"
-
-    def __post_init__(self):
-        if self.count < 1:
-            raise ValueError(f"count: must be >= 1, got {self.count}")
-        for name, allowed in (("aggregate", AGGREGATES), ("fall_rule", FALL_RULES),
-                              ("resample", RESAMPLES)):
-            if getattr(self, name) not in allowed:
-                raise ValueError(f"{name}: must be one of {allowed}, got {getattr(self, name)!r}")
-        for name in RANGES:
-            r = getattr(self, name)
-            if r is not None and not (len(r) == 2 and 0 < r[0] <= r[1]):
-                raise ValueError(f"{name}: must be [lo, hi] with 0 < lo <= hi, got {r!r}")
-        if not self.roughness_mm >= 0:
-            raise ValueError(f"roughness_mm: must be >= 0, got {self.roughness_mm}")
-        if not 0.0 <= self.quantile <= 1.0:
-            raise ValueError(f"quantile: must be in [0, 1], got {self.quantile}")
-        if self.count > 1 and not self.randomized:
-            raise ValueError(f"count: {self.count} worlds with nothing randomised would be "
-                             "identical (set a range or roughness_mm)")
-
-    @property
-    def randomized(self) -> bool:
-        """Whether any quantity is randomised (else every world is the nominal one)."""
-        return any(getattr(self, n) is not None for n in RANGES) or self.roughness_mm > 0
-
-    @property
-    def active(self) -> bool:
-        """False for nothing randomised (then K = 1): today's single nominal world, bit for bit."""
-        return self.randomized
-
-    def physics_options(self, options: model.PhysicsOptions) -> model.PhysicsOptions:
-        """`options` with the rough floor these worlds need (unchanged without roughness)."""
-        if self.roughness_mm > 0:
-            return dataclasses.replace(options, rough_floor_mm=float(self.roughness_mm))
-        return options
 
 
 class Worlds(NamedTuple):
