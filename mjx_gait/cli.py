@@ -584,6 +584,27 @@ COMMANDS = {
 }
 
 
+def _check_run(args) -> int | None:
+    """``mjx-gait run CONFIG``: the config read and validated before the command's module (JAX,
+    MuJoCo) is imported, so a bad key, value, file or robot.yaml is one line and exit 2 at
+    once (:mod:`mjx_gait.config` imports nothing heavy; the command reads it again)."""
+    if not args.config or args.resume:
+        return None  # run's main says what is wrong with these
+    from mjx_gait import config
+
+    try:
+        config.load(args.config, args.overrides)
+    except config.ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return None
+
+
+#: subcommand -> a check of its parsed arguments before its module is imported: an exit
+#: status (one line printed) or None to go on.
+CHECKS = {"run": _check_run}
+
+
 def _top_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="mjx-gait",
@@ -609,7 +630,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         top.error(f"unknown command {command!r} (choose from {', '.join(COMMANDS)})")
     _, target, parser = COMMANDS[command]
     if parser is not None:
-        parser().parse_args(rest)  # --help and usage errors before the heavy imports
+        args = parser().parse_args(rest)  # --help and usage errors before the heavy imports
+        if command in CHECKS and (status := CHECKS[command](args)):
+            return status
     module, func = target.split(":")
     return getattr(importlib.import_module(module), func)(rest) or 0
 
@@ -622,5 +645,7 @@ def module_main(command: str) -> None:
     _, target, parser = COMMANDS[command]
     module, func = target.split(":")
     argv = sys.argv[1:]
-    parser(prog=f"python -m {module}").parse_args(argv)
+    args = parser(prog=f"python -m {module}").parse_args(argv)
+    if command in CHECKS and (status := CHECKS[command](args)):
+        sys.exit(status)
     sys.exit(getattr(importlib.import_module(module), func)(argv) or 0)

@@ -312,20 +312,26 @@ def from_dict(raw: Any) -> Config:
             raise ConfigError(f"{sec}.{e}") from None
     cfg = Config(**vals)
     _check_ranges(cfg)
+    if "robot" in raw:  # compiles the MJCF (MuJoCo): after every cheaper check
+        _robot_checked(robot_lib.get, cfg.robot)
     return cfg
 
 
 def _robot(value: str) -> str:
     """``robot:``: a shipped robot's name as it is, a robot.yaml path made absolute; the spec
-    is read and checked against its model now (a missing joint, site or sensor is a
-    ConfigError naming it)."""
+    is read and its keys checked now (a ConfigError naming the file and key), its model once
+    every other key is checked (:func:`from_dict`)."""
+    path = _robot_checked(robot_lib.check_spec, value)
+    shipped = path == robot_lib.DIR / value / "robot.yaml" and "/" not in value
+    return value if shipped or path == robot_lib.find(robot_lib.DEFAULT) else str(path)
+
+
+def _robot_checked(check, value: str):
+    """``check(value)``, a RobotError as a ConfigError "robot: ..."."""
     try:
-        path = robot_lib.find(value)
-        robot_lib.get(value)
+        return check(value)
     except robot_lib.RobotError as e:
         raise ConfigError(f"robot: {e}" if not str(e).startswith("robot:") else str(e)) from None
-    return value if path == robot_lib.find(robot_lib.DEFAULT) or (
-        robot_lib.DIR / value / "robot.yaml").is_file() else str(path)
 
 
 def _check_ranges(c: Config) -> None:

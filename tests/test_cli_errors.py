@@ -5,6 +5,8 @@ runs here (every case is refused before it)."""
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -330,3 +332,35 @@ def test_replay_and_switch_clip_without_gl_exit_2_before_the_physics(tmp_path, c
     assert steer.main(["switch-clip", "--out", str(tmp_path / "s.gif")]) == 2
     _one_line(capsys, "rendering needs an offscreen OpenGL")
     assert list(tmp_path.iterdir()) == []
+
+
+# --- bad input before the heavy imports (issue 43): config, robot.yaml and path errors are
+# found before JAX, MuJoCo or matplotlib is imported (structural: holds on any machine) -------
+
+_CLI_THEN_MODULES = (
+    "import sys\n"
+    "from mjx_gait import cli\n"
+    "status = cli.main(sys.argv[1:])\n"
+    "print(status, *[m for m in ('jax', 'mujoco', 'matplotlib') if m in sys.modules])\n")
+
+
+@pytest.mark.parametrize("args,words", [
+    ([QUICK, "--set", "ga.populaton=5"], "error: ga.populaton: unknown key (known: population, "),
+    ([QUICK, "--set", "eval.seconds=fast"], "error: eval.seconds: must be a number, got 'fast'"),
+    ([QUICK, "--set", "algorithm=cma"], "error: algorithm: must be one of tchebycheff_ga, "),
+    ([QUICK, "--set", "objectives=[vibration,speed]"],
+     "error: objectives: unknown objective 'speed'"),
+    ([QUICK, "--set", "robot=no_such_dog"], "error: robot: 'no_such_dog' is neither a shipped"),
+    ([QUICK, "--set", "robot=bad.yaml"], "bad.yaml: malformed YAML"),
+    (["bad.yaml"], "error: bad.yaml: malformed YAML (line 2)"),
+    (["no_such.yaml"], "error: no_such.yaml: config file not found (shipped experiments: "),
+])
+def test_a_bad_run_config_is_refused_before_jax_is_imported(tmp_path, args, words):
+    (tmp_path / "bad.yaml").write_text("name: dog\njoints: a: b\n")
+    p = subprocess.run([sys.executable, "-c", _CLI_THEN_MODULES, "run", *args, "--out",
+                        str(tmp_path / "out")], capture_output=True, text=True, cwd=tmp_path,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert p.stdout.split() == ["2"], (p.stdout, p.stderr[-2000:])  # exit 2, none imported
+    err = p.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and words in err[0], err
+    assert [q.name for q in tmp_path.iterdir()] == ["bad.yaml"]  # no out/

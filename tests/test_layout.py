@@ -63,11 +63,11 @@ def _imported(path: Path) -> set:
 
 
 def _layer(name: str) -> int:
-    """sim (its evaluation, sim.evaluate, too), cli (argparse only: it names the commands by
-    string) and experiments (data) 0; opt 1; app, config and the command lines (run, replay,
+    """sim (its evaluation, sim.evaluate, too) and experiments (data) 0; opt 1; app, config and
+    the command lines (cli, which reads a run's config before dispatching; run, replay,
     evaluate: `python -m mjx_gait.evaluate` prints f(x) of opt.scalarize) 2."""
     head = name.split(".")[0]
-    return {"sim": 0, "cli": 0, "experiments": 0, "opt": 1}.get(head, 2)
+    return {"sim": 0, "experiments": 0, "opt": 1}.get(head, 2)
 
 
 def test_layers_import_downwards_only():

@@ -209,6 +209,18 @@ def find(name_or_path: str | Path) -> Path:
     return path.resolve()
 
 
+def check_spec(name_or_path: str | Path) -> Path:
+    """The robot.yaml of `name_or_path` (:func:`find`), its keys and values checked, its model
+    not compiled (cheap: no MuJoCo; :func:`get` compiles and checks it).
+
+    Raises:
+      RobotError: one line naming the file and key (a malformed file: its line).
+    """
+    path = find(name_or_path)
+    _parse(path)
+    return path
+
+
 @functools.lru_cache(maxsize=32)
 def _get(path: str) -> Robot:
     return from_yaml(Path(path))
@@ -260,7 +272,16 @@ _KNOWN = ("name", "description", "mjcf", "body_length_m", "timestep_s", "joints"
 
 
 def from_yaml(path: Path) -> Robot:
-    """Reads and checks a robot.yaml (docs/robots.md), its MJCF path relative to the file."""
+    """Reads and checks a robot.yaml (docs/robots.md), its MJCF path relative to the file, and
+    checks the spec against its model (:func:`check_model`)."""
+    robot, genome = _parse(path)
+    m = check_model(robot, str(path))
+    return dataclasses.replace(robot, genome=_genome(f"{path}: genome", genome, robot, m))
+
+
+def _parse(path: Path) -> tuple[Robot, object]:
+    """The spec of a robot.yaml without its genome (which may read the model), and the raw
+    ``genome:``; every key and value checked that needs no model."""
     where = str(path)
     try:
         raw = yaml.safe_load(path.read_text())
@@ -368,9 +389,7 @@ def from_yaml(path: Path) -> Robot:
     _need(robot.fall_height_m >= 0, key("fall.height_m"), "must be >= 0", robot.fall_height_m)
     if any(paw_shapes.values()):
         _need(len(robot.shin_bodies) == 4, key("shins"), "paw_shapes need the shin bodies", None)
-    m = check_model(robot, where)
-    genome = _genome(key("genome"), raw["genome"], robot, m)
-    return dataclasses.replace(robot, genome=genome)
+    return robot, raw["genome"]
 
 
 def _genome(key, raw, robot: Robot, m) -> GenomeSpec:
