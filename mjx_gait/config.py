@@ -53,30 +53,6 @@ class ConfigError(ValueError):
 SAMPLE_S = sim_options.SAMPLE_S
 
 
-class _DuplicateKey(yaml.YAMLError):
-    def __init__(self, key, mark):
-        super().__init__(f"duplicate key {key!r}")
-        self.key, self.mark = key, mark
-
-
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """yaml.SafeLoader that refuses a mapping with a key twice (PyYAML keeps the last)."""
-
-    def construct_mapping(self, node, deep=False):
-        seen = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=True)
-            if isinstance(key, (str, int, float, bool)) or key is None:
-                if key in seen:
-                    raise _DuplicateKey(key, key_node.start_mark)
-                seen.add(key)
-        return super().construct_mapping(node, deep)
-
-
-def _yaml_load(text: str):
-    return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: no arbitrary objects
-
-
 ALGORITHMS = tuple(opt_options.REGISTRY)
 """The `algorithm` choices (:data:`mjx_gait.opt.optimizer.REGISTRY`)."""
 
@@ -387,16 +363,7 @@ def load(path: str | Path, overrides: list[str] = ()) -> Config:
     if not path.is_file():
         raise ConfigError(f"{path}: config file not found (shipped experiments: "
                           f"{', '.join(experiments.names())})")
-    try:
-        raw = _yaml_load(path.read_text())
-    except _DuplicateKey as e:
-        raise ConfigError(f"{path}: duplicate key {e.key!r} (line {e.mark.line + 1})") from None
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" (line {mark.line + 1})" if mark is not None else ""
-        raise ConfigError(f"{path}: malformed YAML{where}") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise ConfigError(f"{path}: cannot read: {e}") from None
+    raw = checks.read_yaml(path, error=ConfigError)
     if raw is None:
         raise ConfigError(f"{path}: empty config (no keys; experiments/quick.yaml is a start)")
     return apply_overrides(raw, overrides)
@@ -412,7 +379,7 @@ def apply_overrides(raw: Any, overrides: list[str] = ()) -> Config:
             raise ConfigError(f"--set {item}: expected key=value")
         key, text = item.split("=", 1)
         try:
-            value = _yaml_load(text)
+            value = checks.yaml_load(text)
         except yaml.YAMLError:
             raise ConfigError(f"--set {key}: value {text!r} is not valid YAML") from None
         _set_dotted(raw, key.strip(), value)

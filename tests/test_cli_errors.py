@@ -351,7 +351,8 @@ _CLI_THEN_MODULES = (
     ([QUICK, "--set", "objectives=[vibration,speed]"],
      "error: objectives: unknown objective 'speed'"),
     ([QUICK, "--set", "robot=no_such_dog"], "error: robot: 'no_such_dog' is neither a shipped"),
-    ([QUICK, "--set", "robot=bad.yaml"], "bad.yaml: malformed YAML"),
+    ([QUICK, "--set", "robot=."], "error: robot: '.' is a directory without a robot.yaml"),
+    ([QUICK, "--set", "robot=bad.yaml"], "bad.yaml: malformed YAML (line 2)"),
     (["bad.yaml"], "error: bad.yaml: malformed YAML (line 2)"),
     (["no_such.yaml"], "error: no_such.yaml: config file not found (shipped experiments: "),
 ])

@@ -20,7 +20,7 @@ from mjx_gait.app import gaitfamilies, report
 from mjx_gait.evaluate import EvalOptions, gait_controls, make_evaluate_fn, make_timing
 from mjx_gait.opt import optimizer
 from mjx_gait.opt.algorithm import FALL_PENALTY
-from mjx_gait.sim import cpg, gaits
+from mjx_gait.sim import checks, cpg, gaits
 
 QUICK = str(Path(__file__).resolve().parent.parent / "experiments" / "quick.yaml")
 DT_S = 1e-3
@@ -35,7 +35,7 @@ def test_gait_config_default_single_and_list():
     assert cfg.cpg.gaits() == ("trot",)
     cfg = config_lib.apply_overrides({}, ["cpg.gait=[crawl, pace]"])
     assert cfg.cpg.gaits() == ("crawl", "pace") and cfg.eval_options().gaits == ("crawl", "pace")
-    again = config_lib.from_dict(config_lib._yaml_load(config_lib.dump(cfg)))
+    again = config_lib.from_dict(checks.yaml_load(config_lib.dump(cfg)))
     assert again == cfg  # the dump round-trips (a list in YAML)
 
 

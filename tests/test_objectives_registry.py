@@ -16,7 +16,7 @@ from mjx_gait import config as config_lib
 from mjx_gait.app import page, report, results
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 from mjx_gait.opt import hypervolume, optimizer, scalarize
-from mjx_gait.sim import genome, model, objectives
+from mjx_gait.sim import checks, genome, model, objectives
 
 FOUR = ("vibration", "velocity", "wsm", "cost_of_transport")
 SQUARE = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])
@@ -161,7 +161,7 @@ def test_weights_and_references_for_m_objectives():
                                           "scalarize.weights=lattice", "scalarize.divisions=2"])
     assert two.weight_matrix().shape == (3, 2)
     # the dump round-trips
-    again = config_lib.apply_overrides(config_lib._yaml_load(config_lib.dump(four)), [])
+    again = config_lib.apply_overrides(checks.yaml_load(config_lib.dump(four)), [])
     assert again == four
 
 

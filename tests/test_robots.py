@@ -265,3 +265,41 @@ def test_a_missing_joint_and_an_unknown_robot_are_refused(tmp_path):
         config_lib.load("quick", [f"robot={path}"])
     with pytest.raises(config_lib.ConfigError, match="neither a shipped robot"):
         config_lib.load("quick", ["robot=no_such_robot"])
+
+
+def test_a_malformed_robot_yaml_names_its_file_and_line(tmp_path, capsys):
+    """Issue 43: a YAML error in robot.yaml is one line with the file and the line (the
+    config's own reader, `checks.read_yaml`), exit 2, nothing made."""
+    path = _byo(tmp_path)
+    text = path.read_text()
+    assert text.startswith("name: mydog\n")
+    path.write_text(text.replace("name: mydog", "name: mydog: x", 1))  # line 1: a: b: c
+    with pytest.raises(config_lib.ConfigError) as e:
+        config_lib.load("quick", [f"robot={path}"])
+    assert str(e.value) == f"robot: {path}: malformed YAML (line 1)"
+    out = tmp_path / "out"
+    assert run_lib.main(["quick", "--set", f"robot={path}", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"error: {e.value}"]
+    assert not out.exists()
+    path.write_text("name: a\nname: b\n")
+    with pytest.raises(config_lib.ConfigError, match=r"robot.yaml: duplicate key 'name' \(line 2\)"):
+        config_lib.load("quick", [f"robot={path}"])
+
+
+def test_a_directory_as_robot_uses_its_robot_yaml_and_says_so(tmp_path, capsys):
+    path = _byo(tmp_path)
+    cfg = config_lib.load("quick", [f"robot={tmp_path}/"])
+    assert cfg.robot == str(path.resolve()) and cfg.robot_spec().name == "mydog"
+    assert capsys.readouterr().err.splitlines() == [f"robot: using {path.resolve()}"]
+    config_lib.load("quick", [f"robot={tmp_path}"])  # said once
+    assert capsys.readouterr().err == ""
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(config_lib.ConfigError) as e:
+        config_lib.load("quick", [f"robot={empty}"])
+    assert str(e.value) == f"robot: {str(empty)!r} is a directory without a robot.yaml"
+    out = tmp_path / "out"
+    assert run_lib.main(["quick", "--set", f"robot={empty}", "--out", str(out)]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [f"error: {e.value}"]
+    assert not out.exists()

@@ -523,14 +523,13 @@ def config_argv(parser, argv: list, cmd: str, path) -> list:
     lists, as --gaits). Raises ValueError naming the file and the key."""
     from pathlib import Path
 
-    from mjx_gait import config as config_lib
     import argparse
 
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     demo = sub.choices[cmd]
     opts = {o[2:]: a for a in demo._actions for o in a.option_strings if o.startswith("--")}
     try:
-        raw = config_lib._yaml_load(Path(path).read_text())
+        raw = checks.yaml_load(Path(path).read_text())
     except OSError as e:
         raise ValueError(f"--config: {path}: {e.strerror or e}") from None
     except Exception as e:  # noqa: BLE001 - a YAML error, said in one line

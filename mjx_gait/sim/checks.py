@@ -1,7 +1,8 @@
 """One-line checks shared by every layer: a setting out of range (:func:`need`) and an optional
 dependency that is missing (:func:`require` before any work starts, :func:`load` where the
-dependency is imported). Imports nothing heavy (no JAX, no MuJoCo, no NumPy): the command line
-uses it before the heavy imports.
+dependency is imported), and a YAML file read with its errors' line (:func:`read_yaml`: configs,
+robot.yaml). Imports nothing heavy (no JAX, no MuJoCo, no NumPy): the command line uses it
+before the heavy imports.
 
 Every message is one line that names what to install; the command line prints it as
 ``error: <message>`` and exits with status 2:
@@ -19,6 +20,8 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import sys
+
+import yaml
 
 #: The evaluation's duration (s of gait after the settle): the paper's 12 s, every default's.
 DEFAULT_SECONDS = 12.0
@@ -93,3 +96,52 @@ def load(module: str, needs: str):
         itself = e.name is None or module == e.name or module.startswith(f"{e.name}.")
         why = "" if itself else f" ({e})"  # a module it imports is missing
         raise MissingDependency(missing(needs, top) + why) from None
+
+
+class _DuplicateKey(yaml.YAMLError):
+    def __init__(self, key, mark):
+        super().__init__(f"duplicate key {key!r}")
+        self.key, self.mark = key, mark
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """yaml.SafeLoader that refuses a mapping with a key twice (PyYAML keeps the last)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if isinstance(key, (str, int, float, bool)) or key is None:
+                if key in seen:
+                    raise _DuplicateKey(key, key_node.start_mark)
+                seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+def yaml_load(text: str):
+    """`text` as YAML (a SafeLoader: no arbitrary objects), a mapping's key twice refused.
+
+    Raises:
+      yaml.YAMLError: malformed, or a duplicate key.
+    """
+    return yaml.load(text, Loader=_UniqueKeyLoader)
+
+
+def read_yaml(path, error: type[Exception] = ValueError):
+    """The YAML document of the file `path` (:func:`yaml_load`).
+
+    Raises:
+      error: one line naming the file and what is wrong: "malformed YAML (line N)",
+        "duplicate key 'k' (line N)" or "cannot read: ...".
+    """
+    try:
+        with open(path, encoding="utf-8") as f:
+            return yaml_load(f.read())
+    except _DuplicateKey as e:
+        raise error(f"{path}: duplicate key {e.key!r} (line {e.mark.line + 1})") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise error(f"{path}: malformed YAML{where}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise error(f"{path}: cannot read: {e}") from None

@@ -26,10 +26,12 @@ import dataclasses
 import functools
 import importlib.resources
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
-import yaml
+
+from mjx_gait.sim import checks
 
 LEGS = ("LF", "RF", "LH", "RH")
 """Leg order everywhere (the CPG's leg axis)."""
@@ -195,18 +197,28 @@ def _assets_xml(name: str) -> Path:
 
 
 def find(name_or_path: str | Path) -> Path:
-    """The robot.yaml of a shipped robot's name, or a path (a yaml file or its folder)."""
+    """The robot.yaml of a shipped robot's name, or a path: a yaml file, or a folder holding
+    robot.yaml (which file is used is said once on stderr: "robot: using DIR/robot.yaml")."""
     text = str(name_or_path)
     shipped = DIR / text / "robot.yaml"
     if "/" not in text and not text.endswith((".yaml", ".yml")) and shipped.is_file():
         return shipped
     path = Path(text)
     if path.is_dir():
-        path = path / "robot.yaml"
+        if not (path / "robot.yaml").is_file():
+            raise RobotError(f"robot: {text!r} is a directory without a robot.yaml")
+        path = (path / "robot.yaml").resolve()
+        _say_using(path)
     if not path.is_file():
         raise RobotError(f"robot: {text!r} is neither a shipped robot ({', '.join(names())}) "
                          f"nor a robot.yaml file")
     return path.resolve()
+
+
+@functools.lru_cache(maxsize=None)
+def _say_using(path: Path) -> None:
+    """Once per process and file (the config is read again on resume, replay, report)."""
+    print(f"robot: using {path}", file=sys.stderr)
 
 
 def check_spec(name_or_path: str | Path) -> Path:
@@ -283,12 +295,7 @@ def _parse(path: Path) -> tuple[Robot, object]:
     """The spec of a robot.yaml without its genome (which may read the model), and the raw
     ``genome:``; every key and value checked that needs no model."""
     where = str(path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except (OSError, UnicodeDecodeError) as e:
-        raise RobotError(f"{where}: cannot read: {e}") from None
-    except yaml.YAMLError:
-        raise RobotError(f"{where}: malformed YAML") from None
+    raw = checks.read_yaml(path, error=RobotError)
     _need(isinstance(raw, dict), where, "must be a mapping of keys", raw)
     for k in raw:
         _need(k in _KNOWN, f"{where}: {k}", f"unknown key (known: {', '.join(_KNOWN)})", k)
