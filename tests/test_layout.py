@@ -63,11 +63,11 @@ def _imported(path: Path) -> set:
 
 
 def _layer(name: str) -> int:
-    """sim (its evaluation, sim.evaluate, too), cli (argparse only: it names the commands by
-    string) and experiments (data) 0; opt 1; app, config and the command lines (run, replay,
+    """sim (its evaluation, sim.evaluate, too) and experiments (data) 0; opt 1; app, config and
+    the command lines (cli, which reads a run's config before dispatching; run, replay,
     evaluate: `python -m mjx_gait.evaluate` prints f(x) of opt.scalarize) 2."""
     head = name.split(".")[0]
-    return {"sim": 0, "cli": 0, "experiments": 0, "opt": 1}.get(head, 2)
+    return {"sim": 0, "experiments": 0, "opt": 1}.get(head, 2)
 
 
 def test_layers_import_downwards_only():
@@ -100,7 +100,7 @@ def test_importing_any_module_starts_no_jax_backend():
 
 #: Comparisons with a backend or algorithm name that mean something else: MJX's own `impl`
 #: argument ("jax" / "warp") and the `physics.warp_graph` option's values.
-_OTHER_MEANINGS = {("mjx_gait/sim/physics.py", "warp"), ("mjx_gait/sim/model.py", "warp")}
+_OTHER_MEANINGS = {("mjx_gait/sim/physics.py", "warp"), ("mjx_gait/sim/options.py", "warp")}
 
 
 def test_nothing_branches_on_backend_or_algorithm_names_outside_their_registries():
