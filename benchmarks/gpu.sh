@@ -31,6 +31,9 @@
 #   bash benchmarks/gpu.sh warp-rest    # 16 seeds (9,120 worlds, SEEDS_S); the latency levers
 #                                       # at 570 (graph mode, contact buffer, unroll, solver
 #                                       # iterations); tests/test_warp.py; Warp's determinism
+# MuJoCo Warp natively (issue 40), two calls on the same warm machine:
+#   carry [.whl, .part0]: bash benchmarks/gpu.sh part 0 c-host       # C figures + C paper sweep
+#   carry [.part1]:       bash benchmarks/gpu.sh part 1 warp-native  # smoke, Warp figures, sweep
 # Then here: python benchmarks/throughput.py --append-json FILE for each returned JSON.
 # Results go to $OUT (the device tool's return folder) or ./runs/gpu.
 set -euo pipefail
@@ -61,27 +64,32 @@ gpu_mem() {  # gpu_mem FILE: samples the GPU's used memory (MiB) every second in
 }
 peak() { sort -n "$1" | tail -1; }
 case "${1:-figures-jax}" in
-  warp-native)  # the smoke step (refuses to time a motionless or wrong batch), then native Warp
-    # and the host's MuJoCo C at N = 570, 2280, 9120, 12 s gaits, peak GPU memory
-    timeout 300 python3 benchmarks/warp_smoke.py --json "$OUT/warp_smoke.json" \
-      2>&1 | tee "$OUT/warp_native.txt" || { echo "smoke failed: no timings"; exit 1; }
+  c-host)  # MuJoCo C on the host's cores: the throughput at N = 570, 2280, 9120 (12 s gaits)
+    # and the paper sweep (the reference the Warp sweep is compared with)
+    JAX_PLATFORMS=cpu timeout "${FIG_S:-150}" python3 benchmarks/throughput.py --backends baseline \
+      --repeats 1 --seconds 12 --n 570 2280 9120 --json "$OUT/figures_c.json" --no-csv \
+      2>&1 | tee "$OUT/c_host.txt" || true
+    ( time JAX_PLATFORMS=cpu timeout "${SWEEP_S:-380}" python3 -m mjx_gait.run experiments/paper.yaml \
+        --out runs/paper-c --no-video --set physics.backend=mujoco ) > "$OUT/paper_c.log" 2>&1 || true
+    cp runs/paper-c/results.csv "$OUT/paper_c_results.csv" 2>/dev/null || true
+    cp runs/paper-c/history.jsonl "$OUT/paper_c_history.jsonl" 2>/dev/null || true ;;
+  warp-native)  # the smoke step (refuses to time a motionless or wrong batch), native Warp at
+    # N = 570, 2280, 9120 (12 s gaits), then the paper sweep with Warp; peak GPU memory
+    ( time timeout 300 python3 benchmarks/warp_smoke.py --json "$OUT/warp_smoke.json" ) \
+      2>&1 | tee "$OUT/warp_native.txt"
+    grep -q "smoke passed" "$OUT/warp_native.txt" || { echo "smoke failed: no timings"; exit 1; }
     export XLA_PYTHON_CLIENT_PREALLOCATE=false
     gpu_mem "$OUT/mem_native.txt" & mem=$!
-    timeout "${FIG_S:-300}" python3 benchmarks/throughput.py --backends warp baseline \
-      --repeats 1 --seconds 12 --n ${NS:-570 2280 9120} --json "$OUT/figures_native.json" --no-csv \
+    timeout "${FIG_S:-150}" python3 benchmarks/throughput.py --backends warp \
+      --repeats 1 --seconds 12 --n ${NS:-570 2280 9120} --json "$OUT/figures_warp.json" --no-csv \
       2>&1 | tee -a "$OUT/warp_native.txt" || true
-    kill $mem; echo "peak GPU memory (MiB): $(peak "$OUT/mem_native.txt")" | tee -a "$OUT/warp_native.txt" ;;
-  paper-warp)  # the paper sweep with native Warp on the GPU and MuJoCo C on the host, side by side
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    kill $mem; echo "peak GPU memory (MiB), figures: $(peak "$OUT/mem_native.txt")" | tee -a "$OUT/warp_native.txt"
     gpu_mem "$OUT/mem_paper.txt" & mem=$!
-    ( /usr/bin/time -v timeout "${SWEEP_S:-420}" python3 -m mjx_gait.run experiments/paper.yaml \
-        --out runs/paper-warp --no-video --set physics.backend=warp ) > "$OUT/paper_warp.log" 2>&1 &
-    JAX_PLATFORMS=cpu timeout "${SWEEP_S:-420}" python3 -m mjx_gait.run experiments/paper.yaml \
-        --out runs/paper-c --no-video --set physics.backend=mujoco > "$OUT/paper_c.log" 2>&1 || true
-    wait
-    kill $mem; echo "peak GPU memory (MiB): $(peak "$OUT/mem_paper.txt")" | tee -a "$OUT/paper_warp.log"
-    for r in warp c; do cp runs/paper-$r/results.csv "$OUT/paper_${r}_results.csv" 2>/dev/null || true
-      cp runs/paper-$r/history.jsonl "$OUT/paper_${r}_history.jsonl" 2>/dev/null || true; done ;;
+    ( time timeout "${SWEEP_S:-240}" python3 -m mjx_gait.run experiments/paper.yaml \
+        --out runs/paper-warp --no-video --set physics.backend=warp ) > "$OUT/paper_warp.log" 2>&1 || true
+    kill $mem; echo "peak GPU memory (MiB), paper sweep: $(peak "$OUT/mem_paper.txt")" | tee -a "$OUT/paper_warp.log"
+    cp runs/paper-warp/results.csv "$OUT/paper_warp_results.csv" 2>/dev/null || true
+    cp runs/paper-warp/history.jsonl "$OUT/paper_warp_history.jsonl" 2>/dev/null || true ;;
   figures-jax)  # MuJoCo C on the host's cores and MJX-JAX, N = 570, 2280, 9120, 12 s gaits
     timeout "${FIG_S:-300}" python3 benchmarks/throughput.py --backends baseline mjx \
       --repeats 1 --seconds 12 --n 570 2280 9120 --json "$OUT/figures_jax.json" \

@@ -275,6 +275,8 @@ def from_dict(raw: Any) -> Config:
                 kw[k] = _randomize(key, v)
             elif sec == "physics" and k == "timestep_ms":
                 kw[k] = None if v is None else _scalar(key, v, float)
+            elif sec == "physics" and k == "warp_graph":
+                kw[k] = None if v is None else _scalar(key, v, str)
             elif sec == "cpg" and k == "gait":
                 kw[k] = v  # CpgSettings checks it (and keeps a list as a tuple)
             elif sec == "physics" and k == "chunk":

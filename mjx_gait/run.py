@@ -52,6 +52,7 @@ from mjx_gait.opt import algorithm, hypervolume, optimizer
 from mjx_gait.sim import objectives as objectives_lib
 from mjx_gait.sim import backends, checks, parallel, physics
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
+from mjx_gait.sim.mjwarp import ContactOverflowError
 
 
 # i23: RunResult moved to mjx_gait.app.results (beside load_run, which returns one too)
@@ -453,8 +454,8 @@ def main(argv=None) -> int:
               f"ga.population, seeds or eval.worlds; {rundir.kept_line(run_dir)}",
               file=sys.stderr)
         return 2
-    except NoMotion as e:
-        print(f"error: {e}", file=sys.stderr)
+    except (NoMotion, ContactOverflowError) as e:  # the physics says the run is not sound
+        print(f"error: {e}; {rundir.kept_line(run_dir)}", file=sys.stderr)
         return 1
     if result.clip_failures:
         print(f"error: {page.failure_line(run_dir, result.clip_failures)}", file=sys.stderr)

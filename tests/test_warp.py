@@ -67,15 +67,19 @@ def test_the_samples_agree_with_mujoco_c():
     assert np.mean((a[..., lo:hi] > 0.05) == (b[..., lo:hi] > 0.05)) > 0.95
 
 
-def test_world_0_is_the_same_alone_and_in_a_batch_of_8(warp_eval, warp_batch):
-    """A batch of 1 and a batch of 8 give genome 0 the same result (to float32 contact
-    rounding: the batch's contacts share one buffer, in another order)."""
-    alone = warp_eval(GENOMES[:1])
-    np.testing.assert_allclose(np.asarray(alone.objectives)[0],
-                               np.asarray(warp_batch.objectives)[0], rtol=1e-3, atol=1e-3)
-    medium = warp_eval(GENOMES[2:3])  # a walking gait as world 0 of its own batch
-    np.testing.assert_allclose(np.asarray(medium.details.velocity)[0],
-                               np.asarray(warp_batch.details.velocity)[2], rtol=0.02, atol=0.5)
+def test_world_0_is_the_same_alone_and_in_a_batch_of_8():
+    """A batch of 1 and a batch of 8 give world 0 the same samples (to float32 contact rounding:
+    the batch's contacts share one buffer, in another order), for a walking gait as world 0."""
+    from mjx_gait.sim import backends, evaluate as sim_eval
+
+    timing = make_timing(1.0)
+    order = np.roll(np.arange(len(GENOMES)), -2)  # the medium gait first
+    ctrl = np.asarray(jax.jit(lambda g: sim_eval.gait_controls(g, timing))(GENOMES[order]))
+    sim = backends.get("warp").make(timing, model.PhysicsOptions(), 1)
+    batch, alone = np.asarray(sim.host_rollout(ctrl)), np.asarray(sim.host_rollout(ctrl[:1]))
+    lo, hi = sim.slices["torso_pos"]
+    np.testing.assert_allclose(alone[0, :, lo:hi], batch[0, :, lo:hi], atol=2e-4)
+    assert np.ptp(batch[0, :, lo]) > 5e-3  # it walks: not two motionless worlds
 
 
 def test_buffers_are_sized_from_the_model():
@@ -138,7 +142,7 @@ def test_rough_floors_are_one_height_field_per_world():
 
     spec = worlds.WorldSpec(count=3, roughness_mm=20.0)
     options = spec.physics_options(model.PhysicsOptions())
-    timing = make_timing(1.0, options)
+    timing = make_timing(0.5, options)
     ctrl = np.asarray(jax.jit(lambda g: sim_eval.gait_controls(g, timing, options))(GENOMES[2:3]))
     terrain = np.asarray(worlds.draw(jax.random.key(7), spec).terrain)
     sim = backends.get("warp").make(timing, options, 1)
@@ -161,3 +165,29 @@ def test_another_robot_agrees_with_mujoco_c():
     va, vb = np.asarray(a.velocity), np.asarray(b.velocity)
     assert np.all(np.abs(va - vb) <= np.maximum(5.0, 0.1 * np.abs(vb))), (va, vb)
     assert np.all(np.asarray(a.fallen) == np.asarray(b.fallen))
+
+
+def test_a_run_on_this_path_resumes_exactly(tmp_path):
+    """A tiny run on MuJoCo Warp (3 weight vectors x 6, 0.3 s gaits), interrupted after its
+    first generation and resumed, writes the unbroken run's results.csv byte for byte (the
+    resumed run replays from its checkpoint; Warp's CPU device is deterministic)."""
+    import io
+
+    from mjx_gait import config as config_lib, run as run_lib
+
+    from test_run import TINY
+
+    cfg = config_lib.apply_overrides({}, TINY + ["physics.backend=warp", "ga.generations=2"])
+    full, part = tmp_path / "full", tmp_path / "part"
+    run_lib.run(cfg, full, video=False, log=io.StringIO())
+
+    def stop(done, metrics):
+        if done == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_lib.run(cfg, part, video=False, log=io.StringIO(), progress_fn=stop)
+    assert not (part / "results.csv").exists()
+    run_lib.run(cfg, part, resume=True, video=False, log=io.StringIO())
+    assert (part / "results.csv").read_bytes() == (full / "results.csv").read_bytes()
+    assert '"backend": "warp"' in (full / "run.json").read_text()

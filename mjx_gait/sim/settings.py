@@ -44,12 +44,17 @@ class PhysicsSettings:
       timestep_ms: physics step (ms, a whole number, at most one 30 ms sample); None: the
         model's (2 ms).
       unroll: MJX: steps unrolled per scan iteration (a GPU latency knob), 1..64.
-      chunk: MJX/Warp: the physics in chunks of this many gaits, one one-device program each,
-        so results do not depend on the device count (docs/design.md#reproducibility); None:
-        the batch split evenly over the devices in one program; "auto": CHUNK_CPU on a CPU
-        (and always for MuJoCo C, whose physics is on the host), None on a GPU.
+      chunk: the physics in chunks of this many gaits, one one-device program each, so
+        results do not depend on the device count (docs/design.md#reproducibility); None:
+        the batch split evenly over the devices in one program; "auto": for MJX CHUNK_CPU on
+        a CPU and None on a GPU; for MuJoCo C CHUNK_CPU; for MuJoCo Warp the whole batch in
+        one call (`backends.Backend.auto_chunk`).
       paw, servo, contact: the robot variant (:class:`mjx_gait.sim.model.PhysicsOptions`;
         docs/fidelity.md).
+      contact_buffer: MuJoCo Warp: its contact and constraint buffers as a multiple of what
+        one world can need (> 0; below 1 an overflow is possible and stops the run).
+      warp_graph: MuJoCo Warp: "graph" (a CUDA graph per sample period; the default, null,
+        on a GPU) or "none" (every kernel launched from Python).
     """
 
     backend: str = "auto"
@@ -59,6 +64,8 @@ class PhysicsSettings:
     paw: str = _ROBOT.paw
     servo: str = _ROBOT.servo
     contact: str = _ROBOT.contact
+    contact_buffer: float = 1.0
+    warp_graph: str | None = None
 
     def __post_init__(self):
         for key, allowed in (("backend", BACKENDS), ("paw", opts.PAWS),
@@ -66,6 +73,9 @@ class PhysicsSettings:
             v = getattr(self, key)
             _need(v in allowed, key, f"must be one of {', '.join(allowed)}", v)
         _need(1 <= self.unroll <= 64, "unroll", "must be in 1..64", self.unroll)
+        _need(self.contact_buffer > 0, "contact_buffer", "must be > 0", self.contact_buffer)
+        _need(self.warp_graph in (None, "graph", "none"), "warp_graph",
+              "must be graph, none or null", self.warp_graph)
         if self.chunk not in (None, "auto"):
             _need(self.chunk >= 1, "chunk", "must be >= 1, auto or null", self.chunk)
         dt = self.timestep_ms
@@ -79,7 +89,9 @@ class PhysicsSettings:
         """The :class:`mjx_gait.sim.model.PhysicsOptions` of these settings."""
         dt = self.timestep_ms
         return opts.PhysicsOptions(timestep_s=None if dt is None else dt / 1e3, paw=self.paw,
-                                    servo=self.servo, contact=self.contact)
+                                   servo=self.servo, contact=self.contact,
+                                   contact_buffer=float(self.contact_buffer),
+                                   warp_graph=self.warp_graph)
 
     def chunk_for(self, platform: str, processes: int = 1,
                   backend: str = "mjx") -> int | None:
