@@ -45,11 +45,22 @@ def main(argv=None) -> int:
     off = np.abs(vw - vc) > np.maximum(5.0, 0.15 * np.abs(vc))
     same = bool(np.array_equal(np.asarray(a.objectives), np.asarray(a2.objectives)))
     rerun = np.max(np.abs(np.asarray(a.objectives) - np.asarray(a2.objectives)), axis=0)
+    from mjx_gait.sim import model
+
+    det = Evaluator(args.seconds, backend="warp",
+                    options=model.PhysicsOptions(warp_deterministic=True))
+    d1 = det(x)
+    t = time.perf_counter()
+    d2 = det(x)
+    det_s = time.perf_counter() - t
     res = {"device": str(jax.devices()[0]), "n": args.n, "seconds": args.seconds,
            "travel_mm_warp": np.round(dw, 1).tolist(), "travel_mm_c": np.round(dc, 1).tolist(),
            "motionless": int(motionless.sum()), "beyond_tolerance": int(off.sum()),
            "rerun_bitwise_equal": same, "rerun_max_abs_diff": rerun.tolist(),
-           "first_call_s": first_s, "warm_call_s": warm_s}
+           "first_call_s": first_s, "warm_call_s": warm_s,
+           "deterministic_rerun_bitwise_equal": bool(np.array_equal(
+               np.asarray(d1.objectives), np.asarray(d2.objectives))),
+           "deterministic_warm_call_s": det_s}
     print(json.dumps(res, indent=1))
     if args.json:
         with open(args.json, "w") as f:

@@ -267,7 +267,7 @@ def from_dict(raw: Any) -> Config:
                         "non-empty list of rows (one weight per objective)")
             elif sec == "scalarize" and k in ("reference", "ideal", "nadir"):
                 kw[k] = None if v is None else _vector(key, v)
-            elif sec == "scalarize" and k == "normalized":
+            elif (sec, k) in (("scalarize", "normalized"), ("physics", "warp_deterministic")):
                 if not isinstance(v, bool):
                     raise ConfigError(f"{key}: must be true or false, got {v!r}")
                 kw[k] = v

@@ -65,6 +65,9 @@ class PhysicsOptions:
       warp_graph: MuJoCo Warp only: "graph" (a CUDA graph per sample period, replayed; the
         default on a GPU, None) or "none" (every kernel launched from Python; measured in
         docs/benchmarks.md). The model itself is unchanged.
+      warp_deterministic: MuJoCo Warp only: its deterministic mode (`DeterminismType.ALL`:
+        stable contact order, canonical constraint rows, order-invariant atomics), so that a
+        rerun on a GPU is bitwise the same; its cost is in docs/benchmarks.md.
     """
 
     timestep_s: float | None = None
@@ -76,6 +79,7 @@ class PhysicsOptions:
     rough_floor_mm: float = 0.0
     contact_buffer: float = 1.0
     warp_graph: str | None = None
+    warp_deterministic: bool = False
     robot: str = robot_lib.DEFAULT
     probe: bool = False
 

@@ -55,6 +55,8 @@ class PhysicsSettings:
         one world can need (> 0; below 1 an overflow is possible and stops the run).
       warp_graph: MuJoCo Warp: "graph" (a CUDA graph per sample period; the default, null,
         on a GPU) or "none" (every kernel launched from Python).
+      warp_deterministic: MuJoCo Warp: its deterministic mode (a rerun bitwise the same on a
+        GPU; docs/design.md#mujoco-warp).
     """
 
     backend: str = "auto"
@@ -66,6 +68,7 @@ class PhysicsSettings:
     contact: str = _ROBOT.contact
     contact_buffer: float = 1.0
     warp_graph: str | None = None
+    warp_deterministic: bool = False
 
     def __post_init__(self):
         for key, allowed in (("backend", BACKENDS), ("paw", opts.PAWS),
@@ -91,7 +94,8 @@ class PhysicsSettings:
         return opts.PhysicsOptions(timestep_s=None if dt is None else dt / 1e3, paw=self.paw,
                                    servo=self.servo, contact=self.contact,
                                    contact_buffer=float(self.contact_buffer),
-                                   warp_graph=self.warp_graph)
+                                   warp_graph=self.warp_graph,
+                                   warp_deterministic=self.warp_deterministic)
 
     def chunk_for(self, platform: str, processes: int = 1,
                   backend: str = "mjx") -> int | None:

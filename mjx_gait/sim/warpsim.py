@@ -108,6 +108,7 @@ class WarpSim:
         self.targets = worlds_lib.Targets.of(self.m, self.robot.trunk_body)
         self.device = wp.get_device(device or default_device())
         self.graphs = self.device.is_cuda and options.warp_graph != "none"
+        self.deterministic = options.warp_deterministic
         self.d0 = model.initial_data(self.m, self.robot)
         self.nacon, self.njmax = (max(1, int(np.ceil(c * options.contact_buffer)))
                                   for c in contact_capacity(self.m))
@@ -145,6 +146,8 @@ class WarpSim:
             m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
         mw = mjw.put_model(m)
         mw.opt.warn_overflow = 0  # overflows are checked after the rollout: one error
+        if self.deterministic:  # read by MuJoCo Warp at every step, not baked into the model
+            mw.opt.deterministic = int(mjw.DeterminismType.ALL)
         if terrains > 1:
             _per_world_terrains(mw, m, self.targets, terrains)
         return mw
