@@ -191,3 +191,22 @@ def test_a_run_on_this_path_resumes_exactly(tmp_path):
     run_lib.run(cfg, part, resume=True, video=False, log=io.StringIO())
     assert (part / "results.csv").read_bytes() == (full / "results.csv").read_bytes()
     assert '"backend": "warp"' in (full / "run.json").read_text()
+
+
+def test_the_config_reaches_the_device_models():
+    """physics.warp_deterministic and physics.contact_buffer from the config to MuJoCo Warp's
+    models and buffers; a value of the wrong type is a one-line config error."""
+    from mjx_gait import config as config_lib
+    from mjx_gait.sim import warpsim
+
+    cfg = config_lib.apply_overrides({}, ["physics.warp_deterministic=true",
+                                          "physics.contact_buffer=2"])
+    options = cfg.physics_options()
+    sim = warpsim.WarpSim(make_timing(0.1, options), options)
+    plain = warpsim.WarpSim(make_timing(0.1))
+    models = sim._batch(1, 1, False).models
+    assert all(int(m.opt.deterministic) == int(warpsim.mjw.DeterminismType.ALL) for m in models)
+    assert int(plain._batch(1, 1, False).models[0].opt.deterministic) == 0
+    assert sim.nacon >= 2 * plain.nacon - 1
+    with pytest.raises(config_lib.ConfigError, match="physics.warp_deterministic: must be true or false"):
+        config_lib.apply_overrides({}, ["physics.warp_deterministic=3"])
