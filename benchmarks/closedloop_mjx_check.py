@@ -1,5 +1,5 @@
 """MJX closed loop (`closedloop.mjx_rollout`, one scan over the samples) against the MJX open
-loop (`physics.rollout_batch` of `physics.controls`) under a constant supervisor.
+loop (`mjxsim.rollout_batch` of `physics.controls`) under a constant supervisor.
 
     python benchmarks/closedloop_mjx_check.py [--seconds 0.3] [--genome 45,40,50,5,-5,15,11]
     python benchmarks/closedloop_mjx_check.py --families [--genome 30,30,40,10,-5,10,11]
@@ -23,7 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjx_gait import evaluate as ev
-from mjx_gait.sim import closedloop, genome as genome_lib, model, objectives, physics
+from mjx_gait.sim import closedloop, genome as genome_lib, mjxsim, model, objectives, physics
 from mjx_gait.sim import supervisors as sv
 
 
@@ -36,11 +36,11 @@ def main():
     t = ev.make_timing(args.seconds, ramp_s=0.1, hold_s=0.02)
     default = "30,30,40,10,-5,10,11" if args.families else "45,40,50,5,-5,15,11"
     g = genome_lib.parse_genome(args.genome or default)[None]
-    sim = physics.make_mjx(t)
+    sim = mjxsim.make_mjx(t)
     if args.families:
         return families(sim, t, g)
     t0 = time.perf_counter()
-    f_open = jax.jit(lambda prm, g: physics.rollout_batch(
+    f_open = jax.jit(lambda prm, g: mjxsim.rollout_batch(
         prm, physics.controls(g, t, servo="webots"), t))
     ref = np.asarray(f_open(sim.params, g))
     print(f"open loop: compile + run {time.perf_counter() - t0:.1f} s")

@@ -76,7 +76,7 @@ import jax.numpy as jnp  # noqa: E402
 
 from mjx_gait import config as config_lib  # noqa: E402
 from mjx_gait.opt import algorithm, ga, normalize, nsga2, operators, scalarize  # noqa: E402
-from mjx_gait.sim import genome, physics  # noqa: E402
+from mjx_gait.sim import backends, genome  # noqa: E402
 from mjx_gait.opt import hypervolume as hv  # noqa: E402
 from mjx_gait.opt import optimizer  # noqa: E402
 from mjx_gait.evaluate import make_evaluate_fn, make_timing  # noqa: E402
@@ -523,7 +523,7 @@ def settings_from(args):
         _fail(f"--normalize: initial or defaults, got {s['normalize']!r}")
     check_dependencies(s["algorithms"], s["backend"], merge=bool(getattr(args, "merge", None)))
     try:
-        s["backend"] = physics.resolve_backend(s["backend"])
+        s["backend"] = backends.resolve_backend(s["backend"])
     except (ValueError, ImportError) as e:
         _fail(str(e))
     return s

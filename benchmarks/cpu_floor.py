@@ -38,7 +38,7 @@ def main(argv=None) -> int:
 
     from mjx_gait import config as config_lib
     from mjx_gait.opt import optimizer
-    from mjx_gait.sim import physics
+    from mjx_gait.sim import mujocosim
     from mjx_gait.evaluate import make_evaluate_fn, make_timing
     from throughput import _cpu_model  # benchmarks/ (this script's folder)
 
@@ -47,7 +47,7 @@ def main(argv=None) -> int:
     options = cfg.physics_options()
     timing = make_timing(cfg.eval.seconds, options)
     host_s, host_cpu, ctrl_seen = [], [], []
-    inner = physics.MujocoSim.rollout
+    inner = mujocosim.MujocoSim.rollout
 
     def timed(self, ctrl, worlds=None):
         t, c = time.perf_counter(), time.process_time()
@@ -57,7 +57,7 @@ def main(argv=None) -> int:
         ctrl_seen.append(np.asarray(ctrl))
         return out
 
-    physics.MujocoSim.rollout = timed
+    mujocosim.MujocoSim.rollout = timed
     fn, params = make_evaluate_fn(timing, "mujoco", options, eval_options=cfg.eval_options())
     step = jax.jit(optimizer.make_generation_step(cfg, fn, shard=False))
     carry = optimizer.init_carry(cfg)
@@ -74,7 +74,7 @@ def main(argv=None) -> int:
         gen_cpu.append(time.process_time() - c)
 
     # the floor: the last generation's targets, one mujoco.rollout call, nothing else
-    sim = physics.MujocoSim(timing, options)
+    sim = mujocosim.MujocoSim(timing, options)
     ctrl = np.asarray(ctrl_seen[-1], np.float64)
     n = ctrl.shape[0]
     datas = [mujoco.MjData(sim.m) for _ in range(sim.nthread)]

@@ -124,13 +124,13 @@ def diagnose(genome_text: str, seconds: float = 6.0) -> str:
     import mujoco
     import mujoco.rollout
 
-    from mjx_gait.sim import cpg, physics
+    from mjx_gait.sim import cpg, mujocosim, physics
     from mjx_gait.evaluate import make_timing
 
     g = genome.parse_genome(genome_text)
     opts = model.PhysicsOptions()
     timing = make_timing(seconds, opts)
-    sim = physics.MujocoSim(timing, opts, nthread=1)
+    sim = mujocosim.MujocoSim(timing, opts, nthread=1)
     ctrl = np.asarray(physics.controls(g[None], timing, servo=opts.servo), np.float64)
     _, sens = mujoco.rollout.rollout(sim.m, mujoco.MjData(sim.m), sim.state0[None], ctrl)
     f = model.split_sensordata(sens[0][timing.num_pre:], sim.slices)

@@ -30,7 +30,7 @@ def measure(seeds: int, seconds: float, backend: str, repeats: int, population: 
     import jax
 
     from mjx_gait import config as config_lib
-    from mjx_gait.sim import physics
+    from mjx_gait.sim import backends
     from mjx_gait.opt import optimizer
     from mjx_gait.sim import parallel
     from mjx_gait.evaluate import make_evaluate_fn, make_timing
@@ -39,7 +39,7 @@ def measure(seeds: int, seconds: float, backend: str, repeats: int, population: 
                                           f"physics.backend={backend}",
                                           f"ga.population={population}",
                                           f"ga.elite={min(3, population - 1)}"])
-    backend = physics.resolve_backend(backend)
+    backend = backends.resolve_backend(backend)
     timing = make_timing(seconds)
     fn, params = make_evaluate_fn(timing, backend)
     params = parallel.replicate(params)

@@ -88,7 +88,7 @@ def measure_row(backend: str, n: int, seconds: float, repeats: int, unroll: int 
     import jax
     import numpy as np
 
-    from mjx_gait.sim import model, physics
+    from mjx_gait.sim import model, mujocosim, physics
     from mjx_gait.evaluate import Evaluator, make_timing
 
     x = _genomes(n, robot)
@@ -133,14 +133,14 @@ def measure_row(backend: str, n: int, seconds: float, repeats: int, unroll: int 
         ev = Evaluator(seconds, backend=backend, options=options, unroll=unroll)
         host_time = []
         if backend == "mujoco":
-            inner = physics.MujocoSim.rollout
+            inner = mujocosim.MujocoSim.rollout
 
             def timed(self, ctrl):
                 t = time.perf_counter()
                 out = inner(self, ctrl)
                 host_time.append(time.perf_counter() - t)
                 return out
-            physics.MujocoSim.rollout = timed
+            mujocosim.MujocoSim.rollout = timed
         t = time.perf_counter()
         jax.block_until_ready(ev(x))
         first = time.perf_counter() - t

@@ -22,7 +22,7 @@ import numpy as np
 from mjx_gait import cli
 from mjx_gait.opt import scalarize
 from mjx_gait.sim import genome as genome_lib
-from mjx_gait.sim import checks, model, physics
+from mjx_gait.sim import backends, checks, model
 from mjx_gait.sim.evaluate import (EvalOptions, EvalResult, Evaluator, HostStages,  # noqa: F401
                                    WorldSpread, aggregate_worlds, evaluate, fall_rules,
                                    gait_controls, make_evaluate_fn, make_timing,
@@ -66,7 +66,7 @@ def _main(argv=None) -> int:
                              f"{checks.MAX_SECONDS:g}] s, got "
                              f"{args.seconds:g}")
         weights = None if args.weights is None else _parse_weights(args.weights)
-        physics.resolve_backend(args.backend)  # warp-lang missing: one line, before the compile
+        backends.resolve_backend(args.backend)  # warp-lang missing: one line, before the compile
     except (ValueError, ImportError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -50,7 +50,7 @@ from mjx_gait import config as config_lib
 from mjx_gait.app import figures, gaitfamilies, page, report, results, rundir, safeio
 from mjx_gait.opt import algorithm, hypervolume, optimizer
 from mjx_gait.sim import objectives as objectives_lib
-from mjx_gait.sim import backends, checks, parallel, physics
+from mjx_gait.sim import backends, checks, parallel
 from mjx_gait.evaluate import make_evaluate_fn, make_timing
 from mjx_gait.sim.mjwarp import ContactOverflowError
 
@@ -257,7 +257,7 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
         print(f"{run_dir}: took over the stale lock of pid {lock.took_over.get('pid', '?')} "
               f"(not running)", file=log)
     carry = optimizer.init_carry(cfg)
-    backend = physics.resolve_backend(cfg.physics.backend)
+    backend = backends.resolve_backend(cfg.physics.backend)
     if resume:  # everything checked before anything changes
         state = rundir.resume_state(run_dir, cfg, carry, backend)
         carry, done = state.carry, state.done

@@ -200,9 +200,9 @@ def test_run_by_name_from_another_directory_validates_the_config(tmp_path):
 def test_constants_agree_with_the_modules():
     from mjx_gait.app import switching
     from mjx_gait.opt import optimizer
-    from mjx_gait.sim import gaits, physics
+    from mjx_gait.sim import backends, gaits
 
-    assert cli.BACKENDS == physics.BACKENDS
+    assert cli.BACKENDS == backends.NAMES
     assert cli.ALGORITHMS == tuple(optimizer.REGISTRY)
     assert cli.GAITS == gaits.NAMES and cli.DEFAULT_GAIT == gaits.DEFAULT
     amble, crawl = (",".join(f"{v:g}" for v in g) for g in switching.DEFAULT_GAITS)

@@ -9,7 +9,7 @@ import pytest
 
 from mjx_gait import evaluate as ev
 from mjx_gait.app import steer
-from mjx_gait.sim import chunked, closedloop, physics
+from mjx_gait.sim import chunked, closedloop, mujocosim, physics
 from mjx_gait.sim import supervisors as sv
 
 STEER = np.array([30, 30, 40, 10, -5, 10, 8], np.float32)
@@ -28,7 +28,7 @@ def test_constant_supervisor_reproduces_the_open_loop_bit_for_bit(sim2):
     t = sim2.timing
     g = np.stack([AMBLE, STEER])
     ctrl = jax.jit(lambda g: physics.controls(g, t, servo="webots"))(jnp.asarray(g))
-    ref = physics.MujocoSim(t).rollout(np.asarray(ctrl))
+    ref = mujocosim.MujocoSim(t).rollout(np.asarray(ctrl))
     out, log = sim2.rollout(sv.CONSTANT, closedloop.LoopOptions(), g, sv.constant_params(g))
     assert out.shape == ref.shape == (2, t.num_samples + 1, sim2.m.nsensordata)
     np.testing.assert_array_equal(out, ref)
@@ -44,7 +44,7 @@ def test_a_trots_closed_loop_is_its_open_loop_and_not_the_crawl(sim2):
     g = STEER[None]
     ctrl = jax.jit(lambda g: physics.controls(g, t, servo="webots", gaits=("trot",)))(
         jnp.asarray(g))
-    ref = physics.MujocoSim(t).rollout(np.asarray(ctrl))
+    ref = mujocosim.MujocoSim(t).rollout(np.asarray(ctrl))
     p = sv.constant_params(g)
     out, _ = sim2.rollout(sv.CONSTANT, closedloop.LoopOptions(gait="trot"), g, p)
     np.testing.assert_array_equal(out, ref)
@@ -63,7 +63,7 @@ def test_chunks_without_the_warm_start_would_not_join(sim2):
     t, m = sim2.timing, sim2.m
     ctrl = np.asarray(physics.controls(jnp.asarray(AMBLE[None]), t, servo="webots"),
                       np.float64)[0]
-    ref = physics.MujocoSim(t).rollout(ctrl[None])[0]
+    ref = mujocosim.MujocoSim(t).rollout(ctrl[None])[0]
     d = mujoco.MjData(m)
     state = sim2.host.state0[None].copy()
     cold = []
@@ -97,7 +97,7 @@ def test_parameters_move_smoothly_to_a_new_command():
     p = sv.constant_params(g0)
     p["genome"] = jnp.broadcast_to(g1, (1, 7))
     _, st = closedloop.start(sv.CONSTANT, opts, t, g0, p)
-    host = physics.MujocoSim(t)
+    host = mujocosim.MujocoSim(t)
     row = jnp.zeros((1, host.m.nsensordata)).at[:, host.slices["torso_quat"][0]].set(1.0)
     plan = jax.jit(jax.vmap(lambda p, s, r: closedloop.plan_block(sv.CONSTANT, opts, t, p, s, r,
                                                                   host.slices)))

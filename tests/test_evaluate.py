@@ -14,7 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_gait.sim import genome, model, objectives, physics
+from mjx_gait.sim import genome, mjxsim, model, mujocosim, objectives
 from mjx_gait.evaluate import Evaluator, gait_controls, make_timing
 
 SECONDS = 3.0
@@ -38,9 +38,9 @@ def mjx_run():
     data of every 30 ms sample) and their measures, computed from those samples as the MJX
     evaluate function does (`evaluate._make_measure_fn`), by a second, physics-free program."""
     timing = make_timing(SECONDS)
-    sim = physics.make_mjx(timing)
+    sim = mjxsim.make_mjx(timing)
     ctrl = gait_controls(jnp.asarray(GENOMES), timing)
-    sensors = jax.jit(physics.rollout_batch, static_argnames="timing")(sim.params, ctrl,
+    sensors = jax.jit(mjxsim.rollout_batch, static_argnames="timing")(sim.params, ctrl,
                                                                         timing=timing)
     measures = jax.jit(lambda s: objectives.compute(model.split_sensordata(s, sim.slices),
                                                     timing.sample_period_s))(sensors)
@@ -129,7 +129,7 @@ def test_com_trajectories_close_for_the_first_second(mjx_run):
     timing = mjx_run["timing"]
     k = round(1.0 / timing.sample_period_s) + 1
     a = mjx_run["sensors"][:, :k]
-    b = physics.MujocoSim(timing).rollout(np.asarray(mjx_run["ctrl"]))[:, :k]
+    b = mujocosim.MujocoSim(timing).rollout(np.asarray(mjx_run["ctrl"]))[:, :k]
     lo, hi = mjx_run["slices"]["com"]
     assert np.max(np.abs(a[..., lo:hi] - b[..., lo:hi])) < 5e-4  # m
 

@@ -14,7 +14,7 @@ from mjx_gait import cli
 from mjx_gait import evaluate as ev
 from mjx_gait.app import evolve, steer, switching
 from mjx_gait.opt import optimizer
-from mjx_gait.sim import closedloop, model, physics, policy
+from mjx_gait.sim import closedloop, model, mujocosim, physics, policy
 
 STEER = np.array([30, 30, 40, 10, -5, 10, 8], np.float32)
 AMBLE = np.array([45, 40, 50, 5, -5, 15, 11], np.float32)
@@ -22,8 +22,8 @@ AMBLE = np.array([45, 40, 50, 5, -5, 15, 11], np.float32)
 
 def test_the_probe_adds_a_sensor_and_leaves_the_physics_alone():
     t = ev.make_timing(1.0)
-    plain = physics.MujocoSim(t, model.PhysicsOptions(), nthread=1)
-    probed = physics.MujocoSim(t, model.PhysicsOptions(probe=True), nthread=1)
+    plain = mujocosim.MujocoSim(t, model.PhysicsOptions(), nthread=1)
+    probed = mujocosim.MujocoSim(t, model.PhysicsOptions(probe=True), nthread=1)
     assert probed.m.nsensordata == plain.m.nsensordata + 1 and "probe" not in plain.slices
     ctrl = np.asarray(jax.jit(lambda g: physics.controls(g, t, servo="webots"))(
         jnp.asarray(AMBLE[None])))
@@ -131,8 +131,8 @@ def test_a_command_transition_time_sets_the_pace_of_the_genes():
     g = STEER[None]
     st = closedloop.start(sv.CONSTANT, closedloop.LoopOptions(), t, g, sv.constant_params(g))[1]
     st = jax.tree.map(lambda a: a[0], st)
-    row = jnp.zeros(physics.MujocoSim(t, nthread=1).m.nsensordata)
-    slices = physics.MujocoSim(t, nthread=1).slices
+    row = jnp.zeros(mujocosim.MujocoSim(t, nthread=1).m.nsensordata)
+    slices = mujocosim.MujocoSim(t, nthread=1).slices
     moved = []
     for tau in (0.05, 1.0):
         sup = closedloop.Supervisor(lambda p: jnp.zeros(()), lambda p, s, x: (

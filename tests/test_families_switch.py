@@ -14,7 +14,7 @@ import pytest
 
 from mjx_gait import evaluate as ev
 from mjx_gait.app import steer
-from mjx_gait.sim import chunked, closedloop, cpg, gaits, physics
+from mjx_gait.sim import chunked, closedloop, cpg, gaits, mujocosim
 from mjx_gait.sim import supervisors as sv
 
 STEER = np.array([30, 30, 40, 10, -5, 10, 8], np.float32)
@@ -83,7 +83,7 @@ def test_crawl_to_trot_relocks_to_the_trots_lags_and_the_aid_is_faster():
 
 
 def _plan(opts, t, params, genomes, blocks):
-    host = physics.MujocoSim(t)
+    host = mujocosim.MujocoSim(t)
     _, st = closedloop.start(sv.SCHEDULE, opts, t, genomes, params)
     row = jnp.zeros((len(genomes), host.m.nsensordata)).at[:, host.slices["torso_quat"][0]].set(1)
     plan = jax.jit(jax.vmap(lambda p, s, r: closedloop.plan_block(sv.SCHEDULE, opts, t, p, s, r,

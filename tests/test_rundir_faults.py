@@ -30,7 +30,7 @@ import pytest
 
 from mjx_gait import config as config_lib
 from mjx_gait.app import rundir, safeio
-from mjx_gait.sim import physics
+from mjx_gait.sim import backends
 from mjx_gait import run as run_lib
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -281,7 +281,7 @@ CORRUPT = {  # name: (damage(run_dir), words of the refusal; None: resumes to th
                            ("the run used physics backend mujoco", "would use mjx")),
     "config backend auto": (lambda d: _edit(d / "config.yaml", "backend: mujoco",
                                             "backend: auto"),
-                            None if physics.resolve_backend("auto") == "mujoco" else ("mjx",)),
+                            None if backends.resolve_backend("auto") == "mujoco" else ("mjx",)),
 }
 
 

@@ -13,11 +13,11 @@ import jax
 import numpy as np
 import pytest
 
-from mjx_gait.sim import model, physics, worlds
+from mjx_gait.sim import backends, mjwarp, model, worlds
 from mjx_gait.evaluate import Evaluator, make_timing, make_world_evaluate_fn
 
 pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(not physics.warp_available(),
+              pytest.mark.skipif(not backends.warp_available(),
                                  reason="warp-lang not installed (pip install -e '.[warp]')")]
 
 # the MJX-vs-C check's 8 genomes (3 s), its MuJoCo C evaluator and its tolerances
@@ -84,7 +84,7 @@ def test_world_0_is_the_same_alone_and_in_a_batch_of_8():
 
 def test_buffers_are_sized_from_the_model():
     m = model.load()
-    contacts, rows = physics.contact_capacity(m)
+    contacts, rows = mjwarp.contact_capacity(m)
     # the floor against every collidable geom of the robot, at least one contact each
     collidable = int(np.sum(m.geom_conaffinity[1:] | m.geom_contype[1:]))
     assert contacts >= collidable >= 4
@@ -96,7 +96,7 @@ def test_a_full_contact_buffer_is_an_error_not_a_dropped_contact():
     overflows on the first step, and the rollout raises instead of losing contacts."""
     ev = Evaluator(0.1, backend="warp", options=model.PhysicsOptions(contact_buffer=0.05),
                    ramp_s=0.01, hold_s=0.0)
-    with pytest.raises(physics.ContactOverflowError, match="buffer overflow"):
+    with pytest.raises(mjwarp.ContactOverflowError, match="buffer overflow"):
         jax.block_until_ready(ev(GENOMES[:2]))
 
 

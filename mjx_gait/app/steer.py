@@ -279,11 +279,11 @@ def cmd_feedback(args):
 def cmd_cost(args):
     import jax
 
-    from mjx_gait.sim import closedloop, genome, physics, supervisors as sv
+    from mjx_gait.sim import closedloop, genome, mujocosim, physics, supervisors as sv
     cs, t = _sim(args.seconds)
     g = np.asarray(genome.random_feasible(jax.random.PRNGKey(0), args.n))
     ctrl = np.asarray(jax.jit(lambda g: physics.controls(g, t, servo="webots"))(g))
-    host = physics.MujocoSim(t)
+    host = mujocosim.MujocoSim(t)
     p = sv.constant_params(g)
     opts = closedloop.LoopOptions()
     host.rollout(ctrl)

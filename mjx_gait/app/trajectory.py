@@ -1,6 +1,6 @@
 """Re-simulation of one gait with MuJoCo C, keeping every physics state, and what it shows.
 
-A replay runs the evaluation of :mod:`mjx_gait.sim.physics` (same model and timestep, the
+A replay runs the evaluation of :mod:`mjx_gait.sim.mujocosim` (same model and timestep, the
 same stand-to-gait ramp and hold, the same CPG targets from :func:`mjx_gait.sim.physics.controls`,
 the same initial state as the MuJoCo C backend) and keeps every state, for rendering
 (:mod:`mjx_gait.app.render`) and for :func:`gait_stats`: paws down, slip, sway, roll and pitch.
@@ -23,7 +23,7 @@ import numpy as np
 
 from mjx_gait import config as config_lib
 from mjx_gait.sim import genome as genome_lib
-from mjx_gait.sim import checks, model, objectives, physics
+from mjx_gait.sim import checks, model, mujocosim, objectives, physics
 from mjx_gait.sim import worlds as worlds_lib
 from mjx_gait.sim.evaluate import make_timing
 
@@ -131,7 +131,7 @@ def simulate(genome, seconds: float = checks.DEFAULT_SECONDS, timestep_ms: float
     x = np.broadcast_to(x, (rows, x.shape[1]))
     timing = make_timing(float(seconds), options)
     # The same model, initial state and targets as the MuJoCo C backend of the run.
-    sim = physics.MujocoSim(timing, options, nthread=1)
+    sim = mujocosim.MujocoSim(timing, options, nthread=1)
     m = sim.m
     if world is not None:
         draw, i = world
@@ -143,7 +143,7 @@ def simulate(genome, seconds: float = checks.DEFAULT_SECONDS, timestep_ms: float
     return from_controls(m, sim, ctrl[0], eval_options.measure)
 
 
-def from_controls(m: mujoco.MjModel, sim: physics.MujocoSim, ctrl,
+def from_controls(m: mujoco.MjModel, sim: mujocosim.MujocoSim, ctrl,
                   measure: objectives.MeasureOptions = objectives.MeasureOptions()) -> Trajectory:
     """The :class:`Trajectory` of controls ctrl (num_steps, 8) radians applied from the MuJoCo
     C backend's initial state (`sim.state0`), on model `m` (`sim.m` or a world's copy), in one

@@ -74,37 +74,47 @@ class Backend:
 
 
 def _mjx(timing, options, unroll: int) -> Rollout:
-    from mjx_gait.sim import physics
+    from mjx_gait.sim import mjxsim
 
-    sim = physics.make_mjx(timing, options)
+    sim = mjxsim.make_mjx(timing, options)
 
     def rollout(params, ctrl, w=None):
         if w is None:
-            return physics.rollout_batch(params, ctrl, timing, unroll)
-        return physics.rollout_worlds(params, ctrl, w, sim.targets, timing, unroll)
+            return mjxsim.rollout_batch(params, ctrl, timing, unroll)
+        return mjxsim.rollout_worlds(params, ctrl, w, sim.targets, timing, unroll)
 
     return Rollout(rollout, sim.params, sim.slices)
 
 
 def _outside_jax(sim) -> Rollout:
     """A rollout outside JAX's programs: traceable through a host callback (`rollout`), and
-    the sim's own rollout between the JAX stages (`host_rollout`, the fast path)."""
-    from mjx_gait.sim import physics
+    the sim's own rollout between the JAX stages (`host_rollout`, the fast path).
+
+    `sim` is any backend's sim with `.timing`, `.m` (its `mujoco.MjModel`) and
+    ``.rollout(ctrl[, worlds])`` (`mujocosim.MujocoSim`, `warpsim.WarpSim`)."""
 
     def rollout(params, ctrl, w=None):
+        """(N, num_steps, nu) targets [and K worlds] -> (N[, K], K_samples + 1, nsensordata),
+        usable inside `jit` (and `lax.scan`): JAX calls back to the host with the batch's
+        targets (and the worlds' arrays)."""
         del params
-        if w is None:
-            return physics.rollout_callback(sim, ctrl)
-        return physics.rollout_worlds_callback(sim, ctrl, w)
+        import jax  # here, not at module level: the command line reads NAMES before JAX starts
+        import jax.numpy as jnp
+
+        worlds = () if w is None else (next(a.shape[0] for a in w if a is not None),)
+        shape = jax.ShapeDtypeStruct(
+            (ctrl.shape[0], *worlds, sim.timing.num_samples + 1, sim.m.nsensordata), jnp.float32)
+        args = (ctrl,) if w is None else (ctrl, w)
+        return jax.pure_callback(sim.rollout, shape, *args, vmap_method="sequential")
 
     return Rollout(rollout, (), sim.slices, sim.rollout)
 
 
 def _mujoco(timing, options, unroll: int) -> Rollout:
     del unroll  # MuJoCo C steps one at a time
-    from mjx_gait.sim import physics
+    from mjx_gait.sim import mujocosim
 
-    return _outside_jax(physics.MujocoSim(timing, options))
+    return _outside_jax(mujocosim.MujocoSim(timing, options))
 
 
 def _warp(timing, options, unroll: int) -> Rollout:
@@ -150,4 +160,23 @@ def resolve(name: str, platform: str, warp_usable: Callable[[], bool]) -> str:
             return "mujoco"
         return "warp" if platform == "gpu" and warp_usable() else "mjx"
     get(name)
+    return name
+
+
+def warp_available() -> bool:
+    """Whether warp-lang is installed (looked up, not imported)."""
+    return checks.available(REGISTRY["warp"].module)
+
+
+def resolve_backend(backend: str) -> str:
+    """'auto' -> 'warp' on an NVIDIA GPU with warp-lang installed, 'mjx' on another GPU/TPU,
+    'mujoco' (MuJoCo C, several times faster there) on a CPU; the backend's optional module is
+    checked (one line naming the install) and, where it has one, its deeper check run."""
+    import jax  # here, not at module level: the command line reads NAMES before JAX starts
+
+    name = resolve(backend, jax.default_backend(), warp_available)
+    record = get(name)
+    record.check()
+    if record.verify is not None:
+        record.verify()
     return name

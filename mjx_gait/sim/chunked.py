@@ -24,7 +24,7 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-from mjx_gait.sim import closedloop, physics
+from mjx_gait.sim import closedloop, mujocosim, physics
 
 
 class ChunkedSim:
@@ -37,7 +37,7 @@ class ChunkedSim:
     """
 
     def __init__(self, timing: physics.Timing, options=None, nthread: int | None = None):
-        self.host = physics.MujocoSim(timing, options, nthread=1)
+        self.host = mujocosim.MujocoSim(timing, options, nthread=1)
         self.m, self.timing, self.slices = self.host.m, timing, self.host.slices
         self.nthread = nthread or os.cpu_count() or 1
         self._workers = [(mujoco.MjData(self.m), mujoco.rollout.Rollout(nthread=0))
@@ -91,7 +91,7 @@ class ChunkedSim:
 
         Returns:
           (sensordata (N, K + 1, nsensordata) float32, log of (N, K, ...) numpy arrays): the
-          samples `physics.MujocoSim.rollout` returns for the open loop; with keep_controls,
+          samples `mujocosim.MujocoSim.rollout` returns for the open loop; with keep_controls,
           (sensordata, log, controls).
         """
         start, plan = self._fns(supervisor, opts)

@@ -51,7 +51,7 @@ import mujoco
 import numpy as np
 from jax import lax
 
-from mjx_gait.sim import cpg, model, objectives, physics
+from mjx_gait.sim import cpg, mjxsim, model, objectives, physics
 from mjx_gait.sim import gaits as gaits_lib
 from mjx_gait.sim.genome import NUM_GENES, W_SW
 
@@ -462,24 +462,24 @@ def start(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing, gen
     return pre, state
 
 
-def mjx_rollout(sim: physics.MjxSim, supervisor: Supervisor, opts: LoopOptions, genomes, params):
+def mjx_rollout(sim: mjxsim.MjxSim, supervisor: Supervisor, opts: LoopOptions, genomes, params):
     """Closed-loop MJX rollouts: one `lax.scan` over the samples, physics substeps inside.
 
     Args:
-      sim: `physics.make_mjx(timing, options)` (its timing is used).
+      sim: `mjxsim.make_mjx(timing, options)` (its timing is used).
       supervisor, opts: static (close over them, or jit with them static).
       genomes: (N, 7) the gait the robot starts with (the settle phase's).
       params: the supervisor's params, batched over N (leading axis N on every leaf).
 
     Returns:
       (sensordata (N, K + 1, nsensordata), log of (N, K, ...) arrays): the same samples as
-      `physics.rollout_batch`, ready for `objectives.compute`.
+      `mjxsim.rollout_batch`, ready for `objectives.compute`.
     """
     timing = sim.timing
     pre, state0 = start(supervisor, opts, timing, genomes, params)
     mx, mx_fast, d0 = sim.params
-    d = physics.batched(d0, pre.shape[:1])
-    fast_step, sensor_step = physics.vmap_step(mx_fast), physics.vmap_step(mx)
+    d = mjxsim.batched(d0, pre.shape[:1])
+    fast_step, sensor_step = mjxsim.vmap_step(mx_fast), mjxsim.vmap_step(mx)
 
     def block(d, u_block):
         """(N, n, 8) targets: n - 1 steps of the sensor-less model, one with sensors."""

@@ -203,7 +203,7 @@ def _make_measure_fn(timing, backend, options, unroll, eval_options, worlds=None
     """`measure(params, genomes, w=None) -> Measures` and its `params`: CPG targets, the
     rollout (in the nominal world, or in each of the drawn worlds `w`: batch shape (N, K)),
     the measures. `worlds` (a WorldSpec) only adds its rough floor to the model."""
-    backend = physics.resolve_backend(backend)
+    backend = backends.resolve_backend(backend)
     options = options or model.PhysicsOptions()
     if worlds is not None:
         options = worlds.physics_options(options)
@@ -239,7 +239,7 @@ class Evaluator:
 
     Args:
       seconds: gait duration (s) measured by the objectives.
-      backend: 'auto' (`physics.resolve_backend`), 'mjx', 'warp' or 'mujoco'.
+      backend: 'auto' (`backends.resolve_backend`), 'mjx', 'warp' or 'mujoco'.
       options: physics overrides (timestep, solver iterations).
       unroll: MJX inner-scan unroll (GPU latency knob; same results).
       eval_options: knee rule and objective definitions (`EvalOptions`).
@@ -249,7 +249,7 @@ class Evaluator:
     def __init__(self, seconds: float = checks.DEFAULT_SECONDS, backend: str = "auto",
                  options: model.PhysicsOptions | None = None, unroll: int = 1,
                  eval_options: EvalOptions = EvalOptions(), **timing):
-        self.backend = physics.resolve_backend(backend)
+        self.backend = backends.resolve_backend(backend)
         self.timing = make_timing(seconds, options, **timing)
         fn, self._params = make_evaluate_fn(self.timing, self.backend, options, unroll,
                                             eval_options)
@@ -275,6 +275,6 @@ def evaluate(genomes, seconds: float = checks.DEFAULT_SECONDS, backend: str = "a
 
     Compiles once per (N, seconds, backend, options); later calls with the same shapes reuse it.
     """
-    backend = physics.resolve_backend(backend)
+    backend = backends.resolve_backend(backend)
     return _cached_evaluator(float(seconds), backend, options or model.PhysicsOptions(),
                              eval_options)(genomes)

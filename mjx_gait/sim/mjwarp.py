@@ -1,18 +1,16 @@
-"""MuJoCo Warp (`physics.backend: warp`): buffer sizes, the overflow error, whether it imports.
+"""MuJoCo Warp (`physics.backend: warp`): buffer sizes and the overflow error.
 
 MuJoCo Warp keeps one contact buffer for the whole batch (`naconmax`, across worlds) and a
 constraint buffer per world (`njmax`), both fixed before the rollout. `contact_capacity` sizes
 them from the model; `warpsim` checks MuJoCo Warp's overflow flags after every rollout and
 turns an overflow into a `ContactOverflowError` (docs/design.md#mujoco-warp). Imports neither
-MJX nor Warp: the command line and the backend registry read it before either loads.
+MJX nor Warp: the command line reads it before either loads.
 """
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
-
-from mjx_gait.sim import checks
 
 
 class ContactOverflowError(RuntimeError):
@@ -38,7 +36,7 @@ def contact_capacity(m: mujoco.MjModel) -> tuple[int, int]:
     Every pair the collision filter admits (contype/conaffinity, not excluded, not the same
     body) counts the most contacts its types can make; rows are `_ROWS_PER_CONTACT` a contact
     plus one per limited joint and per equality (6). Used to size MuJoCo Warp's buffers so that
-    no contact can be dropped; `rollout_batch` still checks its overflow flags.
+    no contact can be dropped; `WarpSim.rollout` still checks its overflow flags.
     """
     contacts = 0
     for i in range(m.ngeom):
@@ -59,18 +57,3 @@ def contact_capacity(m: mujoco.MjModel) -> tuple[int, int]:
                 contacts += _CONTACTS_OTHER
     rows = _ROWS_PER_CONTACT * contacts + int(np.sum(m.jnt_limited)) + 6 * m.neq
     return max(contacts, 1), max(rows, 1)
-
-
-def check_warp() -> None:
-    """Raises `checks.MissingDependency` (one line: what to install) unless warp-lang is
-    installed (cheap: looked up, not imported)."""
-    checks.require("warp", "physics.backend: warp")
-
-
-def warp_available() -> bool:
-    """Whether warp-lang is installed."""
-    try:
-        check_warp()
-    except (ImportError, RuntimeError):
-        return False
-    return True

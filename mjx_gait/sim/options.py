@@ -54,7 +54,7 @@ class PhysicsOptions:
         plane lowered to z = -h under it. Its heights are flat (z = 0) until a world sets
         them (`mjx_gait.sim.worlds`); the rolled-out worlds always set them.
       contact_buffer: MuJoCo Warp only: its contact and constraint buffers as a multiple of
-        the most one world can need (`physics.contact_capacity`); below 1 an overflow is
+        the most one world can need (`mjwarp.contact_capacity`); below 1 an overflow is
         possible and stops the run. The model itself is unchanged.
       probe: add a chest distance probe (`PROBE_NAME`): a MuJoCo rangefinder on a site at the
         front of the trunk, half a body length ahead of its origin and PROBE_DROP_M below
