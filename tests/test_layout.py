@@ -82,6 +82,39 @@ def test_layers_import_downwards_only():
             assert _layer(name) <= here, f"{path} imports {name}, a layer above it"
 
 
+
+def _cycle(graph: dict) -> list | None:
+    """One import cycle of `graph` (module -> the modules it imports), as [a, b, ..., a], or
+    None where there is none."""
+    done, path = set(), []
+
+    def visit(v):
+        path.append(v)
+        for w in sorted(graph.get(v, ())):
+            if w in path:
+                return path[path.index(w):] + [w]
+            if w not in done and (found := visit(w)):
+                return found
+        done.add(path.pop())
+        return None
+
+    return next((c for v in sorted(graph) if v not in done and (c := visit(v))), None)
+
+
+def test_cycle_finds_a_circle():
+    assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert _cycle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) is None
+
+
+def test_the_sim_package_has_no_import_cycle():
+    """No module of sim/ imports one that imports it back, through any chain, counting the
+    imports inside functions too: a lazy import hides a circle from Python, not from the
+    reader (each backend's module imports the shared `physics`, the registry imports the
+    backends, never the other way)."""
+    sim = {f"sim.{Path(p).stem}": ROOT / p for p in _modules() if p.startswith("mjx_gait/sim/")}
+    graph = {name: _imported(path) & set(sim) for name, path in sim.items()}
+    assert _cycle(graph) is None, f"an import cycle in sim/: {' -> '.join(_cycle(graph))}"
+
 @pytest.mark.slow
 def test_importing_any_module_starts_no_jax_backend():
     """Multi-host runs call jax.distributed.initialize() after importing the package, which
@@ -100,7 +133,7 @@ def test_importing_any_module_starts_no_jax_backend():
 
 #: Comparisons with a backend or algorithm name that mean something else: MJX's own `impl`
 #: argument ("jax" / "warp") and the `physics.warp_graph` option's values.
-_OTHER_MEANINGS = {("mjx_gait/sim/physics.py", "warp"), ("mjx_gait/sim/options.py", "warp")}
+_OTHER_MEANINGS = {("mjx_gait/sim/options.py", "warp")}
 
 
 def test_nothing_branches_on_backend_or_algorithm_names_outside_their_registries():
