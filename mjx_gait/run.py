@@ -226,8 +226,8 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=None,
       cfg: the run's configuration (:func:`mjx_gait.config.load`).
       run_dir: the run directory (created; with `resume`, the run to continue).
       resume: continue from ``checkpoint.npz`` (the results are those of an unbroken run).
-      log: stream for the run's messages (and the default progress bar); default
-        ``sys.stderr``.
+      log: stream for the run's messages (and the default progress bar); default the
+        ``sys.stderr`` of the call.
       video: render a short clip of every weight vector's best gait into report.html.
       progress_fn: called after every generation as ``progress_fn(generations_done, metrics)``
         with metrics ``generations`` (total), ``names``, ``best_fx`` (W,) best f(x) over seeds,
@@ -253,9 +253,6 @@ def run(cfg: config_lib.Config, run_dir, resume: bool = False, log=None,
 def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResult:
     """:func:`run` once `run_dir`'s lock is held: validate, (re)start, loop, outputs."""
     t_start = time.perf_counter()
-    if lock.took_over is not None:
-        print(f"{run_dir}: took over the stale lock of pid {lock.took_over.get('pid', '?')} "
-              f"(not running)", file=log)
     carry = optimizer.init_carry(cfg)
     backend = backends.resolve_backend(cfg.physics.backend)
     if resume:  # everything checked before anything changes
@@ -265,6 +262,9 @@ def _run_locked(cfg, run_dir, resume, log, video, progress_fn, lock) -> RunResul
     else:
         rundir.check_new(run_dir)
         done, evaluated, evaluated_fallen = 0, [], []
+    if lock.took_over is not None:  # said once the directory is known good (a refusal: one line)
+        print(f"{run_dir}: took over the stale lock of pid {lock.took_over.get('pid', '?')} "
+              f"(not running)", file=log)
     safeio.remove_temps(run_dir)  # a kill between a temp write and its rename
     step, eval_params, timing, options, shard, compile_s = _compiled_step(
         dataclasses.replace(cfg, name="run", ga=dataclasses.replace(cfg.ga, generations=1),

@@ -36,7 +36,8 @@ from mjx_gait import run as run_lib
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ["name=tiny", "ga.population=6", "ga.generations=3", "ga.elite=2", "eval.seconds=0.3",
         "physics.backend=mujoco", "scalarize.weights=[[1,0,0],[0,1,0],[0,0,1]]"]
-#: Files a resumed run must reproduce byte for byte (history: without its "seconds").
+#: Files a resumed run must reproduce byte for byte (history: without its "seconds";
+#: results.md: without its "run time" line, which reports the seconds).
 SAME = ("results.csv", "results.md", "results_seeds.csv", "hypervolume.json",
         "checkpoint.npz", "evaluated.npz", "config.yaml", "convergence.png")
 #: The writes of a 3-generation run, in order (each one a kill point).
@@ -59,6 +60,11 @@ def _main(capsys, args) -> tuple[int, list[str]]:
     return rc, capsys.readouterr().err.strip().splitlines()
 
 
+def _progress(line: str, out: Path) -> bool:
+    """A line of a run's own progress (its header, generations, run time), not an error."""
+    return line.startswith((f"{out}:", "gen ", "ran ")) and not line.startswith("error")
+
+
 def _history(path):
     return [{k: v for k, v in json.loads(x).items() if k != "seconds"}
             for x in Path(path).read_text().splitlines()]
@@ -70,9 +76,16 @@ def _snapshot(d: Path) -> dict:
             if p.is_file() and p.name != "run.lock"}
 
 
+def _without_times(path: Path) -> bytes:
+    data = path.read_bytes()
+    if path.name != "results.md":
+        return data
+    return b"\n".join(x for x in data.split(b"\n") if b"run time: " not in x)
+
+
 def _assert_same_run(d: Path, ref: Path, skip=()):
     for name in set(SAME) - set(skip):
-        assert (d / name).read_bytes() == (ref / name).read_bytes(), name
+        assert _without_times(d / name) == _without_times(ref / name), name
     assert _history(d / "history.jsonl") == _history(ref / "history.jsonl")
     left = [p.name for p in d.iterdir() if p.name.startswith(".") or p.name == "run.lock"]
     assert not left, left
@@ -338,6 +351,7 @@ def test_disk_full_is_one_line_exit_2_and_resumes_to_the_same_run(ref, tmp_path,
     monkeypatch.setattr(safeio, "open", _FullDisk(k), raising=False)
     rc, err = _main(capsys, _args(out))
     monkeypatch.undo()
+    err = [x for x in err if not _progress(x, out)]  # the run's own lines before the failure
     assert rc == 2 and len(err) == 1, err
     assert "No space left on device (errno 28)" in err[0], err
     assert "--resume" in err[0] and "kept" in err[0], err
