@@ -25,6 +25,9 @@ def main(argv=None) -> int:
     p.add_argument("--n", type=int, default=8)
     p.add_argument("--seconds", type=float, default=2.76)
     p.add_argument("--json")
+    p.add_argument("--figures", type=int, nargs="*", default=[],
+                   help="after the smoke: time 12 s gaits at these batch sizes (one process)")
+    p.add_argument("--figure-seconds", type=float, default=12.0)
     args = p.parse_args(argv)
     from mjx_gait.evaluate import Evaluator
     from mjx_gait.sim import genome
@@ -61,16 +64,40 @@ def main(argv=None) -> int:
            "deterministic_rerun_bitwise_equal": bool(np.array_equal(
                np.asarray(d1.objectives), np.asarray(d2.objectives))),
            "deterministic_warm_call_s": det_s}
+    ok = not (motionless.any() or off.any())
+    if not ok:
+        print(f"SMOKE FAILED: {int(motionless.sum())} motionless, {int(off.sum())} beyond the "
+              "tolerance: no timing", file=sys.stderr)
+    else:
+        print("smoke passed: every world moves as in MuJoCo C", file=sys.stderr, flush=True)
+        res["figures"] = [_figure(n, args.figure_seconds) for n in args.figures]
     print(json.dumps(res, indent=1))
     if args.json:
         with open(args.json, "w") as f:
             json.dump(res, f, indent=1)
-    if motionless.any() or off.any():
-        print(f"SMOKE FAILED: {int(motionless.sum())} motionless, {int(off.sum())} beyond the "
-              "tolerance: no timing", file=sys.stderr)
-        return 1
-    print("smoke passed: every world moves as in MuJoCo C", file=sys.stderr)
-    return 0
+    return 0 if ok else 1
+
+
+def _figure(n: int, seconds: float) -> dict:
+    """One evaluation of `n` random feasible gaits of `seconds` (CPG, MuJoCo Warp, objectives):
+    the first call (JAX compile, graph capture) and a warm one, in physics steps per second."""
+    from mjx_gait.evaluate import Evaluator
+    from mjx_gait.sim import genome
+
+    x = genome.random_feasible(jax.random.key(1), n)
+    t = time.perf_counter()
+    ev = Evaluator(seconds, backend="warp")
+    np.asarray(ev(x).objectives)
+    first = time.perf_counter() - t
+    t = time.perf_counter()
+    obj = np.asarray(ev(x).objectives)
+    warm = time.perf_counter() - t
+    steps = ev.timing.num_steps
+    row = {"n": n, "seconds": seconds, "steps": steps, "first_call_s": first, "warm_s": warm,
+           "ms_per_batched_step": 1e3 * warm / steps, "steps_per_s": n * steps / warm,
+           "finite": bool(np.isfinite(obj).all())}
+    print(json.dumps(row), file=sys.stderr, flush=True)
+    return row
 
 
 if __name__ == "__main__":
