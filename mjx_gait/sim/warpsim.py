@@ -221,14 +221,16 @@ class WarpSim:
             import jax.numpy as jnp
 
             wp.synchronize_device(self.device)
-            return jnp.moveaxis(wp.to_jax(b.samples)[-keep:], 0, 1)
+            # a copy, finished before Warp's next rollout overwrites the buffer it views
+            return jnp.moveaxis(wp.to_jax(b.samples)[-keep:], 0, 1).block_until_ready()
         return np.moveaxis(b.samples.numpy()[-keep:], 0, 1)
 
     def _load(self, b: _Batch, ctrl) -> None:
         """The batch's targets into the device buffer the graph reads (a JAX array on the GPU
         through DLPack, device to device)."""
         if self.device.is_cuda and not isinstance(ctrl, np.ndarray):
-            src = wp.from_jax(ctrl.astype("float32"))
+            # JAX computes on its own stream: the targets must be there before Warp reads them
+            src = wp.from_jax(ctrl.astype("float32").block_until_ready())
         else:
             src = wp.array(np.asarray(ctrl, np.float32), dtype=wp.float32, device=self.device)
         if tuple(src.shape) != tuple(b.targets.shape):
