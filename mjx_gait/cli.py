@@ -636,19 +636,26 @@ def interruptible(call, command_line: str, process: bool = False) -> int:
         _NOTE.clear()
 
 
+def _error(e: Exception) -> int:
+    """One line, ``error: <e>``, on stderr; exit status 2."""
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+
+
 def _check_run(args) -> int | None:
-    """``mjx-gait run CONFIG``: the config read and validated before the command's module (JAX,
-    MuJoCo) is imported, so a bad key, value, file or robot.yaml is one line and exit 2 at
-    once (:mod:`mjx_gait.config` imports nothing heavy; the command reads it again)."""
-    if not args.config or args.resume:
-        return None  # run's main says what is wrong with these
+    """``mjx-gait run``: the config (CONFIG or ``--resume DIR``'s, with ``--set``) read and
+    validated, and the run directory (``--out`` missing or empty, ``--resume DIR`` unlocked
+    with a config.yaml) checked before the command's module (JAX, MuJoCo) is imported, so a
+    bad key, value, file, robot.yaml or directory is one line and exit 2 at once
+    (:func:`mjx_gait.app.runpaths.check_run_args`, which imports nothing heavy; the command
+    checks again)."""
     from mjx_gait import config
+    from mjx_gait.app import runpaths
 
     try:
-        config.load(args.config, args.overrides)
+        runpaths.check_run_args(args)
     except config.ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return _error(e)
     return None
 
 

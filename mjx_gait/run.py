@@ -47,7 +47,7 @@ import numpy as np
 
 from mjx_gait import cli
 from mjx_gait import config as config_lib
-from mjx_gait.app import figures, gaitfamilies, page, report, results, rundir, safeio
+from mjx_gait.app import figures, gaitfamilies, page, report, results, rundir, runpaths, safeio
 from mjx_gait.opt import algorithm, hypervolume, optimizer
 from mjx_gait.sim import objectives as objectives_lib
 from mjx_gait.sim import backends, checks, parallel
@@ -402,16 +402,8 @@ def main(argv=None) -> int:
     p = cli.run_parser(prog="python -m mjx_gait.run")
     args = p.parse_args(argv)
     try:
+        cfg, run_dir = runpaths.check_run_args(args)  # mjx_gait.cli checked it before JAX too
         if args.resume:
-            run_dir = Path(args.resume)
-            if args.config or args.out:
-                raise config_lib.ConfigError("--resume DIR: give no CONFIG or --out with it")
-            rundir.check_unlocked(run_dir)
-            if not (run_dir / "config.yaml").is_file():
-                raise config_lib.ConfigError(f"{run_dir}: no config.yaml: not a run directory")
-            cfg = config_lib.load(run_dir / "config.yaml", args.overrides)
-            if args.overrides:
-                raise config_lib.ConfigError("--set: a resumed run keeps its config")
             if args.video is None:  # the run's own choice, unless --video / --no-video
                 args.video = rundir.recorded_video(run_dir)
             # i23: a finished run says so and exits (--rerender rewrites its outputs)
@@ -421,14 +413,6 @@ def main(argv=None) -> int:
                       "nothing to do (--rerender rewrites its outputs and clips)",
                       file=sys.stderr)
                 return 0
-        elif args.rerender:
-            raise config_lib.ConfigError("--rerender: only with --resume DIR")
-        else:
-            if not args.config:
-                raise config_lib.ConfigError("CONFIG: a config file is required (or --resume)")
-            cfg = config_lib.load(args.config, args.overrides)
-            run_dir = Path(args.out) if args.out else rundir.default_out(cfg.name)
-            _check_out(run_dir)
     except config_lib.ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -464,26 +448,6 @@ def main(argv=None) -> int:
 
 
 # --- error paths of the command line (issue 25) -------------------------------------------------
-
-def _check_out(run_dir: Path) -> None:
-    """Raises ConfigError unless `run_dir` can become a new run directory: a missing or empty
-    directory whose nearest existing ancestor is a writable directory. Creates nothing."""
-    if run_dir.exists() or run_dir.is_symlink():
-        if not run_dir.is_dir():
-            raise config_lib.ConfigError(f"--out {run_dir}: is a file, not a directory")
-        rundir.check_unlocked(run_dir)
-        if rundir.contents(run_dir):  # a stale lock or temp files alone: nothing to keep
-            raise config_lib.ConfigError(
-                f"--out {run_dir}: exists and is not empty (use --resume {run_dir})")
-        return
-    parent = run_dir.absolute().parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    if not parent.is_dir():
-        raise config_lib.ConfigError(f"--out {run_dir}: {parent} is a file, not a directory")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise config_lib.ConfigError(f"--out {run_dir}: {parent} is not writable")
-
 
 def _os_error_line(e: OSError, run_dir: Path) -> str:
     """One line for an OSError at the run boundary: the file, the reason, what was kept."""

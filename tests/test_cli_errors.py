@@ -366,3 +366,30 @@ def test_a_bad_run_config_is_refused_before_jax_is_imported(tmp_path, args, word
     err = p.stderr.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and words in err[0], err
     assert [q.name for q in tmp_path.iterdir()] == ["bad.yaml"]  # no out/
+
+
+@pytest.mark.parametrize("argv,words", [
+    (["run", QUICK, "--out", "a_file"], "error: --out a_file: is a file, not a directory"),
+    (["run", QUICK, "--out", "full"], "error: --out full: exists and is not empty (use --resume "
+                                      "full)"),
+    (["run", QUICK, "--out", "a_file/sub"], "a_file is a file, not a directory"),
+    (["run", "--resume", "no_such_run"], "error: no_such_run: no config.yaml: not a run "
+                                         "directory"),
+    (["run", "--resume", "full", QUICK], "error: --resume DIR: give no CONFIG or --out with it"),
+    (["run"], "error: CONFIG: a config file is required (or --resume)"),
+    (["run", QUICK, "--rerender"], "error: --rerender: only with --resume DIR"),
+])
+def test_a_bad_run_path_is_refused_before_jax_is_imported(tmp_path, argv, words):
+    """run's --out and --resume DIR: checked before the command's module (issue 43), in the
+    command's own words."""
+    (tmp_path / "a_file").write_text("precious")
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "kept.txt").write_text("kept")
+    before = sorted(str(q.relative_to(tmp_path)) for q in tmp_path.rglob("*"))
+    p = subprocess.run([sys.executable, "-c", _CLI_THEN_MODULES, *argv], capture_output=True,
+                       text=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert p.stdout.split() == ["2"], (p.stdout, p.stderr[-2000:])  # exit 2, none imported
+    err = p.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and words in err[0], err
+    assert sorted(str(q.relative_to(tmp_path)) for q in tmp_path.rglob("*")) == before
+    assert (tmp_path / "a_file").read_text() == "precious"

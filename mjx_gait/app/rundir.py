@@ -41,20 +41,9 @@ import numpy as np
 
 from mjx_gait import config as config_lib
 from mjx_gait.app import safeio
-
-class RunDirError(config_lib.ConfigError):
-    """A run directory (or one of its files) a user must fix; ``str(e)`` is one line."""
-
-
-def default_out(name: str) -> Path:
-    """``runs/<name>-<timestamp>`` (with a suffix if it exists)."""
-    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    out = Path("runs") / f"{name}-{stamp}"
-    i = 1
-    while out.exists():
-        i += 1
-        out = Path("runs") / f"{name}-{stamp}-{i}"
-    return out
+# the light part (no JAX), checked by the command line before the heavy imports
+from mjx_gait.app.runpaths import (  # noqa: F401
+    RunDirError, check_new, check_unlocked, contents, default_out)
 
 
 def lock(run_dir: Path) -> safeio.DirLock:
@@ -67,31 +56,6 @@ def lock(run_dir: Path) -> safeio.DirLock:
         return safeio.DirLock(run_dir).acquire()
     except safeio.LockedError as e:
         raise RunDirError(f"{e.strerror}; nothing was changed") from None
-
-
-def check_unlocked(run_dir: Path) -> None:
-    """Raises RunDirError if a live process holds `run_dir`'s lock (a probe: :func:`lock`
-    is what excludes)."""
-    owner = safeio.lock_owner(run_dir)
-    if owner is not None:
-        raise RunDirError(f"{run_dir}: in use by {safeio.describe_owner(owner)}; nothing was "
-                          "changed")
-
-
-def contents(run_dir: Path) -> list[str]:
-    """The names in `run_dir` but its lock and the temp files a kill leaves (what a run
-    wrote and kept)."""
-    return sorted(p.name for p in Path(run_dir).iterdir()
-                  if p.name != safeio.LOCK_NAME and not safeio.is_temp(p))
-
-
-def check_new(run_dir: Path) -> None:
-    """Raises RunDirError unless `run_dir` holds nothing of a run (only a lock or temp files
-    of one killed before its first file)."""
-    other = contents(run_dir)
-    if other:
-        raise RunDirError(f"{run_dir}: not empty ({', '.join(other[:3])}"
-                          f"{', ...' if len(other) > 3 else ''}; use --resume {run_dir})")
 
 
 def write_config(run_dir: Path, cfg: config_lib.Config) -> None:
