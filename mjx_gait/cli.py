@@ -240,11 +240,11 @@ def nonnegative(text: str) -> float:
 
 
 def genome(text: str):
-    """argparse type: a feasible genome, (7,) float32 (`mjx_gait.sim.genome.parse_genome`,
-    imported when a genome is parsed: never for --help)."""
-    from mjx_gait.sim import genome as genome_lib
+    """argparse type: a feasible genome, (7,) float32 (`mjx_gait.sim.genes.parse_genome`,
+    numpy only, imported when a genome is parsed: never for --help)."""
+    from mjx_gait.sim import genes
     try:
-        return genome_lib.parse_genome(text)
+        return genes.parse_genome(text)
     except ValueError as e:
         raise argparse.ArgumentTypeError(str(e)) from None
 
@@ -659,9 +659,21 @@ def _check_run(args) -> int | None:
     return None
 
 
+def _check_evaluate(args) -> int | None:
+    """``mjx-gait evaluate --genome G``: G parsed and checked against the box bounds and eq. 4
+    (:mod:`mjx_gait.sim.genes`, numpy only) before JAX is imported; the command checks again."""
+    from mjx_gait.sim import genes
+
+    try:
+        genes.parse_genome(args.genome)
+    except ValueError as e:
+        return _error(e)
+    return None
+
+
 #: subcommand -> a check of its parsed arguments before its module is imported: an exit
 #: status (one line printed) or None to go on.
-CHECKS = {"run": _check_run}
+CHECKS = {"run": _check_run, "evaluate": _check_evaluate}
 
 
 def _top_parser() -> argparse.ArgumentParser:

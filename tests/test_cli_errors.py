@@ -378,10 +378,15 @@ def test_a_bad_run_config_is_refused_before_jax_is_imported(tmp_path, args, word
     (["run", "--resume", "full", QUICK], "error: --resume DIR: give no CONFIG or --out with it"),
     (["run"], "error: CONFIG: a config file is required (or --resume)"),
     (["run", QUICK, "--rerender"], "error: --rerender: only with --resume DIR"),
+    (["evaluate", "--genome", "45,40,50"], "error: a genome is 7 comma-separated numbers"),
+    (["evaluate", "--genome", "45,40,50,5,-5,15,500"],
+     "error: w_sw = 500 is outside its box [1, 12] rad/s"),
+    (["evaluate", "--genome", "45,40,10,5,-5,15,11"], "error: K_FL = 10 violates eq. 4"),
+    (["evaluate", "--genome", "45,40,50,5,-5,nan,11"], "error: O_HL is not finite: 'nan'"),
 ])
-def test_a_bad_run_path_is_refused_before_jax_is_imported(tmp_path, argv, words):
-    """run's --out and --resume DIR: checked before the command's module (issue 43), in the
-    command's own words."""
+def test_a_bad_path_or_genome_is_refused_before_jax_is_imported(tmp_path, argv, words):
+    """run's --out and --resume DIR, evaluate's --genome: checked before the command's module
+    (issue 43), in the command's own words."""
     (tmp_path / "a_file").write_text("precious")
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "kept.txt").write_text("kept")
