@@ -671,9 +671,40 @@ def _check_evaluate(args) -> int | None:
     return None
 
 
+def _check_replay(args) -> int | None:
+    """``mjx-gait replay``: RUN_DIR a finished run's directory (with --name), or --genome a
+    feasible genome, checked before MuJoCo and JAX are imported (the command's own words;
+    the rest, as the row --name, it checks itself)."""
+    from mjx_gait.app import runpaths
+    from mjx_gait.sim import genes
+
+    try:
+        if (args.run_dir is not None and args.genome is None and args.name
+                and args.timestep_ms is None):
+            runpaths.check_results(args.run_dir)
+        elif args.genome is not None and args.run_dir is None and not args.name:
+            genes.parse_genome(args.genome)
+    except ValueError as e:  # RunDirError is a ConfigError, a ValueError
+        return _error(e)
+    return None
+
+
+def _check_report(args) -> int | None:
+    """``mjx-gait report RUN_DIR``: a directory holding results.csv, before the report's
+    imports (matplotlib, MuJoCo: :func:`mjx_gait.app.page.main` says the same)."""
+    from mjx_gait.app import runpaths
+
+    try:
+        runpaths.check_report(args.run_dir)
+    except ValueError as e:
+        return _error(e)
+    return None
+
+
 #: subcommand -> a check of its parsed arguments before its module is imported: an exit
 #: status (one line printed) or None to go on.
-CHECKS = {"run": _check_run, "evaluate": _check_evaluate}
+CHECKS = {"run": _check_run, "evaluate": _check_evaluate, "replay": _check_replay,
+          "report": _check_report}
 
 
 def _top_parser() -> argparse.ArgumentParser:

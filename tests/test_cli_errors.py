@@ -383,10 +383,17 @@ def test_a_bad_run_config_is_refused_before_jax_is_imported(tmp_path, args, word
      "error: w_sw = 500 is outside its box [1, 12] rad/s"),
     (["evaluate", "--genome", "45,40,10,5,-5,15,11"], "error: K_FL = 10 violates eq. 4"),
     (["evaluate", "--genome", "45,40,50,5,-5,nan,11"], "error: O_HL is not finite: 'nan'"),
+    (["replay", "no_such_run", "--name", "T2"], "error: no_such_run: not a directory"),
+    (["replay", "full", "--name", "T2"],
+     "error: full: not a finished run directory (no results.csv)"),
+    (["replay", "--genome", "1,2"], "error: a genome is 7 comma-separated numbers"),
+    (["report", "no_such_run"], "error: no_such_run: no results.csv: not a finished run "
+                                "directory"),
+    (["report", "full"], "error: full: no results.csv: not a finished run directory"),
 ])
 def test_a_bad_path_or_genome_is_refused_before_jax_is_imported(tmp_path, argv, words):
-    """run's --out and --resume DIR, evaluate's --genome: checked before the command's module
-    (issue 43), in the command's own words."""
+    """run's --out / --resume DIR, evaluate's and replay's --genome, replay's and report's
+    RUN_DIR: checked before the command's module (issue 43), in the command's own words."""
     (tmp_path / "a_file").write_text("precious")
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "kept.txt").write_text("kept")

@@ -26,7 +26,7 @@ from mjx_gait import config as config_lib
 from mjx_gait import experiments
 from mjx_gait.app import clips as clips_lib
 from mjx_gait.app import figures as figures_lib
-from mjx_gait.app import gaitfamilies, report, results, rundir, safeio, space
+from mjx_gait.app import gaitfamilies, report, results, rundir, runpaths, safeio, space
 from mjx_gait.app.report import (Figure, Figures, Items, Link, Section, SpaceView, Table, Text,
                                  _fixed, _fmt_weight)
 from mjx_gait.opt.scalarize import PAPER_REFERENCE
@@ -406,9 +406,10 @@ def main(argv=None) -> int:
     from mjx_gait import cli
 
     args = cli.report_parser().parse_args(argv)
-    run_dir = pathlib.Path(args.run_dir)
-    if not (run_dir / "results.csv").is_file():
-        print(f"error: {run_dir}: no results.csv: not a finished run directory", file=sys.stderr)
+    try:
+        run_dir = runpaths.check_report(args.run_dir)  # mjx_gait.cli checked it before too
+    except rundir.RunDirError as e:
+        print(f"error: {e}", file=sys.stderr)
         return 2
     try:
         written = write_report(run_dir, video=not args.no_video)

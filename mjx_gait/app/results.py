@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from mjx_gait import config as config_lib
-from mjx_gait.app import rundir, safeio
+from mjx_gait.app import rundir, runpaths, safeio
 from mjx_gait.sim.genome import GENES
 from mjx_gait.sim import checks
 from mjx_gait.sim import objectives as objectives_lib
@@ -155,12 +155,8 @@ def load_results(run_dir) -> list[ResultRow]:
     Raises:
       RunDirError: not a run directory, or a malformed results.csv or config.yaml.
     """
-    run_dir = Path(run_dir)
+    run_dir = runpaths.check_results(run_dir)
     csv_path = run_dir / "results.csv"
-    if not run_dir.is_dir():
-        raise rundir.RunDirError(f"{run_dir}: not a directory")
-    if not csv_path.is_file():
-        raise rundir.RunDirError(f"{run_dir}: not a finished run directory (no results.csv)")
     seconds, timestep_ms, cfg = checks.DEFAULT_SECONDS, None, None
     if (run_dir / "config.yaml").is_file():
         try:

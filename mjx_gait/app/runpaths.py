@@ -103,3 +103,22 @@ def check_run_args(args) -> tuple[config_lib.Config, Path]:
     check_out(run_dir)
     return cfg, run_dir
 
+
+def check_results(run_dir) -> Path:
+    """`run_dir` as a Path, if it is a directory holding a results.csv (a finished run), else
+    RunDirError (the words of :func:`mjx_gait.app.results.load_results`)."""
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise RunDirError(f"{run_dir}: not a directory")
+    if not (run_dir / "results.csv").is_file():
+        raise RunDirError(f"{run_dir}: not a finished run directory (no results.csv)")
+    return run_dir
+
+
+def check_report(run_dir) -> Path:
+    """`run_dir` as a Path, if it holds a results.csv, else RunDirError (``mjx-gait report``'s
+    words: :func:`mjx_gait.app.page.main`)."""
+    run_dir = Path(run_dir)
+    if not (run_dir / "results.csv").is_file():
+        raise RunDirError(f"{run_dir}: no results.csv: not a finished run directory")
+    return run_dir
