@@ -405,3 +405,18 @@ def test_a_bad_path_or_genome_is_refused_before_jax_is_imported(tmp_path, argv, 
     assert len(err) == 1 and err[0].startswith("error: ") and words in err[0], err
     assert sorted(str(q.relative_to(tmp_path)) for q in tmp_path.rglob("*")) == before
     assert (tmp_path / "a_file").read_text() == "precious"
+
+
+def test_steer_parses_its_genomes_without_jax(tmp_path):
+    """steer's --genome (and the defaults argparse converts while parsing) go through
+    mjx_gait.sim.genes: a bad one is argparse's error, exit 2, before JAX is imported."""
+    code = ("import sys\n"
+            "from mjx_gait import cli\n"
+            "p = cli.steer_parser()\n"
+            "p.parse_args(['yaw'])\n"  # the defaults, converted
+            "print(*[m for m in ('jax', 'mujoco', 'matplotlib') if m in sys.modules])\n"
+            "p.parse_args(['yaw', '--genome', '45,40,50,5,-5,15,500'])\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert p.returncode == 2 and p.stdout.split() == [], (p.stdout, p.stderr[-2000:])
+    assert "argument --genome: w_sw = 500 is outside its box [1, 12] rad/s" in p.stderr
