@@ -37,6 +37,7 @@ CASES = (
     ("run: config file not found", ["run", "no_such.yaml"]),
     ("run: malformed robot.yaml", ["run", "quick", "--set", "robot=bad_robot.yaml"]),
     ("run: --out is a file", ["run", "quick", "--out", "a_file"]),
+    ("run: --out is not empty", ["run", "quick", "--out", "a_run"]),
     ("run --resume: no run directory", ["run", "--resume", "no_such_run"]),
     ("evaluate: bad genome", ["evaluate", "--genome", "45,40,50"]),
     ("replay: no run directory", ["replay", "no_such_run", "--name", "T2"]),
@@ -71,6 +72,8 @@ def main(argv=None) -> int:
         cwd = Path(tmp)
         (cwd / "bad_robot.yaml").write_text("name: dog\njoints: a: b\n")
         (cwd / "a_file").write_text("not a directory\n")
+        (cwd / "a_run").mkdir()
+        (cwd / "a_run" / "config.yaml").write_text("name: kept\n")
         for name, case in CASES:
             r = measure(args.checkout.resolve(), case, args.repeat, cwd)
             rows.append({"case": name, "argv": case, **r})
