@@ -240,11 +240,11 @@ def nonnegative(text: str) -> float:
 
 
 def genome(text: str):
-    """argparse type: a feasible genome, (7,) float32 (`mjx_gait.sim.genome.parse_genome`,
-    imported when a genome is parsed: never for --help)."""
-    from mjx_gait.sim import genome as genome_lib
+    """argparse type: a feasible genome, (7,) float32 (`mjx_gait.sim.genes.parse_genome`,
+    numpy only, imported when a genome is parsed: never for --help)."""
+    from mjx_gait.sim import genes
     try:
-        return genome_lib.parse_genome(text)
+        return genes.parse_genome(text)
     except ValueError as e:
         raise argparse.ArgumentTypeError(str(e)) from None
 
@@ -636,25 +636,75 @@ def interruptible(call, command_line: str, process: bool = False) -> int:
         _NOTE.clear()
 
 
+def _error(e: Exception) -> int:
+    """One line, ``error: <e>``, on stderr; exit status 2."""
+    print(f"error: {e}", file=sys.stderr)
+    return 2
+
+
 def _check_run(args) -> int | None:
-    """``mjx-gait run CONFIG``: the config read and validated before the command's module (JAX,
-    MuJoCo) is imported, so a bad key, value, file or robot.yaml is one line and exit 2 at
-    once (:mod:`mjx_gait.config` imports nothing heavy; the command reads it again)."""
-    if not args.config or args.resume:
-        return None  # run's main says what is wrong with these
+    """``mjx-gait run``: the config (CONFIG or ``--resume DIR``'s, with ``--set``) read and
+    validated, and the run directory (``--out`` missing or empty, ``--resume DIR`` unlocked
+    with a config.yaml) checked before the command's module (JAX, MuJoCo) is imported, so a
+    bad key, value, file, robot.yaml or directory is one line and exit 2 at once
+    (:func:`mjx_gait.app.runpaths.check_run_args`, which imports nothing heavy; the command
+    checks again)."""
     from mjx_gait import config
+    from mjx_gait.app import runpaths
 
     try:
-        config.load(args.config, args.overrides)
+        runpaths.check_run_args(args)
     except config.ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return _error(e)
+    return None
+
+
+def _check_evaluate(args) -> int | None:
+    """``mjx-gait evaluate --genome G``: G parsed and checked against the box bounds and eq. 4
+    (:mod:`mjx_gait.sim.genes`, numpy only) before JAX is imported; the command checks again."""
+    from mjx_gait.sim import genes
+
+    try:
+        genes.parse_genome(args.genome)
+    except ValueError as e:
+        return _error(e)
+    return None
+
+
+def _check_replay(args) -> int | None:
+    """``mjx-gait replay``: RUN_DIR a finished run's directory (with --name), or --genome a
+    feasible genome, checked before MuJoCo and JAX are imported (the command's own words;
+    the rest, as the row --name, it checks itself)."""
+    from mjx_gait.app import runpaths
+    from mjx_gait.sim import genes
+
+    try:
+        if (args.run_dir is not None and args.genome is None and args.name
+                and args.timestep_ms is None):
+            runpaths.check_results(args.run_dir)
+        elif args.genome is not None and args.run_dir is None and not args.name:
+            genes.parse_genome(args.genome)
+    except ValueError as e:  # RunDirError is a ConfigError, a ValueError
+        return _error(e)
+    return None
+
+
+def _check_report(args) -> int | None:
+    """``mjx-gait report RUN_DIR``: a directory holding results.csv, before the report's
+    imports (matplotlib, MuJoCo: :func:`mjx_gait.app.page.main` says the same)."""
+    from mjx_gait.app import runpaths
+
+    try:
+        runpaths.check_report(args.run_dir)
+    except ValueError as e:
+        return _error(e)
     return None
 
 
 #: subcommand -> a check of its parsed arguments before its module is imported: an exit
 #: status (one line printed) or None to go on.
-CHECKS = {"run": _check_run}
+CHECKS = {"run": _check_run, "evaluate": _check_evaluate, "replay": _check_replay,
+          "report": _check_report}
 
 
 def _top_parser() -> argparse.ArgumentParser:

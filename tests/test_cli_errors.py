@@ -366,3 +366,57 @@ def test_a_bad_run_config_is_refused_before_jax_is_imported(tmp_path, args, word
     err = p.stderr.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and words in err[0], err
     assert [q.name for q in tmp_path.iterdir()] == ["bad.yaml"]  # no out/
+
+
+@pytest.mark.parametrize("argv,words", [
+    (["run", QUICK, "--out", "a_file"], "error: --out a_file: is a file, not a directory"),
+    (["run", QUICK, "--out", "full"], "error: --out full: exists and is not empty (use --resume "
+                                      "full)"),
+    (["run", QUICK, "--out", "a_file/sub"], "a_file is a file, not a directory"),
+    (["run", "--resume", "no_such_run"], "error: no_such_run: no config.yaml: not a run "
+                                         "directory"),
+    (["run", "--resume", "full", QUICK], "error: --resume DIR: give no CONFIG or --out with it"),
+    (["run"], "error: CONFIG: a config file is required (or --resume)"),
+    (["run", QUICK, "--rerender"], "error: --rerender: only with --resume DIR"),
+    (["evaluate", "--genome", "45,40,50"], "error: a genome is 7 comma-separated numbers"),
+    (["evaluate", "--genome", "45,40,50,5,-5,15,500"],
+     "error: w_sw = 500 is outside its box [1, 12] rad/s"),
+    (["evaluate", "--genome", "45,40,10,5,-5,15,11"], "error: K_FL = 10 violates eq. 4"),
+    (["evaluate", "--genome", "45,40,50,5,-5,nan,11"], "error: O_HL is not finite: 'nan'"),
+    (["replay", "no_such_run", "--name", "T2"], "error: no_such_run: not a directory"),
+    (["replay", "full", "--name", "T2"],
+     "error: full: not a finished run directory (no results.csv)"),
+    (["replay", "--genome", "1,2"], "error: a genome is 7 comma-separated numbers"),
+    (["report", "no_such_run"], "error: no_such_run: no results.csv: not a finished run "
+                                "directory"),
+    (["report", "full"], "error: full: no results.csv: not a finished run directory"),
+])
+def test_a_bad_path_or_genome_is_refused_before_jax_is_imported(tmp_path, argv, words):
+    """run's --out / --resume DIR, evaluate's and replay's --genome, replay's and report's
+    RUN_DIR: checked before the command's module (issue 43), in the command's own words."""
+    (tmp_path / "a_file").write_text("precious")
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "kept.txt").write_text("kept")
+    before = sorted(str(q.relative_to(tmp_path)) for q in tmp_path.rglob("*"))
+    p = subprocess.run([sys.executable, "-c", _CLI_THEN_MODULES, *argv], capture_output=True,
+                       text=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert p.stdout.split() == ["2"], (p.stdout, p.stderr[-2000:])  # exit 2, none imported
+    err = p.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and words in err[0], err
+    assert sorted(str(q.relative_to(tmp_path)) for q in tmp_path.rglob("*")) == before
+    assert (tmp_path / "a_file").read_text() == "precious"
+
+
+def test_steer_parses_its_genomes_without_jax(tmp_path):
+    """steer's --genome (and the defaults argparse converts while parsing) go through
+    mjx_gait.sim.genes: a bad one is argparse's error, exit 2, before JAX is imported."""
+    code = ("import sys\n"
+            "from mjx_gait import cli\n"
+            "p = cli.steer_parser()\n"
+            "p.parse_args(['yaw'])\n"  # the defaults, converted
+            "print(*[m for m in ('jax', 'mujoco', 'matplotlib') if m in sys.modules])\n"
+            "p.parse_args(['yaw', '--genome', '45,40,50,5,-5,15,500'])\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert p.returncode == 2 and p.stdout.split() == [], (p.stdout, p.stderr[-2000:])
+    assert "argument --genome: w_sw = 500 is outside its box [1, 12] rad/s" in p.stderr
