@@ -132,7 +132,7 @@ def make(problem: Problem, options: GAOptions) -> Algorithm:
     """``algorithm: tchebycheff_ga``: one GA per (seed, weight vector), population
     ``ga.population``, operators and elitism from ``ga`` (`options`)."""
     num_s, num_w = problem.seeds, problem.num_weights
-    params, elite, num_p = options.params(), options.elite, options.population
+    params, elite, num_p = operators.params_of(options), options.elite, options.population
     box = problem.box  # the robot's genome: bounds and repair
 
     def init_runs(key):

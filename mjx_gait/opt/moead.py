@@ -236,7 +236,7 @@ def make(problem: Problem, ga_options, options: MOEADOptions) -> Algorithm:
     weights = problem.weights
     num_s, num_w, num_p = problem.seeds, problem.num_weights, ga_options.population
     nb = neighbourhoods(weights, min(options.neighbours, num_w))
-    params, delta, n_r = ga_options.params(), options.delta, options.n_r
+    params, delta, n_r = operators.params_of(ga_options), options.delta, options.n_r
     box = problem.box
 
     def ask_seeds(key, state):

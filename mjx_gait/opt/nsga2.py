@@ -373,7 +373,7 @@ def make(problem: Problem, options) -> Algorithm:
     :class:`mjx_gait.opt.ga.GAOptions`); ranks the M minimised objectives (reported x
     ``problem.signs``); shared: every child competes for every weight vector's best."""
     num_s, num_p = problem.seeds, options.population * problem.num_weights
-    params, box = options.params(), problem.box
+    params, box = operators.params_of(options), problem.box
     signs = problem.signs
 
     def ask_seeds(key, state):

@@ -36,6 +36,11 @@ class GAParams(NamedTuple):
     eta_m: float = GAOptions.eta_m
 
 
+def params_of(options: GAOptions) -> GAParams:
+    """The operator settings of the config's ``ga:`` section."""
+    return GAParams(options.crossover_prob, options.mutation_prob, options.eta_c, options.eta_m)
+
+
 def tournament_select(key, fitness, n, size=2):
     """Tournament selection (minimising), NSGA-II style: contestants drawn without repeats.
 

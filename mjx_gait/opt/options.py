@@ -30,6 +30,7 @@ class GAOptions:
       generations: ask/tell rounds, >= 1.
       elite: individuals kept by :func:`tell`, 0 <= elite < population.
       crossover_prob, mutation_prob, eta_c, eta_m: :class:`mjx_gait.opt.operators.GAParams`
+        (`operators.params_of`)
         (whose defaults these are).
     """
 
@@ -51,12 +52,6 @@ class GAOptions:
         for k in ("eta_c", "eta_m"):
             need(getattr(self, k) > 0, k, "must be > 0", getattr(self, k))
 
-    def params(self):
-        """The operator settings as :class:`mjx_gait.opt.operators.GAParams`."""
-        from mjx_gait.opt import operators
-
-        return operators.GAParams(self.crossover_prob, self.mutation_prob, self.eta_c,
-                                  self.eta_m)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -43,7 +43,7 @@ def _signed(c):
 
 
 def check_feasible(x, atol=1e-4, lower=LOWER, upper=UPPER, offset_bounds=OFFSET_BOUNDS,
-                   knee_bounds=KNEE_BOUNDS, rule="eq4", shank=None):
+                   knee_bounds=KNEE_BOUNDS, rule="eq4", shank=None, limits=None):
     """Raises if a genome is infeasible, naming the first violated bound.
 
     The boxes are checked in gene order, then eq. 4 in the order O_FL, O_HL, K_FL, K_HL.
@@ -51,6 +51,9 @@ def check_feasible(x, atol=1e-4, lower=LOWER, upper=UPPER, offset_bounds=OFFSET_
     Args:
       x: one genome, shape (7,), in genome units.
       atol: slack allowed on every inequality, in the gene's units.
+      shank, limits: a robot's shank window and the functions that narrow the intervals by it
+        (`genome.offset_limits`, `genome.knee_limits`: `genome.Space.check_feasible` passes
+        them; this module stays free of JAX and of `genome`).
 
     Raises:
       ValueError: one line naming the gene, its value and the allowed range.
@@ -80,8 +83,9 @@ def check_feasible(x, atol=1e-4, lower=LOWER, upper=UPPER, offset_bounds=OFFSET_
     what = "the joint limits" if rule == "joint_limits" else "eq. 4"
     if shank is not None:  # the numbers of the narrowed intervals (no formula)
         what = f"the joint limits and the shank window [{shank[0][0]:g}, {shank[0][1]:g}] deg"
-        from mjx_gait.sim.genome import knee_limits, offset_limits  # JAX: another robot's
-
+        if limits is None:
+            raise TypeError("check_feasible: a shank window needs its limits functions")
+        offset_limits, knee_limits = limits
         o_lo, o_hi = (np.asarray(v, np.float64)[0] for v in offset_limits(
             x[None], offset_bounds, knee_bounds, shank))
         k_lo, k_hi = (np.asarray(v, np.float64)[0] for v in knee_limits(

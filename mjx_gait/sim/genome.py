@@ -221,7 +221,7 @@ class Space:
 
     def check_feasible(self, x, atol=1e-4):
         check_feasible(x, atol, self.lower, self.upper, self.offset_bounds, self.knee_bounds,
-                       self.rule, self.shank)
+                       self.rule, self.shank, (offset_limits, knee_limits))
 
     def parse(self, text):
         return parse_genome(text, self)
