@@ -6,7 +6,6 @@ precomputed targets on all cores, in float64; reached from jitted code through a
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import threading
 
@@ -15,7 +14,7 @@ import mujoco.rollout
 import numpy as np
 
 from mjx_gait.sim import model, worlds as worlds_lib
-from mjx_gait.sim.physics import Timing
+from mjx_gait.sim.physics import HostModel, Timing
 
 
 class MujocoSim:
@@ -35,12 +34,8 @@ class MujocoSim:
 
     def __init__(self, timing: Timing, options: model.PhysicsOptions | None = None,
                  nthread: int | None = None, group: int = 128):
-        options = dataclasses.replace(options or model.PhysicsOptions(),
-                                      timestep_s=timing.timestep_s)
-        self.m = model.load(options)
-        self.robot = model.robot_of(options)
-        self.timing = timing
-        self.slices = model.sensor_slices(self.m, self.robot)
+        host = HostModel.of(timing, options)
+        self.m, self.robot, self.slices, self.timing = host.m, host.robot, host.slices, timing
         self.nthread = nthread or os.cpu_count() or 1
         self.group = group
         d = model.initial_data(self.m, self.robot)

@@ -113,6 +113,25 @@ def make_timing(seconds: float = checks.DEFAULT_SECONDS, options: model.PhysicsO
     return Timing(seconds=seconds, timestep_s=dt, **timing)
 
 
+@dataclasses.dataclass(frozen=True)
+class HostModel:
+    """What a backend that steps a host MjModel (MuJoCo C, MuJoCo Warp) starts from: the
+    options at `timing`'s step, the compiled model, its robot and where each sensor field lies."""
+
+    options: model.PhysicsOptions
+    m: object
+    robot: object
+    slices: dict
+
+    @staticmethod
+    def of(timing: Timing, options: model.PhysicsOptions | None = None) -> "HostModel":
+        options = dataclasses.replace(options or model.PhysicsOptions(),
+                                      timestep_s=timing.timestep_s)
+        m = model.load(options)
+        robot = model.robot_of(options)
+        return HostModel(options, m, robot, model.sensor_slices(m, robot))
+
+
 def controls(genomes: jax.Array, timing: Timing, knee_swing_deg: float | None = None,
              knee_lift: str | None = None, servo: str = "position",
              gaits: tuple | None = None, robot=None) -> jax.Array:

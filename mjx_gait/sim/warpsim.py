@@ -31,6 +31,7 @@ import numpy as np
 
 from mjx_gait.sim import model, worlds as worlds_lib
 from mjx_gait.sim.mjwarp import ContactOverflowError, contact_capacity
+from mjx_gait.sim.physics import HostModel
 
 with contextlib.redirect_stdout(io.StringIO()):  # warp prints its banner on import
     import warp as wp
@@ -99,12 +100,9 @@ class WarpSim:
 
     def __init__(self, timing, options: model.PhysicsOptions | None = None,
                  device: str | None = None):
-        options = dataclasses.replace(options or model.PhysicsOptions(),
-                                      timestep_s=timing.timestep_s)
-        self.m = model.load(options)
-        self.robot = model.robot_of(options)
-        self.timing = timing
-        self.slices = model.sensor_slices(self.m, self.robot)
+        host = HostModel.of(timing, options)
+        options = host.options
+        self.m, self.robot, self.slices, self.timing = host.m, host.robot, host.slices, timing
         self.targets = worlds_lib.Targets.of(self.m, self.robot.trunk_body)
         self.device = wp.get_device(device or default_device())
         self.graphs = self.device.is_cuda and options.warp_graph != "none"
