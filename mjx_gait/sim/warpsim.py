@@ -187,7 +187,7 @@ class WarpSim:
         with wp.ScopedDevice(self.device):
             self._load(b, ctrl)
             if w is not None:
-                self._set_worlds(b, w)
+                self._set_worlds(b, w, per)
             _copy_arrays(b.data, b.data0)  # every world back at the initial state
             b.counters.zero_()
             b.samples.zero_()
@@ -221,25 +221,24 @@ class WarpSim:
             wp.synchronize_device(self.device)
             # a copy, finished before Warp's next rollout overwrites the buffer it views
             return jnp.moveaxis(wp.to_jax(b.samples)[-keep:], 0, 1).block_until_ready()
-        return np.moveaxis(b.samples.numpy()[-keep:], 0, 1)
+        # numpy() of a CPU array is a view of the buffer the next rollout overwrites: a copy
+        return np.moveaxis(b.samples.numpy()[-keep:], 0, 1).copy()
 
     def _load(self, b: _Batch, ctrl) -> None:
         """The batch's targets into the device buffer the graph reads (a JAX array on the GPU
         through DLPack, device to device)."""
+        if tuple(ctrl.shape) != tuple(b.targets.shape):
+            raise ValueError(f"ctrl: expected shape {tuple(b.targets.shape)}, "
+                             f"got {tuple(ctrl.shape)}")
         if self.device.is_cuda and not isinstance(ctrl, np.ndarray):
             # JAX computes on its own stream: the targets must be there before Warp reads them
-            src = wp.from_jax(ctrl.astype("float32").block_until_ready())
+            wp.copy(b.targets, wp.from_jax(ctrl.astype("float32").block_until_ready()))
         else:
-            src = wp.array(np.asarray(ctrl, np.float32), dtype=wp.float32, device=self.device)
-        if tuple(src.shape) != tuple(b.targets.shape):
-            raise ValueError(f"ctrl: expected shape {tuple(b.targets.shape)}, "
-                             f"got {tuple(src.shape)}")
-        wp.copy(b.targets, src)
+            b.targets.assign(np.asarray(ctrl, np.float32))
 
-    def _set_worlds(self, b: _Batch, w: worlds_lib.Worlds) -> None:
-        """The K worlds' model fields (`worlds.world_fields` of each) into both models."""
+    def _set_worlds(self, b: _Batch, w: worlds_lib.Worlds, per: int) -> None:
+        """The `per` worlds' model fields (`worlds.world_fields` of each) into both models."""
         base = {f: np.asarray(getattr(self.m, f)) for f in worlds_lib.FIELDS}
-        per = next(len(a) for a in w if a is not None)
         rows = [worlds_lib.world_fields(np, base, worlds_lib.Worlds(
             *(None if a is None else a[k] for a in w)), self.targets) for k in range(per)]
         for name in rows[0]:
