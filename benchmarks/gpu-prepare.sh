@@ -7,7 +7,7 @@
 #             split in two (first 41 MiB, rest <= 62 MiB)
 # Then three device calls on the same warm machine (each < 10 min; see gpu.sh's header):
 #   carry [.whl, .part0]: bash benchmarks/gpu.sh part 0 figures-jax
-#   carry [.part1]:       bash benchmarks/gpu.sh part 1 warp-sweep
+#   carry [.part1]:       bash benchmarks/gpu.sh part 1 warp-native
 #   no carry:             bash benchmarks/gpu.sh warp-rest
 # and here: python benchmarks/throughput.py --append-json FILE, for each returned JSON.
 set -euo pipefail

@@ -26,11 +26,11 @@
 # `bash benchmarks/gpu.sh part K` (the last one unpacks into /tmp/site). Then, each < 10 min:
 #   bash benchmarks/gpu.sh part 0 figures-jax  # MuJoCo C on the host's cores (mujoco.rollout)
 #                                       # and MJX-JAX at N = 570, 2280, 9120, 12 s gaits
-#   bash benchmarks/gpu.sh part 1 warp-sweep  # Warp at N = 570, 2280, 9120 (+ C at 570), then
-#                                       # the paper sweep with Warp (SWEEP_S), peak GPU memory
+#   bash benchmarks/gpu.sh part 1 warp-native  # the smoke step, native Warp at N = 570, 2280,
+#                                       # 9120, then the paper sweep with Warp (SWEEP_S), peak memory
 #   bash benchmarks/gpu.sh warp-rest    # 16 seeds (9,120 worlds, SEEDS_S); the latency levers
-#                                       # at 570 (graph mode, contact buffer, unroll, solver
-#                                       # iterations); tests/test_warp.py; Warp's determinism
+#                                       # at 570 (graph off, contact buffer, solver iterations);
+#                                       # tests/test_warp.py; Warp's determinism
 # MuJoCo Warp natively (issue 40), two calls on the same warm machine:
 #   carry [.whl, .part0]: bash benchmarks/gpu.sh part 0 c-host       # C figures + C paper sweep
 #   carry [.part1]:       bash benchmarks/gpu.sh part 1 warp-native  # smoke, Warp figures, sweep
@@ -63,16 +63,18 @@ gpu_mem() {  # gpu_mem FILE: samples the GPU's used memory (MiB) every second in
     sleep 1; done
 }
 peak() { sort -n "$1" | tail -1; }
+paper() {  # paper NAME BACKEND SECONDS: the paper sweep, timed; its log, results and history
+  ( time timeout "$3" python3 -m mjx_gait.run experiments/paper.yaml --out "runs/paper-$1" \
+      --no-video --set "physics.backend=$2" ) > "$OUT/paper_$1.log" 2>&1 || true
+  for f in results.csv history.jsonl; do cp "runs/paper-$1/$f" "$OUT/paper_$1_$f" 2>/dev/null || true; done
+}
 case "${1:-figures-jax}" in
   c-host)  # MuJoCo C on the host's cores: the throughput at N = 570, 2280, 9120 (12 s gaits)
     # and the paper sweep (the reference the Warp sweep is compared with)
     JAX_PLATFORMS=cpu timeout "${FIG_S:-150}" python3 benchmarks/throughput.py --backends baseline \
       --repeats 1 --seconds 12 --n 570 2280 9120 --json "$OUT/figures_c.json" --no-csv \
       2>&1 | tee "$OUT/c_host.txt" || true
-    ( time JAX_PLATFORMS=cpu timeout "${SWEEP_S:-380}" python3 -m mjx_gait.run experiments/paper.yaml \
-        --out runs/paper-c --no-video --set physics.backend=mujoco ) > "$OUT/paper_c.log" 2>&1 || true
-    cp runs/paper-c/results.csv "$OUT/paper_c_results.csv" 2>/dev/null || true
-    cp runs/paper-c/history.jsonl "$OUT/paper_c_history.jsonl" 2>/dev/null || true ;;
+    JAX_PLATFORMS=cpu paper c mujoco "${SWEEP_S:-380}" ;;
   warp-native)  # the smoke step (refuses to time a motionless or wrong batch), native Warp at
     # N = 570, 2280, 9120 (12 s gaits), then the paper sweep with Warp; peak GPU memory
     ( time timeout 300 python3 benchmarks/warp_smoke.py --json "$OUT/warp_smoke.json" ) \
@@ -85,28 +87,12 @@ case "${1:-figures-jax}" in
       2>&1 | tee -a "$OUT/warp_native.txt" || true
     kill $mem; echo "peak GPU memory (MiB), figures: $(peak "$OUT/mem_native.txt")" | tee -a "$OUT/warp_native.txt"
     gpu_mem "$OUT/mem_paper.txt" & mem=$!
-    ( time timeout "${SWEEP_S:-240}" python3 -m mjx_gait.run experiments/paper.yaml \
-        --out runs/paper-warp --no-video --set physics.backend=warp ) > "$OUT/paper_warp.log" 2>&1 || true
-    kill $mem; echo "peak GPU memory (MiB), paper sweep: $(peak "$OUT/mem_paper.txt")" | tee -a "$OUT/paper_warp.log"
-    cp runs/paper-warp/results.csv "$OUT/paper_warp_results.csv" 2>/dev/null || true
-    cp runs/paper-warp/history.jsonl "$OUT/paper_warp_history.jsonl" 2>/dev/null || true ;;
+    paper warp warp "${SWEEP_S:-240}"
+    kill $mem; echo "peak GPU memory (MiB), paper sweep: $(peak "$OUT/mem_paper.txt")" | tee -a "$OUT/paper_warp.log" ;;
   figures-jax)  # MuJoCo C on the host's cores and MJX-JAX, N = 570, 2280, 9120, 12 s gaits
     timeout "${FIG_S:-300}" python3 benchmarks/throughput.py --backends baseline mjx \
       --repeats 1 --seconds 12 --n 570 2280 9120 --json "$OUT/figures_jax.json" \
       2>&1 | tee "$OUT/figures_jax.txt" || true ;;
-  warp-sweep)  # Warp at N = 570, 2280, 9120 (+ MuJoCo C at 570 again), then the paper sweep
-    timeout "${FIG_S:-240}" python3 benchmarks/throughput.py --backends warp \
-      --repeats 1 --seconds 12 --n 570 2280 9120 --json "$OUT/figures_warp.json" \
-      2>&1 | tee "$OUT/figures_warp.txt" || true
-    timeout 60 python3 benchmarks/throughput.py --backends baseline --repeats 1 --seconds 12 \
-      --n 570 --json "$OUT/figures_c570.json" 2>&1 | tee -a "$OUT/figures_warp.txt" || true
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false  # so that nvidia-smi shows the real peak
-    gpu_mem "$OUT/mem_paper.txt" & mem=$!
-    ( time timeout "${SWEEP_S:-240}" python3 -m mjx_gait.run experiments/paper.yaml \
-        --out runs/paper-warp --no-video --set physics.backend=warp ) > "$OUT/paper_warp.log" 2>&1 || true
-    kill $mem; echo "peak GPU memory (MiB): $(peak "$OUT/mem_paper.txt")" | tee -a "$OUT/paper_warp.log"
-    cp runs/paper-warp/history.jsonl "$OUT/paper_warp_history.jsonl" 2>/dev/null || true
-    cp runs/paper-warp/results.csv "$OUT/paper_warp_results.csv" 2>/dev/null || true ;;
   warp-rest)  # 16 seeds (9,120 worlds) end to end; the levers at 570; Warp vs C; determinism
     export XLA_PYTHON_CLIENT_PREALLOCATE=false
     gpu_mem "$OUT/mem_seeds.txt" & mem=$!
@@ -116,8 +102,7 @@ case "${1:-figures-jax}" in
     kill $mem; echo "peak GPU memory (MiB): $(peak "$OUT/mem_seeds.txt")" | tee -a "$OUT/seeds16_warp.log"
     cp runs/seeds16-warp/history.jsonl "$OUT/seeds16_warp_history.jsonl" 2>/dev/null || true
     unset XLA_PYTHON_CLIENT_PREALLOCATE
-    for lever in "--warp-graph jax" "--warp-graph none" "--contact-buffer 2" "--unroll 4" \
-                 "--iterations 1 --ls-iterations 3"; do
+    for lever in "--warp-graph none" "--contact-buffer 2" "--iterations 1 --ls-iterations 3"; do
       f=$(echo "$lever" | tr -d ' -')
       timeout 90 python3 benchmarks/throughput.py --backends warp --repeats 1 --seconds 12 \
         --n 570 $lever --json "$OUT/lever_$f.json" 2>&1 | tee -a "$OUT/levers_warp.txt" || true
