@@ -5,7 +5,7 @@
 
 Rows (each measured in a fresh subprocess, so peak memory is the row's own):
   mjx       `Evaluator(backend="mjx")`: CPG + vmapped MJX scan + objectives, one jitted call.
-  warp      the same with MJX's Warp implementation (`backend="warp"`, needs warp-lang).
+  warp      `Evaluator(backend="warp")`: MuJoCo Warp natively (sim/warpsim.py; needs warp-lang).
   mujoco    `Evaluator(backend="mujoco")`: the same, physics by MuJoCo C between two jitted
             stages (`parallel.jit_evaluate`; rows before 2026-12-17 12:50 UTC: one jitted call
             with a host callback, the same numbers).
