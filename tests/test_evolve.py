@@ -226,6 +226,13 @@ def test_a_small_evolution_runs_end_to_end_and_scores_every_controller(tmp_path,
         assert names[:3] == ["gait 0 alone", "gait 1 alone", "tilt switcher (12/3 deg)"]
         assert names[3] == "evolved supervisor"
         assert all(r["worlds"] == 4 for r in rows)
+        evolved = rows[3]  # the paired test against the same worlds' single gaits
+        paired = evolved["single_gaits_paired"]
+        assert set(paired) >= {"distance_gain_mm", "distance_gain_ci", "dominates"}
+        fastest = next(r for r in rows if r["controller"] == evolved["single_gaits"]["fastest"])
+        assert paired["distance_gain_mm"] == pytest.approx(
+            evolved["distance_mm"] - fastest["distance_mm"], abs=1e-6)
+        assert evolved["switches_per_run"] >= 0
     first = next(iter(held.values()))
     assert set(first[0]["by_kind"]) == set(evolve.KINDS)
     assert (out / "front.png").stat().st_size > 1000
@@ -351,3 +358,48 @@ def test_the_selection_options_parse_and_a_bad_one_is_one_line(capsys):
         steer.main(["evolve", "--reeval-elite", "-1"])
     err = capsys.readouterr().err
     assert e.value.code == 2 and "--reeval-elite: must be 0..4096, got -1" in err
+
+
+def test_the_pools_own_front_keeps_the_best_of_every_kind_of_floor():
+    kinds = np.array(["flat", "rough"] * 4)
+    flat = kinds == "flat"
+    # gait 0: fast on the flat, falls on the rough; gait 1: safe and good on the rough; gait 2
+    # behind gait 1 everywhere; gait 3 slow but never falls (as gait 1: behind it).
+    dist = np.array([np.where(flat, 2000.0, 500.0), np.where(flat, 1200.0, 1100.0),
+                     np.where(flat, 1100.0, 1000.0), np.full(8, 300.0)])
+    fell = np.array([~flat, np.zeros(8, bool), np.zeros(8, bool), np.zeros(8, bool)])
+    assert evolve.pool_front(dist, fell, kinds).tolist() == [0, 1]
+    fell[1, 1] = True  # gait 1 now falls once on the rough: gait 2 and 3 join the front
+    assert evolve.pool_front(dist, fell, kinds).tolist() == [0, 1, 2]
+
+
+def test_screening_cuts_the_pool_to_its_front_and_records_every_gait(monkeypatch):
+    kinds = np.array([evolve.KINDS[i % 4] for i in range(8)])
+    flat = kinds == "flat"
+    d = {0: np.where(flat, 2000.0, 400.0), 1: np.full(8, 1000.0), 2: np.full(8, 900.0)}
+    f = {0: ~flat, 1: np.zeros(8, bool), 2: np.zeros(8, bool)}
+
+    class _Study:
+        seconds, families = 10.0, ("crawl", "trot")
+
+        def models(self, seed, count):
+            assert seed == evolve.SCREEN_SEED and count == 8
+            return [None] * count, {"kind": kinds}
+
+    def alone(st, pool, fam, models):
+        for i in range(len(pool)):
+            yield i, st.families[fam[i]], _Measures(d[i] / 10.0, f[i], np.zeros(8), np.zeros(8))
+
+    monkeypatch.setattr(evolve, "alone", alone)
+    pool = np.arange(21, dtype=np.float32).reshape(3, 7)
+    lines = []
+    kept, fam, rows = evolve.screen_pool(_Study(), pool, np.array([1, 0, 0]), 8, lines.append)
+    assert kept.tolist() == pool[:2].tolist() and fam.tolist() == [1, 0]
+    assert [r["kept"] for r in rows] == [True, True, False] and rows[0]["family"] == "trot"
+    assert rows[2]["distance_mm"] == pytest.approx(900.0) and rows[0]["falls"] == 6
+    assert "kept its own front" in lines[0]
+    d[1] = np.full(8, 100.0)  # gait 0 now beats gait 1 on the rough; 1 and 2 tie on nothing
+    d[2] = np.full(8, 50.0)
+    f[0] = np.zeros(8, bool)
+    with pytest.raises(ValueError, match="--screen-worlds"):
+        evolve.screen_pool(_Study(), pool, np.array([1, 0, 0]), 8)

@@ -84,6 +84,33 @@ def test_domination_needs_both_outside_the_intervals_and_one_strictly():
     assert c["falls_below"] and not c["distance_above"] and c["dominates"]
 
 
+def test_the_paired_test_sees_a_gain_the_worlds_spread_hides():
+    rng = np.random.default_rng(4)
+    floor = rng.normal(1200.0, 150.0, 64)  # the worlds' own spread: shared by both
+    fast = floor + rng.normal(0.0, 10.0, 64)
+    better = fast + 30.0 + rng.normal(0.0, 10.0, 64)  # 30 mm farther in every world
+    none = np.zeros(64, bool)
+    # Side by side, the intervals overlap (30 mm against a ~75 mm spread of each mean) ...
+    a = {"distance_mm_ci": list(stats.bootstrap_mean(better)[1:]), "fall_rate_ci": [0.0, 0.0]}
+    f = {"distance_mm_ci": list(stats.bootstrap_mean(fast)[1:]), "fall_rate_ci": [0.0, 0.0]}
+    assert not stats.compare(a, f, f)["dominates"]
+    # ... world by world the gain is clear, and no fall against a fall-free gait ties.
+    p = stats.compare_paired(better, none, fast, none)
+    assert 25 < p["distance_gain_mm"] < 35 and p["distance_gain_ci"][0] > 20
+    assert p["distance_above"] and p["falls_at_most"] and not p["falls_below"] and p["dominates"]
+    assert p["fall_rate_change_ci"] == [0.0, 0.0]
+    # A fall where the safest stood is not "at most"; no gain is not "above".
+    one = np.arange(64) == 3
+    assert not stats.compare_paired(better, one, fast, none)["falls_at_most"]
+    assert not stats.compare_paired(fast, none, fast, none)["dominates"]
+    # Safer than a gait that falls in 20 of 64, at the same distance: dominates on falls.
+    risky = np.arange(64) < 20
+    q = stats.compare_paired(fast, none, fast, risky)
+    assert q["falls_below"] and not q["distance_above"] and q["dominates"]
+    with pytest.raises(ValueError, match="paired values"):
+        stats.compare_paired(fast[:3], none, fast, none)
+
+
 def test_the_fastest_and_the_safest_gait():
     rows = [{"controller": "a", "distance_mm": 1000.0, "falls": 2},
             {"controller": "b", "distance_mm": 800.0, "falls": 0},

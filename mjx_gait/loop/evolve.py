@@ -53,6 +53,8 @@ SLIPPERY = (0.25, 0.45)
 #: Seeds of the validation and test world sets (the training worlds' and the elite archive's
 #: fresh worlds': `selection.train_seed`, `selection.reeval_seed`).
 VALIDATION_SEED, TEST_SEED = 500, 1000
+#: Seed of the screening worlds (`EvolveOptions.screen_worlds`): apart from every other set.
+SCREEN_SEED = 300
 
 
 def changing_floors(seed: int, count: int, kinds=KINDS):
@@ -242,6 +244,9 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
                                  if opts.noise or opts.test_noise else ""))
     study = Study(opts.seconds, opts.tau_s, probe=not opts.no_probe, families=families,
                   noise=opts.noise, noise_seed=opts.seed)
+    screen = None
+    if opts.screen_worlds:
+        pool, fam, screen = screen_pool(study, pool, fam, opts.screen_worlds, log)
     box = search.Box(policy.LOWER, policy.UPPER, policy.NAMES)
     problem = Problem(1, np.full((1, 3), 1 / 3, np.float32), SIGNS, box)
     entry = optimizer_lib.REGISTRY[opts.algorithm]
@@ -303,6 +308,8 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
                            "best_distance_mm": float(g.objectives[:, 0].max()),
                            "least_fallen_share": float(g.objectives[:, 1].min())}
                           for g in gens]}
+    if screen is not None:
+        record["screen"] = screen
     if opts.noise or test_noise:  # real senses (without: the record of before the option)
         record.update(noise=opts.noise, test_noise=test_noise)
     if state["archive"] is not None:
@@ -360,17 +367,11 @@ def heldout(study: Study, chosen, pool, opts: EvolveOptions, front=None, log=pri
     for name, (st, models, kinds) in sets.items():
         k = len(models)
         rows = []
-        for f, family in enumerate(st.families):  # each pool gait alone, in its own family
-            idx = np.nonzero(fam == f)[0]
-            if not len(idx):
-                continue
-            g = np.repeat(pool[idx], k, axis=0)
-            alone = dataclasses.replace(st.opts, gait=family, families=())
-            m, _ = st.run(sv.CONSTANT, g, sv.constant_params(g), list(models) * len(idx), alone)
-            for j, i in enumerate(idx):
-                part = jax.tree.map(lambda a: np.asarray(a)[j * k:(j + 1) * k], m)
-                label = f"gait {i} alone" + (f" ({family})" if len(st.families) > 1 else "")
-                rows.append(_row(label, part, st.seconds, kinds))
+        per_world = {}  # controller -> (distance mm (K,), fallen (K,)): the paired test
+        for i, family, part in alone(st, pool, fam, models):
+            label = f"gait {i} alone" + (f" ({family})" if len(st.families) > 1 else "")
+            rows.append(_row(label, part, st.seconds, kinds))
+            per_world[label] = _per_world(part, st.seconds)
         two = np.asarray(switching.DEFAULT_GAITS, np.float32)
         p = sv.switcher_params(k, two, up_deg=12.0, down_deg=3.0, tau_s=0.5, dwell_s=1.0,
                                sample_s=st.timing.sample_period_s)
@@ -381,15 +382,21 @@ def heldout(study: Study, chosen, pool, opts: EvolveOptions, front=None, log=pri
         if front is not None and len(front):
             genes = np.concatenate([genes, np.asarray(front, np.float32)])
         m, lg = st.policies(genes, pool, models, fam)
-        calm = np.asarray(lg["sup"].calm)
+        calm = np.asarray(lg["sup"].calm)  # (P K, samples) 1 on the calm gait
+        switches = np.abs(np.diff(calm, axis=1)).sum(1)
         for j in range(len(genes)):
             part = jax.tree.map(lambda a: np.asarray(a)[j * k:(j + 1) * k], m)
-            share = float(calm[j * k:(j + 1) * k].mean())
-            rows.append(_row("evolved supervisor" if j == 0 else f"front member {j}", part,
-                             st.seconds, kinds, {"calm_share": share}))
+            extra = {"calm_share": float(calm[j * k:(j + 1) * k].mean()),
+                     "switches_per_run": float(switches[j * k:(j + 1) * k].mean())}
+            label = "evolved supervisor" if j == 0 else f"front member {j}"
+            rows.append(_row(label, part, st.seconds, kinds, extra))
+            per_world[label] = _per_world(part, st.seconds)
         singles = [r for r in rows if r["controller"].startswith("gait ")]
         for r in rows[-len(genes):]:  # the evolved supervisor and the front members
-            r["single_gaits"] = stats.versus_single_gaits(r, singles)
+            r["single_gaits"] = v = stats.versus_single_gaits(r, singles)
+            a, fastest, safest = (per_world[c] for c in (r["controller"], v["fastest"],
+                                                         v["safest"]))
+            r["single_gaits_paired"] = stats.compare_paired(a[0], a[1], fastest[0], safest[1])
         out[name] = rows
         log(name + " (95 % bootstrap intervals over the worlds in [ ])")
         for r in rows:
@@ -399,6 +406,12 @@ def heldout(study: Study, chosen, pool, opts: EvolveOptions, front=None, log=pri
         log(f"  the evolved supervisor {'dominates' if d['dominates'] else 'does not dominate'}"
             f" the single gaits outside the intervals (fastest: {d['fastest']}, safest: "
             f"{d['safest']})")
+        p = rows[-len(genes)]["single_gaits_paired"]
+        log(f"  paired over the worlds: distance {p['distance_gain_mm']:+.4g} mm "
+            f"[{p['distance_gain_ci'][0]:+.4g}, {p['distance_gain_ci'][1]:+.4g}] against the "
+            f"fastest, fall rate {p['fall_rate_change']:+.3g} [{p['fall_rate_change_ci'][0]:+.3g}"
+            f", {p['fall_rate_change_ci'][1]:+.3g}] against the safest: "
+            f"{'dominates' if p['dominates'] else 'does not dominate'}")
     return out
 
 
@@ -421,3 +434,63 @@ def _row(name, m, seconds, kinds, extra=None):
     return row
 
 
+
+
+def alone(st: Study, pool, fam, models):
+    """Each pool gait alone (a constant supervisor, in its own family) in every world of
+    `models`: yields (pool index, family name, measures over the K worlds)."""
+    from mjx_gait.loop import supervisors as sv
+    k = len(models)
+    for f, family in enumerate(st.families):
+        idx = np.nonzero(fam == f)[0]
+        if not len(idx):
+            continue
+        g = np.repeat(np.asarray(pool, np.float32)[idx], k, axis=0)
+        opts = dataclasses.replace(st.opts, gait=family, families=())
+        m, _ = st.run(sv.CONSTANT, g, sv.constant_params(g), list(models) * len(idx), opts)
+        for j, i in enumerate(idx):
+            yield int(i), family, jax.tree.map(lambda a: np.asarray(a)[j * k:(j + 1) * k], m)
+
+
+def _per_world(m, seconds):
+    return np.asarray(m.velocity, np.float64) * seconds, np.asarray(m.fallen, bool)
+
+
+def pool_front(distance, fallen, kinds) -> np.ndarray:
+    """Indices (sorted) of the gaits on the pool's own front: not dominated in (mean distance
+    max, falls min) over all worlds, or over the worlds of one kind of floor.
+
+    Args:
+      distance, fallen: (G, K) each gait's distance (mm) and fall indicator per world.
+      kinds: (K,) each world's kind.
+    """
+    distance, fallen, kinds = np.asarray(distance), np.asarray(fallen), np.asarray(kinds)
+    keep = set()
+    for mask in [np.ones(len(kinds), bool)] + [kinds == k for k in KINDS if np.any(kinds == k)]:
+        d, f = distance[:, mask].mean(1), fallen[:, mask].sum(1)
+        better = ((d[None] >= d[:, None]) & (f[None] <= f[:, None])
+                  & ((d[None] > d[:, None]) | (f[None] < f[:, None])))  # [i, j]: j beats i
+        keep |= set(np.nonzero(~better.any(1))[0].tolist())
+    return np.array(sorted(keep), int)
+
+
+def screen_pool(study: Study, pool, fam, count: int, log=print):
+    """The pool cut to its own front (`pool_front`) on `count` screening worlds
+    (SCREEN_SEED): returns (pool, pool_family, screen record: every gait's row and whether it
+    was kept). A pool of one gait is refused (the supervisor needs two)."""
+    models, info = study.models(SCREEN_SEED, count)
+    dist = np.zeros((len(pool), count))
+    fell = np.zeros((len(pool), count), bool)
+    for i, _, part in alone(study, pool, fam, models):
+        dist[i], fell[i] = _per_world(part, study.seconds)
+    keep = pool_front(dist, fell, info["kind"])
+    rows = [{"gait": i, "family": study.families[fam[i]], "genome": pool[i].tolist(),
+             "distance_mm": float(dist[i].mean()), "falls": int(fell[i].sum()),
+             "kept": bool(i in keep)} for i in range(len(pool))]
+    log(f"screened the pool of {len(pool)} on {count} worlds: kept its own front, "
+        + ", ".join(f"gait {r['gait']} ({r['family']}) {r['distance_mm']:.0f} mm, "
+                    f"{r['falls']} falls" for r in rows if r["kept"]))
+    if len(keep) < 2:
+        raise ValueError(f"--screen-worlds: the pool's front on {count} screening worlds holds "
+                         f"{len(keep)} gait; give more gaits or families")
+    return pool[keep], fam[keep], rows

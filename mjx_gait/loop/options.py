@@ -222,6 +222,12 @@ class EvolveOptions:
                                     "--train-worlds fresh worlds every generation (running "
                                     "means), and choose on validation among them and the final "
                                     "population (default 0: off)")
+    screen_worlds: int = option(0, parse=int_in(0, 4096), metavar="N",
+                                help="before the search, score each pool gait alone on N "
+                                     "screening worlds (a seed of their own) and keep only the "
+                                     "pool's own front: the gaits on the (distance, falls) "
+                                     "front over all N worlds or over one kind of floor "
+                                     "(default 0: the whole pool)")
 
 
 @_frozen

@@ -106,3 +106,40 @@ def versus_single_gaits(row: dict, singles) -> dict:
     fastest, safest = fastest_and_safest(singles)
     return {"fastest": fastest["controller"], "safest": safest["controller"],
             **compare(row, fastest, safest)}
+
+
+def compare_paired(a_distance, a_fallen, fastest_distance, safest_fallen, **kw) -> dict:
+    """`compare`'s verdicts on the per-world differences (paired: the controllers ran on the
+    same K worlds), the test that fits common worlds: the worlds' own spread (a floor that
+    slows every controller) cancels, so a gain is judged against its own spread only.
+
+    The intervals are `bootstrap_mean`'s of a's distance minus the fastest's, world by world
+    (mm), and of a's fall indicator minus the safest's. "At least" means the interval lies at
+    or above 0 (distance: lo >= 0; falls: hi <= 0), "strictly" that it excludes 0 (lo > 0;
+    hi < 0); dominates: both "at least" and one strictly. Two fall-free controllers tie on
+    falls ([0, 0]), as in `compare`.
+
+    Args:
+      a_distance, a_fallen: (K,) controller a's distance (mm) and fall indicator per world.
+      fastest_distance: (K,) the fastest single gait's distance, the same worlds.
+      safest_fallen: (K,) the safest single gait's fall indicator, the same worlds.
+      kw: `bootstrap_mean`'s.
+
+    Returns:
+      {distance_gain_mm, distance_gain_ci, fall_rate_change, fall_rate_change_ci,
+      distance_at_least, distance_above, falls_at_most, falls_below, dominates}.
+    """
+    values = [np.asarray(v, np.float64) for v in (a_distance, fastest_distance, a_fallen,
+                                                  safest_fallen)]
+    if len({v.shape for v in values}) != 1 or values[0].ndim != 1:
+        raise ValueError("paired values: need four (K,) arrays of one K (the same worlds), got "
+                         f"shapes {[v.shape for v in values]}")
+    dd, df = values[0] - values[1], values[2] - values[3]
+    mean, lo, hi = bootstrap_mean(np.stack([dd, df]), **kw)
+    out = {"distance_gain_mm": float(mean[0]), "distance_gain_ci": [float(lo[0]), float(hi[0])],
+           "fall_rate_change": float(mean[1]), "fall_rate_change_ci": [float(lo[1]), float(hi[1])],
+           "distance_at_least": bool(lo[0] >= 0), "distance_above": bool(lo[0] > 0),
+           "falls_at_most": bool(hi[1] <= 0), "falls_below": bool(hi[1] < 0)}
+    out["dominates"] = (out["distance_at_least"] and out["falls_at_most"]
+                        and (out["distance_above"] or out["falls_below"]))
+    return out
