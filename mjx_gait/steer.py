@@ -163,7 +163,7 @@ def _check_files(cmd: str, opts, args) -> None:
             raise FileNotFoundError(f"--out: {out.parent}: the directory does not exist")
     if cmd == "course" and opts.turning:
         from mjx_gait.loop import course
-        course.load_gaits(opts.turning)  # a bad file: one line, before any physics
+        course.load_gaits(opts.turning, opts.robot)  # a bad file: one line, before physics
 
 
 def main(argv=None) -> int:

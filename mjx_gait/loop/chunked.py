@@ -82,7 +82,8 @@ class ChunkedSim:
 
         Args:
           supervisor, opts: the controller (hashable: a `Supervisor` of module functions and
-            frozen `LoopOptions`).
+            frozen `LoopOptions`); `opts.robot` None is this simulator's robot
+            (`closedloop.bind_robot`), another robot is refused.
           genomes: (N, 7) the gait each robot starts with.
           params: the supervisor's params, leading axis N.
           models: None (the nominal model) or N `mujoco.MjModel`s, one per robot (randomised
@@ -96,7 +97,7 @@ class ChunkedSim:
           samples `mujocosim.MujocoSim.rollout` returns for the open loop; with keep_controls,
           (sensordata, log, controls).
         """
-        start, plan = self._fns(supervisor, opts)
+        start, plan = self._fns(supervisor, closedloop.bind_robot(opts, self.robot))
         t = self.timing
         genomes = jnp.asarray(genomes, jnp.float32)
         n = genomes.shape[0]

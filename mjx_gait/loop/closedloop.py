@@ -14,7 +14,8 @@ gives the open-loop targets of that gait (tests/test_closedloop.py).
 Per physics step j of a sample period (stride = CPG steps per physics step)::
 
     genome <- genome + a (command.genome - genome),   a = 1 - exp(-dt / tau_s)   (same for s)
-    target  = output(u, genome, s, dknee)              (degrees, then radians)
+    target  = output(u, genome, s, dknee)              (degrees, then radians, then the
+                                                         robot's model signs: `model_signs`)
     u       <- u advanced by `stride` Euler steps at genome's w_sw
     ctrl    = target (servo "position") or the Webots rate-limited reference of it
 
@@ -54,6 +55,7 @@ from jax import lax
 from mjx_gait.loop import senses as senses_lib
 from mjx_gait.loop.legs import FORE, LEFT, paw_height_knee
 from mjx_gait.sim import cpg, model, objectives, physics
+from mjx_gait.sim import robot as robot_lib
 from mjx_gait.sim import gaits as gaits_lib
 from mjx_gait.sim.genome import NUM_GENES, W_SW
 
@@ -87,6 +89,11 @@ class LoopOptions:
         a `senses.Senses` sensor model (IMU noise, latency, paw-contact dropouts) that the
         supervisor and the posture feedback read through (`senses.for_robot`: a robot's own,
         scaled; docs/closed-loop.md#real-senses).
+      robot: None (default: the simulator's robot, which `ChunkedSim` / `mjx_rollout` bind
+        with `bind_robot`; called directly, the default robot, the ERS-7) or the
+        `sim.robot.Robot` the loop drives: its joint signs (CPG angle -> model angle, as
+        `physics.controls`), servo constants, stand (the settle phase) and leg geometry
+        (`loop/legs.py`, `paw_height`) (docs/closed-loop.md#on-any-robot).
     """
 
     tau_s: float = 0.5
@@ -103,6 +110,7 @@ class LoopOptions:
     relock_gain: float = 1.0
     relock_s: float = 1.5
     senses: Any = None
+    robot: Any = None
 
     def __post_init__(self):
         cpg.check_knee_lift(self.knee_lift)
@@ -126,6 +134,8 @@ class LoopOptions:
             raise ValueError(f"relock_s: must be >= 0 s, got {self.relock_s!r}")
         if self.senses is not None and not isinstance(self.senses, senses_lib.Senses):
             raise ValueError(f"senses: must be None or a senses.Senses, got {self.senses!r}")
+        if self.robot is not None and not isinstance(self.robot, robot_lib.Robot):
+            raise ValueError(f"robot: must be None or a sim.robot.Robot, got {self.robot!r}")
         if self.relock_gain != 1.0 and not self.families:
             raise ValueError(f"relock_gain: the re-locking aid needs families (a switch across "
                              f"gait families), got relock_gain={self.relock_gain!r} and none")
@@ -252,15 +262,38 @@ def leg_targets(u, genome, steer, dknee, opts: LoopOptions):
     lift = 0.5 * amp if opts.knee_lift == "amplitude" else opts.knee_swing_deg
     flex = lift * jnp.maximum(-z, 0.0)
     if opts.paw_height:  # the swing lift where it flexes more than the height-keeping knee
-        comp = paw_height_knee(hip, offset, knee0) - knee0
+        comp = paw_height_knee(hip, offset, knee0, _robot(opts)) - knee0
         flex = jnp.maximum(flex, opts.paw_height * comp)
     knee = knee0 + flex
     return jnp.stack([hip, knee], axis=-1)
 
 
-def _robot():
-    """The loop's robot: `PhysicsOptions`' (the ERS-7, whose leg names `_leg_geometry` reads)."""
-    return model.robot_of(model.PhysicsOptions())
+def _robot(opts: LoopOptions):
+    """The loop's robot: `opts.robot`, or (None) the default `PhysicsOptions`' (the ERS-7)."""
+    return model.robot_of(model.PhysicsOptions()) if opts.robot is None else opts.robot
+
+
+def bind_robot(opts: LoopOptions, robot) -> LoopOptions:
+    """`opts` driving `robot` (a simulator's, `sim.robot.Robot`): robot None is filled in; a
+    different robot is refused (the loop's signs and servo would not be the model's).
+
+    Raises:
+      ValueError: `opts.robot` is another robot than the simulator's.
+    """
+    if opts.robot is None:
+        return dataclasses.replace(opts, robot=robot)
+    if opts.robot != robot:
+        raise ValueError(f"LoopOptions.robot: {opts.robot.name!r} is not the simulator's robot "
+                         f"{robot.name!r}")
+    return opts
+
+
+def model_signs(target, robot):
+    """Targets (..., 8) in the CPG's joint signs -> the robot's model angles (`Robot.signs`),
+    as `physics.controls` turns them; identity signs (the ERS-7): `target` itself."""
+    if robot.identity_signs:
+        return target
+    return target * jnp.asarray(robot.sign_array, target.dtype)
 
 
 def knee_feedback(sensed: Sensed, opts: LoopOptions):
@@ -315,6 +348,7 @@ def _plan(supervisor, opts, timing, params, state, sensed):
     dt = jnp.asarray(physics.CPG_DT_S, dtype)
     if opts.families:
         return _plan_families(opts, timing, state, sup, cmd, cmd_genome, cmd_steer, dknee, a, dt)
+    robot = _robot(opts)
     if cmd.family is not None:
         raise ValueError("Command.family: needs LoopOptions.families (the gait families a "
                          "supervisor may command)")
@@ -323,7 +357,8 @@ def _plan(supervisor, opts, timing, params, state, sensed):
         u, genome, steer = carry
         genome = genome + a * (cmd_genome - genome)
         steer = steer + a * (cmd_steer - steer)
-        target = jnp.radians(leg_targets(u, genome, steer, dknee, opts).reshape(8))
+        target = model_signs(jnp.radians(leg_targets(u, genome, steer, dknee, opts).reshape(8)),
+                             robot)
         w_sw = genome[W_SW]
         u = lax.fori_loop(0, timing.cpg_stride,
                           lambda _, v: cpg._euler_step(v, w_sw, dt, opts.gait), u)
@@ -341,7 +376,7 @@ def _plan(supervisor, opts, timing, params, state, sensed):
 
 def _servo(opts, timing, target, q):
     if model.is_webots(opts.servo):  # the open loop's own reference code, continued from q
-        return physics.webots_reference(target[None], q, timing.timestep_s, _robot())[0]
+        return physics.webots_reference(target[None], q, timing.timestep_s, _robot(opts))[0]
     return target
 
 
@@ -363,6 +398,7 @@ def _plan_families(opts, timing, state, sup, cmd, cmd_genome, cmd_steer, dknee, 
     coupling, at relock_gain x COUPLING_C for relock_s after a change, pulls the
     oscillators to the new phase relations."""
     dtype = state.genome.dtype
+    robot = _robot(opts)
     phases_t, duty_t = _family_tables(opts)
     nfam = len(opts.families)
     if cmd.family is None:
@@ -381,7 +417,8 @@ def _plan_families(opts, timing, state, sup, cmd, cmd_genome, cmd_steer, dknee, 
         steer = steer + a * (cmd_steer - steer)
         phases = phases + a * wrap_periods(tgt_phases - phases)
         duty = duty + a * (tgt_duty - duty)
-        target = jnp.radians(leg_targets(u, genome, steer, dknee, opts).reshape(8))
+        target = model_signs(jnp.radians(leg_targets(u, genome, steer, dknee, opts).reshape(8)),
+                             robot)
         w_sw = genome[W_SW]
         gait = cpg.TracedGait(phases, duty)
         z = u[:, 1]
@@ -407,7 +444,7 @@ def start(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing, gen
 
     The robot ramps from the stand to the first target of `genomes` (N, 7) and holds it,
     exactly as in `physics.controls` (the same code: its first `num_pre` rows, of the gait
-    `opts.gait`), and the CPG starts on that gait's locked state (with `opts.families`, the
+    `opts.gait`, on the loop's robot: its stand, signs and servo), and the CPG starts on that gait's locked state (with `opts.families`, the
     state also holds that family's index, lags and duty).
 
     Returns:
@@ -418,7 +455,7 @@ def start(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing, gen
         raise ValueError(f"genomes: must have shape (N, {NUM_GENES}); got {genomes.shape}")
     one = dataclasses.replace(timing, seconds=timing.sample_period_s)
     pre = physics.controls(genomes, one, opts.knee_swing_deg, opts.knee_lift,
-                           opts.servo, (opts.gait,), robot=_robot())[:, :timing.num_pre]
+                           opts.servo, (opts.gait,), robot=_robot(opts))[:, :timing.num_pre]
     u0 = jax.vmap(lambda g: cpg.locked_state(g[W_SW], opts.gait))(genomes)
     sup0 = jax.vmap(supervisor.init)(params)
     n = genomes.shape[0]

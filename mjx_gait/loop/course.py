@@ -32,7 +32,8 @@ BLEND_US = (-1.0, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0)
 
 
 
-def blend_profile(family, straight, turning, s_turn, seconds=6.0, us=BLEND_US, gain=0.5):
+def blend_profile(family, straight, turning, s_turn, seconds=6.0, us=BLEND_US, gain=0.5,
+                  robot=None):
     """The blend's command held constant at each u of `us` (`blend.blend_command`: genome
     straight + |u| (turning - straight), steer u s_turn), one batch: {"u", "turn_rate_deg_s",
     "path_speed_mm_s", "fallen"} lists. The search scores u = +-1 only; the guidance also
@@ -42,7 +43,7 @@ def blend_profile(family, straight, turning, s_turn, seconds=6.0, us=BLEND_US, g
     p = {"genome": np.asarray(straight, np.float32), "turning": np.asarray(turning, np.float32),
          "s_turn": np.float32(s_turn)}
     cmds = [tl.blend_command(p, u) for u in us]
-    cs, t = simulator.shared(seconds)
+    cs, t = simulator.shared(seconds, robot)
     m = measure(cs, t, family, np.stack([np.asarray(c.genome) for c in cmds]),
                 np.array([float(c.steer) for c in cmds], np.float32), gain)
     return {"u": us.tolist(), "turn_rate_deg_s": [round(float(v), 3) for v in
@@ -65,13 +66,18 @@ def radius_notes(path) -> list:
 
 
 
-def load_gaits(path) -> dict:
-    """{family: (turning genome (7,), s, straight genome (7,))} of a `steer turn` file.
+def load_gaits(path, robot=None) -> dict:
+    """{family: (turning genome (7,), s, straight genome (7,))} of a `steer turn` file, its
+    genomes feasible on `robot` (a name or robot.yaml path; None or the ERS-7: the paper's
+    genome space).
 
     Raises:
       ValueError: one line naming the file and what is wrong.
     """
+    from mjx_gait.loop import turning
+    space = turning.turn_space(robot).spec
     from mjx_gait.sim import genome
+    check_feasible = genome.check_feasible if space is None else genome.space(space).check_feasible
     p = Path(path)
     if not p.is_file():
         raise ValueError(f"--turning: {path}: no such file")
@@ -84,7 +90,7 @@ def load_gaits(path) -> dict:
     out = {}
     try:
         straight = np.asarray(data["settings"]["straight"], np.float32)
-        genome.check_feasible(straight)
+        check_feasible(straight)
         for fam, e in data["gaits"].items():
             if fam not in gaits_lib.NAMES:
                 raise ValueError(f"unknown family {fam!r}")
@@ -92,7 +98,7 @@ def load_gaits(path) -> dict:
             if c is None:
                 continue
             g = np.asarray(c["genome"], np.float32)
-            genome.check_feasible(g)
+            check_feasible(g)
             s = float(c["steer"])
             if not 0 <= s <= 1:
                 raise ValueError(f"{fam}: steer must be in [0, 1], got {s}")
@@ -112,7 +118,7 @@ def course_points(name, side_mm=2000.0):
 
 def follow(family, path, straight, turning, s_turn, seconds, kp=0.05, ki=0.005,
            radius_mm=500.0, lookahead_mm=300.0, gain=0.5, which=("before", "after"),
-           keep_controls=False):
+           keep_controls=False, robot=None):
     """Before (the straight gait steered by the waypoint PI: `steer path`'s controller) and
     after (the blend of the straight and the turning gait by the same PI's u), each its own
     rollout of one robot (a batch's float order depends on its size, docs/gaits.md). Before is
@@ -122,7 +128,7 @@ def follow(family, path, straight, turning, s_turn, seconds, kp=0.05, ki=0.005,
     keep_controls also [(samples (K + 1, nsensordata), log of one robot, controls (num_steps,
     8))] for a replay (`clip`)."""
     from mjx_gait.loop import closedloop, supervisors as sv, blend as tl
-    cs, t = simulator.shared(seconds)
+    cs, t = simulator.shared(seconds, robot)
     g = np.asarray(straight, np.float32)[None]
     opts = closedloop.LoopOptions(gait=family, steer_gain=gain)
     res, tracks, kept = [], [], []
@@ -162,7 +168,7 @@ def clip(opts: CourseOptions, family, path, result, kept, seconds):
     (as `loop/switchclip.py`): the run up to its end (or the whole run), with the segment, the
     commanded steer and the cross-track error on the frames. Returns a summary."""
     from mjx_gait.app import render as render_lib, trajectory, video
-    cs, t = simulator.shared(seconds)
+    cs, t = simulator.shared(seconds, opts.robot)
     samples, log, ctrl = kept
     traj = trajectory.from_controls(cs.m, cs.host, ctrl)
     replayed = traj.samples()
@@ -197,7 +203,7 @@ def study(opts: CourseOptions, log=print) -> list:
     from mjx_gait.sim import genome
     path = course_points(opts.course, opts.side_mm)
     if opts.turning:
-        gaits = load_gaits(opts.turning)
+        gaits = load_gaits(opts.turning, opts.robot)
     elif opts.run != "before":
         raise ValueError("--turning: needed for --run after / both (a `steer turn` result)")
     else:
@@ -215,17 +221,19 @@ def study(opts: CourseOptions, log=print) -> list:
             raise ValueError(f"--width/--height: at least 16 px, got {opts.width}x{opts.height}")
         video.check_output(opts.clip, opts.force)
         render_lib.select_gl()  # no offscreen OpenGL: a one-line error before the physics
+    log(simulator.header(opts.robot))
     if opts.turning:
         for line in radius_notes(opts.turning):
             log(line)
     rows, plots = [], []
     for fam in fams:
         turning = gaits.get(fam)
-        straight = turning[2] if turning else np.asarray(genome.parse_genome(STEER_GENOME))
+        straight = turning[2] if turning else _straight(opts.robot)
         which = ("before", "after") if opts.run == "both" else (opts.run,)
         prof = None
         if opts.profile and turning:
-            prof = blend_profile(fam, straight, turning[0], turning[1], gain=opts.gain)
+            prof = blend_profile(fam, straight, turning[0], turning[1], gain=opts.gain,
+                                 robot=opts.robot)
             log(f"{fam}: blend held at u = {', '.join(f'{u:+g}' for u in prof['u'])}: turn "
                   f"{', '.join(f'{v:+.2f}' for v in prof['turn_rate_deg_s'])} deg/s, path "
                   f"speed {', '.join(f'{v:.0f}' for v in prof['path_speed_mm_s'])} mm/s "
@@ -233,7 +241,7 @@ def study(opts: CourseOptions, log=print) -> list:
         res, tracks, *kept = follow(fam, path, straight, turning[0] if turning else None,
                                     turning[1] if turning else 1.0, opts.seconds, opts.kp,
                                     opts.ki, opts.radius_mm, opts.lookahead_mm, opts.gain,
-                                    which, keep_controls=bool(opts.clip))
+                                    which, keep_controls=bool(opts.clip), robot=opts.robot)
         if opts.clip:  # the last controller's run (after, with --run both)
             res[-1].update(clip(opts, fam, path, res[-1], kept[0][-1], opts.seconds))
         for r in res:
@@ -248,6 +256,17 @@ def study(opts: CourseOptions, log=print) -> list:
         log(f"wrote {opts.png}")
     return rows
 
+
+
+def _straight(robot):
+    """The straight gait without --turning: the ERS-7's slow crawl (STEER_GENOME), another
+    robot's slow default gait (`switching.default_gaits`, its last)."""
+    from mjx_gait.loop import switching
+    from mjx_gait.sim import genome, model
+    from mjx_gait.sim import robot as robot_lib
+    if robot_lib.is_paper_robot(model.robot_of(simulator.options_of(robot))):
+        return np.asarray(genome.parse_genome(STEER_GENOME))
+    return switching.default_gaits(robot)[-1]
 
 
 def _plot(png, path, plots, course):

@@ -102,9 +102,11 @@ class Study:
 
     def __init__(self, seconds: float, tau_s: float = 0.5, probe: bool = True,
                  families=("crawl",), floor_mm: float = FLOOR_MM, noise: float = 0.0,
-                 noise_seed: int = 0):
+                 noise_seed: int = 0, robot: str | None = None):
         from mjx_gait.loop import closedloop, senses
-        options = model.PhysicsOptions(rough_floor_mm=floor_mm, probe=probe)
+        # robot: a name or robot.yaml path (None: the default, the ERS-7); the loop binds it
+        options = simulator.options_of(robot, rough_floor_mm=floor_mm, probe=probe)
+        self.robot = robot
         self.sim, self.timing = simulator.make(seconds, options)
         families = tuple(families)
         # One family: the loop of today's switcher; several: the loop switches families too,
@@ -211,7 +213,8 @@ def pool_of(opts: EvolveOptions):
     gaits of `gaits_from`, duplicates dropped; each genome in each of `families` (family-major).
     Returns (pool (G, 7), pool_family (G,) indices into the families)."""
     from mjx_gait.loop import switching
-    pool = [np.asarray(switching.DEFAULT_GAITS if opts.gaits is None else opts.gaits, np.float32)]
+    pool = [np.asarray(switching.default_gaits(getattr(opts, "robot", None)) if opts.gaits is None
+                       else opts.gaits, np.float32)]
     if opts.gaits_from:
         pool.append(run_gaits(opts.gaits_from))
     pool = np.concatenate(pool)
@@ -241,7 +244,8 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
                                  f"{opts.noise if opts.test_noise is None else opts.test_noise:g})"
                                  if opts.noise or opts.test_noise else ""))
     study = Study(opts.seconds, opts.tau_s, probe=not opts.no_probe, families=families,
-                  noise=opts.noise, noise_seed=opts.seed)
+                  noise=opts.noise, noise_seed=opts.seed, robot=opts.robot)
+    log(simulator.header(opts.robot))
     box = search.Box(policy.LOWER, policy.UPPER, policy.NAMES)
     problem = Problem(1, np.full((1, 3), 1 / 3, np.float32), SIGNS, box)
     entry = optimizer_lib.REGISTRY[opts.algorithm]
@@ -350,9 +354,9 @@ def heldout(study: Study, chosen, pool, opts: EvolveOptions, front=None, log=pri
     sets = {}
     models, info = study.models(TEST_SEED, opts.test_worlds)
     sets[f"{opts.test_worlds} changing-floor test worlds"] = (study, models, info["kind"])
-    w35, options = switching.draw_worlds(opts.test_worlds, 35.0, TEST_SEED)
+    w35, options = switching.draw_worlds(opts.test_worlds, 35.0, TEST_SEED, study.robot)
     old = Study(opts.seconds, opts.tau_s, study.probe, study.families, options.rough_floor_mm,
-                study.noise, study.noise_seed)
+                study.noise, study.noise_seed, study.robot)
     m35 = simulator.models(old.sim, w35)
     fam = np.zeros(len(pool), np.int32) if pool_family is None else np.asarray(pool_family)
     sets[f"{opts.test_worlds} flat-then-35-mm-rough worlds"] = (old, m35, None)
@@ -371,7 +375,7 @@ def heldout(study: Study, chosen, pool, opts: EvolveOptions, front=None, log=pri
                 part = jax.tree.map(lambda a: np.asarray(a)[j * k:(j + 1) * k], m)
                 label = f"gait {i} alone" + (f" ({family})" if len(st.families) > 1 else "")
                 rows.append(_row(label, part, st.seconds, kinds))
-        two = np.asarray(switching.DEFAULT_GAITS, np.float32)
+        two = switching.default_gaits(st.robot)[:2]  # the ERS-7's: DEFAULT_GAITS
         p = sv.switcher_params(k, two, up_deg=12.0, down_deg=3.0, tau_s=0.5, dwell_s=1.0,
                                sample_s=st.timing.sample_period_s)
         crawl = dataclasses.replace(st.opts, gait="crawl", families=())  # today's switcher

@@ -130,3 +130,21 @@ def gain_field():
 
 def png_field(what="a top-view plot"):
     return option(None, parse=text, metavar="FILE", help=f"also write {what} (PNG)")
+
+
+def robot_name(v) -> str:
+    """A robot (`--robot`): a shipped robot's name as it is, or a robot.yaml path (or a folder
+    holding one) made absolute; its keys checked (`sim/robot.check_spec`: no MuJoCo, no JAX),
+    its model when the study loads it. A bad one: one line (the RobotError's)."""
+    from mjx_gait.sim import robot as robot_lib
+    name = text(v)
+    path = robot_lib.check_spec(name)
+    shipped = "/" not in name and path == robot_lib.DIR / name / "robot.yaml"
+    return name if shipped else str(path)
+
+
+def robot_field():
+    return option("ers7", parse=robot_name, metavar="NAME|robot.yaml",
+                  help="the robot: a shipped robot's name (mjx_gait/robots/) or a robot.yaml "
+                       "path, as a run config's robot: (default ers7); its default gaits "
+                       "(robot.yaml loop_gaits:), fall rules, senses and reference speed")

@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
-from mjx_gait.loop.closedloop import LoopOptions, Supervisor, plan_block, start
+from mjx_gait.loop.closedloop import LoopOptions, Supervisor, bind_robot, plan_block, start
 from mjx_gait.sim import mjxsim
 
 
@@ -26,6 +26,7 @@ def mjx_rollout(sim: mjxsim.MjxSim, supervisor: Supervisor, opts: LoopOptions, g
       `mjxsim.rollout_batch`, ready for `objectives.compute`.
     """
     timing = sim.timing
+    opts = bind_robot(opts, sim.robot)  # the sim's robot (its signs, servo, stand)
     pre, state0 = start(supervisor, opts, timing, genomes, params)
     mx, mx_fast, d0 = sim.params
     d = mjxsim.batched(d0, pre.shape[:1])

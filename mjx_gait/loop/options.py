@@ -15,7 +15,7 @@ import dataclasses
 from mjx_gait.loop.fields import (AMBLE_GENOME, STEER_GENOME, count, distinct_families,
                                   families, gain_field, genome, genome_field, genomes, int_in,
                                   integer, nonnegative, numbers, png_field, positive,
-                                  seconds_field, text)
+                                  robot_field, seconds_field, text)
 from mjx_gait.opt import registry as opt_registry
 from mjx_gait.sim import checks
 from mjx_gait.sim import gaits as gaits_lib
@@ -146,6 +146,7 @@ class SwitchOptions:
                           help="real senses: the robot's sensor model (robot.yaml senses:, IMU "
                                "noise, latency, paw-contact dropouts) with its noise x this "
                                "scale, keyed by --seed; 0: ideal senses (default 0)")
+    robot: str = robot_field()
 
 
 @_frozen
@@ -222,6 +223,7 @@ class EvolveOptions:
                                     "--train-worlds fresh worlds every generation (running "
                                     "means), and choose on validation among them and the final "
                                     "population (default 0: off)")
+    robot: str = robot_field()
 
 
 @_frozen
@@ -322,6 +324,7 @@ class TurnOptions:
                         help="searches with seeds seed .. seed + seeds - 1, the chosen gait's "
                              "turn rate and path speed reported over them (mean, spread), "
                              "1..64 (default 1)")
+    robot: str = robot_field()
 
 
 @_frozen
@@ -350,6 +353,7 @@ class CourseOptions(Frames, Guidance):
                                    "replayed from its controls")
     fps: float = option(5.0, parse=positive, help="the clip's frames per second of simulated "
                                                   "time (default 5)")
+    robot: str = robot_field()
 
 
 #: `steer`'s demos: name -> (one-line help, its options record). The study each runs is

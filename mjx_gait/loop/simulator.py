@@ -43,16 +43,43 @@ def make(seconds: float, options=None, backend: str = "mujoco", nthread: int | N
 
 
 @functools.lru_cache(maxsize=4)
-def shared(seconds: float):
-    """One `make(seconds)` per duration, kept (its compiled controllers are cached per
-    supervisor): the studies that run many batches of one length."""
-    return make(seconds)
+def shared(seconds: float, robot: str | None = None):
+    """One `make(seconds)` per duration and robot (`options_of`), kept (its compiled
+    controllers are cached per supervisor): the studies that run many batches of one length."""
+    return make(seconds, None if robot is None else options_of(robot))
+
+
+def options_of(robot: str | None = None, **kw):
+    """`model.PhysicsOptions` on `robot` (a shipped robot's name or a robot.yaml path, as the
+    studies' `--robot`; None: the default, the ERS-7) with the fields `kw`."""
+    from mjx_gait.sim import model
+    return model.PhysicsOptions(**kw) if robot is None else model.PhysicsOptions(robot=robot, **kw)
+
+
+def reference_speed(robot: str | None = None) -> tuple:
+    """(the robot's reference speed (mm/s), where it comes from): the velocity entry of its
+    Tchebycheff reference point (`sim/reference.py`: robot.yaml's `reference:`, else the
+    ERS-7's 150 mm/s Froude-scaled to its standing height, else the registry's)."""
+    from mjx_gait.sim import options as sim_options
+    from mjx_gait.sim import reference
+    ref = reference.for_robot(options_of(robot), ("velocity",))
+    return ref.point[0] / sim_options.specs(("velocity",))[0].sign, ref.sources[0]
+
+
+def header(robot: str | None = None) -> str:
+    """The studies' line naming the robot and its reference speed (`reference_speed`)."""
+    from mjx_gait.sim import model
+    r = model.robot_of(options_of(robot))
+    v, source = reference_speed(robot)
+    return (f"robot {r.name}: reference speed {v:g} mm/s ({source}; "
+            f"{r.body_lengths_per_s(v):.2f} body lengths/s)")
 
 
 def models(cs, worlds) -> list:
-    """One `mujoco.MjModel` per world of `worlds` (`worlds.Worlds`) for the simulator `cs`."""
+    """One `mujoco.MjModel` per world of `worlds` (`worlds.Worlds`) for the simulator `cs` (the
+    entries its robot's trunk body names, `worlds.Targets`)."""
     from mjx_gait.sim import worlds as worlds_lib
-    return worlds_lib.mj_models(cs.m, worlds)
+    return worlds_lib.mj_models(cs.m, worlds, worlds_lib.Targets.of(cs.m, cs.robot.trunk_body))
 
 
 def measures(out, cs, t):

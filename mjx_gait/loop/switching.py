@@ -8,7 +8,9 @@ moves to the next when the filtered body tilt passes `--up-deg`, back below `--d
 Reported per controller (means over the worlds): forward distance (mm, COM displacement along
 +x), falls (count), vibration (g) and WSM (mm) over the worlds it did not fall in, and for the
 switcher the share of samples on each gait, the switches per run, the runs that switched and
-those whose first switch came while still on the flat part (a false alarm).
+those whose first switch came while still on the flat part (a false alarm). On any robot
+(`--robot`, default the ERS-7): its model, fall rules, senses and default gaits
+(`default_gaits`); the header names it and its reference speed (`simulator.header`).
 """
 
 from __future__ import annotations
@@ -45,28 +47,60 @@ def summary(name, m, seconds, extra=None):
     return row
 
 
-def check_gaits(gaits) -> np.ndarray:
-    """The study's gaits (G >= 2, 7) float32 (None: DEFAULT_GAITS); ValueError naming --gaits."""
-    gaits = np.asarray(DEFAULT_GAITS if gaits is None else gaits, np.float32)
+#: The derived default gaits of a robot without robot.yaml `loop_gaits:` (`default_gaits`):
+#: (amplitude share of its upper bound, w_sw share of its window) of the fast and the slow
+#: gait; both swing about the robot's stand (offsets the stand's hips, knees its knees).
+DERIVED_SHARES = {"fast": (0.5, 0.7), "slow": (0.35, 0.45)}
+
+
+def default_gaits(robot=None) -> np.ndarray:
+    """A robot's default closed-loop gaits (G >= 2, 7) float32, fastest first: its robot.yaml's
+    `loop_gaits:` (the ERS-7's: exactly DEFAULT_GAITS), else two derived from its gene window
+    (`Robot.genome`, `sim/robotgenome.py`) and stand (`Robot.stand_deg`): offsets and knees
+    at the stand, the amplitudes and w_sw at `DERIVED_SHARES`, repaired into the robot's
+    feasible set. `robot`: a `sim.robot.Robot`, a name or robot.yaml path, or None (the
+    default robot)."""
+    from mjx_gait.sim import robot as robot_lib
+    if not isinstance(robot, robot_lib.Robot):
+        robot = model.robot_of(model.PhysicsOptions() if robot is None
+                               else model.PhysicsOptions(robot=robot))
+    if robot.loop_gaits:
+        return np.asarray(robot.loop_gaits, np.float32)
+    from mjx_gait.sim import genome as genome_lib
+    lo, hi = robot.genome.lower_array, robot.genome.upper_array
+    (hip_f, knee_f), (hip_h, knee_h) = robot.stand_deg
+    rows = []
+    for a, w in DERIVED_SHARES.values():
+        rows.append([a * hi[0], a * hi[1], knee_f, knee_h, hip_f, hip_h,
+                     lo[6] + w * (hi[6] - lo[6])])
+    sp = genome_lib.space(robot.genome)
+    return np.asarray(sp.repair(sp.clip(np.asarray(rows, np.float32))), np.float32)
+
+
+def check_gaits(gaits, robot=None) -> np.ndarray:
+    """The study's gaits (G >= 2, 7) float32 (None: the robot's `default_gaits`, for the ERS-7
+    DEFAULT_GAITS); ValueError naming --gaits."""
+    gaits = np.asarray(default_gaits(robot) if gaits is None else gaits, np.float32)
     if len(gaits) < 2:
         raise ValueError("--gaits: give at least two gaits separated by ';' (fastest first)")
     return gaits
 
 
-def draw_worlds(count: int, roughness_mm: float, seed: int):
+def draw_worlds(count: int, roughness_mm: float, seed: int, robot: str | None = None):
     """The study's K flat-then-rough worlds (`worlds.Worlds`, friction in FRICTION) and the
-    physics options their floor needs (its rough_floor_mm)."""
+    physics options their floor needs (its rough_floor_mm), on `robot` (None: the default)."""
     from mjx_gait.sim import worlds as worlds_lib
     spec = worlds_lib.WorldSpec(count=count, friction=FRICTION, roughness_mm=roughness_mm)
     w = worlds_lib.draw(jax.random.key(seed), spec)
     return (w._replace(terrain=flat_then_rough(np.asarray(w.terrain))),
-            spec.physics_options(model.PhysicsOptions()))
+            spec.physics_options(simulator.options_of(robot)))
 
 
 def setup(opts: SwitchOptions, probe: bool = False):
     """The study's worlds and simulator: (the loop simulator, timing, K MjModels, LoopOptions)
     from opts.worlds (K), opts.roughness_mm, opts.seed, opts.seconds, opts.tau_s and
-    opts.noise (the robot's real senses x noise, keyed by opts.seed; 0: ideal); `probe`:
+    opts.noise (the robot's real senses x noise, keyed by opts.seed; 0: ideal), on opts.robot
+    (its model, fall rules, senses; the loop binds it: `closedloop.bind_robot`); `probe`:
     with the chest distance probe (`model.PhysicsOptions.probe`, sensors only)."""
     import dataclasses
 
@@ -74,7 +108,8 @@ def setup(opts: SwitchOptions, probe: bool = False):
 
     from mjx_gait.loop import senses
 
-    w, options = draw_worlds(opts.worlds, opts.roughness_mm, opts.seed)
+    w, options = draw_worlds(opts.worlds, opts.roughness_mm, opts.seed,
+                             getattr(opts, "robot", None))
     cs, t = simulator.make(opts.seconds, dataclasses.replace(options, probe=probe))
     noise = getattr(opts, "noise", 0.0)  # real senses (docs/closed-loop.md#real-senses)
     loop = closedloop.LoopOptions(tau_s=opts.tau_s,
@@ -86,7 +121,8 @@ def study(opts: SwitchOptions, log=print) -> list:
     """Runs the study; returns the table's rows (dicts) and prints them."""
     from mjx_gait.loop import supervisors as sv
 
-    gaits = check_gaits(opts.gaits)
+    robot = getattr(opts, "robot", None)
+    gaits = check_gaits(opts.gaits, robot)
     k = opts.worlds
     cs, t, models, loop = setup(opts)
 
@@ -114,6 +150,8 @@ def study(opts: SwitchOptions, log=print) -> list:
     share["first_switch_on_flat"] = int(np.sum(switched.any(1)
                                                & (x[np.arange(k), first] < FLAT_UNTIL_M)))
     rows.append(summary("switcher", measures(out), opts.seconds, share))
+    log(simulator.header(robot) + "; gaits " + "; ".join(
+        ",".join(f"{v:g}" for v in g) for g in gaits))
     log(f"{k} worlds, friction {FRICTION}, flat until x = {FLAT_UNTIL_M} m then "
           f"{opts.roughness_mm:g} mm rough; {opts.seconds:g} s; switch up {opts.up_deg} deg, "
           f"down {opts.down_deg} deg" + (f"; real senses, noise x {opts.noise:g}"

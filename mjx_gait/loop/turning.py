@@ -39,20 +39,29 @@ FORMAT = "mjx_gait turning gaits 1"
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class TurnSpace(search.Box):
-    """The turning gait's 8 genes: the robot's genome space (`genome.space()`: box, eq. 4
-    repair) for the first 7, s clipped to [0, 1]."""
+    """The turning gait's 8 genes: the robot's genome space (`genome.space(spec)`: box and
+    repair; `spec` None: the ERS-7's, eq. 4) for the first 7, s clipped to [0, 1]."""
+
+    spec: object = None
 
     def repair(self, x):
         from mjx_gait.sim import genome
-        sp = genome.space()
+        sp = genome.space(self.spec)
         g = sp.repair(sp.clip(x[..., :7]))
         return jnp.concatenate([g, jnp.clip(x[..., 7:], 0.0, 1.0)], -1)
 
 
-def turn_space() -> TurnSpace:
-    from mjx_gait.sim import genome
-    sp = genome.space()
-    return TurnSpace(np.append(sp.lower, 0.0), np.append(sp.upper, 1.0), GENE_NAMES)
+def turn_space(robot: str | None = None) -> TurnSpace:
+    """The turning genes of `robot` (a name or robot.yaml path; None or the ERS-7: the
+    paper's genome space)."""
+    from mjx_gait.sim import genome, model
+    from mjx_gait.sim import robot as robot_lib
+    spec = None
+    if robot is not None:
+        r = model.robot_of(simulator.options_of(robot))
+        spec = None if robot_lib.is_paper_robot(r) else r.genome
+    sp = genome.space(spec)
+    return TurnSpace(np.append(sp.lower, 0.0), np.append(sp.upper, 1.0), GENE_NAMES, spec)
 
 
 def measure(cs, t, family, genomes, steers, gain=0.5):
@@ -111,7 +120,7 @@ def blend_scores(turn, speed, levels=(1.0,)):
 
 
 def search_family(family, seconds, population, generations, seed=0, gain=0.5, log=print,
-                  curvature=False, straight=None, blend_u=(1.0,)):
+                  curvature=False, straight=None, blend_u=(1.0,), robot=None):
     """NSGA-II over turning gaits of `family`, each candidate run at +s and at its mirror -s
     (one batch): objectives min(turn rate at +s, -turn rate at -s) (deg/s: the weaker of its
     two turns, so a gait that drifts one way does not pass for a turner) and the smaller path
@@ -122,17 +131,17 @@ def search_family(family, seconds, population, generations, seed=0, gain=0.5, lo
     (:func:`blend_runs`) and the turn objective is :func:`blend_scores`' weakest turn / u.
     Returns every evaluation: (x (E, 8), objectives (E, 2 or 3), fallen (E,), extra {"left",
     "right" (E,) deg/s at the largest level, "vibration" (E,) g, "levels" (E, K) the weaker
-    turn per level, deg/s})."""
+    turn per level, deg/s}). `robot`: a name or robot.yaml path (None: the ERS-7)."""
     from mjx_gait.opt import ga, nsga2
     from mjx_gait.opt.algorithm import Problem
-    cs, t = simulator.shared(seconds)
+    cs, t = simulator.shared(seconds, robot)
     num_m = 3 if curvature else 2
     levels = tuple(float(u) for u in blend_u)
     if levels != (1.0,) and straight is None:
         raise ValueError("blend_u: levels below 1 need the straight gait (straight)")
     top = int(np.argmax(levels))
     problem = Problem(1, np.full((1, num_m), 1.0 / num_m, np.float32),
-                      -np.ones(num_m, np.float32), turn_space())
+                      -np.ones(num_m, np.float32), turn_space(robot))
     algo = nsga2.make(problem, ga.GAOptions(population=population, generations=generations))
     extra = []
 
@@ -190,7 +199,8 @@ def turn(opts: TurnOptions, log=print) -> dict:
     """``steer turn``: the search per family, the front, the chosen gait and its checks (printed);
     writes and returns the result file's contents (`FORMAT`)."""
     t0 = time.perf_counter()
-    straight = np.asarray(opts.straight, np.float32)
+    straight = straight_gait(opts)
+    log(simulator.header(opts.robot))
     res = {"format": FORMAT, "settings": {
         "families": list(opts.family), "speed_mm_s": opts.speed_mm_s,
         "population": opts.population, "generations": opts.generations,
@@ -207,11 +217,13 @@ def turn(opts: TurnOptions, log=print) -> dict:
             "min over u in blend_u of min(turn_rate at +u, -turn_rate at -u) / u (deg/s, max)")
     if opts.seeds > 1:
         res["settings"]["seeds"] = opts.seeds
+    if opts.robot != TurnOptions.robot:  # another robot's file says so (the ERS-7's unchanged)
+        res["settings"]["robot"] = opts.robot
     for fam in opts.family:
         x, obj, fallen, extra = search_family(fam, opts.seconds, opts.population,
                                               opts.generations, opts.seed, opts.gain, log,
                                               curvature=opts.curvature, straight=straight,
-                                              blend_u=levels)
+                                              blend_u=levels, robot=opts.robot)
         front = front_rows(x, obj, fallen, extra)
         log(f"{fam}: front of {len(x)} evaluations ({int(fallen.sum())} fell): "
               "turn_rate_deg_s (min of +s, -(-s)) path_speed_mm_s (min)  at +s / -s deg/s  "
@@ -232,7 +244,7 @@ def turn(opts: TurnOptions, log=print) -> dict:
                 entry["over_seeds"] = over_seeds(opts, fam, None, straight, log)
             continue
         g, s = x[i, :7], float(x[i, 7])
-        cs, t = simulator.shared(opts.seconds)
+        cs, t = simulator.shared(opts.seconds, opts.robot)
         gs = np.stack([straight, straight, straight, g, g, g])
         ss = np.array([0.0, 1.0, -1.0, s, -s, 0.0], np.float32)
         m = measure(cs, t, fam, gs, ss, opts.gain)
@@ -275,6 +287,21 @@ def turn(opts: TurnOptions, log=print) -> dict:
     return res
 
 
+def straight_gait(opts: TurnOptions) -> np.ndarray:
+    """The straight gait (7,) of `steer turn`: --straight; left at its default (the ERS-7's
+    slow crawl) on another robot, that robot's slow default gait (`switching.default_gaits`,
+    its last)."""
+    from mjx_gait.loop import switching
+    from mjx_gait.loop.options import TurnOptions as _T
+    from mjx_gait.sim import model
+    from mjx_gait.sim import robot as robot_lib
+    straight = np.asarray(opts.straight, np.float32)
+    robot = model.robot_of(simulator.options_of(opts.robot))
+    if tuple(opts.straight) == _T().straight and not robot_lib.is_paper_robot(robot):
+        straight = switching.default_gaits(robot)[-1]
+    return straight
+
+
 def _pair_radius(m, i, j):
     """Radius (mm) of runs i (left) and j (right, mirrored) of `measure`: the mean |turn| at
     the mean path speed."""
@@ -300,7 +327,7 @@ def over_seeds(opts: TurnOptions, family, first, straight, log=print) -> dict:
         x, obj, fallen, _ = search_family(family, opts.seconds, opts.population,
                                           opts.generations, opts.seed + k, opts.gain, log,
                                           curvature=opts.curvature, straight=straight,
-                                          blend_u=tuple(opts.blend_u))
+                                          blend_u=tuple(opts.blend_u), robot=opts.robot)
         i = choose(x, obj, fallen, opts.speed_mm_s, opts.choose)
         rows.append({"seed": opts.seed + k, **_brief(None if i is None else {
             "genome": [float(v) for v in x[i, :7]], "steer": float(x[i, 7]),

@@ -51,6 +51,7 @@ class MjxSim:
     d0: mjx.Data
     slices: dict
     timing: Timing
+    robot: object  # the options' `sim.robot.Robot` (the closed loop's, loop/mjxloop.py)
     targets: worlds_lib.Targets | None = None  # the randomised entries (`rollout_worlds`)
 
     @property
@@ -74,7 +75,8 @@ def make_mjx(timing: Timing | None = None, options: model.PhysicsOptions | None 
     dev = jax.local_devices()[0]  # this process's (jax.devices()[0] may be another host's)
     return MjxSim(mx=mjx.put_model(m, device=dev), mx_fast=mjx.put_model(fast, device=dev),
                   d0=mjx.put_data(m, d, device=dev), slices=model.sensor_slices(m, robot),
-                  timing=timing, targets=worlds_lib.Targets.of(m, robot.trunk_body))
+                  timing=timing, targets=worlds_lib.Targets.of(m, robot.trunk_body),
+                  robot=robot)
 
 
 def batched(d0: mjx.Data, shape: tuple[int, ...]) -> mjx.Data:

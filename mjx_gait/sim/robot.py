@@ -138,6 +138,11 @@ def from_yaml(path: Path) -> Robot:
     robot = robotmodel.complete(robot, str(path))
     m = check_model(robot, str(path))
     space = robotgenome.genome_spec(f"{path}: genome", genome, robot, m)
+    for i, g in enumerate(robot.loop_gaits):  # the box (the full rule: where the loop runs)
+        for name, v, lo, hi in zip(GENES, g, space.lower, space.upper):
+            if not lo <= v <= hi:
+                raise RobotError(f"{path}: loop_gaits[{i}]: {name} {v:g} is outside the "
+                                 f"genome's bounds [{lo:g}, {hi:g}]")
     return dataclasses.replace(robot, genome=space)
 
 

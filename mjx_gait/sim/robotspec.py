@@ -178,6 +178,9 @@ class Robot:
     #: the sensor model of robot.yaml's `senses:` (noise, latency, dropouts), or None: the
     #: closed loop's ideal senses only
     senses: SensesSpec | None = None
+    #: the closed-loop studies' default gaits (robot.yaml's `loop_gaits`: genomes, fastest
+    #: first), or (): derived from the gene window (`loop/switching.default_gaits`)
+    loop_gaits: tuple = ()
 
     def __hash__(self):
         return hash((self.name, str(self.xml_path)))

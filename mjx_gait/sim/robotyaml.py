@@ -60,7 +60,7 @@ def per_leg(key, raw, each):
 _KNOWN = ("name", "description", "mjcf", "body_length_m", "timestep_s", "joints", "actuators",
           "signs", "paws", "shins", "sensors", "imu_site", "trunk", "stand_deg",
           "stand_keyframe", "settle", "fall", "genome", "servo", "contact_webots",
-          "paw_shapes", "reference", "extra_joints", "hip_span_m", "senses")
+          "paw_shapes", "reference", "extra_joints", "hip_span_m", "senses", "loop_gaits")
 _REQUIRED = ("name", "mjcf", "joints", "paws", "fall", "genome", "body_length_m")
 _FALL_KEYS = ("height_m", "tilt_deg", "min_paws_down", "few_paws_share", "body_contact",
               "knee_height_m", "trunk_clearance_m", "lying_share")
@@ -200,6 +200,7 @@ def parse(path: Path) -> tuple[Robot, object]:
         hip_span_m=(None if raw.get("hip_span_m") is None
                     else number(key("hip_span_m"), raw["hip_span_m"])),
         senses=None if raw.get("senses") is None else senses_spec(key("senses"), raw["senses"]),
+        loop_gaits=loop_gaits(key("loop_gaits"), raw.get("loop_gaits")),
     )
     need(robot.body_length_m > 0, key("body_length_m"), "must be > 0", robot.body_length_m)
     if any(paw_shapes.values()):
@@ -243,6 +244,22 @@ def reference(key, raw) -> tuple:
         return ()
     need(isinstance(raw, dict) and raw, key, "must map objective names to numbers", raw)
     return tuple(sorted((name_of(key, k), number(f"{key}.{k}", v)) for k, v in raw.items()))
+
+
+def loop_gaits(key, raw) -> tuple:
+    """robot.yaml's `loop_gaits:` (docs/robots.md): the closed-loop studies' default gaits, a
+    list of at least two genomes (7 numbers each: A_FL, A_HL, K_FL, K_HL, O_FL, O_HL degrees,
+    w_sw rad/s), fastest first; none: () (the loop derives two from the gene window)."""
+    if raw is None:
+        return ()
+    need(isinstance(raw, list) and len(raw) >= 2, key, "must list at least two genomes "
+         "(7 numbers each), fastest first", raw)
+    out = []
+    for i, g in enumerate(raw):
+        need(isinstance(g, list) and len(g) == 7, f"{key}[{i}]", "must be a genome of 7 "
+             "numbers (A_FL, A_HL, K_FL, K_HL, O_FL, O_HL, w_sw)", g)
+        out.append(tuple(number(f"{key}[{i}][{j}]", v) for j, v in enumerate(g)))
+    return tuple(out)
 
 
 _SENSES_KEYS = ("accelerometer_noise_density", "gyro_noise_density", "latency_samples",

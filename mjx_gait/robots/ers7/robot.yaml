@@ -51,6 +51,11 @@ genome:
   upper: [60.0, 60.0, 90.0, 60.0, 20.0, 40.0, 12.0]
   offset_bounds: [[-40.0, 20.0], [-20.0, 40.0]]
   knee_bounds: [[20.0, 50.0], [-5.0, 40.0]]
+# The closed-loop studies' default gaits (steer switch, evolve; docs/closed-loop.md), fastest
+# first: the fast amble of docs/fidelity.md, then the slow crawl that steers.
+loop_gaits:
+  - [45, 40, 50, 5, -5, 15, 11]
+  - [30, 30, 40, 10, -5, 10, 8]
 # Webots' position control of the ERS-7 leg motors (AiboErs7.proto, WbMotor): P is Webots'
 # default controlPID; maxVelocity J1, J3; maxTorque. The stiff tracker stands in for ODE's
 # velocity motor.

@@ -52,6 +52,13 @@ genome:
   amplitude_max: 60.0
   w_sw: [1.0, 12.0]
   shank_deg: [-70.0, 20.0]
+# The closed-loop studies' default gaits (steer switch, evolve; docs/closed-loop.md), fastest
+# first: both swing about the stand (offsets -45 / +45, knees 85), a fast crawl (A 30, w_sw 9)
+# and a slow one (A 20, w_sw 6); on the flat floor, 12 s in the closed loop: ~110 and ~45 mm/s,
+# upright (docs/closed-loop.md#on-any-robot).
+loop_gaits:
+  - [30, 30, 85, 85, -45, 45, 9]
+  - [20, 20, 85, 85, -45, 45, 6]
 # physics.servo: webots on this robot: the same rate-limited P control with Go1's motor
 # limits (max velocity thigh 30.1, calf 20.06 rad/s; torque 23.7, 35.55 N m), a faster P
 # (20 /s) and a tracker scaled to the 8x heavier legs.
