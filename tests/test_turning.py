@@ -279,7 +279,7 @@ def test_the_search_runs_every_level_and_scores_the_weakest(monkeypatch):
                 "vibration_g": np.zeros(n, np.float32), "fallen": np.zeros(n, bool)}
 
     monkeypatch.setattr(app_turning, "measure", fake)
-    monkeypatch.setattr(simulator, "shared", lambda seconds: (None, None))
+    monkeypatch.setattr(simulator, "shared", lambda seconds, robot=None: (None, None))
     x, obj, fallen, extra = app_turning.search_family(
         "crawl", 1.0, 4, 2, seed=0, log=None, straight=STRAIGHT, blend_u=(0.5, 1.0))
     assert len(x) == 8 and obj.shape == (8, 2) and not fallen.any()
@@ -300,7 +300,7 @@ def test_over_seeds_reports_the_chosen_gaits_mean_and_spread(monkeypatch, tmp_pa
     calls = []
 
     def fake(family, seconds, population, generations, seed=0, gain=0.5, log=print,
-             curvature=False, straight=None, blend_u=(1.0,)):
+             curvature=False, straight=None, blend_u=(1.0,), robot=None):
         calls.append((seed, blend_u))
         x = np.array([np.append(STRAIGHT, 0.5)] * 2, np.float32)
         obj = np.array([[10.0 + 2 * seed, 60.0], [30.0, 10.0]])  # the second too slow
