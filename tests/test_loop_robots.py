@@ -109,3 +109,27 @@ def test_a_bad_robot_is_one_line(capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert "argument --robot" in err[-1] and "nosuchdog" in err[-1]
+
+
+def test_evolve_on_go1lite_records_its_robot_and_its_clip_replays_on_it(tmp_path):
+    """A tiny `steer evolve --robot go1lite`: its default gaits are the pool, supervisor.json
+    names the robot, the held-out rows are go1lite's, and evolve-clip's run of the supervisor
+    is on go1lite's model (12.7 kg; the ERS-7 is not a fifth of it)."""
+    import json
+    from mjx_gait.loop import evolveclip
+    out = tmp_path / "evo"
+    assert steer.main(["evolve", "--robot", "go1lite", "--population", "4", "--generations",
+                       "1", "--train-worlds", "1", "--validation-worlds", "1", "--test-worlds",
+                       "2", "--seconds", "1", "--out", str(out)]) == 0
+    rec = json.loads((out / "supervisor.json").read_text())
+    assert rec["robot"] == "go1lite"
+    np.testing.assert_array_equal(np.asarray(rec["pool"], np.float32),
+                                  switching.default_gaits("go1lite"))
+    held = json.loads((out / "heldout.json").read_text())
+    assert all(r["worlds"] == 2 for rows in held.values() for r in rows)
+    run, _ = evolveclip.simulate_one(evolveclip.load_supervisor(out / "supervisor.json"),
+                                     world=0, count=2, seconds=1.0)
+    mass = run.traj.m.body_subtreemass[0]
+    assert run.traj.robot.name == "go1lite"
+    assert mass == model.load(GO1).body_subtreemass[0]
+    assert mass > 5 * model.load(model.PhysicsOptions()).body_subtreemass[0]  # not the ERS-7

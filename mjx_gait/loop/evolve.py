@@ -307,7 +307,7 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
               "generations": opts.generations, "train_worlds": opts.train_worlds,
               "validation_worlds": opts.validation_worlds, "seconds": opts.seconds,
               "probe": not opts.no_probe, "train_s": train_s, "crn": opts.crn,
-              "reeval_elite": opts.reeval_elite,
+              "reeval_elite": opts.reeval_elite, "robot": opts.robot,
               "history": [{"seconds": g.seconds,
                            "best_distance_mm": float(g.objectives[:, 0].max()),
                            "least_fallen_share": float(g.objectives[:, 1].min())}

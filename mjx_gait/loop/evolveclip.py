@@ -47,7 +47,9 @@ def simulate_one(rec: dict, world: int, count: int, seconds: float):
         raise ValueError(f"--world: must be in 0..{count - 1} (--test-worlds {count}), "
                          f"got {world}")
     families = tuple(rec.get("families", ("crawl",)))
-    study = Study(seconds, probe=bool(rec.get("probe", True)), families=families)
+    # the robot it was evolved on (a supervisor.json from before the option: the ERS-7)
+    study = Study(seconds, probe=bool(rec.get("probe", True)), families=families,
+                  robot=rec.get("robot"))
     models, info = study.models(TEST_SEED, count)
     m = models[world]
     fam = study.pool_family(rec.get("pool_family", np.zeros(len(rec["pool"]), np.int32)))
