@@ -133,3 +133,15 @@ def test_evolve_on_go1lite_records_its_robot_and_its_clip_replays_on_it(tmp_path
     assert run.traj.robot.name == "go1lite"
     assert mass == model.load(GO1).body_subtreemass[0]
     assert mass > 5 * model.load(model.PhysicsOptions()).body_subtreemass[0]  # not the ERS-7
+
+
+def test_switch_clip_on_go1lite_runs_its_default_gaits():
+    """`steer switch-clip --robot go1lite`: the run's gaits are go1lite's own defaults (named by
+    their genes), not the ERS-7's amble and crawl, on go1lite's model."""
+    from mjx_gait.loop import switchclip
+    from mjx_gait.loop.options import SwitchClipOptions
+    run = switchclip.simulate(SwitchClipOptions(out="clip.gif", robot="go1lite", worlds=1,
+                                                seconds=1.0))
+    np.testing.assert_array_equal(run.gaits, switching.default_gaits("go1lite"))
+    assert run.names[0] == "30,30,85,85,-45,45,9"
+    assert run.traj.robot.name == "go1lite"

@@ -17,7 +17,7 @@ import numpy as np
 
 from mjx_gait.loop import measures as ms
 from mjx_gait.loop import simulator
-from mjx_gait.loop.options import STEER_GENOME, CourseOptions
+from mjx_gait.loop.options import CourseOptions
 from mjx_gait.loop.turning import FORMAT, measure
 from mjx_gait.sim import gaits as gaits_lib
 
@@ -200,6 +200,7 @@ def clip(opts: CourseOptions, family, path, result, kept, seconds):
 def study(opts: CourseOptions, log=print) -> list:
     """``steer course``: before / after on the square or the waypoint course, per family (one
     JSON line each printed); the rows."""
+    from mjx_gait.loop import switching
     path = course_points(opts.course, opts.side_mm)
     if opts.turning:
         gaits = load_gaits(opts.turning, opts.robot)
@@ -227,7 +228,8 @@ def study(opts: CourseOptions, log=print) -> list:
     rows, plots = [], []
     for fam in fams:
         turning = gaits.get(fam)
-        straight = turning[2] if turning else _straight(opts.robot)
+        # without --turning: the robot's slow default gait (the ERS-7's STEER_GENOME)
+        straight = turning[2] if turning else switching.default_gaits(opts.robot)[-1]
         which = ("before", "after") if opts.run == "both" else (opts.run,)
         prof = None
         if opts.profile and turning:
@@ -255,17 +257,6 @@ def study(opts: CourseOptions, log=print) -> list:
         log(f"wrote {opts.png}")
     return rows
 
-
-
-def _straight(robot):
-    """The straight gait without --turning: the ERS-7's slow crawl (STEER_GENOME), another
-    robot's slow default gait (`switching.default_gaits`, its last)."""
-    from mjx_gait.loop import switching
-    from mjx_gait.sim import genome, model
-    from mjx_gait.sim import robot as robot_lib
-    if robot_lib.is_paper_robot(model.robot_of(simulator.options_of(robot))):
-        return np.asarray(genome.parse_genome(STEER_GENOME))
-    return switching.default_gaits(robot)[-1]
 
 
 def _plot(png, path, plots, course):

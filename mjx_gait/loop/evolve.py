@@ -215,8 +215,8 @@ def pool_of(opts: EvolveOptions):
     gaits of `gaits_from`, duplicates dropped; each genome in each of `families` (family-major).
     Returns (pool (G, 7), pool_family (G,) indices into the families)."""
     from mjx_gait.loop import switching
-    pool = [np.asarray(switching.default_gaits(getattr(opts, "robot", None)) if opts.gaits is None
-                       else opts.gaits, np.float32)]
+    pool = [np.asarray(switching.default_gaits(opts.robot) if opts.gaits is None else opts.gaits,
+                       np.float32)]
     if opts.gaits_from:
         pool.append(run_gaits(opts.gaits_from))
     pool = np.concatenate(pool)

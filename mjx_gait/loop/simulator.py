@@ -46,7 +46,7 @@ def make(seconds: float, options=None, backend: str = "mujoco", nthread: int | N
 def shared(seconds: float, robot: str | None = None):
     """One `make(seconds)` per duration and robot (`options_of`), kept (its compiled
     controllers are cached per supervisor): the studies that run many batches of one length."""
-    return make(seconds, None if robot is None else options_of(robot))
+    return make(seconds, options_of(robot))
 
 
 def options_of(robot: str | None = None, **kw):

@@ -77,14 +77,15 @@ def simulate(opts: SwitchClipOptions) -> SwitchRun:
     opts, and opts.gaits, up_deg, down_deg, filter_s, dwell_s)."""
     from mjx_gait.loop import supervisors as sv
 
-    gaits = switching.check_gaits(opts.gaits)
+    gaits = switching.check_gaits(opts.gaits, opts.robot)
     if not 0 <= opts.world < opts.worlds:
         raise ValueError(f"--world: must be in 0..{opts.worlds - 1} (--worlds {opts.worlds}), "
                          f"got {opts.world}")
     if not opts.up_deg > opts.down_deg:
         raise ValueError(f"--up-deg ({opts.up_deg:g}) must be above --down-deg "
                          f"({opts.down_deg:g})")
-    names = DEFAULT_NAMES if opts.gaits is None else tuple(
+    ers7 = np.array_equal(gaits, np.asarray(switching.DEFAULT_GAITS, np.float32))
+    names = DEFAULT_NAMES if ers7 else tuple(
         ",".join(f"{v:g}" for v in g) for g in gaits)
     cs, t, models, loop = switching.setup(opts)
     m = models[opts.world]

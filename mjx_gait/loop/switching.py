@@ -108,8 +108,7 @@ def setup(opts: SwitchOptions, probe: bool = False):
 
     from mjx_gait.loop import senses
 
-    w, options = draw_worlds(opts.worlds, opts.roughness_mm, opts.seed,
-                             getattr(opts, "robot", None))
+    w, options = draw_worlds(opts.worlds, opts.roughness_mm, opts.seed, opts.robot)
     cs, t = simulator.make(opts.seconds, dataclasses.replace(options, probe=probe))
     noise = getattr(opts, "noise", 0.0)  # real senses (docs/closed-loop.md#real-senses)
     loop = closedloop.LoopOptions(tau_s=opts.tau_s,
@@ -121,7 +120,7 @@ def study(opts: SwitchOptions, log=print) -> list:
     """Runs the study; returns the table's rows (dicts) and prints them."""
     from mjx_gait.loop import supervisors as sv
 
-    robot = getattr(opts, "robot", None)
+    robot = opts.robot
     gaits = check_gaits(opts.gaits, robot)
     k = opts.worlds
     cs, t, models, loop = setup(opts)

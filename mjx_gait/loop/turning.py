@@ -288,18 +288,14 @@ def turn(opts: TurnOptions, log=print) -> dict:
 
 
 def straight_gait(opts: TurnOptions) -> np.ndarray:
-    """The straight gait (7,) of `steer turn`: --straight; left at its default (the ERS-7's
-    slow crawl) on another robot, that robot's slow default gait (`switching.default_gaits`,
-    its last)."""
+    """The straight gait (7,) of `steer turn`: --straight; left at its default, the robot's
+    slow default gait (`switching.default_gaits`, its last: on the ERS-7 the default itself,
+    STEER_GENOME)."""
     from mjx_gait.loop import switching
     from mjx_gait.loop.options import TurnOptions as _T
-    from mjx_gait.sim import model
-    from mjx_gait.sim import robot as robot_lib
-    straight = np.asarray(opts.straight, np.float32)
-    robot = model.robot_of(simulator.options_of(opts.robot))
-    if tuple(opts.straight) == _T().straight and not robot_lib.is_paper_robot(robot):
-        straight = switching.default_gaits(robot)[-1]
-    return straight
+    if tuple(opts.straight) == _T().straight:
+        return switching.default_gaits(opts.robot)[-1]
+    return np.asarray(opts.straight, np.float32)
 
 
 def _pair_radius(m, i, j):
