@@ -130,6 +130,66 @@ def test_the_policy_switches_on_its_alarm_with_hysteresis_and_dwell():
     assert seen[-1] == 0  # 2 deg (0.2) is below it: back to the fast gait
 
 
+def test_the_any_rule_is_a_threshold_per_filtered_signal():
+    """combine "any": the alarm is max_i w_i f_i of each signal filtered on its own, so one
+    signal over its own threshold up / w_i trips it, and two signals each below theirs do not,
+    though their weighted sum is over `up` (what the summed rule would switch on)."""
+    w = dict.fromkeys(policy.NAMES[:6], 0.0)
+    w.update(w_tilt=1.0, w_vibration=0.5)
+    p = _params(**w, up=1.0, hysteresis=0.5, filter_s=0.05, dwell_s=0.1, fast=0.0, calm=0.99)
+    dt = float(p["sample_s"])
+
+    def run(step, tilt_deg, acc_g):
+        st = policy._init(p)
+        for k in range(40):
+            st, _ = step(p, st, _sensed(roll=tilt_deg, acc=(0, 0, policy.G + acc_g), t=k * dt))
+        return st
+
+    # tilt 0.8 (8 deg / 10) and vibration 0.5 x 1.2 (6 m/s^2 / 5) = 0.6: each below up = 1
+    both = run(policy._step_any, 8.0, 6.0)
+    np.testing.assert_allclose(np.asarray(both.level)[[0, 2]], [0.8, 1.2], rtol=1e-3)
+    assert float(both.alarm) == pytest.approx(0.8, rel=1e-3) and int(both.calm) == 0
+    assert int(run(policy._step, 8.0, 6.0).calm) == 1  # the sum, 1.4, is over up
+    assert int(run(policy._step_any, 12.0, 0.0).calm) == 1  # tilt alone over its threshold
+    assert int(run(policy._step_any, 0.0, 11.0).calm) == 1  # vibration 0.5 x 2.2 = 1.1
+    assert policy.COMBINE["any"].step is policy._step_any
+
+
+def test_a_loop_across_families_can_start_on_the_fast_gaits_family():
+    """policy.params(start_on_fast=True): each robot settles and its CPG starts on its fast
+    gait's family (closedloop.start's start_family), exactly as a loop whose first family is
+    that one; without it every robot starts on the loop's first family."""
+    from mjx_gait.loop import chunked
+    t = ev.make_timing(1.0)
+    genes = np.array([[dict(zip(policy.NAMES, policy.LOWER))[n] if n not in ("up", "fast", "calm")
+                       else {"up": 3.0, "fast": f, "calm": 1 - f}[n] for n in policy.NAMES]
+                      for f in (0.0, 0.99)], np.float32)  # never switches; fast: crawl, trot
+    pool, fam = np.stack([STEER, STEER]), np.array([0, 1], np.int32)
+    cs = chunked.ChunkedSim(t, nthread=2)
+    opts = closedloop.LoopOptions(families=("crawl", "trot"))
+    p = policy.params(genes, pool, pool_family=fam, start_on_fast=True)
+    np.testing.assert_array_equal(np.asarray(p["start_family"]), [0, 1])
+    pre, st = closedloop.start(policy.POLICY, opts, t, pool, p)
+    trot_first = closedloop.LoopOptions(gait="trot", families=("trot", "crawl"))
+    p_t = policy.params(genes[[0, 0]], pool, pool_family=[0, 1])  # both trot, no start_family
+    pre_t, st_t = closedloop.start(policy.POLICY, trot_first, t, pool, p_t)
+    np.testing.assert_array_equal(np.asarray(pre[1]), np.asarray(pre_t[1]))
+    np.testing.assert_array_equal(np.asarray(st.u[1]), np.asarray(st_t.u[1]))
+    np.testing.assert_array_equal(np.asarray(st.family), [0, 1])
+    assert not np.array_equal(np.asarray(pre[0]), np.asarray(pre_t[0]))  # crawl's settle
+    out, log = cs.rollout(policy.POLICY, opts, pool, p)
+    # the trot starter against the trot alone on a loop that starts trotting
+    ref, _ = cs.rollout(policy.POLICY, trot_first, pool, p_t)
+    np.testing.assert_array_equal(out[1], ref[1])
+    assert np.all(log["family"][1] == 1) and np.all(log["family"][0] == 0)
+    crawl_first = policy.params(genes, pool, pool_family=fam)
+    assert "start_family" not in crawl_first
+    with pytest.raises(ValueError, match="start_on_fast"):
+        policy.params(genes, pool, start_on_fast=True)
+    with pytest.raises(ValueError, match="start_family"):
+        closedloop.start(policy.POLICY, closedloop.LoopOptions(), t, pool, p)
+
+
 def test_a_command_transition_time_sets_the_pace_of_the_genes():
     t = ev.make_timing(0.5)
     from mjx_gait.loop import supervisors as sv
@@ -214,9 +274,12 @@ def test_a_small_evolution_runs_end_to_end_and_scores_every_controller(tmp_path,
     out = tmp_path / "evo"
     code = steer.main(["evolve", "--population", "4", "--generations", "2",
                        "--train-worlds", "2", "--validation-worlds", "2", "--test-worlds", "4",
-                       "--seconds", "1", "--out", str(out)])
+                       "--seconds", "1", "--combine", "any", "--choose", "safest",
+                       "--out", str(out)])
     assert code == 0
+    assert "the safest pool gait on validation" in capsys.readouterr().out
     rec = json.loads((out / "supervisor.json").read_text())
+    assert rec["combine"] == "any" and rec["choose"] == "safest" and rec["start_on"] == "first"
     assert len(rec["genes"]) == len(policy.GENES) and len(rec["history"]) == 2
     assert np.all(np.asarray(rec["genes"]) >= policy.LOWER - 1e-5)
     held = json.loads((out / "heldout.json").read_text())
@@ -224,8 +287,11 @@ def test_a_small_evolution_runs_end_to_end_and_scores_every_controller(tmp_path,
     for rows in held.values():
         names = [r["controller"] for r in rows]
         assert names[:3] == ["gait 0 alone", "gait 1 alone", "tilt switcher (12/3 deg)"]
-        assert names[3] == "evolved supervisor"
+        assert names[3] == "evolved supervisor" and names[-1] == evolve.ORACLE
         assert all(r["worlds"] == 4 for r in rows)
+        bound = rows[-1]  # per world a single gait that did not fall, if one did not
+        assert bound["falls"] <= min(r["falls"] for r in rows[:2])
+        assert sum(bound["gaits_used"].values()) == 4
         evolved = rows[3]  # the paired test against the same worlds' single gaits
         paired = evolved["single_gaits_paired"]
         assert set(paired) >= {"distance_gain_mm", "distance_gain_ci", "dominates"}

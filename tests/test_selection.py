@@ -142,6 +142,24 @@ def test_order_is_the_final_choices_rule():
     assert selection.order(val, filled)[-1] == np.argmin(val[:, 1])
 
 
+def test_as_safe_as_the_safest_takes_the_farthest_that_falls_no_more():
+    val = np.array([[900, 0.25, 0], [1500, 0.125, 0], [1200, 0.0, 0], [2000, 0.5, 0],
+                    [1300, 0.125, 0]], np.float32)
+    np.testing.assert_array_equal(selection.order_under(val, 0.125), [1, 4, 2, 0, 3])
+    np.testing.assert_array_equal(selection.order_under(val, -1.0), selection.order(val))
+
+
+def test_the_oracle_takes_per_world_the_farthest_gait_that_did_not_fall():
+    d = np.array([[100.0, 300.0, 50.0], [200.0, 100.0, 80.0]])
+    f = np.array([[False, True, True], [True, False, True]])
+    dist, fell, pick = stats.oracle(d, f)
+    np.testing.assert_array_equal(pick, [0, 1, 1])  # world 2: both fell, the farther
+    np.testing.assert_array_equal(dist, [100.0, 100.0, 80.0])
+    np.testing.assert_array_equal(fell, [False, False, True])
+    with pytest.raises(ValueError, match="oracle"):
+        stats.oracle(d, f[:, :2])
+
+
 def test_the_archive_keeps_the_best_k_and_their_running_means():
     a = selection.empty(2, 3)
     assert len(selection.members(a)) == 0 and selection.record(a, "xyz") == []

@@ -445,7 +445,10 @@ def start(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing, gen
     The robot ramps from the stand to the first target of `genomes` (N, 7) and holds it,
     exactly as in `physics.controls` (the same code: its first `num_pre` rows, of the gait
     `opts.gait`, on the loop's robot: its stand, signs and servo), and the CPG starts on that gait's locked state (with `opts.families`, the
-    state also holds that family's index, lags and duty).
+    state also holds that family's index, lags and duty). With `opts.families`, params may hold
+    start_family (N,) int32, an index into the families per robot: that robot settles and its
+    CPG starts on that family instead (the family of its first gait; an evolved supervisor
+    starts on its fast gait's, `policy.params`).
 
     Returns:
       (pre (N, num_pre, 8) radians, LoopState batched over N).
@@ -454,20 +457,36 @@ def start(supervisor: Supervisor, opts: LoopOptions, timing: physics.Timing, gen
     if genomes.ndim != 2 or genomes.shape[-1] != NUM_GENES:
         raise ValueError(f"genomes: must have shape (N, {NUM_GENES}); got {genomes.shape}")
     one = dataclasses.replace(timing, seconds=timing.sample_period_s)
-    pre = physics.controls(genomes, one, opts.knee_swing_deg, opts.knee_lift,
-                           opts.servo, (opts.gait,), robot=_robot(opts))[:, :timing.num_pre]
-    u0 = jax.vmap(lambda g: cpg.locked_state(g[W_SW], opts.gait))(genomes)
+
+    def settle(gait):
+        return (physics.controls(genomes, one, opts.knee_swing_deg, opts.knee_lift, opts.servo,
+                                 (gait,), robot=_robot(opts))[:, :timing.num_pre],
+                jax.vmap(lambda g: cpg.locked_state(g[W_SW], gait))(genomes))
+
+    first = params.get("start_family") if isinstance(params, dict) else None
+    if first is not None and not opts.families:
+        raise ValueError("params start_family: needs LoopOptions.families (the loop's gait "
+                         "families to start on)")
+    pre, u0 = settle(opts.gait)
+    if first is not None:  # each robot settles and starts on its own family (its first gait's)
+        first = jnp.clip(jnp.asarray(first, jnp.int32), 0, len(opts.families) - 1)
+        for i, name in enumerate(opts.families):
+            if name != opts.gait:
+                pre_i, u0_i = settle(name)
+                pre = jnp.where((first == i)[:, None, None], pre_i, pre)
+                u0 = jnp.where((first == i)[:, None, None], u0_i, u0)
     sup0 = jax.vmap(supervisor.init)(params)
     n = genomes.shape[0]
     zero = jnp.zeros((n,), genomes.dtype)
     state = LoopState(u0, genomes, zero, pre[:, -1], sup0, jnp.zeros((n,), jnp.int32))
     if opts.families:  # the start family's lags and duty, no change yet
         phases_t, duty_t = _family_tables(opts)
-        i = opts.families.index(opts.gait)
+        i = (jnp.full((n,), opts.families.index(opts.gait), jnp.int32) if first is None
+             else first)
         state = state._replace(
-            family=jnp.full((n,), i, jnp.int32),
-            phases=jnp.broadcast_to(jnp.asarray(phases_t[i], genomes.dtype), (n, 4)),
-            duty=jnp.full((n,), duty_t[i], genomes.dtype),
+            family=i,
+            phases=jnp.asarray(phases_t, genomes.dtype)[i],
+            duty=jnp.asarray(duty_t, genomes.dtype)[i],
             since=jnp.full((n,), jnp.inf, genomes.dtype))
     if opts.senses is not None:  # each world's key, no reading yet
         state = state._replace(senses=senses_lib.init(opts.senses, n, genomes.dtype))

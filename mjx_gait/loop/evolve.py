@@ -38,7 +38,7 @@ import numpy as np
 from mjx_gait.app import runpaths
 from mjx_gait.loop import selection, simulator, stats
 from mjx_gait.loop.frontplot import plot_front
-from mjx_gait.loop.options import EvolveOptions
+from mjx_gait.loop.options import START_ON, EvolveOptions
 from mjx_gait.sim import model
 
 KINDS = ("flat", "rough", "slope", "slippery")
@@ -53,6 +53,8 @@ SLIPPERY = (0.25, 0.45)
 #: Seeds of the validation and test world sets (the training worlds' and the elite archive's
 #: fresh worlds': `selection.train_seed`, `selection.reeval_seed`).
 VALIDATION_SEED, TEST_SEED = 500, 1000
+#: The held-out rows' bound (`stats.oracle`): one single gait per world, chosen knowing it.
+ORACLE = "bound: per world the farthest single gait that did not fall"
 #: Seed of the screening worlds (`EvolveOptions.screen_worlds`): apart from every other set.
 SCREEN_SEED = 300
 
@@ -104,8 +106,17 @@ class Study:
 
     def __init__(self, seconds: float, tau_s: float = 0.5, probe: bool = True,
                  families=("crawl",), floor_mm: float = FLOOR_MM, noise: float = 0.0,
-                 noise_seed: int = 0, robot: str | None = None):
-        from mjx_gait.loop import closedloop, senses
+                 noise_seed: int = 0, robot: str | None = None, combine: str = "sum",
+                 start_on: str = "first"):
+        from mjx_gait.loop import closedloop, policy, senses
+        if combine not in policy.COMBINE:
+            raise ValueError(f"combine: must be one of {', '.join(policy.COMBINE)}, got "
+                             f"{combine!r}")
+        if start_on not in START_ON:
+            raise ValueError(f"start_on: must be one of {', '.join(START_ON)}, got {start_on!r}")
+        # the policy's rule of combining its signals (policy.COMBINE), and where a loop across
+        # families starts: on the first family, or on each supervisor's fast gait's family
+        self.combine, self.start_on = combine, start_on
         # robot: a name or robot.yaml path (None: the default, the ERS-7); the loop binds it
         options = simulator.options_of(robot, rough_floor_mm=floor_mm, probe=probe)
         self.robot = robot
@@ -159,9 +170,10 @@ class Study:
         k = len(models)
         rep = np.repeat(genes, k, axis=0)
         fam = None if pool_family is None else self.pool_family(pool_family)
-        p = policy.params(rep, pool, sample_s=self.timing.sample_period_s, pool_family=fam)
+        p = policy.params(rep, pool, sample_s=self.timing.sample_period_s, pool_family=fam,
+                          start_on_fast=fam is not None and self.start_on == "fast")
         starts = np.asarray(pool, np.float32)[np.asarray(p["fast_index"])]
-        return self.run(policy.POLICY, starts, p, list(models) * len(genes))
+        return self.run(policy.COMBINE[self.combine], starts, p, list(models) * len(genes))
 
 
 def per_candidate(m, count: int, seconds: float) -> np.ndarray:
@@ -246,7 +258,8 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
                                  f"{opts.noise if opts.test_noise is None else opts.test_noise:g})"
                                  if opts.noise or opts.test_noise else ""))
     study = Study(opts.seconds, opts.tau_s, probe=not opts.no_probe, families=families,
-                  noise=opts.noise, noise_seed=opts.seed, robot=opts.robot)
+                  noise=opts.noise, noise_seed=opts.seed, robot=opts.robot,
+                  combine=opts.combine, start_on=opts.start_on)
     log(simulator.header(opts.robot))
     screen = None
     if opts.screen_worlds:
@@ -282,7 +295,15 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
     m, _ = study.policies(final, pool, models, fam)
     val = per_candidate(m, opts.validation_worlds, opts.seconds)
     front = search.pareto_mask(val * SIGNS)
-    order = selection.order(val)  # fewest falls, then farthest
+    if opts.choose == "safest":  # the pool's gaits alone on the same validation worlds
+        singles = {i: _per_world(part, opts.seconds) for i, _, part in alone(study, pool, fam,
+                                                                             models)}
+        safest = min(singles, key=lambda i: (singles[i][1].mean(), -singles[i][0].mean()))
+        order = selection.order_under(val, float(singles[safest][1].mean()))
+        log(f"the safest pool gait on validation: gait {safest}, "
+            f"{singles[safest][0].mean():.4g} mm, fallen share {singles[safest][1].mean():.4g}")
+    else:
+        order = selection.order(val)  # fewest falls, then farthest
     chosen = final[order[0]]
     log(f"chosen on {opts.validation_worlds} validation worlds"
         + (f" (from the {source[order[0]]})" if opts.reeval_elite else "") + ": "
@@ -308,6 +329,7 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
               "validation_worlds": opts.validation_worlds, "seconds": opts.seconds,
               "probe": not opts.no_probe, "train_s": train_s, "crn": opts.crn,
               "reeval_elite": opts.reeval_elite, "robot": opts.robot,
+              "combine": opts.combine, "start_on": opts.start_on, "choose": opts.choose,
               "history": [{"seconds": g.seconds,
                            "best_distance_mm": float(g.objectives[:, 0].max()),
                            "least_fallen_share": float(g.objectives[:, 1].min())}
@@ -363,7 +385,7 @@ def heldout(study: Study, chosen, pool, opts: EvolveOptions, front=None, log=pri
     sets[f"{opts.test_worlds} changing-floor test worlds"] = (study, models, info["kind"])
     w35, options = switching.draw_worlds(opts.test_worlds, 35.0, TEST_SEED, study.robot)
     old = Study(opts.seconds, opts.tau_s, study.probe, study.families, options.rough_floor_mm,
-                study.noise, study.noise_seed, study.robot)
+                study.noise, study.noise_seed, study.robot, study.combine, study.start_on)
     m35 = simulator.models(old.sim, w35)
     fam = np.zeros(len(pool), np.int32) if pool_family is None else np.asarray(pool_family)
     sets[f"{opts.test_worlds} flat-then-35-mm-rough worlds"] = (old, m35, None)
@@ -396,26 +418,37 @@ def heldout(study: Study, chosen, pool, opts: EvolveOptions, front=None, log=pri
             rows.append(_row(label, part, st.seconds, kinds, extra))
             per_world[label] = _per_world(part, st.seconds)
         singles = [r for r in rows if r["controller"].startswith("gait ")]
+        labels = [r["controller"] for r in singles]
+        od, of, pick = stats.oracle([per_world[c][0] for c in labels],
+                                    [per_world[c][1] for c in labels])
+        bound = {"controller": ORACLE, "distance_mm": float(od.mean()), "falls": int(of.sum()),
+                 "worlds": int(k), **_by_kind(od, of, kinds), **stats.intervals(od, of),
+                 "gaits_used": {labels[i]: int((pick == i).sum()) for i in np.unique(pick)}}
+        fastest, safest = stats.fastest_and_safest(singles)
+        bound["single_gaits_paired"] = stats.compare_paired(
+            od, of, per_world[fastest["controller"]][0], per_world[safest["controller"]][1])
         for r in rows[-len(genes):]:  # the evolved supervisor and the front members
             r["single_gaits"] = v = stats.versus_single_gaits(r, singles)
             a, fastest, safest = (per_world[c] for c in (r["controller"], v["fastest"],
                                                          v["safest"]))
             r["single_gaits_paired"] = stats.compare_paired(a[0], a[1], fastest[0], safest[1])
+        rows.append(bound)
         out[name] = rows
         log(name + " (95 % bootstrap intervals over the worlds in [ ])")
         for r in rows:
             log("  " + ", ".join(_shown(k, v) for k, v in r.items()
                                  if not isinstance(v, dict)))
-        d = rows[-len(genes)]["single_gaits"]
+        d = rows[-len(genes) - 1]["single_gaits"]
         log(f"  the evolved supervisor {'dominates' if d['dominates'] else 'does not dominate'}"
             f" the single gaits outside the intervals (fastest: {d['fastest']}, safest: "
             f"{d['safest']})")
-        p = rows[-len(genes)]["single_gaits_paired"]
-        log(f"  paired over the worlds: distance {p['distance_gain_mm']:+.4g} mm "
-            f"[{p['distance_gain_ci'][0]:+.4g}, {p['distance_gain_ci'][1]:+.4g}] against the "
-            f"fastest, fall rate {p['fall_rate_change']:+.3g} [{p['fall_rate_change_ci'][0]:+.3g}"
-            f", {p['fall_rate_change_ci'][1]:+.3g}] against the safest: "
-            f"{'dominates' if p['dominates'] else 'does not dominate'}")
+        for who, r in (("the evolved supervisor", rows[-len(genes) - 1]), ("the bound", bound)):
+            p = r["single_gaits_paired"]
+            log(f"  {who}, paired over the worlds: distance {p['distance_gain_mm']:+.4g} mm "
+                f"[{p['distance_gain_ci'][0]:+.4g}, {p['distance_gain_ci'][1]:+.4g}] against the "
+                f"fastest, fall rate {p['fall_rate_change']:+.3g} "
+                f"[{p['fall_rate_change_ci'][0]:+.3g}, {p['fall_rate_change_ci'][1]:+.3g}] "
+                f"against the safest: {'dominates' if p['dominates'] else 'does not dominate'}")
     return out
 
 
@@ -428,14 +461,18 @@ def _shown(key, v) -> str:
 def _row(name, m, seconds, kinds, extra=None):
     from mjx_gait.loop import switching
     row = switching.summary(name, m, seconds, extra)
-    if kinds is not None:
-        dist = np.asarray(m.velocity) * seconds
-        fallen = np.asarray(m.fallen)
-        row["by_kind"] = {k: {"distance_mm": float(dist[kinds == k].mean()),
-                              "falls": int(fallen[kinds == k].sum())}
-                          for k in KINDS if np.any(kinds == k)}
+    row.update(_by_kind(np.asarray(m.velocity) * seconds, np.asarray(m.fallen), kinds))
     row.update(stats.intervals(np.asarray(m.velocity) * seconds, np.asarray(m.fallen)))
     return row
+
+
+def _by_kind(dist, fallen, kinds) -> dict:
+    """{"by_kind": {kind: {distance_mm, falls}}} of per-world values ({} without kinds)."""
+    if kinds is None:
+        return {}
+    return {"by_kind": {k: {"distance_mm": float(dist[kinds == k].mean()),
+                            "falls": int(fallen[kinds == k].sum())}
+                        for k in KINDS if np.any(kinds == k)}}
 
 
 

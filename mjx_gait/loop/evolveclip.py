@@ -49,14 +49,16 @@ def simulate_one(rec: dict, world: int, count: int, seconds: float):
     families = tuple(rec.get("families", ("crawl",)))
     # the robot it was evolved on (a supervisor.json from before the option: the ERS-7)
     study = Study(seconds, probe=bool(rec.get("probe", True)), families=families,
-                  robot=rec.get("robot"))
+                  robot=rec.get("robot"), combine=rec.get("combine", "sum"),
+                  start_on=rec.get("start_on", "first"))
     models, info = study.models(TEST_SEED, count)
     m = models[world]
     fam = study.pool_family(rec.get("pool_family", np.zeros(len(rec["pool"]), np.int32)))
     p = policy.params(rec["genes"][None], rec["pool"], sample_s=study.timing.sample_period_s,
-                      pool_family=fam)
+                      pool_family=fam, start_on_fast=fam is not None and study.start_on == "fast")
     start = rec["pool"][np.asarray(p["fast_index"])]
-    out, log, ctrl = study.sim.rollout(policy.POLICY, study.opts, start, p, models=[m],
+    out, log, ctrl = study.sim.rollout(policy.COMBINE[study.combine], study.opts, start, p,
+                                       models=[m],
                                        keep_controls=True)
     calm = np.asarray(log["sup"].calm[0])
     index = np.where(calm == 1, int(p["calm_index"][0]), int(p["fast_index"][0]))

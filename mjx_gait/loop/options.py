@@ -21,6 +21,13 @@ from mjx_gait.sim import checks
 from mjx_gait.sim import gaits as gaits_lib
 from mjx_gait.sim.records import option
 
+#: Where a loop across gait families starts (`steer evolve --start-on`, `evolve.Study`).
+START_ON = ("first", "fast")
+#: How the evolved supervisor combines its signals (`policy.COMBINE` holds their supervisors).
+COMBINE_RULES = ("sum", "any")
+#: The final choice's rules on the validation worlds (`steer evolve --choose`).
+CHOOSE_RULES = ("falls", "safest")
+
 #: The optimisers `steer evolve` takes (`opt/registry.py`'s entries marked `steer`).
 EVOLVE_ALGORITHMS = opt_registry.names(steer=True)
 
@@ -184,6 +191,14 @@ class EvolveOptions:
                                   "supervisor then switches families too, phases re-locking; "
                                   "the loop starts on the first), comma-separated, no repeats "
                                   "(default crawl)")
+    start_on: str = option("first", choices=START_ON,
+                           help="with several families, where each run starts: on the first "
+                                "family (default) or on the supervisor's fast gait's family "
+                                "(no re-lock into it at the start)")
+    combine: str = option("sum", choices=COMBINE_RULES,
+                          help="how the supervisor's alarm combines its signals: one weighted "
+                               "sum (default), or any: each signal filtered on its own against "
+                               "its own threshold up / w (docs/closed-loop.md)")
     algorithm: str = option("nsga2", choices=lambda: opt_registry.names(steer=True),
                             help="the optimiser (opt/optimizer.py's registry), default nsga2")
     population: int = option(24, parse=int_in(2, 4096), help="candidate supervisors per "
@@ -229,6 +244,11 @@ class EvolveOptions:
                                      "pool's own front: the gaits on the (distance, falls) "
                                      "front over all N worlds or over one kind of floor "
                                      "(default 0: the whole pool)")
+    choose: str = option("falls", choices=CHOOSE_RULES,
+                         help="the final choice on the validation worlds: falls, the fewest "
+                              "falls then the longest distance (default); safest, the longest "
+                              "distance among those that fall no more often than the pool's "
+                              "safest gait alone on the same worlds (else the fewest falls)")
     robot: str = robot_field()
 
 

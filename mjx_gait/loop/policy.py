@@ -8,6 +8,9 @@ nominal scale, and the alarm
 
     alarm <- alarm + a (sum_i w_i f_i - alarm),     a = 1 - exp(-dt / filter_s)
 
+or, with the combination rule "any" (`POLICY_ANY`, `COMBINE`), each signal filtered on its own,
+f_i <- f_i + a (f_i' - f_i), and alarm = max_i w_i f_i: a threshold up / w_i per signal, any one
+of them trips it (w_i = 0 switches a signal off), where the summed rule mixes them into one.
 It moves from the pool's `fast` gait to its `calm` gait when the alarm exceeds `up`, back when
 it falls below `up (1 - hysteresis)`, at most once per `dwell_s`; the CPG's parameters then
 move to the new gait with the time constant `transition_s` (`Command.tau_s`). Which two gaits
@@ -35,7 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjx_gait.sim import objectives, physics
-from mjx_gait.loop import closedloop
+from mjx_gait.loop import closedloop, options
 
 G = objectives.G  # m/s^2 per g, as the vibration objective's
 SIGNALS = ("tilt", "rate", "vibration", "slip", "support", "probe")
@@ -66,12 +69,14 @@ class PolicyState(NamedTuple):
     paws: jnp.ndarray  # (4, 2) paw x, y at the last sample (m)
     probe0: jnp.ndarray  # () the probe's first reading (m; -1: not yet read)
     k: jnp.ndarray  # () samples seen
+    level: jnp.ndarray  # (SIGNALS,) each scaled signal filtered on its own ("any" uses it)
 
 
 def _init(p):
     z = jnp.zeros((), jnp.float32)
     return PolicyState(jnp.zeros((), jnp.int32), z, z, jnp.zeros(2, jnp.float32),
-                       jnp.zeros((4, 2), jnp.float32), jnp.float32(-1.0), jnp.zeros((), jnp.int32))
+                       jnp.zeros((4, 2), jnp.float32), jnp.float32(-1.0), jnp.zeros((), jnp.int32),
+                       jnp.zeros(len(SIGNALS), jnp.float32))
 
 
 def signals(p, state: PolicyState, sensed: closedloop.Sensed):
@@ -93,11 +98,15 @@ def signals(p, state: PolicyState, sensed: closedloop.Sensed):
     return raw / SCALES, att, paws, probe0
 
 
-def _step(p, state: PolicyState, sensed):
+def _step(p, state: PolicyState, sensed, combine: str = "sum"):
     dt = p["sample_s"]
     f, att, paws, probe0 = signals(p, state, sensed)
     a = 1.0 - jnp.exp(-dt / p["filter_s"])
-    alarm = state.alarm + a * (jnp.dot(p["weights"], f) - state.alarm)
+    level = state.level + a * (f - state.level)
+    if combine == "any":  # a threshold per signal: the largest weighted filtered signal
+        alarm = jnp.max(p["weights"] * level)
+    else:  # one summed alarm, filtered (the rule of the first evolved supervisors)
+        alarm = state.alarm + a * (jnp.dot(p["weights"], f) - state.alarm)
     ready = state.since + dt >= p["dwell_s"]
     up = ready & (state.calm == 0) & (alarm > p["up"])
     down = ready & (state.calm == 1) & (alarm < p["up"] * (1.0 - p["hysteresis"]))
@@ -107,10 +116,17 @@ def _step(p, state: PolicyState, sensed):
     family = p["pool_family"][index] if "pool_family" in p else None  # static: the pool's kind
     cmd = closedloop.Command(p["pool"][index], p["steer"], family=family,
                              tau_s=p["transition_s"])
-    return PolicyState(calm, alarm, since, att, paws, probe0, state.k + 1), cmd
+    return PolicyState(calm, alarm, since, att, paws, probe0, state.k + 1, level), cmd
+
+
+def _step_any(p, state: PolicyState, sensed):
+    return _step(p, state, sensed, "any")
 
 
 POLICY = closedloop.Supervisor(_init, _step)
+POLICY_ANY = closedloop.Supervisor(_init, _step_any)
+#: The combination rules of the signals (`steer evolve --combine`): the supervisor of each.
+COMBINE = dict(zip(options.COMBINE_RULES, (POLICY, POLICY_ANY)))
 
 
 def decode(genes) -> dict:
@@ -120,10 +136,12 @@ def decode(genes) -> dict:
 
 
 def params(genes, pool, steer=0.0, sample_s=physics.Timing().sample_period_s,
-           pool_family=None):
+           pool_family=None, start_on_fast: bool = False):
     """POLICY's params for N robots from genomes (N, 13) (`GENES`) and a pool (G, 7) of gaits;
     pool_family: None (the loop's one family) or (G,) each pool gait's index into
-    `LoopOptions.families` (the loop then switches families with the gait).
+    `LoopOptions.families` (the loop then switches families with the gait); start_on_fast
+    (with pool_family): each robot's loop starts on its fast gait's family
+    (`closedloop.start`'s start_family) instead of the loop's first family.
 
     Raises:
       ValueError: genomes of the wrong shape or outside the bounds, or a pool not (G >= 1, 7).
@@ -146,6 +164,10 @@ def params(genes, pool, steer=0.0, sample_s=physics.Timing().sample_period_s,
             raise ValueError(f"pool_family: one family index per pool gait ({len(pool)}), got "
                              f"shape {fam.shape}")
         extra["pool_family"] = jnp.broadcast_to(jnp.asarray(fam), (n, len(pool)))
+        if start_on_fast:
+            extra["start_family"] = jnp.asarray(fam)[pool_index(col["fast"], len(pool))]
+    elif start_on_fast:
+        raise ValueError("start_on_fast: needs pool_family (a pool across gait families)")
     return {**extra,"weights": jnp.asarray(g[:, :len(SIGNALS)]),
             "up": jnp.asarray(col["up"]), "hysteresis": jnp.asarray(col["hysteresis"]),
             "filter_s": jnp.asarray(col["filter_s"]), "dwell_s": jnp.asarray(col["dwell_s"]),

@@ -63,6 +63,17 @@ def order(objectives, filled=None) -> np.ndarray:
     return np.lexsort((-obj[:, 0], obj[:, 1], ~filled))
 
 
+def order_under(objectives, max_fallen: float) -> np.ndarray:
+    """Indices best first by the rule "as safe as the safest": the rows whose fallen share
+    (column 1) is at most `max_fallen` (the safest single gait's on the same worlds) by the
+    longest distance (column 0), then the rest by `order`'s rule (fewest falls, farthest)."""
+    obj = np.asarray(objectives, np.float64)
+    ok = obj[:, 1] <= max_fallen + 1e-12
+    rest = order(obj)
+    return np.concatenate([np.nonzero(ok)[0][np.argsort(-obj[ok, 0], kind="stable")],
+                           rest[~ok[rest]]])
+
+
 def admit(archive: Archive, genes, objectives) -> Archive:
     """The archive after candidates `genes` (C, D), scored `objectives` (C, 3) on one world
     set, joined it: the k best of members and candidates stay, best first. A candidate equal

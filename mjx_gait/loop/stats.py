@@ -143,3 +143,23 @@ def compare_paired(a_distance, a_fallen, fastest_distance, safest_fallen, **kw) 
     out["dominates"] = (out["distance_at_least"] and out["falls_at_most"]
                         and (out["distance_above"] or out["falls_below"]))
     return out
+
+
+def oracle(distance_mm, fallen):
+    """The bound of a supervisor that picks one single gait per world knowing the floor: in
+    each world the farthest gait that did not fall there (the farthest when every gait fell).
+    A bound on choosing, not a controller (mid-run switches can beat it or lose to it).
+
+    Args:
+      distance_mm, fallen: (G, K) each single gait's distance and fall indicator per world.
+
+    Returns:
+      (distance (K,) mm, fallen (K,) bool, choice (K,) the gait index per world).
+    """
+    d, f = np.asarray(distance_mm, np.float64), np.asarray(fallen, bool)
+    if d.ndim != 2 or d.shape != f.shape or not d.size:
+        raise ValueError(f"oracle: need (G, K) distances and falls of one shape, got "
+                         f"{d.shape} and {f.shape}")
+    pick = np.where(f.all(0), d.argmax(0), np.where(f, -np.inf, d).argmax(0))
+    k = np.arange(d.shape[1])
+    return d[pick, k], f[pick, k], pick
