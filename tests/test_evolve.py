@@ -190,6 +190,32 @@ def test_a_loop_across_families_can_start_on_the_fast_gaits_family():
         closedloop.start(policy.POLICY, closedloop.LoopOptions(), t, pool, p)
 
 
+def test_the_study_passes_its_combine_rule_and_start_to_every_rollout(monkeypatch):
+    """evolve.Study(combine, start_on): `policies` runs `policy.COMBINE[combine]` with each
+    genome's fast gait's family as its start (start_on "fast", several families), the first
+    family otherwise; a bad rule or start is a one-line error before any simulator is built."""
+    seen = []
+    pool, fam = np.stack([STEER, AMBLE]), np.array([0, 1], np.int32)
+    genes = np.array([[dict(zip(policy.NAMES, policy.LOWER))[n] if n not in ("fast", "calm")
+                       else {"fast": f, "calm": 0.0}[n] for n in policy.NAMES]
+                      for f in (0.0, 0.99)], np.float32)  # fast: the crawl, the trot
+    for combine, start_on in (("any", "fast"), ("sum", "first")):
+        st = evolve.Study(1.0, families=("crawl", "trot"), combine=combine, start_on=start_on)
+        monkeypatch.setattr(st, "run", lambda sup, starts, p, models, opts=None: seen.append(
+            (sup, np.asarray(starts), p)) or (None, None))
+        st.policies(genes, pool, [None], fam)
+        sup, starts, p = seen[-1]
+        assert sup is policy.COMBINE[combine]
+        np.testing.assert_array_equal(starts, pool)  # each starts on its fast gait
+        if start_on == "fast":
+            np.testing.assert_array_equal(np.asarray(p["start_family"]), [0, 1])
+        else:
+            assert "start_family" not in p
+    for bad in ({"combine": "max"}, {"start_on": "calm"}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            evolve.Study(1.0, **bad)
+
+
 def test_a_command_transition_time_sets_the_pace_of_the_genes():
     t = ev.make_timing(0.5)
     from mjx_gait.loop import supervisors as sv
