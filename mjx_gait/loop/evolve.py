@@ -165,15 +165,21 @@ class Study:
     def policies(self, genes, pool, models, pool_family=None):
         """`policy.POLICY` genomes (P, 13) each in every world: (measures over P x K robots,
         row p * K + k, log). pool_family: (G,) each pool gait's index into the families."""
-        from mjx_gait.loop import policy
         genes = np.asarray(genes, np.float32)
-        k = len(models)
-        rep = np.repeat(genes, k, axis=0)
+        sup, starts, p = self.policy_params(np.repeat(genes, len(models), axis=0), pool,
+                                            pool_family)
+        return self.run(sup, starts, p, list(models) * len(genes))
+
+    def policy_params(self, genes, pool, pool_family=None):
+        """This study's policy for genomes (N, 13): (its supervisor, `policy.COMBINE` of the
+        study's rule; the start gaits (N, 7), each genome's fast gait; `policy.params`, starting
+        each run on its fast gait's family with start_on "fast" and several families)."""
+        from mjx_gait.loop import policy
         fam = None if pool_family is None else self.pool_family(pool_family)
-        p = policy.params(rep, pool, sample_s=self.timing.sample_period_s, pool_family=fam,
+        p = policy.params(genes, pool, sample_s=self.timing.sample_period_s, pool_family=fam,
                           start_on_fast=fam is not None and self.start_on == "fast")
         starts = np.asarray(pool, np.float32)[np.asarray(p["fast_index"])]
-        return self.run(policy.COMBINE[self.combine], starts, p, list(models) * len(genes))
+        return policy.COMBINE[self.combine], starts, p
 
 
 def per_candidate(m, count: int, seconds: float) -> np.ndarray:
@@ -296,12 +302,15 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
     val = per_candidate(m, opts.validation_worlds, opts.seconds)
     front = search.pareto_mask(val * SIGNS)
     if opts.choose == "safest":  # the pool's gaits alone on the same validation worlds
-        singles = {i: _per_world(part, opts.seconds) for i, _, part in alone(study, pool, fam,
-                                                                             models)}
-        safest = min(singles, key=lambda i: (singles[i][1].mean(), -singles[i][0].mean()))
-        order = selection.order_under(val, float(singles[safest][1].mean()))
-        log(f"the safest pool gait on validation: gait {safest}, "
-            f"{singles[safest][0].mean():.4g} mm, fallen share {singles[safest][1].mean():.4g}")
+        rows = []
+        for i, _, part in alone(study, pool, fam, models):
+            d, f = _per_world(part, opts.seconds)
+            rows.append({"controller": i, "distance_mm": float(d.mean()), "falls": int(f.sum())})
+        _, safest = stats.fastest_and_safest(rows)  # the fewest falls, then the farthest
+        share = safest["falls"] / opts.validation_worlds
+        order = selection.order_under(val, share)
+        log(f"the safest pool gait on validation: gait {safest['controller']}, "
+            f"{safest['distance_mm']:.4g} mm, fallen share {share:.4g}")
     else:
         order = selection.order(val)  # fewest falls, then farthest
     chosen = final[order[0]]
@@ -424,9 +433,9 @@ def heldout(study: Study, chosen, pool, opts: EvolveOptions, front=None, log=pri
         bound = {"controller": ORACLE, "distance_mm": float(od.mean()), "falls": int(of.sum()),
                  "worlds": int(k), **_by_kind(od, of, kinds), **stats.intervals(od, of),
                  "gaits_used": {labels[i]: int((pick == i).sum()) for i in np.unique(pick)}}
-        fastest, safest = stats.fastest_and_safest(singles)
+        fast_row, safe_row = stats.fastest_and_safest(singles)
         bound["single_gaits_paired"] = stats.compare_paired(
-            od, of, per_world[fastest["controller"]][0], per_world[safest["controller"]][1])
+            od, of, per_world[fast_row["controller"]][0], per_world[safe_row["controller"]][1])
         for r in rows[-len(genes):]:  # the evolved supervisor and the front members
             r["single_gaits"] = v = stats.versus_single_gaits(r, singles)
             a, fastest, safest = (per_world[c] for c in (r["controller"], v["fastest"],

@@ -42,7 +42,6 @@ def simulate_one(rec: dict, world: int, count: int, seconds: float):
     whose index is the pool gait asked for and whose signal is the alarm, world info dict)."""
     from mjx_gait.app import trajectory
     from mjx_gait.loop import switchclip
-    from mjx_gait.loop import policy
     if not 0 <= world < count:
         raise ValueError(f"--world: must be in 0..{count - 1} (--test-worlds {count}), "
                          f"got {world}")
@@ -53,12 +52,9 @@ def simulate_one(rec: dict, world: int, count: int, seconds: float):
                   start_on=rec.get("start_on", "first"))
     models, info = study.models(TEST_SEED, count)
     m = models[world]
-    fam = study.pool_family(rec.get("pool_family", np.zeros(len(rec["pool"]), np.int32)))
-    p = policy.params(rec["genes"][None], rec["pool"], sample_s=study.timing.sample_period_s,
-                      pool_family=fam, start_on_fast=fam is not None and study.start_on == "fast")
-    start = rec["pool"][np.asarray(p["fast_index"])]
-    out, log, ctrl = study.sim.rollout(policy.COMBINE[study.combine], study.opts, start, p,
-                                       models=[m],
+    sup, start, p = study.policy_params(rec["genes"][None], rec["pool"], rec.get(
+        "pool_family", np.zeros(len(rec["pool"]), np.int32)))
+    out, log, ctrl = study.sim.rollout(sup, study.opts, start, p, models=[m],
                                        keep_controls=True)
     calm = np.asarray(log["sup"].calm[0])
     index = np.where(calm == 1, int(p["calm_index"][0]), int(p["fast_index"][0]))

@@ -69,7 +69,7 @@ class PolicyState(NamedTuple):
     paws: jnp.ndarray  # (4, 2) paw x, y at the last sample (m)
     probe0: jnp.ndarray  # () the probe's first reading (m; -1: not yet read)
     k: jnp.ndarray  # () samples seen
-    level: jnp.ndarray  # (SIGNALS,) each scaled signal filtered on its own ("any" uses it)
+    level: jnp.ndarray  # (SIGNALS,) each scaled signal filtered on its own (rule "any"; else 0)
 
 
 def _init(p):
@@ -102,10 +102,11 @@ def _step(p, state: PolicyState, sensed, combine: str = "sum"):
     dt = p["sample_s"]
     f, att, paws, probe0 = signals(p, state, sensed)
     a = 1.0 - jnp.exp(-dt / p["filter_s"])
-    level = state.level + a * (f - state.level)
     if combine == "any":  # a threshold per signal: the largest weighted filtered signal
+        level = state.level + a * (f - state.level)
         alarm = jnp.max(p["weights"] * level)
     else:  # one summed alarm, filtered (the rule of the first evolved supervisors)
+        level = state.level  # unused by this rule: not filtered
         alarm = state.alarm + a * (jnp.dot(p["weights"], f) - state.alarm)
     ready = state.since + dt >= p["dwell_s"]
     up = ready & (state.calm == 0) & (alarm > p["up"])
