@@ -66,6 +66,43 @@ def test_the_probe_sees_a_hole_ahead():
     assert read[1] - read[0] == pytest.approx(evolve.FLOOR_MM * 1e-3 / down, rel=1e-3)
 
 
+def test_flat_shoulders_beside_the_rough_floor_replace_its_ledge():
+    """floor_sides_m: beside the 1 m wide height field the floor lies at z = 0 (flat, the
+    field's friction, set per world as the field's) instead of the plane z = -h: a ray down
+    at y = 0.8 m meets z = 0 with the shoulders and z = -h without; over the field itself
+    nothing changes."""
+    from mjx_gait.sim import worlds as worlds_lib
+    h = evolve.FLOOR_MM * 1e-3
+    down = np.array([0.0, 0.0, -1.0])
+    hit = {}
+    for sides in (0.0, 1.0):
+        m = model.load(model.PhysicsOptions(rough_floor_mm=evolve.FLOOR_MM, floor_sides_m=sides))
+        n = model.TERRAIN_NROW * model.TERRAIN_NCOL  # a world's field, flat at its top (z = 0)
+        mm = worlds_lib.mj_models(m, worlds_lib.Worlds(np.array([0.3], np.float32), None, None,
+                                                       np.ones((1, n), np.float32)))[0]
+        d = mujoco.MjData(mm)
+        mujoco.mj_forward(mm, d)
+        geomid = np.zeros(1, np.int32)
+        hit[sides] = [1.0 - mujoco.mj_ray(mm, d, np.array([x, y, 1.0]), down, None, 1, -1,
+                                          geomid)
+                      for x, y in ((1.0, 0.8), (1.0, -1.4), (1.0, 0.0), (1.0, 1.6))]
+        names = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) for i in range(m.ngeom)}
+        assert set(model.TERRAIN_SIDE_NAMES) <= names if sides else not set(
+            model.TERRAIN_SIDE_NAMES) & names
+        if sides:  # the worlds' friction reaches the shoulders, as it does the field
+            t = worlds_lib.Targets.of(m)
+            side = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, model.TERRAIN_SIDE_NAMES[1])
+            assert side in t.collide and mm.geom_friction[side, 0] == pytest.approx(0.3)
+    np.testing.assert_allclose(hit[0.0], [-h, -h, 0.0, -h], atol=1e-6)
+    np.testing.assert_allclose(hit[1.0], [0.0, 0.0, 0.0, -h], atol=1e-6)  # 1.6 m: beyond them
+    with pytest.raises(ValueError, match="floor_sides_m"):
+        model.PhysicsOptions(floor_sides_m=1.0)  # no rough floor to flank
+    with pytest.raises(ValueError, match="floor_sides_m"):
+        model.PhysicsOptions(rough_floor_mm=60.0, floor_sides_m=-1.0)
+    sm = evolve.Study(1.0, floor_sides_m=1.0).sim.m  # the study's simulator has them too
+    assert mujoco.mj_name2id(sm, mujoco.mjtObj.mjOBJ_GEOM, model.TERRAIN_SIDE_NAMES[0]) >= 0
+
+
 def _sensed(roll=0.0, pitch=0.0, acc=(0, 0, policy.G), contact=(1, 1, 1, 1), paws=None,
             probe=-1.0, t=0.0):
     paws = np.zeros((4, 3)) if paws is None else paws
@@ -88,8 +125,9 @@ def test_signals_are_the_documented_scaled_measures():
     s0 = policy._init(p)
     f, att, paws, probe0 = policy.signals(p, s0, _sensed(roll=5, pitch=-20, probe=0.16))
     # first sample: no rates, no slip; tilt = max(|roll|, |pitch|) / 10; a calm accelerometer
-    np.testing.assert_allclose(np.asarray(f), [2.0, 0, 0, 0, 0, 0], atol=1e-6)
-    s1 = s0._replace(k=jnp.int32(1), last=att, paws=paws, probe0=probe0)
+    np.testing.assert_allclose(np.asarray(f), [2.0, 0, 0, 0, 0, 0, 0], atol=1e-6)
+    s1 = s0._replace(k=jnp.int32(1), last=att, paws=paws, probe0=probe0,
+                     probe_last=jnp.float32(0.175))
     dt = float(p["sample_s"])
     moved = np.zeros((4, 3))
     moved[0, 0] = 0.0015  # LF slides 1.5 mm in one sample, in contact; RH moves in swing
@@ -98,7 +136,7 @@ def test_signals_are_the_documented_scaled_measures():
                                           contact=(1, 1, 1, 0), paws=moved, probe=0.18))
     slip = 1.5 / dt / 3  # mm/s, the mean over the three paws down
     np.testing.assert_allclose(np.asarray(f), [2.0, 3 / dt / 100, 0.5, slip / 50, 0,
-                                               0.02 / 0.01], rtol=1e-4)
+                                               0.02 / 0.01, 0.005 / dt / 0.1], rtol=1e-4)
     f, *_ = policy.signals(p, s1, _sensed(contact=(0, 1, 0, 0), paws=np.zeros((4, 3))))
     assert float(f[4]) == 1.0  # support lost: at most one paw down
 
@@ -153,6 +191,46 @@ def test_the_any_rule_is_a_threshold_per_filtered_signal():
     assert int(run(policy._step_any, 12.0, 0.0).calm) == 1  # tilt alone over its threshold
     assert int(run(policy._step_any, 0.0, 11.0).calm) == 1  # vibration 0.5 x 2.2 = 1.1
     assert policy.COMBINE["any"].step is policy._step_any
+
+
+def _run_probe(genes, readings, step=policy._step_any):
+    p = jax.tree.map(lambda a: a[0], policy.params(np.asarray([genes], np.float32),
+                                                   np.stack([AMBLE, STEER])))
+    st, calm, alarms = policy._init(p), [], []
+    for k, r in enumerate(readings):
+        st, cmd = step(p, st, _sensed(probe=r, t=k * 0.03))
+        calm.append(int(st.calm))
+        alarms.append(float(st.alarm))
+    return np.array(calm), np.array(alarms)
+
+
+def test_the_probe_rate_sees_a_broken_floor_ahead_and_not_a_slope():
+    """The 14-gene genome (`GENES_RATE`) weighs the probe's rate |reading - last| / 30 ms: a
+    reading that jumps from sample to sample (a rough floor ahead) trips it, one that drifts
+    as far but slowly (a slope ahead) does not; a missing reading (-1) is no rate. The
+    13-gene genome is the six-signal policy: blind to it, whatever the reading does."""
+    g = dict(zip(policy.NAMES, policy.LOWER))
+    g.update(up=1.0, hysteresis=0.5, filter_s=0.05, dwell_s=0.1, fast=0.0, calm=0.99)
+    base = [g[n] for n in policy.NAMES]
+    rate = base + [1.0]  # w_probe_rate: the threshold is 0.1 m/s, 3 mm a sample
+    rng = np.random.default_rng(0)
+    rough = 0.16 + np.concatenate([np.zeros(10), rng.uniform(0, 0.03, 40)])  # jumps, mean 15 mm
+    slope = 0.16 + np.concatenate([np.zeros(10), np.linspace(0, 0.04, 40)])  # 1 mm a sample
+    assert _run_probe(rate, rough)[0][-1] == 1 and _run_probe(rate, slope)[0].max() == 0
+    gaps = np.where(np.arange(50) % 2 == 0, -1.0, rough)  # every other sample missing
+    assert _run_probe(rate, gaps)[1].max() == 0
+    for step in (policy._step, policy._step_any):
+        calm, alarm = _run_probe(base, rough, step)
+        assert calm.max() == 0 and alarm.max() == 0  # every weight 0 but the rate's: no alarm
+    # w_probe_rate = 0 is the 13-gene policy: the same alarms, bit for bit (rule "any")
+    w = dict(g, w_tilt=0.5, w_probe=0.3)
+    base, off = [w[n] for n in policy.NAMES], [w[n] for n in policy.NAMES] + [0.0]
+    np.testing.assert_array_equal(_run_probe(base, rough)[1], _run_probe(off, rough)[1])
+    assert policy.decode(off)["w_probe_rate"] == 0.0 and len(policy.decode(base)) == 13
+    with pytest.raises(ValueError, match="w_probe_rate outside"):
+        policy.params(np.asarray([base + [2.0]], np.float32), np.stack([AMBLE, STEER]))
+    with pytest.raises(ValueError, match=r"\(N, 13\) or \(N, 14\)"):
+        policy.params(np.zeros((1, 12), np.float32), np.stack([AMBLE, STEER]))
 
 
 def test_a_loop_across_families_can_start_on_the_fast_gaits_family():
@@ -293,6 +371,9 @@ def test_cli_errors_are_one_line_before_any_work(tmp_path, capsys):
     assert steer.main(["evolve", "--out", str(tmp_path / "o")]) == 2
     assert "--force" in capsys.readouterr().err
     assert (tmp_path / "o" / "supervisor.json").read_text() == "{}"
+    assert steer.main(["evolve", "--probe-rate", "--no-probe", "--out", str(tmp_path / "p")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--probe-rate" in err and not (tmp_path / "p").exists()
 
 
 @pytest.mark.slow
@@ -301,13 +382,16 @@ def test_a_small_evolution_runs_end_to_end_and_scores_every_controller(tmp_path,
     code = steer.main(["evolve", "--population", "4", "--generations", "2",
                        "--train-worlds", "2", "--validation-worlds", "2", "--test-worlds", "4",
                        "--seconds", "1", "--combine", "any", "--choose", "safest",
-                       "--out", str(out)])
+                       "--probe-rate", "--out", str(out)])
     assert code == 0
     assert "the safest pool gait on validation" in capsys.readouterr().out
     rec = json.loads((out / "supervisor.json").read_text())
     assert rec["combine"] == "any" and rec["choose"] == "safest" and rec["start_on"] == "first"
-    assert len(rec["genes"]) == len(policy.GENES) and len(rec["history"]) == 2
-    assert np.all(np.asarray(rec["genes"]) >= policy.LOWER - 1e-5)
+    assert len(rec["genes"]) == len(policy.GENES_RATE) and len(rec["history"]) == 2
+    assert rec["probe_rate"] and "w_probe_rate" in rec["decoded"]
+    names, lower, upper = policy.genome(probe_rate=True)
+    assert np.all(np.asarray(rec["genes"]) >= lower - 1e-5)
+    assert (out / "front.csv").read_text().splitlines()[0].endswith(",calm,w_probe_rate")
     held = json.loads((out / "heldout.json").read_text())
     assert len(held) == 2
     for rows in held.values():

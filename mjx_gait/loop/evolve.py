@@ -107,7 +107,7 @@ class Study:
     def __init__(self, seconds: float, tau_s: float = 0.5, probe: bool = True,
                  families=("crawl",), floor_mm: float = FLOOR_MM, noise: float = 0.0,
                  noise_seed: int = 0, robot: str | None = None, combine: str = "sum",
-                 start_on: str = "first"):
+                 start_on: str = "first", floor_sides_m: float = 0.0):
         from mjx_gait.loop import closedloop, policy, senses
         if combine not in policy.COMBINE:
             raise ValueError(f"combine: must be one of {', '.join(policy.COMBINE)}, got "
@@ -118,7 +118,10 @@ class Study:
         # families starts: on the first family, or on each supervisor's fast gait's family
         self.combine, self.start_on = combine, start_on
         # robot: a name or robot.yaml path (None: the default, the ERS-7); the loop binds it
-        options = simulator.options_of(robot, rough_floor_mm=floor_mm, probe=probe)
+        # floor_sides_m: flat shoulders beside the 1 m wide floor (0: a ledge of floor_mm there)
+        options = simulator.options_of(robot, rough_floor_mm=floor_mm, probe=probe,
+                                       floor_sides_m=floor_sides_m)
+        self.floor_sides_m = floor_sides_m
         self.robot = robot
         self.sim, self.timing = simulator.make(seconds, options)
         families = tuple(families)
@@ -163,7 +166,7 @@ class Study:
         return None if len(self.families) == 1 else np.asarray(pool_family, np.int32)
 
     def policies(self, genes, pool, models, pool_family=None):
-        """`policy.POLICY` genomes (P, 13) each in every world: (measures over P x K robots,
+        """`policy.POLICY` genomes (P, 13 or 14) each in every world: (measures over P x K robots,
         row p * K + k, log). pool_family: (G,) each pool gait's index into the families."""
         genes = np.asarray(genes, np.float32)
         sup, starts, p = self.policy_params(np.repeat(genes, len(models), axis=0), pool,
@@ -171,7 +174,7 @@ class Study:
         return self.run(sup, starts, p, list(models) * len(genes))
 
     def policy_params(self, genes, pool, pool_family=None):
-        """This study's policy for genomes (N, 13): (its supervisor, `policy.COMBINE` of the
+        """This study's policy for genomes (N, 13 or 14): (its supervisor, `policy.COMBINE` of the
         study's rule; the start gaits (N, 7), each genome's fast gait; `policy.params`, starting
         each run on its fast gait's family with start_on "fast" and several families)."""
         from mjx_gait.loop import policy
@@ -256,6 +259,8 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
     from mjx_gait.loop import policy
 
     out_dir = Path(opts.out)
+    if opts.probe_rate and opts.no_probe:
+        raise ValueError("--probe-rate: needs the chest probe (drop --no-probe)")
     pool, fam = pool_of(opts)
     families = tuple(opts.families)
     log(f"pool of {len(pool)} gaits in {', '.join(families)}; {opts.algorithm}, population "
@@ -265,18 +270,20 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
                                  if opts.noise or opts.test_noise else ""))
     study = Study(opts.seconds, opts.tau_s, probe=not opts.no_probe, families=families,
                   noise=opts.noise, noise_seed=opts.seed, robot=opts.robot,
-                  combine=opts.combine, start_on=opts.start_on)
+                  combine=opts.combine, start_on=opts.start_on,
+                  floor_sides_m=opts.floor_sides)
     log(simulator.header(opts.robot))
     screen = None
     if opts.screen_worlds:
         pool, fam, screen = screen_pool(study, pool, fam, opts.screen_worlds, log)
-    box = search.Box(policy.LOWER, policy.UPPER, policy.NAMES)
+    names, lower, upper = policy.genome(opts.probe_rate)
+    box = search.Box(lower, upper, names)
     problem = Problem(1, np.full((1, 3), 1 / 3, np.float32), SIGNS, box)
     entry = optimizer_lib.REGISTRY[opts.algorithm]
     algo = entry.make(problem, *[ga.GAOptions(population=opts.population,
                                               generations=opts.generations)
                                  if s == "ga" else _default_options(s) for s in entry.sections])
-    state = {"generation": 0, "archive": (selection.empty(opts.reeval_elite, len(policy.GENES))
+    state = {"generation": 0, "archive": (selection.empty(opts.reeval_elite, len(names))
                                           if opts.reeval_elite else None)}
 
     def evaluate(cands):
@@ -317,7 +324,7 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
     log(f"chosen on {opts.validation_worlds} validation worlds"
         + (f" (from the {source[order[0]]})" if opts.reeval_elite else "") + ": "
         + ", ".join(f"{k} {v:.4g}" for k, v in zip(OBJECTIVES, val[order[0]])))
-    rows = [",".join(("front",) + OBJECTIVES + policy.NAMES)]
+    rows = [",".join(("front",) + OBJECTIVES + names)]
     rows += [",".join([str(int(front[i]))] + [f"{v:.6g}" for v in val[i]]
                       + [f"{v:.6g}" for v in final[i]]) for i in np.argsort(-val[:, 0])]
     runpaths.write_output(out_dir, "front.csv", "\n".join(rows) + "\n")  # atomic, made if new
@@ -336,7 +343,8 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
               "algorithm": opts.algorithm, "population": opts.population,
               "generations": opts.generations, "train_worlds": opts.train_worlds,
               "validation_worlds": opts.validation_worlds, "seconds": opts.seconds,
-              "probe": not opts.no_probe, "train_s": train_s, "crn": opts.crn,
+              "probe": not opts.no_probe, "probe_rate": opts.probe_rate,
+              "floor_sides_m": opts.floor_sides, "train_s": train_s, "crn": opts.crn,
               "reeval_elite": opts.reeval_elite, "robot": opts.robot,
               "combine": opts.combine, "start_on": opts.start_on, "choose": opts.choose,
               "history": [{"seconds": g.seconds,

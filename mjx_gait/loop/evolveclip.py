@@ -29,9 +29,10 @@ def load_supervisor(path) -> dict:
         pool = np.asarray(rec["pool"], np.float32)
     except (ValueError, KeyError, TypeError) as e:
         raise ValueError(f"--supervisor: {p}: not a supervisor.json ({e})") from None
-    if genes.shape != (len(policy.GENES),) or pool.ndim != 2 or pool.shape[1] != 7:
-        raise ValueError(f"--supervisor: {p}: genes must be ({len(policy.GENES)},) and the pool "
-                         f"(G, 7); got {genes.shape} and {pool.shape}")
+    sizes = (len(policy.GENES), len(policy.GENES_RATE))
+    if genes.shape not in [(n,) for n in sizes] or pool.ndim != 2 or pool.shape[1] != 7:
+        raise ValueError(f"--supervisor: {p}: genes must be ({sizes[0]},) or ({sizes[1]},) and "
+                         f"the pool (G, 7); got {genes.shape} and {pool.shape}")
     rec["genes"], rec["pool"] = genes, pool
     return rec
 
@@ -49,7 +50,8 @@ def simulate_one(rec: dict, world: int, count: int, seconds: float):
     # the robot it was evolved on (a supervisor.json from before the option: the ERS-7)
     study = Study(seconds, probe=bool(rec.get("probe", True)), families=families,
                   robot=rec.get("robot"), combine=rec.get("combine", "sum"),
-                  start_on=rec.get("start_on", "first"))
+                  start_on=rec.get("start_on", "first"),
+                  floor_sides_m=float(rec.get("floor_sides_m", 0.0)))
     models, info = study.models(TEST_SEED, count)
     m = models[world]
     sup, start, p = study.policy_params(rec["genes"][None], rec["pool"], rec.get(

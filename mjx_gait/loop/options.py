@@ -214,6 +214,14 @@ class EvolveOptions:
     tau_s: float = option(0.5, parse=positive, help="the tilt switcher's gene transition time "
                                                     "constant (s), default 0.5")
     no_probe: bool = option(False, help="without the chest distance probe (its signal reads 0)")
+    floor_sides: float = option(0.0, parse=nonnegative, metavar="M",
+                                help="flat shoulders this wide (m) beside the changing floors' "
+                                     "1 m wide field, so a robot that turns off it walks on "
+                                     "instead of off a 60 mm ledge (default 0: the ledge, the "
+                                     "studies before 2026-12-22)")
+    probe_rate: bool = option(False, help="a seventh signal, the chest probe's rate of change "
+                                          "(the floor ahead broken: rough, not a slope), its "
+                                          "weight a 14th gene (default: the six signals)")
     seed: int = option(0, parse=integer, help="the optimiser's random key (default 0)")
     out: str = option("runs/evolve", parse=text, metavar="DIR",
                       help="where supervisor.json, front.csv, heldout.json and front.png go "

@@ -82,7 +82,7 @@ def _variant_spec(options: PhysicsOptions) -> mujoco.MjSpec:
             if g.conaffinity or g.contype:
                 g.solref = list(robot.webots_contact_solref)
     if options.rough_floor_mm > 0:
-        _rough_floor(spec, options.rough_floor_mm * 1e-3)
+        _rough_floor(spec, options.rough_floor_mm * 1e-3, options.floor_sides_m)
     if options.probe:
         _chest_probe(spec, robot)
     return spec
@@ -120,10 +120,14 @@ TERRAIN_Y = (-0.5, 0.5)
 TERRAIN_CELL_M = 0.02
 TERRAIN_NCOL = round((TERRAIN_X[1] - TERRAIN_X[0]) / TERRAIN_CELL_M) + 1
 TERRAIN_NROW = round((TERRAIN_Y[1] - TERRAIN_Y[0]) / TERRAIN_CELL_M) + 1
+#: The flat shoulders beside the height field (`PhysicsOptions.floor_sides_m`): -y side, +y side.
+TERRAIN_SIDE_NAMES = ("terrain_side_right", "terrain_side_left")
 
 
-def _rough_floor(spec: mujoco.MjSpec, height_m: float) -> None:
-    """Adds the height field of a rough floor of height `height_m` (m) and lowers the plane.
+def _rough_floor(spec: mujoco.MjSpec, height_m: float, sides_m: float = 0.0) -> None:
+    """Adds the height field of a rough floor of height `height_m` (m) and lowers the plane;
+    with `sides_m` > 0 also a flat shoulder that wide on each side of it (y beyond TERRAIN_Y),
+    its top at z = 0, colliding and rubbing as the height field does.
 
     The height field collides on its own contype bit (2) with every robot collision geom but
     the cylinders (the Webots fore claws): MJX has no height-field/cylinder collision, so in
@@ -147,6 +151,15 @@ def _rough_floor(spec: mujoco.MjSpec, height_m: float) -> None:
     g.contype, g.conaffinity, g.condim = 2, 0, floor.condim
     g.friction, g.solref, g.solimp = floor.friction, floor.solref, floor.solimp
     g.material = floor.material
+    for name, sign in zip(TERRAIN_SIDE_NAMES, (-1.0, 1.0)) if sides_m > 0 else ():
+        b = spec.worldbody.add_geom()
+        b.name, b.type = name, mujoco.mjtGeom.mjGEOM_BOX
+        b.size = [(TERRAIN_X[1] - TERRAIN_X[0]) / 2, sides_m / 2, height_m / 2]
+        edge = TERRAIN_Y[1] if sign > 0 else TERRAIN_Y[0]
+        b.pos = [(TERRAIN_X[0] + TERRAIN_X[1]) / 2, edge + sign * sides_m / 2, -height_m / 2]
+        b.contype, b.conaffinity, b.condim = g.contype, g.conaffinity, g.condim
+        b.friction, b.solref, b.solimp = g.friction, g.solref, g.solimp
+        b.material = g.material
     floor.pos = [floor.pos[0], floor.pos[1], -height_m]
 
 

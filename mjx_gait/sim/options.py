@@ -62,6 +62,11 @@ class PhysicsOptions:
         field `TERRAIN_NAME` over the walking area whose surface lies between z = -h and 0, the
         plane lowered to z = -h under it. Its heights are flat (z = 0) until a world sets
         them (`mjx_gait.sim.worlds`); the rolled-out worlds always set them.
+      floor_sides_m: with a rough floor, flat shoulders this wide (m) on both sides of the
+        height field (`TERRAIN_SIDE_NAMES`: boxes whose tops lie at z = 0, the floor's level,
+        colliding as the height field does, with its friction), so that a robot that turns
+        off the 1 m wide field walks on on flat floor instead of off a ledge of h; 0 (the
+        default, every study before 2026-12-22): none, the plane z = -h beside the field.
       contact_buffer: MuJoCo Warp only: its contact and constraint buffers as a multiple of
         the most one world can need (`mjwarp.contact_capacity`); below 1 an overflow is
         possible and stops the run. The model itself is unchanged.
@@ -86,6 +91,7 @@ class PhysicsOptions:
     servo: str = "webots"
     contact: str = "mujoco"
     rough_floor_mm: float = 0.0
+    floor_sides_m: float = 0.0
     contact_buffer: float = 1.0
     warp_graph: str | None = None
     warp_deterministic: bool = False
@@ -98,6 +104,11 @@ class PhysicsOptions:
                 raise ValueError(f"{name}: must be one of {allowed}, got {getattr(self, name)!r}")
         if not self.rough_floor_mm >= 0:
             raise ValueError(f"rough_floor_mm: must be >= 0, got {self.rough_floor_mm!r}")
+        if not self.floor_sides_m >= 0:
+            raise ValueError(f"floor_sides_m: must be >= 0, got {self.floor_sides_m!r}")
+        if self.floor_sides_m > 0 and not self.rough_floor_mm > 0:
+            raise ValueError(f"floor_sides_m: shoulders beside the rough floor need one "
+                             f"(rough_floor_mm > 0), got {self.floor_sides_m!r} and none")
         if not self.contact_buffer > 0:
             raise ValueError(f"contact_buffer: must be > 0, got {self.contact_buffer!r}")
         if self.warp_graph not in (None, "graph", "none"):
