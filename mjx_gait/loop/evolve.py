@@ -402,7 +402,8 @@ def heldout(study: Study, chosen, pool, opts: EvolveOptions, front=None, log=pri
     sets[f"{opts.test_worlds} changing-floor test worlds"] = (study, models, info["kind"])
     w35, options = switching.draw_worlds(opts.test_worlds, 35.0, TEST_SEED, study.robot)
     old = Study(opts.seconds, opts.tau_s, study.probe, study.families, options.rough_floor_mm,
-                study.noise, study.noise_seed, study.robot, study.combine, study.start_on)
+                study.noise, study.noise_seed, study.robot, study.combine, study.start_on,
+                study.floor_sides_m)
     m35 = simulator.models(old.sim, w35)
     fam = np.zeros(len(pool), np.int32) if pool_family is None else np.asarray(pool_family)
     sets[f"{opts.test_worlds} flat-then-35-mm-rough worlds"] = (old, m35, None)
