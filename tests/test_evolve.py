@@ -429,6 +429,48 @@ def test_a_small_evolution_runs_end_to_end_and_scores_every_controller(tmp_path,
     assert "supervisor.json" in capsys.readouterr().err
 
 
+def test_a_run_stopped_after_its_validation_goes_on_without_searching_again(tmp_path,
+                                                                            monkeypatch):
+    """evolve writes CHECKPOINT once the search and validation are done; started again with
+    the same options (a run stopped in its held-out comparison) it goes straight on to the
+    comparison, choosing the same supervisor; other options are a one-line error naming the
+    file and the option, and force starts over."""
+    from mjx_gait.opt import search
+    out = tmp_path / "evo"
+    # the shapes of the end-to-end test above (its compiled programs serve this one too)
+    opts = EvolveOptions(population=4, generations=1, train_worlds=2, validation_worlds=2,
+                         test_worlds=4, seconds=1.0, combine="any", probe_rate=True,
+                         out=str(out))
+    seen = []
+
+    def stop(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(evolve, "heldout", stop)
+    with pytest.raises(KeyboardInterrupt):
+        evolve.evolve(opts, log=lambda *_: None)
+    done = json.loads((out / evolve.CHECKPOINT).read_text())
+    assert not (out / "supervisor.json").exists() and (out / "front.csv").exists()
+    assert len(done["final"][0]) == len(policy.GENES_RATE) and done["history"]
+
+    def no_search(*a, **k):
+        raise AssertionError("searched again")
+
+    monkeypatch.setattr(search, "minimize", no_search)
+    monkeypatch.setattr(evolve, "heldout", lambda st, chosen, *a, **k: seen.append(chosen) or {})
+    monkeypatch.setattr(evolve, "plot_front", lambda *a, **k: None)
+    evolve.evolve(opts, log=seen.append)
+    rec = json.loads((out / "supervisor.json").read_text())
+    assert rec["genes"] == pytest.approx(done["final"][done["chosen"]])
+    assert rec["history"] == done["history"] and rec["train_s"] == done["train_s"]
+    assert any(evolve.CHECKPOINT in str(m) and "going on" in str(m) for m in seen)
+    other = dataclasses.replace(opts, seed=1)
+    with pytest.raises(ValueError, match=r"validation.json: from other options \(seed\)"):
+        evolve.evolve(other, log=lambda *_: None)
+    with pytest.raises(AssertionError, match="searched again"):  # force: starts over
+        evolve.evolve(dataclasses.replace(other, force=True), log=lambda *_: None)
+
+
 def test_a_config_file_gives_a_demos_options_and_the_command_line_wins(tmp_path, capsys):
     parser = steer.parser()
     cfg = tmp_path / "evolve.yaml"

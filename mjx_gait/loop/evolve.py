@@ -250,17 +250,26 @@ def pool_of(opts: EvolveOptions):
     return np.tile(pool, (len(families), 1)), fam
 
 
+#: Written once the search and the validation are done (`evolve`): a run stopped later (in the
+#: held-out comparison) goes on from it when started again with the same options.
+CHECKPOINT = "validation.json"
+
+
 def evolve(opts: EvolveOptions, log=print) -> dict:
     """Runs the optimisation and the held-out comparison; writes opts.out/{supervisor.json,
-    front.csv, heldout.json, front.png}; returns the held-out results ({set: rows})."""
-    from mjx_gait.opt import ga, search
-    from mjx_gait.opt import optimizer as optimizer_lib
-    from mjx_gait.opt.algorithm import Problem
+    front.csv, heldout.json, front.png} (and CHECKPOINT after the validation: started again
+    with the same options, a run stopped after it goes on to the held-out comparison without
+    searching again); returns the held-out results ({set: rows}).
+
+    Raises:
+      ValueError: bad options, or a CHECKPOINT in opts.out from other options (without force).
+    """
     from mjx_gait.loop import policy
 
     out_dir = Path(opts.out)
     if opts.probe_rate and opts.no_probe:
         raise ValueError("--probe-rate: needs the chest probe (drop --no-probe)")
+    done = _checkpoint(out_dir / CHECKPOINT, opts)
     pool, fam = pool_of(opts)
     families = tuple(opts.families)
     log(f"pool of {len(pool)} gaits in {', '.join(families)}; {opts.algorithm}, population "
@@ -273,6 +282,78 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
                   combine=opts.combine, start_on=opts.start_on,
                   floor_sides_m=opts.floor_sides)
     log(simulator.header(opts.robot))
+    if done is None:
+        done = _search_and_validate(opts, study, pool, fam, log)
+        runpaths.write_output(out_dir, CHECKPOINT, json.dumps(done) + "\n")
+    else:
+        log(f"{out_dir}/{CHECKPOINT}: the search and validation of these options are done; "
+            "going on to the held-out comparison")
+    pool, fam = np.asarray(done["pool"], np.float32), np.asarray(done["pool_family"], np.int32)
+    final, val = np.asarray(done["final"], np.float32), np.asarray(done["validation"])
+    front, members = np.asarray(done["front"], bool), np.asarray(done["members"], int)
+    chosen = final[done["chosen"]]
+    test_noise = opts.noise if opts.test_noise is None else opts.test_noise
+    tested = study if test_noise == opts.noise else study.with_noise(test_noise)
+    held = heldout(tested, chosen, pool, opts, final[members], pool_family=fam)
+    record = {"genes": chosen.tolist(), "decoded": policy.decode(chosen),
+              "pool": pool.tolist(), "families": list(families),
+              "pool_family": fam.tolist(), "fast_gait": int(policy.pool_index(chosen[11], len(pool))),
+              "calm_gait": int(policy.pool_index(chosen[12], len(pool))),
+              "algorithm": opts.algorithm, "population": opts.population,
+              "generations": opts.generations, "train_worlds": opts.train_worlds,
+              "validation_worlds": opts.validation_worlds, "seconds": opts.seconds,
+              "probe": not opts.no_probe, "probe_rate": opts.probe_rate,
+              "floor_sides_m": opts.floor_sides, "train_s": done["train_s"], "crn": opts.crn,
+              "reeval_elite": opts.reeval_elite, "robot": opts.robot,
+              "combine": opts.combine, "start_on": opts.start_on, "choose": opts.choose,
+              "history": done["history"]}
+    if done.get("screen") is not None:
+        record["screen"] = done["screen"]
+    if opts.noise or test_noise:  # real senses (without: the record of before the option)
+        record.update(noise=opts.noise, test_noise=test_noise)
+    if done.get("archive") is not None:
+        record["chosen_from"] = done["chosen_from"]
+        record["archive"] = done["archive"]
+    runpaths.write_output(out_dir, "supervisor.json", json.dumps(record, indent=1) + "\n")
+    runpaths.write_output(out_dir, "heldout.json", json.dumps(held, indent=1) + "\n")
+    plot_front(out_dir / "front.png", val, front, val[done["chosen"]], held)
+    log(f"wrote {out_dir}/supervisor.json, front.csv, heldout.json, front.png")
+    return held
+
+
+def _options_key(opts: EvolveOptions) -> dict:
+    """The options a CHECKPOINT belongs to: all but where the outputs go and --force."""
+    return {k: v for k, v in json.loads(json.dumps(dataclasses.asdict(opts))).items()
+            if k not in ("out", "force")}
+
+
+def _checkpoint(path: Path, opts: EvolveOptions):
+    """The CHECKPOINT at `path` of these options (None: none, or --force starts over)."""
+    if opts.force or not path.is_file():
+        return None
+    try:
+        done = json.loads(path.read_text())
+        same = done["options"] == _options_key(opts)
+    except (ValueError, KeyError, TypeError) as e:
+        raise ValueError(f"{path}: not a steer evolve checkpoint ({e}); remove it or use "
+                         "--force to start over") from None
+    if not same:
+        diff = sorted(k for k in set(done["options"]) | set(_options_key(opts))
+                      if done["options"].get(k) != _options_key(opts).get(k))
+        raise ValueError(f"{path}: from other options ({', '.join(diff)}); use the same "
+                         "options to go on, or --force to start over")
+    return done
+
+
+def _search_and_validate(opts: EvolveOptions, study: Study, pool, fam, log) -> dict:
+    """Screening, the search and the choice on the validation worlds; writes front.csv and
+    returns what the held-out comparison and supervisor.json need (CHECKPOINT's content)."""
+    from mjx_gait.opt import ga, search
+    from mjx_gait.opt import optimizer as optimizer_lib
+    from mjx_gait.opt.algorithm import Problem
+    from mjx_gait.loop import policy
+
+    out_dir = Path(opts.out)
     screen = None
     if opts.screen_worlds:
         pool, fam, screen = screen_pool(study, pool, fam, opts.screen_worlds, log)
@@ -320,7 +401,6 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
             f"{safest['distance_mm']:.4g} mm, fallen share {share:.4g}")
     else:
         order = selection.order(val)  # fewest falls, then farthest
-    chosen = final[order[0]]
     log(f"chosen on {opts.validation_worlds} validation worlds"
         + (f" (from the {source[order[0]]})" if opts.reeval_elite else "") + ": "
         + ", ".join(f"{k} {v:.4g}" for k, v in zip(OBJECTIVES, val[order[0]])))
@@ -333,36 +413,18 @@ def evolve(opts: EvolveOptions, log=print) -> dict:
     if len(members):
         members = members[np.unique(np.linspace(0, len(members) - 1, MAX_FRONT).round()
                                     .astype(int))]
-    test_noise = opts.noise if opts.test_noise is None else opts.test_noise
-    tested = study if test_noise == opts.noise else study.with_noise(test_noise)
-    held = heldout(tested, chosen, pool, opts, final[members], pool_family=fam)
-    record = {"genes": chosen.tolist(), "decoded": policy.decode(chosen),
-              "pool": pool.tolist(), "families": list(families),
-              "pool_family": fam.tolist(), "fast_gait": int(policy.pool_index(chosen[11], len(pool))),
-              "calm_gait": int(policy.pool_index(chosen[12], len(pool))),
-              "algorithm": opts.algorithm, "population": opts.population,
-              "generations": opts.generations, "train_worlds": opts.train_worlds,
-              "validation_worlds": opts.validation_worlds, "seconds": opts.seconds,
-              "probe": not opts.no_probe, "probe_rate": opts.probe_rate,
-              "floor_sides_m": opts.floor_sides, "train_s": train_s, "crn": opts.crn,
-              "reeval_elite": opts.reeval_elite, "robot": opts.robot,
-              "combine": opts.combine, "start_on": opts.start_on, "choose": opts.choose,
-              "history": [{"seconds": g.seconds,
-                           "best_distance_mm": float(g.objectives[:, 0].max()),
-                           "least_fallen_share": float(g.objectives[:, 1].min())}
-                          for g in gens]}
-    if screen is not None:
-        record["screen"] = screen
-    if opts.noise or test_noise:  # real senses (without: the record of before the option)
-        record.update(noise=opts.noise, test_noise=test_noise)
-    if state["archive"] is not None:
-        record["chosen_from"] = str(source[order[0]])
-        record["archive"] = selection.record(state["archive"], OBJECTIVES)
-    runpaths.write_output(out_dir, "supervisor.json", json.dumps(record, indent=1) + "\n")
-    runpaths.write_output(out_dir, "heldout.json", json.dumps(held, indent=1) + "\n")
-    plot_front(out_dir / "front.png", val, front, val[order[0]], held)
-    log(f"wrote {out_dir}/supervisor.json, front.csv, heldout.json, front.png")
-    return held
+    archive = state["archive"]
+    return {"options": _options_key(opts), "pool": np.asarray(pool).tolist(),
+            "pool_family": np.asarray(fam).tolist(), "screen": screen,
+            "final": np.asarray(final).tolist(), "validation": np.asarray(val).tolist(),
+            "front": np.asarray(front).tolist(), "chosen": int(order[0]),
+            "members": np.asarray(members).tolist(), "train_s": train_s,
+            "chosen_from": None if archive is None else str(source[order[0]]),
+            "archive": None if archive is None else selection.record(archive, OBJECTIVES),
+            "history": [{"seconds": g.seconds,
+                         "best_distance_mm": float(g.objectives[:, 0].max()),
+                         "least_fallen_share": float(g.objectives[:, 1].min())}
+                        for g in gens]}
 
 
 def reeval_archive(study: Study, archive, cands, scores, generation: int, pool, fam,
