@@ -331,15 +331,16 @@ def _checkpoint(path: Path, opts: EvolveOptions):
     """The CHECKPOINT at `path` of these options (None: none, or --force starts over)."""
     if opts.force or not path.is_file():
         return None
+    key = _options_key(opts)
     try:
         done = json.loads(path.read_text())
-        same = done["options"] == _options_key(opts)
+        same = done["options"] == key
     except (ValueError, KeyError, TypeError) as e:
         raise ValueError(f"{path}: not a steer evolve checkpoint ({e}); remove it or use "
                          "--force to start over") from None
     if not same:
-        diff = sorted(k for k in set(done["options"]) | set(_options_key(opts))
-                      if done["options"].get(k) != _options_key(opts).get(k))
+        diff = sorted(k for k in set(done["options"]) | set(key)
+                      if done["options"].get(k) != key.get(k))
         raise ValueError(f"{path}: from other options ({', '.join(diff)}); use the same "
                          "options to go on, or --force to start over")
     return done

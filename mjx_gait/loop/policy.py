@@ -61,9 +61,6 @@ GENES = (
 #: The genome with the probe's rate (`steer evolve --probe-rate`): its weight appended last, so
 #: every other gene keeps its place.
 GENES_RATE = GENES + (("w_probe_rate", 0.0, 1.0, ""),)
-NAMES = tuple(g[0] for g in GENES)
-LOWER = np.array([g[1] for g in GENES], np.float32)
-UPPER = np.array([g[2] for g in GENES], np.float32)
 
 
 def genome(probe_rate: bool = False):
@@ -71,6 +68,9 @@ def genome(probe_rate: bool = False):
     genes = GENES_RATE if probe_rate else GENES
     return (tuple(g[0] for g in genes), np.array([g[1] for g in genes], np.float32),
             np.array([g[2] for g in genes], np.float32))
+
+
+NAMES, LOWER, UPPER = genome()  # the 13-gene genome's
 
 
 def pool_index(u, pool_size: int):
